@@ -1,0 +1,5 @@
+"""``python -m fprlog`` runs the CLI."""
+
+from fprlog.cli import main
+
+main()
