@@ -1,0 +1,116 @@
+"""Covariance and identifiability on linear problems whose answer is known."""
+
+import numpy as np
+import pytest
+
+from fprlog.model.uncertainty import (ar1_coefficient, correlation_length, identifiability,
+                                      parameter_covariance)
+
+
+def _ar1(rng, n, phi, sigma=1.0):
+    e = rng.normal(0.0, sigma, n)
+    x = np.empty(n)
+    x[0] = e[0] / np.sqrt(1 - phi**2)
+    for i in range(1, n):
+        x[i] = phi * x[i - 1] + e[i]
+    return x
+
+
+def _design(n):
+    t = np.linspace(0.0, 1.0, n)
+    return np.column_stack([np.ones(n), t, np.sin(6 * t)])
+
+
+def _coverage(phi, colored, trials=300, n=400, seed=1):
+    rng = np.random.default_rng(seed)
+    X = _design(n)
+    truth = np.array([0.3, -1.0, 2.0])
+    inside = 0
+    for _ in range(trials):
+        y = X @ truth + _ar1(rng, n, phi, 0.1)
+        est, *_ = np.linalg.lstsq(X, y, rcond=None)
+        r = y - X @ est
+        # residuals of the cost are r(theta) = X theta - y: J = X
+        cov = parameter_covariance(X, -r, colored=colored)
+        inside += np.all(np.abs(est - truth) <= 2 * cov.sigma)
+    return inside / trials
+
+
+def test_white_noise_white_covariance_matches_ols_formula():
+    rng = np.random.default_rng(0)
+    X = _design(200)
+    y = X @ np.array([1.0, 2.0, 3.0]) + rng.normal(0, 0.5, 200)
+    est, *_ = np.linalg.lstsq(X, y, rcond=None)
+    r = X @ est - y
+    cov = parameter_covariance(X, r, colored=False)
+    expected = np.linalg.inv(X.T @ X) * (r @ r) / (r.size - 3)
+    np.testing.assert_allclose(cov.cov_white, expected, rtol=1e-10)
+    np.testing.assert_allclose(cov.cov, cov.cov_white)
+
+
+def test_colored_correction_restores_coverage_that_white_loses():
+    white = _coverage(0.95, colored=False)
+    col = _coverage(0.95, colored=True)
+    # joint 2-sigma coverage of 3 parameters; ideal ~0.87. Strongly autocorrelated
+    # residuals make the plain formula badly overconfident.
+    assert white < 0.2
+    assert 0.78 < col < 0.97
+
+
+def test_colored_equals_white_for_white_residuals_on_average():
+    rng = np.random.default_rng(3)
+    X = _design(2000)
+    y = X @ np.ones(3) + rng.normal(0, 1, 2000)
+    est, *_ = np.linalg.lstsq(X, y, rcond=None)
+    cov = parameter_covariance(X, X @ est - y)
+    np.testing.assert_allclose(cov.sigma, cov.sigma_white, rtol=0.25)
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.5, 0.9])
+def test_ar1_coefficient_recovers_phi(phi):
+    rng = np.random.default_rng(7)
+    assert ar1_coefficient(_ar1(rng, 20000, phi)) == pytest.approx(phi, abs=0.02)
+
+
+def test_correlation_length_of_ar1_grows_with_phi():
+    rng = np.random.default_rng(2)
+    short = correlation_length(_ar1(rng, 5000, 0.5))
+    long_ = correlation_length(_ar1(rng, 5000, 0.98))
+    assert short < 10
+    assert long_ > 5 * short
+
+
+def test_slices_are_treated_separately():
+    rng = np.random.default_rng(4)
+    X = _design(300)
+    r1 = rng.normal(0, 1.0, 300)
+    r2 = rng.normal(0, 10.0, 300)
+    J = np.vstack([X, X])
+    cov = parameter_covariance(J, np.concatenate([r1, r2]), [slice(0, 300), slice(300, 600)],
+                               colored=False)
+    np.testing.assert_allclose(cov.residual_var, [r1 @ r1 / 300, r2 @ r2 / 300])
+
+
+def test_identifiability_flags_insensitive_and_collinear_parameters():
+    rng = np.random.default_rng(5)
+    n = 500
+    t = np.linspace(0, 1, n)
+    J = np.column_stack([np.ones(n), t, np.zeros(n), 2 * t + 1e-9 * rng.normal(size=n)])
+    r = rng.normal(0, 0.01, n)
+    names = ["a", "b", "dead", "b_copy"]
+    ident = identifiability(J, r, names, scale=np.ones(4))
+    assert ident.identifiable.tolist()[:3] == [True, True, False] or \
+        ident.identifiable.tolist() == [True, False, False, True]
+    assert not ident.identifiable[2]
+    assert ident.identifiable.sum() == 2
+    assert "dead" in ident.reasons
+    assert np.isfinite(ident.condition_number)
+
+
+@pytest.mark.parametrize("rel_max, expected", [(1e-6, 0), (10.0, 2)])
+def test_identifiability_threshold_on_relative_sigma(rel_max, expected):
+    rng = np.random.default_rng(6)
+    X = _design(300)[:, :2]
+    ident = identifiability(X, rng.normal(0, 1, 300), ["a", "b"], np.ones(2),
+                            rel_sigma_max=rel_max, colored=False)
+    assert ident.identifiable.sum() == expected
