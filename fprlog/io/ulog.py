@@ -1,0 +1,440 @@
+"""PX4 ULog reader (``.ulg``), decoding through pyulog.
+
+Source topics and their units (PX4 uORB message definitions):
+
+=========================  ==================================================
+topic                      fields used (unit) -> FlightLog column
+=========================  ==================================================
+``sensor_combined``        gyro_rad[0..2] (rad/s) -> gyro_x..z;
+                           accelerometer_m_s2[0..2] (m/s^2) -> accel_x..z;
+                           time = timestamp (us), the gyro sample time; the
+                           accelerometer's ``accelerometer_timestamp_relative``
+                           (us) offset is interpolated out when non-zero
+``vehicle_gps_position``   latitude_deg / longitude_deg (deg, PX4 >= 1.14) or
+(else ``sensor_gps``)      lat / lon (1e-7 deg int32, older PX4) -> lat, lon;
+                           altitude_ellipsoid_m (m) or alt_ellipsoid (mm) ->
+                           height, falling back to MSL altitude_msl_m / alt
+                           when the ellipsoidal one is not filled (see
+                           ``notes['height_datum']``); vel_n|e|d_m_s (m/s,
+                           NaN where vel_ned_valid is false); fix_type;
+                           satellites_used; eph, epv (m) -> h_acc, v_acc;
+                           s_variance_m_s (m/s, an accuracy despite its name)
+                           -> s_acc; time = timestamp (the message doc: "the
+                           field 'timestamp' is for the position & velocity")
+``vehicle_attitude``       q = [w, x, y, z] (Hamilton, body FRD -> NED) ->
+                           roll, pitch, yaw (ZYX Euler, rad); time =
+                           timestamp_sample where logged, else timestamp
+``airspeed``               true_airspeed_m_s (m/s) -> airspeed (the sensor's
+(else ``airspeed_          value; the validated one is kept in ``extra``)
+validated``)
+``estimator_sensor_bias``  gyro_bias[0..2] (rad/s), accel_bias[0..2] (m/s^2),
+                           one stream per EKF2 instance, NaN where the
+                           ``*_bias_valid`` flag is false
+=========================  ==================================================
+
+Bias sign: PX4 subtracts the estimated bias from the (calibrated) sensor
+value, ``angular_velocity_raw = _corrections.Correct(val) - _bias``
+(PX4-Autopilot ``src/modules/sensors/vehicle_angular_velocity/
+VehicleAngularVelocity.cpp``, ``VehicleAngularVelocity::Run``), i.e.
+measured = true + bias, which is fprlog's convention (measured = gain * true +
+bias) with gain 1: the values are kept with their sign.
+
+Time: the ULog ``timestamp`` (us since boot) for every stream, in seconds.
+Damage: pyulog reads up to a truncation and skips corrupt records; a scan of
+the record headers counts what was lost (``FlightLog.corrupt_packets``,
+``notes``). pyulog's console warnings are captured into ``notes``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import pathlib
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fprlog.errors import LogFormatError
+from fprlog.flightlog import FlightLog, Stream
+from fprlog.io.vehicle import type_from_mav_type, vehicle_class
+
+__all__ = ["ULogReader", "ULOG_MAGIC", "quaternion_to_euler", "scan_records",
+           "decode_ver_sw_release"]
+
+_logger = logging.getLogger(__name__)
+
+#: first 7 bytes of every ULog file ("ULog" 0x01 0x12 0x35), followed by the version byte
+ULOG_MAGIC = b"ULog\x01\x12\x35"
+_HEADER_BYTES = 16
+_SYNC = bytes([0x2F, 0x73, 0x13, 0x20, 0x25, 0x0C, 0xBB, 0x12])
+_RECORD_TYPES = frozenset(b"BFIMPQARDLCSO")
+#: accelerometer_timestamp_relative value meaning "no accelerometer sample"
+_RELATIVE_TIMESTAMP_INVALID = 0x7FFFFFFF
+_TOPICS = ["sensor_combined", "vehicle_gps_position", "sensor_gps", "vehicle_attitude",
+           "airspeed", "airspeed_validated", "estimator_sensor_bias", "vehicle_status"]
+_US = 1e-6
+#: ver_sw_release type byte TT: >= 0 development, >= 64 alpha, >= 128 beta, >= 192 RC, 255 release
+_RELEASE_TYPES = ((255, ""), (192, "rc"), (128, "beta"), (64, "alpha"), (0, "dev"))
+#: PX4 vehicle_status.vehicle_type values (VehicleStatus.msg) in fprlog.io.vehicle's words
+_PX4_VEHICLE_TYPES = {1: "multirotor", 2: "fixed_wing", 3: "rover", 4: "airship"}
+
+
+@dataclass
+class RecordScan:
+    """What a walk over the ULog record headers found.
+
+    Attributes
+    ----------
+    records : int
+        Complete records read.
+    unknown_id : int
+        Data records whose message id was never subscribed (pyulog skips them).
+    bad_headers : int
+        Invalid record headers, each followed by a search for the next sync marker.
+    truncated_bytes : int
+        Bytes missing from the last record when the file ends inside it (0 if not).
+    """
+
+    records: int = 0
+    unknown_id: int = 0
+    bad_headers: int = 0
+    truncated_bytes: int = 0
+
+    @property
+    def damaged(self) -> int:
+        """Records that could not be decoded (count)."""
+        return self.unknown_id + self.bad_headers + (1 if self.truncated_bytes else 0)
+
+
+def scan_records(data: bytes) -> RecordScan:
+    """Walk the ULog records (3-byte header: uint16 size, uint8 type) and count damage.
+
+    Follows the ULog file format: a 16-byte file header, then records; on an
+    invalid header it resynchronises on the next sync record, as pyulog does.
+    """
+    scan = RecordScan()
+    subscribed: set[int] = set()
+    pos, n = _HEADER_BYTES, len(data)
+    while pos + 3 <= n:
+        size, kind = data[pos] | data[pos + 1] << 8, data[pos + 2]
+        if kind not in _RECORD_TYPES or size == 0:
+            scan.bad_headers += 1
+            j = data.find(_SYNC, pos + 1)
+            pos = n if j < 0 else j + len(_SYNC)
+            continue
+        end = pos + 3 + size
+        if end > n:
+            scan.truncated_bytes = end - n
+            break
+        if kind == 0x41:  # 'A': add logged message: multi_id u8, msg_id u16, name
+            subscribed.add(data[pos + 4] | data[pos + 5] << 8)
+        elif kind == 0x44 and (data[pos + 3] | data[pos + 4] << 8) not in subscribed:
+            scan.unknown_id += 1
+        scan.records += 1
+        pos = end
+    return scan
+
+
+def quaternion_to_euler(q: np.ndarray) -> np.ndarray:
+    """Hamilton quaternions [w, x, y, z], shape (n, 4), body -> NED -> ZYX Euler (n, 3) rad.
+
+    roll = atan2(2(wx + yz), 1 - 2(x^2 + y^2)), pitch = asin(2(wy - xz)),
+    yaw = atan2(2(wz + xy), 1 - 2(y^2 + z^2)) (Diebel 2006, "Representing
+    attitude", eq. 290, for the 3-2-1 sequence), after normalising q.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    w, x, y, z = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2.0 * (w * y - x * z), -1.0, 1.0))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return np.column_stack([roll, pitch, yaw])
+
+
+def decode_ver_sw_release(value: int) -> str:
+    """PX4 ``ver_sw_release`` 0xAABBCCTT -> ``"v1.11.2"`` (``-rc`` / ``-dev`` ... from TT)."""
+    major, minor, patch, kind = (value >> 24) & 0xFF, (value >> 16) & 0xFF, (value >> 8) & 0xFF, \
+        value & 0xFF
+    suffix = next(name for floor, name in _RELEASE_TYPES if kind >= floor)
+    return f"v{major}.{minor}.{patch}" + (f"-{suffix}" if suffix else "")
+
+
+def _parse(path: pathlib.Path) -> tuple[Any, list[str]]:
+    """pyulog.ULog on ``path``, its console output captured as notes."""
+    import pyulog
+
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
+            ulog = pyulog.ULog(str(path), _TOPICS)
+    except Exception as exc:  # pyulog raises bare Exceptions and struct errors alike
+        raise LogFormatError(f"cannot parse ULog: {exc}", path) from exc
+    notes = [f"pyulog: {line.strip()}" for line in captured.getvalue().splitlines() if line.strip()]
+    return ulog, notes
+
+
+def _datasets(ulog: Any, name: str) -> list[Any]:
+    return sorted((d for d in ulog.data_list if d.name == name), key=lambda d: d.multi_id)
+
+
+def _time_field(d: Any, prefer_sample: bool) -> str:
+    """``timestamp_sample`` (time of the underlying sensor data) when asked and filled."""
+    sample = d.data.get("timestamp_sample")
+    return "timestamp_sample" if prefer_sample and sample is not None and np.all(sample > 0) \
+        else "timestamp"
+
+
+def _time(d: Any, prefer_sample: bool = False) -> np.ndarray:
+    """Stream time (s) from the ULog boot clock (us)."""
+    return d.data[_time_field(d, prefer_sample)].astype(np.float64) * _US
+
+
+def _vec(d: Any, field: str, n: int = 3) -> list[np.ndarray]:
+    return [d.data[f"{field}[{i}]"].astype(np.float64) for i in range(n)]
+
+
+def _imu_stream(d: Any) -> Stream:
+    t = _time(d)
+    gx, gy, gz = _vec(d, "gyro_rad")
+    acc = np.column_stack(_vec(d, "accelerometer_m_s2"))
+    notes: dict[str, Any] = {"time_field": "timestamp"}
+    rel = d.data.get("accelerometer_timestamp_relative")
+    if rel is not None:
+        invalid = rel == _RELATIVE_TIMESTAMP_INVALID
+        acc[invalid] = np.nan
+        offset = np.where(invalid, 0, rel).astype(np.float64) * _US
+        if np.any(offset != 0):
+            ta, ok = t + offset, ~invalid
+            acc = np.column_stack([np.interp(t, ta[ok], acc[ok, i], left=np.nan, right=np.nan)
+                                   for i in range(3)])
+            notes["accel_resampled"] = "accelerometer interpolated onto the gyro time stamps"
+    cols = {"gyro_x": gx, "gyro_y": gy, "gyro_z": gz,
+            "accel_x": acc[:, 0], "accel_y": acc[:, 1], "accel_z": acc[:, 2]}
+    return Stream("imu", t, cols, source=f"sensor_combined[{d.multi_id}]", instance=d.multi_id,
+                  notes=notes)
+
+
+def _gps_position(d: Any) -> tuple[np.ndarray, np.ndarray]:
+    if "latitude_deg" in d.data:
+        return d.data["latitude_deg"].astype(np.float64), d.data["longitude_deg"].astype(np.float64)
+    return d.data["lat"].astype(np.float64) * 1e-7, d.data["lon"].astype(np.float64) * 1e-7
+
+
+def _gps_height(d: Any, fixed: np.ndarray) -> tuple[np.ndarray, str]:
+    if "altitude_msl_m" in d.data:
+        ell, msl = d.data["altitude_ellipsoid_m"], d.data["altitude_msl_m"]
+    else:
+        ell, msl = d.data["alt_ellipsoid"] * 1e-3, d.data["alt"] * 1e-3
+    ell, msl = ell.astype(np.float64), msl.astype(np.float64)
+    unfilled = np.all(ell[fixed] == 0) and np.any(msl[fixed] != 0) if fixed.any() else False
+    return (msl, "msl") if unfilled else (ell, "ellipsoid")
+
+
+def _gps_stream(d: Any) -> Stream:
+    lat, lon = _gps_position(d)
+    fix = d.data["fix_type"].astype(np.float64)
+    height, datum = _gps_height(d, fix >= 3)
+    vel = np.column_stack([d.data[f"vel_{a}_m_s"].astype(np.float64) for a in "ned"])
+    if "vel_ned_valid" in d.data:
+        vel[d.data["vel_ned_valid"] == 0] = np.nan
+    cols = {"lat": lat, "lon": lon, "height": height,
+            "vel_n": vel[:, 0], "vel_e": vel[:, 1], "vel_d": vel[:, 2], "fix_type": fix,
+            "satellites": d.data["satellites_used"].astype(np.float64),
+            "h_acc": d.data["eph"].astype(np.float64), "v_acc": d.data["epv"].astype(np.float64),
+            "s_acc": d.data["s_variance_m_s"].astype(np.float64)}
+    return Stream("gps", _time(d), cols, source=f"{d.name}[{d.multi_id}]", instance=d.multi_id,
+                  notes={"height_datum": datum, "time_field": "timestamp"})
+
+
+def _attitude_stream(d: Any) -> Stream:
+    euler = quaternion_to_euler(np.column_stack(_vec(d, "q", 4)))
+    cols = {"roll": euler[:, 0], "pitch": euler[:, 1], "yaw": euler[:, 2]}
+    return Stream("attitude", _time(d, prefer_sample=True), cols,
+                  source=f"vehicle_attitude[{d.multi_id}]", instance=d.multi_id,
+                  notes={"time_field": _time_field(d, prefer_sample=True)})
+
+
+def _airspeed_stream(d: Any) -> Stream:
+    tas = d.data["true_airspeed_m_s"].astype(np.float64)
+    return Stream("airspeed", _time(d), {"airspeed": tas}, source=f"{d.name}[{d.multi_id}]",
+                  instance=d.multi_id, notes={"kind": "true airspeed"})
+
+
+def _bias_stream(d: Any) -> Stream:
+    cols: dict[str, np.ndarray] = {}
+    for sensor in ("gyro", "accel"):
+        values = np.column_stack(_vec(d, f"{sensor}_bias"))
+        if f"{sensor}_bias_valid" in d.data:
+            values[d.data[f"{sensor}_bias_valid"] == 0] = np.nan
+        for i, axis in enumerate("xyz"):
+            cols[f"{sensor}_bias_{axis}"] = values[:, i]
+    notes = {"estimator": f"EKF2 instance {d.multi_id}", "sign": "measured = true + bias (PX4)",
+             "gyro_device_id": int(d.data["gyro_device_id"][-1]),
+             "accel_device_id": int(d.data["accel_device_id"][-1])}
+    notes["time_field"] = _time_field(d, prefer_sample=True)
+    return Stream("onboard_bias", _time(d, prefer_sample=True), cols,
+                  source=f"estimator_sensor_bias[{d.multi_id}]", instance=d.multi_id, notes=notes)
+
+
+def _params(ulog: Any) -> dict[str, float]:
+    params = {k: float(v) for k, v in ulog.initial_parameters.items()}
+    for _, name, value in ulog.changed_parameters:
+        params[name] = float(value)
+    return params
+
+
+def _vehicle_type(params: dict[str, float], status: list[Any]) -> str:
+    if status and "is_vtol" in status[0].data and np.any(status[0].data["is_vtol"]):
+        return "vtol"
+    if "MAV_TYPE" in params:
+        return type_from_mav_type(int(params["MAV_TYPE"]))
+    if status:
+        return _PX4_VEHICLE_TYPES.get(int(status[0].data["vehicle_type"][-1]), "unknown")
+    return "unknown"
+
+
+def _firmware(info: dict[str, Any]) -> str:
+    parts = [str(info.get("sys_name", "PX4"))]
+    if "ver_sw_release" in info:
+        parts.append(decode_ver_sw_release(int(info["ver_sw_release"])))
+    if "ver_sw" in info:
+        parts.append(f"({str(info['ver_sw'])[:8]})")
+    return " ".join(parts)
+
+
+def _start_wall_time(raw: list[Any]) -> float | None:
+    """Unix time (s) of boot, from the first GPS record with a UTC time."""
+    for d in raw:
+        utc = d.data.get("time_utc_usec")
+        if utc is not None and np.any(utc > 0):
+            i = int(np.argmax(utc > 0))
+            return float(utc[i] * _US - d.data["timestamp"][i] * _US)
+    return None
+
+
+def _meta(ulog: Any, params: dict[str, float], status: list[Any]) -> dict[str, Any]:
+    info = ulog.msg_info_dict
+    vehicle = _vehicle_type(params, status)
+    meta: dict[str, Any] = {
+        "autopilot": "px4" if str(info.get("sys_name", "PX4")).upper().startswith("PX4")
+        else str(info.get("sys_name")).lower(),
+        "vehicle_type": vehicle,
+        "vehicle_class": vehicle_class(vehicle),
+        "firmware": _firmware(info),
+        "hardware": info.get("ver_hw"),
+        "messages": [(m.timestamp * _US, m.message.strip()) for m in ulog.logged_messages],
+    }
+    if "MAV_TYPE" in params:
+        meta["mav_type"] = int(params["MAV_TYPE"])
+    if status and "system_id" in status[0].data:
+        meta["system_id"] = int(status[0].data["system_id"][-1])
+    elif "MAV_SYS_ID" in params:
+        meta["system_id"] = int(params["MAV_SYS_ID"])
+    return meta
+
+
+def _gps_topics(ulog: Any) -> tuple[list[Any], list[Any]]:
+    """(datasets used as FlightLog.gps, datasets kept in extra)."""
+    primary, secondary = _datasets(ulog, "vehicle_gps_position"), _datasets(ulog, "sensor_gps")
+    return (primary, secondary) if primary else (secondary, [])
+
+
+def _airspeed_topics(ulog: Any) -> tuple[Any | None, list[Any]]:
+    raw, validated = _datasets(ulog, "airspeed"), _datasets(ulog, "airspeed_validated")
+    if raw:
+        return raw[0], raw[1:] + validated
+    return (validated[0], validated[1:]) if validated else (None, [])
+
+
+def _damage_notes(ulog: Any, scan: RecordScan) -> list[str]:
+    notes = []
+    if scan.truncated_bytes:
+        notes.append(f"file truncated inside a record ({scan.truncated_bytes} bytes missing); "
+                     "read up to the damage")
+    if scan.unknown_id:
+        notes.append(f"{scan.unknown_id} data records with an unregistered message id skipped")
+    if scan.bad_headers:
+        notes.append(f"{scan.bad_headers} invalid record headers; resynchronised on sync markers")
+    if ulog.file_corruption and not scan.damaged:
+        notes.append("pyulog reported file corruption")
+    if ulog.dropouts:
+        lost = sum(d.duration for d in ulog.dropouts)
+        notes.append(f"{len(ulog.dropouts)} logger dropouts, {lost} ms of data lost in total")
+    return notes
+
+
+def _gps_fix_note(gps: list[Stream]) -> list[str]:
+    if not gps:
+        return ["no GPS topic in the log"]
+    best = max(float(np.max(s["fix_type"])) if len(s) else 0.0 for s in gps)
+    return [] if best >= 3 else [f"GPS never reached a 3D fix (best fix_type {best:g})"]
+
+
+class ULogReader:
+    """Reader for PX4 ULog files (``.ulg``); see the module docstring for the mapping."""
+
+    name = "ulog"
+    extensions = (".ulg",)
+
+    def sniff(self, head: bytes) -> bool:
+        """True when ``head`` (the first bytes of a file) starts with the ULog magic."""
+        return head.startswith(ULOG_MAGIC)
+
+    def read(self, path: pathlib.Path) -> FlightLog:
+        """Read a ULog file into a :class:`FlightLog` (SI units, seconds since boot).
+
+        Raises
+        ------
+        LogFormatError
+            Not a file, not a ULog, or no data record could be read.
+        """
+        path = pathlib.Path(path)
+        data = _read_bytes(path)
+        if not self.sniff(data[:len(ULOG_MAGIC)]):
+            raise LogFormatError("not a ULog file (missing the 'ULog' magic bytes)", path)
+        if len(data) < _HEADER_BYTES:
+            raise LogFormatError(f"ULog file too short ({len(data)} bytes) for its header", path)
+        ulog, notes = _parse(path)
+        if not ulog.data_list and not ulog.initial_parameters:
+            raise LogFormatError("ULog holds no readable data (truncated or corrupt in its "
+                                 "definitions section)", path)
+        return _build(path, ulog, scan_records(data), notes)
+
+
+def _read_bytes(path: pathlib.Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except IsADirectoryError as exc:
+        raise LogFormatError("is a directory, not a log file", path) from exc
+    except OSError as exc:
+        raise LogFormatError(f"cannot read: {exc.strerror or exc}", path) from exc
+
+
+def _build(path: pathlib.Path, ulog: Any, scan: RecordScan, notes: list[str]) -> FlightLog:
+    params = _params(ulog)
+    status = _datasets(ulog, "vehicle_status")
+    gps_raw, gps_other = _gps_topics(ulog)
+    airspeed, airspeed_other = _airspeed_topics(ulog)
+    gps = [_gps_stream(d) for d in gps_raw]
+    attitude = _datasets(ulog, "vehicle_attitude")
+    flight = FlightLog(
+        path=str(path), format="ulog",
+        imu=[_imu_stream(d) for d in _datasets(ulog, "sensor_combined")],
+        gps=gps,
+        attitude=_attitude_stream(attitude[0]) if attitude else None,
+        airspeed=_airspeed_stream(airspeed) if airspeed is not None else None,
+        onboard_bias=[_bias_stream(d) for d in _datasets(ulog, "estimator_sensor_bias")],
+        params=params,
+        meta=_meta(ulog, params, status),
+        corrupt_packets=scan.damaged,
+        notes=notes + _damage_notes(ulog, scan) + _gps_fix_note(gps),
+    )
+    flight.meta["start_wall_time"] = _start_wall_time(gps_raw + gps_other)
+    for d in gps_other:
+        flight.extra[f"{d.name}[{d.multi_id}]"] = _gps_stream(d)
+    for d in airspeed_other:
+        flight.extra[f"{d.name}[{d.multi_id}]"] = _airspeed_stream(d)
+    _logger.debug("read %s: %d streams, %d damaged records", path, len(list(flight.streams())),
+                  scan.damaged)
+    return flight
