@@ -1,0 +1,22 @@
+"""Synthetic flights with known truth, and writers of real log files for them.
+
+* :mod:`fprlog.sim.trajectory` -- :class:`Trajectory`, :class:`Profile`, :func:`make_profile`
+  (kinematically exact true motion: m1, m2, m3, plane, copter);
+* :mod:`fprlog.sim.sensors` -- :class:`SensorErrors`, :func:`apply_errors` (measured =
+  gain * true + bias), IMU noise and bias drift;
+* :mod:`fprlog.sim.aiding` -- GPS, attitude-estimate and airspeed error models;
+* :mod:`fprlog.sim.flight` -- :func:`simulate_flight` -> :class:`SimulatedFlight`
+  (an in-memory FlightLog and its truth);
+* :mod:`fprlog.sim.writers` -- :func:`write_log`: tlog, DataFlash .bin, the study's CSV,
+  each with ``<name>.truth.json``;
+* :mod:`fprlog.sim.samples` -- regenerates ``sample_logs/``.
+
+The simulator is flat-earth with constant gravity (the source study's model).
+"""
+
+from fprlog.sim.flight import SimulatedFlight, simulate_flight
+from fprlog.sim.sensors import ImuNoise, SensorErrors, apply_errors
+from fprlog.sim.trajectory import PROFILE_NAMES, Profile, Trajectory, make_profile
+
+__all__ = ["Trajectory", "Profile", "make_profile", "PROFILE_NAMES", "SensorErrors", "ImuNoise",
+           "apply_errors", "SimulatedFlight", "simulate_flight"]

@@ -1,0 +1,123 @@
+"""``fprlog simulate``: write a synthetic flight log and its truth file."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from fprlog.sim.trajectory import PROFILE_NAMES
+
+__all__ = ["simulate"]
+
+
+def _wind(ctx, param, value: str | None):
+    if value is None:
+        return (0.0, 0.0, 0.0)
+    try:
+        parts = tuple(float(v) for v in value.split(","))
+    except ValueError:
+        parts = ()
+    if len(parts) != 3:
+        raise click.BadParameter(f"expected N,E,D in m/s, got {value!r}")
+    return parts
+
+
+def _noise(ctx, param, value: str):
+    if value.strip().lower() == "mems":
+        return "mems"
+    try:
+        k = float(value)
+    except ValueError:
+        k = -1.0
+    if not k >= 0:
+        raise click.BadParameter(f"expected a factor >= 0 or 'mems', got {value!r}")
+    return k
+
+
+def _errors(ctx, param, value: str):
+    if value in ("random", "none"):
+        return value
+    path = Path(value)
+    if not path.is_file():
+        raise click.BadParameter(f"{value}: not 'random', 'none' or an existing JSON file")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise click.BadParameter(f"{value}: not readable JSON ({exc})") from None
+    params = data.get("parameters", data) if isinstance(data, dict) else None
+    if not isinstance(params, dict):
+        raise click.BadParameter(f"{value}: expected an object of sensor parameters")
+    from fprlog.sim.sensors import SensorErrors
+
+    try:
+        return SensorErrors.from_params(params)
+    except (ValueError, TypeError, KeyError) as exc:
+        raise click.BadParameter(f"{value}: {exc}") from None
+
+
+def _positive(ctx, param, value):
+    if value is not None and not value > 0:
+        raise click.BadParameter(f"must be > 0, got {value}")
+    return value
+
+
+@click.command("simulate")
+@click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--profile", "profile", required=True,
+              type=click.Choice(PROFILE_NAMES, case_sensitive=False),
+              help="Maneuver: the study's m1, m2, m3, or the longer plane / copter flights.")
+@click.option("--seed", type=int, required=True, help="Seeds every random draw.")
+@click.option("--noise", default="1", callback=_noise, show_default=True,
+              help="IMU white noise: K x the study's sigmas (0.07 rad/s, 0.12 m/s^2), or 'mems'.")
+@click.option("--imu-rate", type=float, default=None, callback=_positive,
+              help="IMU rate, Hz [default: 20 for m1-m3, 50 for plane/copter].")
+@click.option("--gps-rate", type=float, default=5.0, show_default=True, callback=_positive,
+              help="GPS rate, Hz.")
+@click.option("--att-rate", type=float, default=10.0, show_default=True, callback=_positive,
+              help="Attitude (and airspeed) rate, Hz.")
+@click.option("--errors", "errors", default="random", callback=_errors, show_default=True,
+              help="Sensor gains/biases: random, none, or a JSON file (truth or report).")
+@click.option("--error-ranges", type=click.Choice(["mems", "study"]), default="mems",
+              show_default=True, help="Ranges of random errors.")
+@click.option("--format", "fmt", type=click.Choice(["tlog", "bin", "csv"], case_sensitive=False),
+              default=None, help="Log format [default: from OUT's extension].")
+@click.option("--duration", type=float, default=None, callback=_positive,
+              help="Cut or extend the profile, s.")
+@click.option("--wind", default=None, callback=_wind, help="Constant wind N,E,D in m/s.")
+@click.option("--gps-latency", type=float, default=0.0, show_default=True,
+              help="GPS fixes report the state this many seconds earlier.")
+@click.option("--bias-drift", is_flag=True, help="Add a bias random walk (MEMS intensities).")
+@click.option("--aux-noise", type=float, default=1.0, show_default=True,
+              help="Multiplies GPS, attitude and airspeed noise (0 = perfect).")
+def simulate(out: Path, profile: str, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
+             error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise) -> None:
+    """Write a synthetic flight log OUT (.tlog, .bin or .csv) and OUT's .truth.json."""
+    from fprlog.sim.aiding import GpsNoise
+    from fprlog.sim.flight import simulate_flight
+    from fprlog.sim.writers import format_from_path, write_log
+
+    if fmt is None:
+        try:
+            fmt = format_from_path(out)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="OUT") from None
+    if not out.parent.resolve().is_dir():
+        raise click.BadParameter(f"{out}: directory {out.parent} does not exist", param_hint="OUT")
+    if not gps_latency >= 0 or not aux_noise >= 0:
+        raise click.UsageError("--gps-latency and --aux-noise must be >= 0")
+    try:
+        flight = simulate_flight(profile, seed=seed, noise=noise, errors=errors,
+                                 imu_rate=imu_rate, gps_rate=gps_rate, att_rate=att_rate,
+                                 airspeed_rate=att_rate, duration_s=duration, wind_ned=wind,
+                                 error_ranges=error_ranges, bias_drift=bias_drift,
+                                 gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise)
+    except ValueError as exc:
+        raise click.UsageError(str(exc)) from None
+    log_path, truth_path = write_log(flight, out, fmt.lower())
+    size = log_path.stat().st_size
+    click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): profile "
+               f"{flight.truth['profile']}, {flight.truth['duration_s']:g} s, "
+               f"{flight.truth['imu_samples']} IMU samples at {flight.truth['rates_hz']['imu']:g} Hz")
+    click.echo(f"wrote {truth_path} (true sensor errors and noise levels)")

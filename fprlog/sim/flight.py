@@ -1,0 +1,280 @@
+"""A whole synthetic flight: true trajectory, corrupted sensors, a FlightLog and its truth.
+
+:func:`simulate_flight` samples a profile at the IMU, GPS, attitude and airspeed
+rates, corrupts each signal with the models of :mod:`fprlog.sim.sensors` and
+:mod:`fprlog.sim.aiding`, and returns the :class:`~fprlog.flightlog.FlightLog`
+a reader would return for it (SI units, boot-clock seconds) together with the
+truth. Randomness: one ``numpy.random.SeedSequence(seed)`` spawns independent
+streams for the profile details, sensor errors, IMU noise, GPS, attitude and
+airspeed, so changing one noise level leaves the others' draws unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from fprlog import __version__
+from fprlog.flightlog import FlightLog, Stream
+from fprlog.geodesy import ned2geodetic
+from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
+from fprlog.sim.trajectory import Trajectory, make_profile
+
+__all__ = ["SimulatedFlight", "simulate_flight", "WALL_EPOCH", "TRUTH_SCHEMA", "firmware_for"]
+
+#: Unix time (s) of the autopilot's boot in every simulated log: 2024-01-01T00:00:00Z
+WALL_EPOCH = 1704067200.0
+#: schema tag of the truth JSON
+TRUTH_SCHEMA = "fprlog.sim_truth/1"
+
+_FIRMWARE = {"fixed_wing": "ArduPlane V4.5.7 (00000000)",
+             "quadrotor": "ArduCopter V4.5.7 (00000000)"}
+
+
+def firmware_for(vehicle: str) -> str:
+    """The firmware string the simulated autopilot announces for ``vehicle``."""
+    return _FIRMWARE[vehicle]
+
+
+@dataclass
+class SimulatedFlight:
+    """A simulated flight.
+
+    Attributes
+    ----------
+    log : FlightLog
+        What a reader returns for the flight, in memory (before any file
+        quantisation): streams ``imu``, ``gps``, ``attitude`` (and, for fixed
+        wings, ``airspeed`` and ``extra["flow_angles"]``: alpha, beta in rad),
+        params, meta.
+    truth : dict
+        The truth file content (see ``docs/simulator.md``).
+    trajectory : Trajectory
+        The true motion at the IMU times (``time`` on the log's boot clock).
+    errors : SensorErrors
+        The sensor errors applied (initial values when there is bias drift).
+    extras : dict
+        Other true series writers use: ``att_rates`` (n_att, 3) rad/s, the
+        estimator's bias-corrected body rates, and ``global_position`` (a
+        Stream: lat, lon, height, vel_n, vel_e, vel_d, the EKF-like position
+        estimate at the attitude rate).
+    """
+
+    log: FlightLog
+    truth: dict[str, Any]
+    trajectory: Trajectory
+    errors: SensorErrors
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+def _resolve_errors(errors, rng: np.random.Generator, ranges: str, scale: float) -> SensorErrors:
+    if isinstance(errors, SensorErrors):
+        return errors
+    if errors == "random":
+        return SensorErrors.random(rng, scale=scale, ranges=ranges)
+    if errors == "none":
+        return SensorErrors.none()
+    if isinstance(errors, dict):
+        return SensorErrors.from_params(errors)
+    raise ValueError(f"errors must be 'random', 'none', a dict or SensorErrors, got {errors!r}")
+
+
+def _resolve_noise(noise, drift: bool) -> tuple[ImuNoise, Any]:
+    if isinstance(noise, ImuNoise):
+        return noise, "custom"
+    if isinstance(noise, str):
+        if noise.strip().lower() != "mems":
+            raise ValueError(f"noise must be a factor >= 0 or 'mems', got {noise!r}")
+        return ImuNoise.mems(drift=drift), "mems"
+    base = ImuNoise.study(float(noise))
+    if drift:
+        m = ImuNoise.mems(drift=True)
+        base.gyro_bias_walk, base.accel_bias_walk = m.gyro_bias_walk, m.accel_bias_walk
+    return base, float(noise)
+
+
+def _uniform_times(duration: float, rate: float) -> np.ndarray:
+    if not rate > 0:
+        raise ValueError(f"rates must be > 0 Hz, got {rate}")
+    n = int(np.floor(duration * rate + 1e-9)) + 1
+    return np.arange(n) / rate
+
+
+def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 1.0,
+                    errors: str | dict | SensorErrors = "random", imu_rate: float | None = None,
+                    gps_rate: float = 5.0, att_rate: float = 10.0,
+                    airspeed_rate: float = 10.0, duration_s: float | None = None,
+                    wind_ned=(0.0, 0.0, 0.0), error_ranges: str = "mems",
+                    error_scale: float = 1.0, bias_drift: bool = False,
+                    gps: GpsNoise | None = None, attitude_noise: AttitudeNoise | None = None,
+                    airspeed_noise: AirspeedNoise | None = None, aux_noise: float = 1.0,
+                    boot_time_s: float = 10.0) -> SimulatedFlight:
+    """Simulate a flight of ``profile`` with known sensor errors.
+
+    Parameters
+    ----------
+    profile : str
+        ``m1``, ``m2``, ``m3``, ``plane`` or ``copter`` (case-insensitive).
+    seed : int
+        Seeds everything (see the module docstring).
+    noise : float, "mems" or ImuNoise
+        IMU white noise: a factor K of the study's sigma_gyro = 0.07 rad/s and
+        sigma_acc = 0.12 m/s^2, or the MEMS preset.
+    errors : "random", "none", dict or SensorErrors
+        IMU gains and biases; a dict maps parameter names to values.
+    imu_rate : float, optional
+        Hz; default the profile's (20 Hz for m1-m3, the study's ~1100
+        samples per maneuver; 50 Hz for plane and copter).
+    gps_rate, att_rate, airspeed_rate : float
+        Hz.
+    duration_s : float, optional
+        Cut or extend the profile (s).
+    wind_ned : sequence of 3 float
+        Constant wind (m/s).
+    error_ranges : {"mems", "study"}
+        Ranges of the random errors (see :mod:`fprlog.sim.sensors`).
+    error_scale : float
+        Multiplies those ranges.
+    bias_drift : bool
+        Add a bias random walk (the MEMS preset's intensities).
+    gps, attitude_noise, airspeed_noise : optional
+        Error models of the aiding sensors (defaults of their classes).
+    aux_noise : float
+        Multiplies every aiding-sensor sigma (0 = perfect GPS, attitude, airspeed).
+    boot_time_s : float
+        Autopilot boot-clock time (s) at the start of the profile.
+
+    Returns
+    -------
+    SimulatedFlight
+
+    Raises
+    ------
+    ValueError
+        Unknown profile, errors or noise; non-positive rates.
+    """
+    ss = np.random.SeedSequence(int(seed))
+    r_prof, r_err, r_imu, r_gps, r_att, r_arsp = (np.random.default_rng(s) for s in ss.spawn(6))
+    prof_seed = int(r_prof.integers(0, 2**31 - 1))
+    prof = make_profile(profile, seed=prof_seed, duration_s=duration_s, wind_ned=wind_ned)
+    err = _resolve_errors(errors, r_err, error_ranges, error_scale)
+    imu_noise, noise_label = _resolve_noise(noise, bias_drift)
+    gps = gps or GpsNoise()
+    attitude_noise = attitude_noise or AttitudeNoise()
+    airspeed_noise = airspeed_noise or AirspeedNoise()
+    if not aux_noise >= 0:
+        raise ValueError(f"aux_noise must be >= 0, got {aux_noise}")
+    imu_rate = float(imu_rate or prof.default_imu_rate)
+    dur = prof.duration_s
+
+    t_imu = _uniform_times(dur, imu_rate)
+    traj = prof.evaluate(t_imu)
+    gyro, accel, gdrift, adrift = corrupt_imu(err, imu_noise, t_imu, traj.gyro, traj.accel, r_imu)
+
+    t_gps = _uniform_times(dur, gps_rate)
+    tr_gps = prof.evaluate(t_gps - gps.latency)
+    pos_g, vel_g = gps.sample(r_gps, t_gps, tr_gps.pos_ned, tr_gps.vel_ned, aux_noise)
+    lat0, lon0, h0 = prof.ref
+    lat, lon, h = ned2geodetic(pos_g[:, 0], pos_g[:, 1], pos_g[:, 2], lat0, lon0, h0)
+    h_acc, v_acc, s_acc = gps.accuracy(aux_noise)
+    ng = t_gps.shape[0]
+
+    t_att = _uniform_times(dur, att_rate)
+    tr_att = prof.evaluate(t_att)
+    euler = attitude_noise.sample(r_att, t_att, tr_att.euler, aux_noise)
+    att_rates = tr_att.gyro + aux_noise * attitude_noise.rate_white * r_att.standard_normal((len(t_att), 3))
+    glat, glon, gh = ned2geodetic(tr_att.pos_ned[:, 0], tr_att.pos_ned[:, 1], tr_att.pos_ned[:, 2],
+                                  lat0, lon0, h0)
+
+    b = float(boot_time_s)
+    imu_cols = {"gyro_x": gyro[:, 0], "gyro_y": gyro[:, 1], "gyro_z": gyro[:, 2],
+                "accel_x": accel[:, 0], "accel_y": accel[:, 1], "accel_z": accel[:, 2]}
+    gps_cols = {"lat": lat, "lon": lon, "height": h, "vel_n": vel_g[:, 0], "vel_e": vel_g[:, 1],
+                "vel_d": vel_g[:, 2], "fix_type": np.full(ng, 3), "satellites": np.full(ng, 14),
+                "h_acc": np.full(ng, h_acc), "v_acc": np.full(ng, v_acc),
+                "s_acc": np.full(ng, s_acc)}
+    log = FlightLog(path="<simulated>", format="sim")
+    log.imu.append(Stream("imu", t_imu + b, imu_cols, source="sim", notes={"rate_hz": imu_rate}))
+    log.gps.append(Stream("gps", t_gps + b, gps_cols, source="sim",
+                          notes={"height_datum": "ellipsoid"}))
+    log.attitude = Stream("attitude", t_att + b, {"roll": euler[:, 0], "pitch": euler[:, 1],
+                                                   "yaw": euler[:, 2]}, source="sim")
+    if prof.vehicle == "fixed_wing":
+        t_as = _uniform_times(dur, airspeed_rate)
+        tr_as = prof.evaluate(t_as)
+        log.airspeed = Stream("airspeed", t_as + b,
+                              {"airspeed": airspeed_noise.sample(r_arsp, tr_as.airspeed, aux_noise)},
+                              source="sim")
+        vane = aux_noise * airspeed_noise.vane_sigma
+        log.extra["flow_angles"] = Stream(
+            "flow_angles", t_as + b,
+            {"alpha": tr_as.alpha + vane * r_arsp.standard_normal(len(t_as)),
+             "beta": tr_as.beta + vane * r_arsp.standard_normal(len(t_as))}, source="sim",
+            notes={"what": "air-data vanes: angle of attack and sideslip (rad)"})
+    log.params = {**calibration_params(), "AHRS_EKF_TYPE": 3.0,
+                  "ARSPD_TYPE": 2.0 if log.airspeed is not None else 0.0}
+    log.meta = {"vehicle_type": prof.vehicle, "autopilot": "ardupilot",
+                "firmware": firmware_for(prof.vehicle), "system_id": 1,
+                "start_wall_time": WALL_EPOCH, "simulated": True}
+    gpos = Stream("global_position", t_att + b,
+                  {"lat": glat, "lon": glon, "height": gh, "vel_n": tr_att.vel_ned[:, 0],
+                   "vel_e": tr_att.vel_ned[:, 1], "vel_d": tr_att.vel_ned[:, 2]}, source="sim")
+    truth = _truth(prof, seed, err, imu_noise, noise_label, bias_drift, gdrift, adrift,
+                   {"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
+                    "airspeed": float(airspeed_rate) if log.airspeed is not None else None},
+                   gps, attitude_noise, airspeed_noise, aux_noise, b, len(t_imu))
+    return SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
+                           extras={"att_rates": att_rates, "global_position": gpos})
+
+
+def calibration_params() -> dict[str, float]:
+    """ArduPilot's IMU calibration parameters as in effect in the simulated log: none.
+
+    INS_GYROFFS_* = 0 (rad/s), INS_ACCOFFS_* = 0 (m/s^2), INS_ACCSCAL_* = 1: the
+    logged IMU is the raw sensor, so the truth errors are the whole error.
+    """
+    p: dict[str, float] = {}
+    for ax in "XYZ":
+        p[f"INS_GYROFFS_{ax}"] = 0.0
+        p[f"INS_ACCOFFS_{ax}"] = 0.0
+        p[f"INS_ACCSCAL_{ax}"] = 1.0
+    return p
+
+
+def _truth(prof, seed, err, imu_noise, noise_label, bias_drift, gdrift, adrift, rates, gps,
+           att_noise, as_noise, aux_noise, boot, n_imu) -> dict[str, Any]:
+    params = {k: {"value": v, "unit": PARAM_UNITS[k]} for k, v in err.as_params().items()}
+    truth: dict[str, Any] = {
+        "schema": TRUTH_SCHEMA,
+        "generator": f"fprlog {__version__} simulator",
+        "profile": prof.name,
+        "vehicle": prof.vehicle,
+        "seed": int(seed),
+        "duration_s": prof.duration_s,
+        "boot_time_s": boot,
+        "imu_samples": int(n_imu),
+        "sensor_model": "measured = gain * true + bias (+ noise), per axis",
+        "parameters": params,
+        "imu_noise": {"factor": noise_label, **imu_noise.as_dict()},
+        "bias_drift": bool(bias_drift),
+        "rates_hz": rates,
+        "gps_noise": gps.as_dict(),
+        "attitude_noise": att_noise.as_dict(),
+        "airspeed_noise": as_noise.as_dict() if rates["airspeed"] else None,
+        "aux_noise_factor": float(aux_noise),
+        "reference": {"lat_deg": prof.ref[0], "lon_deg": prof.ref[1], "height_m": prof.ref[2],
+                      "height_datum": "WGS-84 ellipsoid (the simulator takes MSL = ellipsoid)"},
+        "home_height_m": prof.home_height,
+        "gravity_mps2": prof.gravity,
+        "wind_ned_mps": [float(v) for v in prof.wind_ned],
+        "frames": "NED navigation frame, body forward-right-down, ZYX Euler angles",
+        "earth_model": "flat earth, constant gravity; GPS via exact WGS-84 NED->geodetic about the reference",
+    }
+    if bias_drift:
+        truth["bias_drift_final"] = {
+            **{f"gyro_bias_{a}": float(gdrift[-1, i]) for i, a in enumerate("xyz")},
+            **{f"accel_bias_{a}": float(adrift[-1, i]) for i, a in enumerate("xyz")}}
+    return truth

@@ -1,0 +1,127 @@
+"""Write a :class:`~fprlog.sim.flight.SimulatedFlight` as a real log file plus its truth JSON.
+
+Formats: ``tlog`` (MAVLink telemetry log, :mod:`.tlog`), ``bin`` (ArduPilot
+DataFlash, :mod:`.dataflash`), ``csv`` (the source study's 25-column layout,
+:mod:`.studycsv`). Each log ``NAME.ext`` gets ``NAME.truth.json`` beside it.
+
+Both files are written atomically: each goes to a temporary file in the
+target directory and is moved into place with ``os.replace`` only when both
+are complete, so an error never leaves a half-written log. The output is a
+pure function of the flight: no wall-clock time, host name or random state
+enters the bytes, so the same seed gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable
+
+from fprlog.errors import FprlogError
+
+__all__ = ["FORMATS", "format_from_path", "truth_path", "write_log", "atomic_write_many"]
+
+#: format name -> file extension
+FORMATS = {"tlog": ".tlog", "bin": ".bin", "csv": ".csv"}
+
+
+def format_from_path(path: str | os.PathLike) -> str:
+    """The format implied by ``path``'s extension (``.tlog``, ``.bin``, ``.csv``).
+
+    Raises
+    ------
+    ValueError
+        For any other extension.
+    """
+    ext = Path(path).suffix.lower()
+    for name, e in FORMATS.items():
+        if ext == e:
+            return name
+    raise ValueError(f"cannot tell the log format from extension {ext or '(none)'!r}; "
+                     f"use .tlog, .bin or .csv, or give the format")
+
+
+def truth_path(path: str | os.PathLike) -> Path:
+    """``dir/NAME.truth.json`` for the log ``dir/NAME.ext``."""
+    p = Path(path)
+    return p.with_name(p.stem + ".truth.json")
+
+
+def atomic_write_many(items: list[tuple[Path, Callable[[object], None]]]) -> None:
+    """Write each (path, writer(binary file)) to a temp file, then move all into place.
+
+    Nothing is replaced unless every writer succeeded; temp files are removed on error.
+    """
+    temps: list[tuple[str, Path]] = []
+    mode = 0o666 & ~_umask()
+    try:
+        for path, writer in items:
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+            temps.append((tmp, path))
+            os.fchmod(fd, mode)
+            with os.fdopen(fd, "wb") as fh:
+                writer(fh)
+        for tmp, path in temps:
+            os.replace(tmp, path)
+        temps = []
+    finally:
+        for tmp, _ in temps:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+
+def _umask() -> int:
+    current = os.umask(0o022)
+    os.umask(current)
+    return current
+
+
+def _truth_bytes(truth: dict) -> bytes:
+    return (json.dumps(truth, indent=2, sort_keys=False, allow_nan=False) + "\n").encode()
+
+
+def write_log(flight, path: str | os.PathLike, fmt: str | None = None) -> tuple[Path, Path]:
+    """Write ``flight`` to ``path`` in ``fmt`` (default: from the extension) and its truth JSON.
+
+    Parameters
+    ----------
+    flight : SimulatedFlight
+    path : str or PathLike
+        The log file to write; its directory must exist.
+    fmt : {"tlog", "bin", "csv"}, optional
+
+    Returns
+    -------
+    (log path, truth path)
+
+    Raises
+    ------
+    ValueError
+        Unknown format.
+    FprlogError
+        The directory does not exist or is not writable.
+    """
+    path = Path(path)
+    fmt = format_from_path(path) if fmt is None else fmt.lower()
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown format {fmt!r}; choose tlog, bin or csv")
+    if not path.parent.is_dir():
+        raise FprlogError("directory does not exist", path.parent)
+    if fmt == "tlog":
+        from fprlog.sim.writers.tlog import tlog_bytes as encode
+    elif fmt == "bin":
+        from fprlog.sim.writers.dataflash import dataflash_bytes as encode
+    else:
+        from fprlog.sim.writers.studycsv import csv_bytes as encode
+    data, details = encode(flight)
+    truth = dict(flight.truth)
+    truth["log"] = {"file": path.name, "format": fmt, **details}
+    tpath = truth_path(path)
+    try:
+        atomic_write_many([(path, lambda fh: fh.write(data)),
+                           (tpath, lambda fh: fh.write(_truth_bytes(truth)))])
+    except OSError as exc:
+        raise FprlogError(f"cannot write: {exc.strerror or exc}", path) from exc
+    return path, tpath

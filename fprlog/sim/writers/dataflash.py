@@ -1,0 +1,187 @@
+"""ArduPilot DataFlash (.bin) writer.
+
+Every record is ``0xA3 0x95 <msg id> <payload>``; the payload is packed
+little-endian from the message's FMT format string with the same
+character -> struct mapping pymavlink's DFReader uses
+(``DFReader.FORMAT_TO_STRUCT``), fixed-point fields multiplied by the inverse
+of its scale (``c`` int16 x100, ``C`` uint16 x100, ``e`` int32 x100, ``L``
+int32 deg x1e7). The file opens with the FMT record describing FMT itself and
+one FMT per message, as ArduPilot writes it; FMTU/UNIT/MULT are omitted
+(optional).
+
+Message layouts are those of ArduPilot 4.3 - 4.5 (copied from the FMT records
+of a real ArduCopter 4.3.6 log), so readers see exactly what a flight
+controller writes:
+
+====  ==================  ==============================================
+msg   format              fields used (units)
+====  ==================  ==============================================
+IMU   QBffffffIIfBBHH     TimeUS, I, GyrX..Z rad/s, AccX..Z m/s^2 (float32)
+GPS   QBBIHBcLLeffffB     Status 3, GMS/GWk GPS time, NSats, HDop, Lat/Lng,
+                          Alt m (cm resolution), Spd m/s, GCrs deg, VZ m/s down
+GPA   QBCCCCfBIHf         VDop, HAcc, VAcc m, SAcc m/s (cm resolution)
+ATT   QccccCCCCB          Roll, Pitch deg, Yaw deg [0, 360) (0.01 deg resolution)
+ARSP  QBffcffBBffB        Airspeed m/s, DiffPress Pa (fixed wing only)
+PARM  QNff                INS_* calibration in effect, ARSPD_TYPE
+MSG   QZ                  firmware string, frame, simulator note
+MODE  QMBB                AUTO
+====  ==================  ==============================================
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+
+import numpy as np
+from pymavlink.DFReader import FORMAT_TO_STRUCT
+
+from fprlog.sim.flight import WALL_EPOCH
+
+__all__ = ["dataflash_bytes", "MESSAGES", "HEAD"]
+
+HEAD = b"\xa3\x95"
+_FMT_ID = 128
+#: name -> (id, format, columns) as ArduPilot 4.3 writes them
+MESSAGES: dict[str, tuple[int, str, str]] = {
+    "PARM": (32, "QNff", "TimeUS,Name,Value,Default"),
+    "MSG": (59, "QZ", "TimeUS,Message"),
+    "ATT": (68, "QccccCCCCB", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw,AEKF"),
+    "GPS": (87, "QBBIHBcLLeffffB", "TimeUS,I,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt,Spd,GCrs,VZ,Yaw,U"),
+    "GPA": (88, "QBCCCCfBIHf", "TimeUS,I,VDop,HAcc,VAcc,SAcc,YAcc,VV,SMS,Delta,Und"),
+    "ARSP": (107, "QBffcffBBffB", "TimeUS,I,Airspeed,DiffPress,Temp,RawPress,Offset,U,H,Hp,TR,Pri"),
+    "MODE": (115, "QMBB", "TimeUS,Mode,ModeNum,Rsn"),
+    "IMU": (162, "QBffffffIIfBBHH", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ,EG,EA,T,GH,AH,GHz,AHz"),
+}
+_FMT_FORMAT, _FMT_COLUMNS = "BBnNZ", "Type,Length,Name,Format,Columns"
+_GPS_EPOCH_UNIX = 315964800.0      # 1980-01-06T00:00:00Z
+_GPS_LEAP_S = 18.0                 # GPS - UTC since 2017
+_ARSPD_RATIO = 1.9936              # ArduPilot's default ARSPD_RATIO: V^2 = ratio * dp
+_MODE_AUTO = {"fixed_wing": 10, "quadrotor": 3}
+
+
+def _struct(fmt: str) -> struct.Struct:
+    return struct.Struct("<" + "".join(FORMAT_TO_STRUCT[c][0] for c in fmt))
+
+
+def _scale(fmt: str) -> list[float | None]:
+    return [None if FORMAT_TO_STRUCT[c][1] is None else 1.0 / FORMAT_TO_STRUCT[c][1] for c in fmt]
+
+
+class _Encoder:
+    """Packs records of the messages in :data:`MESSAGES` (fixed-point fields rounded)."""
+
+    def __init__(self) -> None:
+        self.packers = {name: (mid, _struct(fmt), _scale(fmt), fmt)
+                        for name, (mid, fmt, _) in MESSAGES.items()}
+        self.fmt = _struct(_FMT_FORMAT)
+
+    def fmt_record(self, mid: int, name: str, fmt: str, cols: str) -> bytes:
+        length = 3 + (self.fmt.size if mid == _FMT_ID else _struct(fmt).size)
+        return HEAD + bytes([_FMT_ID]) + self.fmt.pack(
+            mid, length, name.encode(), fmt.encode(), cols.encode())
+
+    def header(self) -> bytes:
+        out = [self.fmt_record(_FMT_ID, "FMT", _FMT_FORMAT, _FMT_COLUMNS)]
+        out += [self.fmt_record(mid, name, fmt, cols) for name, (mid, fmt, cols) in MESSAGES.items()]
+        return b"".join(out)
+
+    def record(self, name: str, values: tuple) -> bytes:
+        mid, st, scale, fmt = self.packers[name]
+        vals = []
+        for v, s, c in zip(values, scale, fmt):
+            if isinstance(v, str):
+                vals.append(v.encode())
+            elif s is not None:
+                vals.append(int(round(float(v) * s)))
+            elif c in "fd":
+                vals.append(float(v))
+            else:
+                vals.append(int(v))
+        return HEAD + bytes([mid]) + st.pack(*vals)
+
+
+def _us(t: np.ndarray) -> np.ndarray:
+    return np.rint(np.asarray(t) * 1e6).astype(np.int64)
+
+
+def _imu_records(flight) -> list:
+    imu = flight.log.imu[0]
+    g = imu.stack(("gyro_x", "gyro_y", "gyro_z"))
+    a = imu.stack(("accel_x", "accel_y", "accel_z"))
+    rate = int(round(imu.median_rate_hz))
+    return [(int(us), 5, "IMU", (int(us), 0, *g[k], *a[k], 0, 0, 40.0, 1, 1, rate, rate))
+            for k, us in enumerate(_us(imu.time))]
+
+
+def _gps_records(flight) -> list:
+    gps = flight.log.gps[0]
+    us = _us(gps.time)
+    gps_time = WALL_EPOCH + gps.time - _GPS_EPOCH_UNIX + _GPS_LEAP_S
+    week = np.floor(gps_time / 604800.0).astype(np.int64)
+    ms = np.rint((gps_time - week * 604800.0) * 1000.0).astype(np.int64)
+    vn, ve, vd = gps["vel_n"], gps["vel_e"], gps["vel_d"]
+    spd = np.hypot(vn, ve)
+    crs = np.degrees(np.arctan2(ve, vn)) % 360.0
+    recs = []
+    for k in range(len(gps)):
+        recs.append((int(us[k]), 3, "GPS", (
+            int(us[k]), 0, int(gps["fix_type"][k]), int(ms[k]), int(week[k]),
+            int(gps["satellites"][k]), 0.8, gps["lat"][k], gps["lon"][k], gps["height"][k],
+            spd[k], crs[k], vd[k], 0.0, 1)))
+        recs.append((int(us[k]), 4, "GPA", (
+            int(us[k]), 0, 1.2, gps["h_acc"][k], gps["v_acc"][k], gps["s_acc"][k], 0.0, 1,
+            int(ms[k]) % 2**32, 200, 0.0)))
+    return recs
+
+
+def _att_records(flight) -> list:
+    att = flight.log.attitude
+    r, p = np.degrees(att["roll"]), np.degrees(att["pitch"])
+    y = np.degrees(att["yaw"]) % 360.0
+    y = np.where(np.rint(y * 100) >= 36000, 0.0, y)
+    return [(int(us), 6, "ATT", (int(us), r[k], r[k], p[k], p[k], y[k], y[k], 0.02, 0.05, 3))
+            for k, us in enumerate(_us(att.time))]
+
+
+def _arsp_records(flight) -> list:
+    s = flight.log.airspeed
+    if s is None:
+        return []
+    v = s["airspeed"]
+    dp = v * v / _ARSPD_RATIO
+    return [(int(us), 7, "ARSP", (int(us), 0, v[k], dp[k], 25.0, dp[k], 0.0, 1, 1, 1.0, 0.0, 1))
+            for k, us in enumerate(_us(s.time))]
+
+
+def _start_records(flight) -> list:
+    us0 = int(_us(flight.log.imu[0].time[0]))
+    vehicle = flight.truth["vehicle"]
+    texts = [flight.log.meta["firmware"],
+             "Frame: QUAD/X" if vehicle == "quadrotor" else "Frame: PLANE",
+             f"fprlog simulator: profile {flight.truth['profile']}, seed {flight.truth['seed']}"]
+    recs = [(us0, 0, "MSG", (us0, t)) for t in texts]
+    recs += [(us0, 1, "PARM", (us0, name, float(v), float(v)))
+             for name, v in sorted(flight.log.params.items())]
+    recs.append((us0, 2, "MODE", (us0, _MODE_AUTO[vehicle], _MODE_AUTO[vehicle], 0)))
+    return recs
+
+
+def dataflash_bytes(flight) -> tuple[bytes, dict]:
+    """Encode ``flight`` as DataFlash bytes; returns (bytes, details for the truth file)."""
+    enc = _Encoder()
+    recs = (_start_records(flight) + _imu_records(flight) + _gps_records(flight)
+            + _att_records(flight) + _arsp_records(flight))
+    recs.sort(key=lambda r: (r[0], r[1]))
+    buf = io.BytesIO()
+    buf.write(enc.header())
+    for _, _, name, values in recs:
+        buf.write(enc.record(name, values))
+    counts: dict[str, int] = {}
+    for _, _, name, _ in recs:
+        counts[name] = counts.get(name, 0) + 1
+    details = {"messages": counts,
+               "quantisation": {"IMU": "float32", "ATT": "0.01 deg", "GPS.Alt": "1 cm",
+                                "GPS.Lat/Lng": "1e-7 deg", "GPA.HAcc/VAcc/SAcc": "1 cm(/s)"},
+               "formats": {k: v[1] for k, v in MESSAGES.items()}}
+    return buf.getvalue(), details

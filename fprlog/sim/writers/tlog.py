@@ -1,0 +1,180 @@
+"""MAVLink telemetry log (.tlog) writer, as MAVProxy / Mission Planner record them.
+
+Each record is an 8-byte big-endian unsigned time stamp (microseconds since
+the Unix epoch, the ground station's receive time) followed by one MAVLink 2
+packet built and packed by pymavlink's own ``ardupilotmega`` dialect classes.
+Receive times are ``WALL_EPOCH + boot time`` (no link latency), so files are
+reproducible.
+
+Messages (as ArduPilot 4.x streams them; units of the packed fields):
+
+==================== ============ ==========================================
+message              rate         content
+==================== ============ ==========================================
+HEARTBEAT            1 Hz         MAV_TYPE_FIXED_WING / QUADROTOR, ArduPilot, armed, AUTO
+SYSTEM_TIME          1 Hz         Unix us and boot ms
+STATUSTEXT           once         firmware string, frame, simulator note
+PARAM_VALUE          once         INS_GYROFFS_* (rad/s), INS_ACCOFFS_* (m/s^2), INS_ACCSCAL_*
+RAW_IMU              IMU rate     acc int16 milli-g (1 g = 9.80665 m/s^2), gyro int16
+                                  mrad/s, mag mGauss, time_usec = boot us
+GPS_RAW_INT          GPS rate     lat/lon 1e-7 deg, alt mm (MSL = ellipsoid here),
+                                  vel cm/s ground speed, cog cdeg, eph/epv cm,
+                                  h_acc/v_acc mm, vel_acc mm/s; time_usec = boot us
+ATTITUDE             att. rate    roll, pitch, yaw rad; bias-corrected body rates rad/s
+GLOBAL_POSITION_INT  att. rate    EKF-like position (the true one): 1e-7 deg, mm, cm/s
+VFR_HUD              att. rate    airspeed m/s (ground speed on copters, as ArduCopter
+                                  without an airspeed sensor), ground speed, heading deg
+==================== ============ ==========================================
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+
+import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from fprlog.sim.flight import WALL_EPOCH
+
+__all__ = ["tlog_bytes", "GRAVITY_MSS", "EARTH_FIELD_NED_MGAUSS"]
+
+#: the g ArduPilot uses to scale RAW_IMU accelerations (AP_Math GRAVITY_MSS)
+GRAVITY_MSS = 9.80665
+#: a constant Earth magnetic field (mGauss, NED), roughly Canberra's
+EARTH_FIELD_NED_MGAUSS = np.array([230.0, 50.0, -520.0])
+
+_MAV_TYPE = {"fixed_wing": mavlink.MAV_TYPE_FIXED_WING, "quadrotor": mavlink.MAV_TYPE_QUADROTOR}
+_AUTO_MODE = {"fixed_wing": 10, "quadrotor": 3}          # Plane AUTO = 10, Copter AUTO = 3
+_BASE_MODE = (mavlink.MAV_MODE_FLAG_SAFETY_ARMED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+              | mavlink.MAV_MODE_FLAG_GUIDED_ENABLED | mavlink.MAV_MODE_FLAG_AUTO_ENABLED
+              | mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+
+
+def _i16(x: np.ndarray) -> np.ndarray:
+    return np.clip(np.rint(x), -32768, 32767).astype(np.int64)
+
+
+def _cdeg_heading(yaw: np.ndarray) -> np.ndarray:
+    return np.rint(np.degrees(yaw) % 360.0 * 100.0).astype(np.int64) % 36000
+
+
+def _raw_imu(flight) -> list:
+    imu = flight.log.imu[0]
+    t_us = np.rint(imu.time * 1e6).astype(np.int64)
+    acc = _i16(imu.stack(("accel_x", "accel_y", "accel_z")) / GRAVITY_MSS * 1000.0)
+    gyr = _i16(imu.stack(("gyro_x", "gyro_y", "gyro_z")) * 1000.0)
+    mag = _i16(np.einsum("nji,j->ni", flight.trajectory.dcm, EARTH_FIELD_NED_MGAUSS))
+    recs = []
+    for k in range(len(imu)):
+        a, g, m = acc[k].tolist(), gyr[k].tolist(), mag[k].tolist()
+        recs.append((int(t_us[k]), 5, lambda mv, k=k, a=a, g=g, m=m: mv.raw_imu_encode(
+            int(t_us[k]), *a, *g, *m, 0, 4000)))
+    return recs
+
+
+def _gps_raw(flight) -> list:
+    gps = flight.log.gps[0]
+    t_us = np.rint(gps.time * 1e6).astype(np.int64)
+    lat = np.rint(gps["lat"] * 1e7).astype(np.int64)
+    lon = np.rint(gps["lon"] * 1e7).astype(np.int64)
+    alt = np.rint(gps["height"] * 1000.0).astype(np.int64)
+    vn, ve = gps["vel_n"], gps["vel_e"]
+    vel = np.rint(np.hypot(vn, ve) * 100.0).astype(np.int64)
+    cog = _cdeg_heading(np.arctan2(ve, vn))
+    hacc = np.rint(gps["h_acc"] * 1000.0).astype(np.int64)
+    vacc = np.rint(gps["v_acc"] * 1000.0).astype(np.int64)
+    sacc = np.rint(gps["s_acc"] * 1000.0).astype(np.int64)
+    recs = []
+    for k in range(len(gps)):
+        args = (int(t_us[k]), int(gps["fix_type"][k]), int(lat[k]), int(lon[k]), int(alt[k]),
+                80, 120, int(vel[k]), int(cog[k]), int(gps["satellites"][k]), int(alt[k]),
+                int(hacc[k]), int(vacc[k]), int(sacc[k]), 0, 0)
+        recs.append((int(t_us[k]), 3, lambda mv, args=args: mv.gps_raw_int_encode(*args)))
+    return recs
+
+
+def _attitude_group(flight) -> list:
+    att, gp = flight.log.attitude, flight.extras["global_position"]
+    rates = flight.extras["att_rates"]
+    ms = np.rint(att.time * 1000.0).astype(np.int64)
+    t_us = ms * 1000
+    home = flight.truth["home_height_m"]
+    lat = np.rint(gp["lat"] * 1e7).astype(np.int64)
+    lon = np.rint(gp["lon"] * 1e7).astype(np.int64)
+    alt = np.rint(gp["height"] * 1000.0).astype(np.int64)
+    rel = np.rint((gp["height"] - home) * 1000.0).astype(np.int64)
+    v_cm = np.rint(np.column_stack([gp["vel_n"], gp["vel_e"], gp["vel_d"]]) * 100.0).astype(np.int64)
+    hdg = _cdeg_heading(att["yaw"])
+    gspeed = np.hypot(gp["vel_n"], gp["vel_e"])
+    if flight.log.airspeed is not None:
+        aspd = np.interp(att.time, flight.log.airspeed.time, flight.log.airspeed["airspeed"])
+    else:
+        aspd = gspeed
+    throttle = 55 if flight.truth["vehicle"] == "fixed_wing" else 45
+    recs = []
+    for k in range(len(att)):
+        a = (int(ms[k]), float(att["roll"][k]), float(att["pitch"][k]), float(att["yaw"][k]),
+             *map(float, rates[k]))
+        g = (int(ms[k]), int(lat[k]), int(lon[k]), int(alt[k]), int(rel[k]),
+             *map(int, v_cm[k]), int(hdg[k]))
+        v = (float(aspd[k]), float(gspeed[k]), int(hdg[k] // 100), throttle,
+             float(gp["height"][k]), float(-gp["vel_d"][k]))
+        recs.append((int(t_us[k]), 6, lambda mv, a=a: mv.attitude_encode(*a)))
+        recs.append((int(t_us[k]), 7, lambda mv, g=g: mv.global_position_int_encode(*g)))
+        recs.append((int(t_us[k]), 8, lambda mv, v=v: mv.vfr_hud_encode(*v)))
+    return recs
+
+
+def _housekeeping(flight) -> list:
+    vehicle = flight.truth["vehicle"]
+    t0 = float(flight.log.imu[0].time[0])
+    t1 = float(flight.log.duration + t0)
+    recs = []
+    for s in np.arange(np.floor(t0), t1 + 1e-9, 1.0):
+        us = int(round(s * 1e6))
+        recs.append((us, 0, lambda mv: mv.heartbeat_encode(
+            _MAV_TYPE[vehicle], mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, _BASE_MODE,
+            _AUTO_MODE[vehicle], mavlink.MAV_STATE_ACTIVE)))
+        recs.append((us, 1, lambda mv, us=us: mv.system_time_encode(
+            int(round(WALL_EPOCH * 1e6)) + us, us // 1000)))
+    us0 = int(round(np.floor(t0) * 1e6))
+    texts = [flight.log.meta["firmware"],
+             "Frame: QUAD/X" if vehicle == "quadrotor" else "Frame: PLANE",
+             f"fprlog simulator: profile {flight.truth['profile']}, seed {flight.truth['seed']}"]
+    for text in texts:
+        recs.append((us0, 2, lambda mv, text=text: mv.statustext_encode(
+            mavlink.MAV_SEVERITY_INFO, text.encode())))
+    params = sorted(flight.log.params.items())
+    for i, (name, value) in enumerate(params):
+        recs.append((us0, 2, lambda mv, i=i, name=name, value=value: mv.param_value_encode(
+            name.encode(), float(value), mavlink.MAV_PARAM_TYPE_REAL32, len(params), i)))
+    return recs
+
+
+def tlog_bytes(flight) -> tuple[bytes, dict]:
+    """Encode ``flight`` as tlog bytes; returns (bytes, details for the truth file)."""
+    recs = _housekeeping(flight) + _raw_imu(flight) + _gps_raw(flight) + _attitude_group(flight)
+    order = sorted(range(len(recs)), key=lambda i: (recs[i][0], recs[i][1], i))
+    buf = io.BytesIO()
+    mv = mavlink.MAVLink(buf, srcSystem=1, srcComponent=1)
+    stamp = struct.Struct(">Q")
+    epoch_us = int(round(WALL_EPOCH * 1e6))
+    for i in order:
+        t_us, _, build = recs[i]
+        packet = build(mv).pack(mv)
+        buf.write(stamp.pack(epoch_us + t_us))
+        buf.write(packet)
+    details = {
+        "messages": {"RAW_IMU": len(flight.log.imu[0]), "GPS_RAW_INT": len(flight.log.gps[0]),
+                     "ATTITUDE": len(flight.log.attitude),
+                     "GLOBAL_POSITION_INT": len(flight.log.attitude),
+                     "VFR_HUD": len(flight.log.attitude)},
+        "quantisation": {"RAW_IMU.acc": "1 milli-g, 1 g = 9.80665 m/s^2",
+                         "RAW_IMU.gyro": "1 mrad/s", "GPS_RAW_INT.latlon": "1e-7 deg",
+                         "GPS_RAW_INT.alt": "1 mm"},
+        "wall_time_epoch": WALL_EPOCH,
+        "vfr_hud_airspeed": ("airspeed sensor" if flight.log.airspeed is not None
+                             else "ground speed (no airspeed sensor)"),
+    }
+    return buf.getvalue(), details
