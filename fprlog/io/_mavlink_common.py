@@ -1,0 +1,169 @@
+"""Helpers shared by the two pymavlink-based readers (tlog and DataFlash).
+
+Unit conversions live here once; each reader's docstring says which source
+fields feed which helper.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import sys
+import tempfile
+from typing import Sequence
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from fprlog.flightlog import BIAS_COLUMNS, IMU_COLUMNS, Repairs, Stream
+
+__all__ = [
+    "G0",
+    "wrap_pi",
+    "ned_velocity",
+    "quaternion_to_euler",
+    "RowBuffer",
+    "make_stream",
+    "captured_output",
+    "nearest_match",
+    "bias_columns",
+]
+
+#: Standard gravity (m/s^2), the constant ArduPilot uses for milli-g (GRAVITY_MSS).
+G0 = 9.80665
+
+# Columns that must be finite for a sample to be kept.
+_REQUIRED = {"imu": IMU_COLUMNS, "attitude": ("roll", "pitch", "yaw"), "airspeed": ("airspeed",)}
+
+
+def wrap_pi(angle: np.ndarray) -> np.ndarray:
+    """Angles (rad) wrapped into [-pi, pi)."""
+    return (np.asarray(angle, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def ned_velocity(speed: np.ndarray, course_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """North and east velocity (m/s) from ground speed (m/s) and course over ground (deg)."""
+    c = np.radians(np.asarray(course_deg, dtype=np.float64))
+    s = np.asarray(speed, dtype=np.float64)
+    return s * np.cos(c), s * np.sin(c)
+
+
+def quaternion_to_euler(q: np.ndarray) -> np.ndarray:
+    """ZYX Euler angles (roll, pitch, yaw) in rad from unit quaternions.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 4)
+        Scalar-first quaternions (w, x, y, z) rotating NED into body axes, as
+        MAVLink ATTITUDE_QUATERNION q1..q4 and DataFlash XKQ Q1..Q4 give them.
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        roll, pitch, yaw (rad); yaw in [-pi, pi].
+    """
+    q = np.asarray(q, dtype=np.float64).reshape(-1, 4)
+    if len(q) == 0:
+        return np.empty((0, 3))
+    ypr = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_euler("ZYX")
+    return ypr[:, ::-1]
+
+
+class RowBuffer:
+    """Rows of one message type collected during a pass over a log, turned into arrays at the end."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.names = tuple(names)
+        self.rows: list[tuple] = []
+
+    def append(self, row: tuple) -> None:
+        self.rows.append(row)
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Columns as float64 arrays (empty arrays when no rows)."""
+        if not self.rows:
+            return {n: np.empty(0) for n in self.names}
+        a = np.array(self.rows, dtype=np.float64)
+        return {n: a[:, i] for i, n in enumerate(self.names)}
+
+
+def make_stream(kind: str, time: np.ndarray, columns: dict[str, np.ndarray], *, source: str,
+                instance: int = 0, repairs: Repairs | None = None,
+                notes: dict | None = None) -> Stream:
+    """A Stream, dropping (and counting in ``repairs.invalid_values``) rows whose time or
+    required columns are not finite. Row order is kept as read."""
+    repairs = repairs if repairs is not None else Repairs()
+    time = np.asarray(time, dtype=np.float64)
+    ok = np.isfinite(time)
+    for name in _REQUIRED.get(kind, ()):
+        if name in columns:
+            ok &= np.isfinite(columns[name])
+    bad = int((~ok).sum())
+    if bad:
+        repairs.invalid_values += bad
+        repairs.notes.append(f"{bad} samples without a valid time or value dropped")
+        time = time[ok]
+        columns = {k: np.asarray(v)[ok] for k, v in columns.items()}
+    return Stream(kind, time, columns, source=source, instance=instance, repairs=repairs,
+                  notes=dict(notes or {}))
+
+
+def nearest_match(t_ref: np.ndarray, t: np.ndarray, values: np.ndarray,
+                  tol: float) -> np.ndarray:
+    """``values`` (sampled at ``t``) at each ``t_ref``: the nearest sample within ``tol`` s, else NaN."""
+    out = np.full(len(t_ref), np.nan)
+    if len(t) == 0 or len(t_ref) == 0:
+        return out
+    order = np.argsort(t, kind="stable")
+    ts, vs = t[order], np.asarray(values, dtype=np.float64)[order]
+    j = np.clip(np.searchsorted(ts, t_ref), 1, len(ts) - 1) if len(ts) > 1 else np.zeros(len(t_ref), int)
+    if len(ts) > 1:
+        left = j - 1
+        pick = np.where(np.abs(ts[left] - t_ref) <= np.abs(ts[j] - t_ref), left, j)
+    else:
+        pick = j
+    close = np.abs(ts[pick] - t_ref) <= tol
+    out[close] = vs[pick][close]
+    return out
+
+
+@contextlib.contextmanager
+def captured_output():
+    """Capture what pymavlink prints so the library never prints.
+
+    pymavlink reports skipped bytes with ``print`` and its C indexer writes to the
+    process's stdout directly, so both ``sys.stdout``/``sys.stderr`` and file
+    descriptors 1 and 2 are redirected. Yields a StringIO that holds everything
+    once the block has ended.
+    """
+    buf = io.StringIO()
+    saved = []
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        try:
+            for fd in (1, 2):
+                try:
+                    saved.append((fd, os.dup(fd)))
+                    os.dup2(sink.fileno(), fd)
+                except OSError:
+                    pass
+            with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+                yield buf
+        finally:
+            for stream in (sys.__stdout__, sys.__stderr__):
+                with contextlib.suppress(Exception):
+                    stream.flush()
+            for fd, copy in saved:
+                os.dup2(copy, fd)
+                os.close(copy)
+            sink.seek(0)
+            buf.write(sink.read().decode("utf-8", errors="replace"))
+
+
+def bias_columns(n: int, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The six onboard-bias columns, NaN where ``values`` lacks an axis."""
+    return {c: np.asarray(values[c], dtype=np.float64) if c in values else np.full(n, np.nan)
+            for c in BIAS_COLUMNS}

@@ -1,0 +1,417 @@
+"""ArduPilot DataFlash logs (binary ``.bin`` and text ``.log``), decoded by pymavlink's DFReader.
+
+Fields kept and their source units (pymavlink applies the format's scaling, so
+``c``-typed fields arrive divided by 100):
+
+===================  ========================================================
+message              FlightLog use (conversion)
+===================  ========================================================
+IMU (I field), or    imu instances: GyrX..Z rad/s, AccX..Z m/s^2 (no change)
+IMU, IMU2, IMU3
+GPS (I field), or    gps instances: Lat/Lng deg, Alt m MSL; Spd m/s and GCrs
+GPS, GPS2            deg -> vel_n, vel_e; VZ m/s (down positive) -> vel_d;
+                     Status (AP_GPS fix status, same numbers as MAVLink
+                     GPS_FIX_TYPE) -> fix_type; NSats; HDop -> column hdop
+GPA / GPA2           h_acc, v_acc (HAcc, VAcc m), s_acc (SAcc m/s), vdop,
+                     matched to GPS by instance and time stamp
+ATT                  attitude: Roll, Pitch, Yaw deg -> rad (yaw wrapped to
+                     [-pi, pi))
+ARSP (I field), or   airspeed: Airspeed m/s (instance 0; others in extra)
+ARSP, ASP2
+PARM                 params (last value)
+MSG, VER             meta firmware ("ArduCopter V4.3.6 (0c5e999c)"), frame
+EKF1 + EKF2          onboard_bias[0] (NavEKF, Copter <= 3.3): gyro_bias from
+                     EKF1 GX..GZ (deg/s -> rad/s); accel_bias_z from EKF2
+                     AZ1bias (int8 cm/s^2 -> m/s^2)
+NKF1 + NKF2          onboard_bias per core (EKF2; core from the C field, or
+(NKF6 + NKF7)        NKF6/NKF7 for core 1 in older logs): GX..GZ deg/s;
+                     AZbias int8 cm/s^2 -> accel_bias_z
+XKF1 + XKF2          onboard_bias per core (EKF3): GX..GZ deg/s; AX, AY, AZ
+(XKF6 + XKF7)        (int16 of 100 * m/s^2, arriving in m/s^2) -> accel_bias
+===================  ========================================================
+
+Units of the EKF fields, from ArduPilot's logging code: ``gyrX =
+(int16_t)(100*degrees(gyroBias.x))`` "cd/sec, displayed as deg/sec due to
+format string", ``AZ1bias = (int8_t)(100*az1bias)`` (m/s^2 -> cm/s^2) and
+``accBiasX = (int16_t)(100*accelBias.x)`` (AP_NavEKF*_Logging.cpp). Where a
+log carries FMTU units they are checked (``deg/s`` or ``rad/s``).
+
+Sign: ArduPilot's EKF states that its "sign convention ... is bias =
+measurement - truth" (AP_AHRS_NavEKF.cpp) and corrects ``delAng -=
+gyro_bias``, ``delVel -= accel_bias``; that is fprlog's measured = gain * true +
+bias with gain 1, so the values map over unchanged.
+
+Time: ``TimeUS`` / 1e6 or ``TimeMS`` / 1e3 on the boot clock; the old GPS
+message (where ``TimeMS`` is GPS time of week) uses its boot-clock ``T`` field.
+Corruption pymavlink skips over (bad bytes, records it cannot unpack, a record
+cut by the end of the file) is counted in ``FlightLog.corrupt_packets``.
+"""
+
+from __future__ import annotations
+
+import logging
+import pathlib
+import re
+from collections import defaultdict
+
+import numpy as np
+
+from fprlog.flightlog import FlightLog, Stream
+from fprlog.io._mavlink_common import (
+    bias_columns, captured_output, make_stream, ned_velocity, nearest_match, wrap_pi,
+)
+from fprlog.io.vehicle import (
+    family_from_params, parse_ardupilot_firmware, type_from_ardupilot, vehicle_class,
+)
+
+__all__ = ["DataFlashReader", "MESSAGE_TYPES"]
+
+log = logging.getLogger(__name__)
+
+_IMU_NAMES = {"IMU": 0, "IMU2": 1, "IMU3": 2}
+_GPS_NAMES = {"GPS": 0, "GPS2": 1}
+_GPA_NAMES = {"GPA": 0, "GPA2": 1}
+_ARSP_NAMES = {"ARSP": 0, "ASP2": 1}
+# estimator message -> (generation, core for logs without a C field, role)
+_EKF_NAMES = {
+    "EKF1": ("EKF1", 0, "gyro"), "EKF2": ("EKF1", 0, "accel"),
+    "NKF1": ("EKF2", 0, "gyro"), "NKF2": ("EKF2", 0, "accel"),
+    "NKF6": ("EKF2", 1, "gyro"), "NKF7": ("EKF2", 1, "accel"),
+    "XKF1": ("EKF3", 0, "gyro"), "XKF2": ("EKF3", 0, "accel"),
+    "XKF6": ("EKF3", 1, "gyro"), "XKF7": ("EKF3", 1, "accel"),
+}
+#: the DataFlash message types read
+MESSAGE_TYPES = tuple(_IMU_NAMES) + tuple(_GPS_NAMES) + tuple(_GPA_NAMES) + tuple(_ARSP_NAMES) \
+    + ("ATT", "PARM", "MSG", "VER") + tuple(_EKF_NAMES)
+_SKIP_RE = re.compile(r"Skipped (\d+) bad bytes")
+_IMU_F = ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ")
+# every field read from any of the types (others are not fetched)
+_FIELDS = frozenset(("TimeUS", "TimeMS", "T", "I", "Instance", "C") + _IMU_F + (
+    "Status", "NSats", "HDop", "Lat", "Lng", "Alt", "Spd", "GCrs", "VZ",
+    "HAcc", "VAcc", "SAcc", "VDop", "Roll", "Pitch", "Yaw", "Airspeed",
+    "GX", "GY", "GZ", "AX", "AY", "AZ", "AZbias", "AZ1bias"))
+
+
+class DataFlashReader:
+    """Reader for ArduPilot DataFlash logs (see the module docstring for fields and units)."""
+
+    name = "dataflash"
+    extensions = (".bin", ".log")
+
+    def sniff(self, head: bytes) -> bool:
+        """Binary: the 0xA3 0x95 record header (first record FMT, type 0x80). Text: a
+        first line starting ``FMT,``."""
+        if head[:2] == b"\xa3\x95":
+            return len(head) < 3 or head[2] == 0x80
+        return head.lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"FMT,")
+
+    def read(self, path: pathlib.Path) -> FlightLog:
+        """Read ``path`` with DFReader, only the message types in :data:`MESSAGE_TYPES`."""
+        from pymavlink import DFReader
+
+        path = pathlib.Path(path)
+        with path.open("rb") as f:
+            binary = f.read(2) == b"\xa3\x95"
+        rows: dict[str, list] = defaultdict(list)
+        fmt: dict[str, tuple[list[str], str, list]] = {}
+        texts: list[str] = []
+        params: dict[str, float] = {}
+        wanted: dict[str, list[str]] = {}
+        with captured_output() as out:
+            cls = DFReader.DFReader_binary if binary else DFReader.DFReader_text
+            reader = cls(str(path), zero_time_base=False)
+            try:
+                while True:
+                    m = reader.recv_match(type=list(MESSAGE_TYPES))
+                    if m is None:
+                        break
+                    name = m.get_type()
+                    if name == "PARM":
+                        params[str(m.Name)] = float(m.Value)
+                        continue
+                    if name == "MSG":
+                        texts.append(str(m.Message))
+                        continue
+                    if name == "VER":
+                        fws = getattr(m, "FWS", None)
+                        if fws:
+                            texts.insert(0, str(fws))
+                        continue
+                    if name not in fmt:
+                        f = m.fmt
+                        fmt[name] = (list(f.columns), f.format, list(getattr(f, "units", None) or []))
+                        wanted[name] = [c for c in f.columns if c in _FIELDS]
+                    rows[name].append([getattr(m, c) for c in wanted[name]])
+                tail = _tail(reader) if binary else 0
+            finally:
+                _close(reader)
+        printed = out.getvalue()
+        tables = {name: _table(wanted[name], r) for name, r in rows.items()}
+        flog = _build(path, tables, fmt, texts, params, printed)
+        if tail > 0:
+            flog.corrupt_packets += 1
+            flog.notes.append(f"file ends inside a record: the last record lacks {tail} bytes "
+                              "(truncated log)")
+        elif tail < 0:
+            flog.notes.append(f"{-tail} bytes after the last record were not a record")
+        return flog
+
+
+def _tail(reader) -> int:
+    """Bytes missing from the last indexed record (> 0: cut short), or minus the unparsed
+    bytes after it (< 0), from DFReader's index of record offsets."""
+    offsets, formats = getattr(reader, "offsets", None), getattr(reader, "formats", {})
+    if not offsets:
+        return 0
+    ends = [o[-1] + formats[t].len for t, o in enumerate(offsets) if len(o) and t in formats]
+    return int(max(ends) - reader.data_len) if ends else 0
+
+
+def _close(reader) -> None:
+    close = getattr(reader, "close", None)
+    if close is not None:
+        try:
+            close()
+        except Exception:  # noqa: BLE001 - closing a half-read file must not hide the data
+            pass
+
+
+def _table(columns: list[str], rows: list) -> dict[str, np.ndarray]:
+    out = {}
+    for i, c in enumerate(columns):
+        col = [r[i] for r in rows]
+        try:
+            out[c] = np.asarray(col, dtype=np.float64)
+        except (TypeError, ValueError):
+            continue  # strings and arrays are not needed
+    return out
+
+
+def _time(name: str, t: dict[str, np.ndarray]) -> np.ndarray | None:
+    if "TimeUS" in t:
+        return t["TimeUS"] * 1e-6
+    if name in _GPS_NAMES and "T" in t:
+        return t["T"] * 1e-3
+    if "TimeMS" in t:
+        return t["TimeMS"] * 1e-3
+    return None
+
+
+def _instances(name: str, t: dict[str, np.ndarray], fixed: dict[str, int]):
+    """(instance, row mask) pairs: from the I/Instance/C field, else the message name."""
+    n = len(next(iter(t.values()))) if t else 0
+    for field in ("I", "Instance", "C"):
+        if field in t:
+            ids = t[field].astype(int)
+            return [(int(i), ids == i) for i in np.unique(ids)]
+    return [(fixed[name], np.ones(n, bool))]
+
+
+def _imu(tables) -> list[Stream]:
+    out: dict[int, Stream] = {}
+    for name in _IMU_NAMES:
+        t = tables.get(name)
+        if not t or not all(f in t for f in _IMU_F):
+            continue
+        time = _time(name, t)
+        for inst, m in _instances(name, t, _IMU_NAMES):
+            cols = {"gyro_x": t["GyrX"][m], "gyro_y": t["GyrY"][m], "gyro_z": t["GyrZ"][m],
+                    "accel_x": t["AccX"][m], "accel_y": t["AccY"][m], "accel_z": t["AccZ"][m]}
+            src = f"{name}[{inst}]"
+            out.setdefault(inst, make_stream("imu", time[m], cols, source=src, instance=inst))
+    return [out[i] for i in sorted(out)]
+
+
+def _gps(tables) -> list[Stream]:
+    acc: dict[int, tuple[np.ndarray, dict[str, np.ndarray]]] = {}
+    for name in _GPA_NAMES:
+        t = tables.get(name)
+        if not t:
+            continue
+        time = _time(name, t)
+        for inst, m in _instances(name, t, _GPA_NAMES):
+            acc.setdefault(inst, (time[m], {k: t[k][m] for k in ("HAcc", "VAcc", "SAcc", "VDop")
+                                            if k in t}))
+    out: dict[int, Stream] = {}
+    for name in _GPS_NAMES:
+        t = tables.get(name)
+        if not t or "Lat" not in t:
+            continue
+        time = _time(name, t)
+        for inst, m in _instances(name, t, _GPS_NAMES):
+            n = int(m.sum())
+            tt = time[m]
+            vn, ve = ned_velocity(t["Spd"][m], t["GCrs"][m])
+            cols = {"lat": t["Lat"][m], "lon": t["Lng"][m], "height": t["Alt"][m],
+                    "vel_n": vn, "vel_e": ve,
+                    "vel_d": t["VZ"][m] if "VZ" in t else np.full(n, np.nan),
+                    "fix_type": t["Status"][m].astype(np.int64),
+                    "satellites": t["NSats"][m].astype(np.int64),
+                    "h_acc": np.full(n, np.nan), "v_acc": np.full(n, np.nan),
+                    "s_acc": np.full(n, np.nan),
+                    "hdop": t["HDop"][m] if "HDop" in t else np.full(n, np.nan),
+                    "vdop": np.full(n, np.nan)}
+            if inst in acc:
+                ta, va = acc[inst]
+                for src_col, dst in (("HAcc", "h_acc"), ("VAcc", "v_acc"), ("SAcc", "s_acc"),
+                                     ("VDop", "vdop")):
+                    if src_col in va:
+                        cols[dst] = nearest_match(tt, ta, va[src_col], tol=1e-4)
+            notes = {"height_datum": "msl", "accuracy_source": "GPA" if inst in acc else None}
+            out.setdefault(inst, make_stream("gps", tt, cols, source=f"{name}[{inst}]",
+                                             instance=inst, notes=notes))
+    return [out[i] for i in sorted(out)]
+
+
+def _attitude(tables) -> Stream | None:
+    t = tables.get("ATT")
+    if not t or "Roll" not in t:
+        return None
+    cols = {"roll": np.radians(t["Roll"]), "pitch": np.radians(t["Pitch"]),
+            "yaw": wrap_pi(np.radians(t["Yaw"]))}
+    return make_stream("attitude", _time("ATT", t), cols, source="ATT")
+
+
+def _airspeed(tables) -> tuple[Stream | None, list[Stream]]:
+    found: dict[int, Stream] = {}
+    for name in _ARSP_NAMES:
+        t = tables.get(name)
+        if not t or "Airspeed" not in t:
+            continue
+        time = _time(name, t)
+        for inst, m in _instances(name, t, _ARSP_NAMES):
+            found.setdefault(inst, make_stream("airspeed", time[m], {"airspeed": t["Airspeed"][m]},
+                                               source=f"{name}[{inst}]", instance=inst))
+    first = found.pop(min(found)) if found else None
+    return first, [found[i] for i in sorted(found)]
+
+
+def _deg_scale(unit: str | None, fmt_char: str) -> float:
+    """rad/s per logged unit of an EKF gyro-bias field."""
+    if unit == "rad/s":
+        return 1.0
+    if fmt_char in "hH":          # raw centi-degrees per second, unscaled by pymavlink
+        return np.pi / 180.0 / 100.0
+    return np.pi / 180.0
+
+
+def _accel_scale(fmt_char: str) -> float:
+    """m/s^2 per logged unit of an EKF accel-bias field: int8/int16 hold 100 * m/s^2."""
+    return 1.0 if fmt_char in "cCfd" else 0.01
+
+
+def _field_info(fmt, name: str, col: str) -> tuple[str | None, str]:
+    cols, chars, units = fmt[name]
+    i = cols.index(col)
+    unit = units[i] if i < len(units) else None
+    # FMT format strings carry no char for the message header; TimeUS etc. line up with cols
+    return unit, chars[i] if i < len(chars) else "f"
+
+
+def _bias(tables, fmt, params) -> list[Stream]:
+    gyro: dict[tuple[str, int], tuple[np.ndarray, dict, str]] = {}
+    accel: dict[tuple[str, int], tuple[np.ndarray, dict, str]] = {}
+    for name, (gen, core0, role) in _EKF_NAMES.items():
+        t = tables.get(name)
+        if not t:
+            continue
+        time = _time(name, t)
+        pairs = _instances(name, t, {name: core0}) if "C" in t else [(core0, np.ones(len(time), bool))]
+        for core, m in pairs:
+            if role == "gyro" and all(c in t for c in ("GX", "GY", "GZ")):
+                unit, ch = _field_info(fmt, name, "GX")
+                k = _deg_scale(unit, ch)
+                gyro[(gen, core)] = (time[m], {"gyro_bias_x": t["GX"][m] * k, "gyro_bias_y": t["GY"][m] * k,
+                                               "gyro_bias_z": t["GZ"][m] * k}, name)
+            elif role == "accel":
+                vals = {}
+                for col, dst in (("AX", "accel_bias_x"), ("AY", "accel_bias_y"), ("AZ", "accel_bias_z"),
+                                 ("AZbias", "accel_bias_z"), ("AZ1bias", "accel_bias_z")):
+                    if col in t and dst not in vals:
+                        vals[dst] = t[col][m] * _accel_scale(_field_info(fmt, name, col)[1])
+                if vals:
+                    accel[(gen, core)] = (time[m], vals, name)
+    out = []
+    for key in sorted(set(gyro) | set(accel), key=lambda k: (k[1], k[0])):
+        gen, core = key
+        if key in gyro:
+            time, vals, gname = gyro[key]
+        else:
+            time, vals, gname = accel[key][0], {}, None
+        vals = dict(vals)
+        aname = None
+        if key in accel:
+            ta, va, aname = accel[key]
+            for col, v in va.items():
+                vals[col] = v if ta is time else nearest_match(time, ta, v, tol=0.05)
+        src = "+".join(n for n in (gname, aname) if n) + f"[{core}]"
+        notes = {"estimator": gen, "units_from": "ArduPilot AP_NavEKF logging (deg/s, 100*m/s^2)"}
+        mask = params.get("EK3_IMU_MASK" if gen == "EKF3" else "EK2_IMU_MASK")
+        if mask is not None and gen != "EKF1":
+            imus = [i for i in range(8) if int(mask) >> i & 1]
+            if core < len(imus):
+                notes["imu_instance"] = imus[core]
+        elif gen == "EKF1":
+            notes["imu_instance"] = "blend of IMU 0 and 1 (accel_bias_z is IMU 0's)"
+        out.append(make_stream("onboard_bias", time, bias_columns(len(time), vals), source=src,
+                               instance=core, notes=notes))
+    # one estimator generation: the one the autopilot used (AHRS_EKF_TYPE), else the newest logged
+    gens = {s.notes["estimator"] for s in out}
+    if len(gens) > 1:
+        want = {2: "EKF2", 3: "EKF3"}.get(int(params.get("AHRS_EKF_TYPE", 0)))
+        keep = want if want in gens else max(gens)
+        out = [s for s in out if s.notes["estimator"] == keep] + \
+              [s for s in out if s.notes["estimator"] != keep]
+    return out
+
+
+def _corruption(printed: str) -> tuple[int, list[str]]:
+    events, notes = 0, []
+    skipped = [int(n) for n in _SKIP_RE.findall(printed)]
+    if skipped:
+        events += len(skipped)
+        notes.append(f"{len(skipped)} runs of bad bytes skipped ({sum(skipped)} bytes)")
+    failed = printed.count("Failed to parse")
+    if failed:
+        events += failed
+        notes.append(f"{failed} records could not be unpacked")
+    return events, notes
+
+
+def _build(path, tables, fmt, texts, params, printed) -> FlightLog:
+    flog = FlightLog(path=str(path), format="dataflash")
+    flog.imu = _imu(tables)
+    flog.gps = _gps(tables)
+    flog.attitude = _attitude(tables)
+    flog.airspeed, spare = _airspeed(tables)
+    for s in spare:
+        flog.extra[f"airspeed[{s.instance}]"] = s
+    bias = _bias(tables, fmt, params)
+    primary = bias[0].notes["estimator"] if bias else None
+    flog.onboard_bias = [s for s in bias if s.notes["estimator"] == primary]
+    for s in bias:
+        if s.notes["estimator"] != primary:
+            flog.extra[f"onboard_bias:{s.source}"] = s
+    flog.params = params
+    fw = next((p for p in map(parse_ardupilot_firmware, texts) if p), None)
+    firmware = next((tx for tx in texts if parse_ardupilot_firmware(tx)), None)
+    frame_text = next((tx for tx in texts if tx.startswith("Frame:")), None)
+    family = fw[0] if fw else family_from_params(params)
+    vtype = type_from_ardupilot(family, params, frame_text)
+    corrupt, notes = _corruption(printed)
+    flog.corrupt_packets = corrupt
+    flog.notes.extend(notes)
+    flog.meta.update({
+        "vehicle_type": vtype,
+        "vehicle_class": vehicle_class(vtype),
+        "autopilot": "ardupilot",
+        "firmware": firmware,
+        "firmware_family": family,
+        "frame": frame_text,
+        "onboard_estimator": primary,
+        "time_base": "autopilot boot clock (s)",
+        "messages": {name: len(next(iter(t.values()))) if t else 0 for name, t in tables.items()},
+    })
+    if printed.strip():
+        log.debug("pymavlink said: %s", printed.strip()[:500])
+    return flog

@@ -1,0 +1,554 @@
+"""MAVLink telemetry logs (``.tlog``), decoded by pymavlink.
+
+A tlog is a sequence of records: an 8-byte big-endian receive time (µs since
+the Unix epoch, the ground station's clock) followed by one MAVLink v1 (0xFE)
+or v2 (0xFD) packet. Fields kept and their source units:
+
+======================  =====================================================
+message                 FlightLog use (conversion)
+======================  =====================================================
+RAW_IMU                 imu (ArduPilot only: xacc.. milli-g * g0/1000 -> m/s^2,
+                        xgyro.. mrad/s / 1000 -> rad/s, g0 = 9.80665; other
+                        autopilots send raw ADC counts there, which are skipped)
+SCALED_IMU, _2, _3      imu instances (mG and mrad/s as above)
+HIGHRES_IMU             imu (m/s^2, rad/s)
+GPS_RAW_INT, GPS2_RAW   gps[0], gps[1]: lat/lon 1e-7 deg; alt mm MSL, or
+                        alt_ellipsoid mm when given; vel cm/s and cog cdeg ->
+                        vel_n, vel_e (vel_d NaN: not sent); eph/epv /100 ->
+                        columns hdop, vdop; h_acc, v_acc mm -> m; vel_acc
+                        mm/s -> s_acc m/s (0 or UINT_MAX = unknown -> NaN)
+GLOBAL_POSITION_INT     extra["global_position"]: lat, lon, height (MSL m),
+                        relative_height (m), vel_n/e/d (vx/vy/vz cm/s -> m/s)
+ATTITUDE                attitude (rad)
+ATTITUDE_QUATERNION     attitude when ATTITUDE is absent (ZYX Euler from q)
+VFR_HUD                 airspeed (m/s, the autopilot's indicated airspeed);
+                        kept in extra["vfr_hud_airspeed"] instead when the
+                        vehicle has no airspeed sensor (a multirotor without
+                        ARSPD_TYPE > 0), since it is then an estimate
+HEARTBEAT               meta vehicle_type (MAV_TYPE), autopilot (MAV_AUTOPILOT)
+STATUSTEXT              meta firmware (e.g. "ArduPlane V3.10.0-dev (f2b4e06a)")
+PARAM_VALUE             params (last value received)
+AHRS                    onboard_bias[0]: gyro_bias = -omegaI (see below)
+SENSOR_OFFSETS          extra["sensor_offsets"]: the INS calibration offsets
+                        (gyro_cal rad/s, accel_cal m/s^2) ArduPilot subtracts
+                        *before* RAW_IMU, so they are not a bias of it
+======================  =====================================================
+
+AHRS sign: ArduPilot sends ``AHRS.omegaI = ahrs.get_gyro_drift()``
+(GCS_Common.cpp ``send_ahrs``). With DCM that is the integral correction it
+*adds* to the measured rate (AP_AHRS_DCM ``_omega = gyro + _omega_I``); with an
+EKF it is ``-getGyroBias()`` ("sign convention used by EKF is bias =
+measurement - truth", AP_AHRS_NavEKF.cpp). Either way true = measured + omegaI,
+so in fprlog's measured = gain * true + bias (gain 1) the bias is ``-omegaI``.
+
+Time: each message's own clock (``time_boot_ms`` or boot ``time_usec``) on the
+autopilot's boot clock, in seconds. ``time_usec`` given as Unix time (PX4 and
+newer ArduPilot GPS_RAW_INT) is mapped to boot time through SYSTEM_TIME; zero
+(no fix yet) or clockless messages (VFR_HUD, AHRS, SENSOR_OFFSETS) take the
+latest boot stamp plus the receive-time difference. A reboot (the boot clock
+jumping back by more than 1 s) is bridged: later sessions are shifted so that
+time keeps running with the receive clock, and each reboot is listed in
+``meta["reboots"]``. Every stream keeps the receive time as ``wall_time``.
+
+Only the main vehicle's messages are kept: the system and component of the
+first HEARTBEAT whose autopilot is not MAV_AUTOPILOT_INVALID (ground stations,
+radios). Other senders are counted in ``meta["other_sources"]``. Packets
+pymavlink rejects (bad CRC, bad prefix, truncated) are counted in
+``FlightLog.corrupt_packets`` and, where the apparent message id is a kept
+stream's, in that stream's ``repairs.corrupt_packets``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import pathlib
+import re
+import struct
+from collections import Counter
+
+import numpy as np
+
+from fprlog.errors import LogFormatError
+from fprlog.flightlog import FlightLog, Repairs, Stream
+from fprlog.io._mavlink_common import (
+    G0, RowBuffer, bias_columns, captured_output, make_stream, ned_velocity,
+    quaternion_to_euler,
+)
+from fprlog.io.vehicle import (
+    family_from_params, parse_ardupilot_firmware, type_from_ardupilot, type_from_mav_type, vehicle_class,
+)
+
+__all__ = ["TlogReader", "MESSAGE_FIELDS", "REBOOT_JUMP_S"]
+
+log = logging.getLogger(__name__)
+
+#: A boot clock going back by more than this (s) is taken as a reboot.
+REBOOT_JUMP_S = 1.0
+_STALE_S = 0.5  # a boot stamp older than this (receive time) no longer dates a clockless message
+_EPOCH_US = 1e15  # time_usec above this (year 2001 on) is Unix time, not boot time
+_MAV_AUTOPILOT_INVALID = 8
+_MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+_AUTOPILOT_NAMES = {0: "generic", 3: "ardupilot", 12: "px4", 8: "invalid"}
+
+_IMU_FIELDS = ("xacc", "yacc", "zacc", "xgyro", "ygyro", "zgyro")
+_GPS_FIELDS = ("time_usec", "fix_type", "lat", "lon", "alt", "eph", "epv", "vel", "cog",
+               "satellites_visible", "alt_ellipsoid", "h_acc", "v_acc", "vel_acc")
+
+#: message type -> the numeric fields read from it (in order)
+MESSAGE_FIELDS: dict[str, tuple[str, ...]] = {
+    "RAW_IMU": ("time_usec",) + _IMU_FIELDS,
+    "SCALED_IMU": ("time_boot_ms",) + _IMU_FIELDS,
+    "SCALED_IMU2": ("time_boot_ms",) + _IMU_FIELDS,
+    "SCALED_IMU3": ("time_boot_ms",) + _IMU_FIELDS,
+    "HIGHRES_IMU": ("time_usec",) + _IMU_FIELDS + ("id",),
+    "GPS_RAW_INT": _GPS_FIELDS,
+    "GPS2_RAW": _GPS_FIELDS,
+    "GLOBAL_POSITION_INT": ("time_boot_ms", "lat", "lon", "alt", "relative_alt", "vx", "vy", "vz"),
+    "ATTITUDE": ("time_boot_ms", "roll", "pitch", "yaw"),
+    "ATTITUDE_QUATERNION": ("time_boot_ms", "q1", "q2", "q3", "q4"),
+    "VFR_HUD": ("airspeed",),
+    "HEARTBEAT": ("type", "autopilot"),
+    "SYSTEM_TIME": ("time_unix_usec", "time_boot_ms"),
+    "SENSOR_OFFSETS": ("gyro_cal_x", "gyro_cal_y", "gyro_cal_z",
+                       "accel_cal_x", "accel_cal_y", "accel_cal_z"),
+    "AHRS": ("omegaIx", "omegaIy", "omegaIz"),
+}
+_MSG_IDS = {"RAW_IMU": 27, "SCALED_IMU": 26, "SCALED_IMU2": 116, "SCALED_IMU3": 129,
+            "HIGHRES_IMU": 105, "GPS_RAW_INT": 24, "GPS2_RAW": 124, "GLOBAL_POSITION_INT": 33,
+            "ATTITUDE": 30, "ATTITUDE_QUATERNION": 31, "VFR_HUD": 74, "AHRS": 163,
+            "SENSOR_OFFSETS": 150}
+_BOOT_MS_TYPES = ("SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3", "GLOBAL_POSITION_INT",
+                  "ATTITUDE", "ATTITUDE_QUATERNION", "SYSTEM_TIME")
+_BAD_ID_RE = re.compile(r"msgID (\d+)")
+_HEAD = ("idx", "wall", "sys", "comp")
+
+
+class TlogReader:
+    """Reader for MAVLink telemetry logs (see the module docstring for fields and units)."""
+
+    name = "tlog"
+    extensions = (".tlog",)
+
+    def sniff(self, head: bytes) -> bool:
+        """An 8-byte big-endian µs time stamp, then a MAVLink start byte; when the first
+        packet fits in ``head``, the next record must start right after it."""
+        if len(head) < 10 or head[8] not in (0xFE, 0xFD):
+            return False
+        (usec,) = struct.unpack(">Q", head[:8])
+        plen = head[9] + (8 if head[8] == 0xFE else 12)
+        if head[8] == 0xFD and len(head) > 10 and head[10] & 0x01:
+            plen += 13  # signed MAVLink 2 packet
+        nxt = 8 + plen
+        if len(head) >= nxt + 9:
+            return head[nxt + 8] in (0xFE, 0xFD)
+        return 0 < usec < 2**62
+
+    def read(self, path: pathlib.Path) -> FlightLog:
+        """Read ``path`` (one pass, only the message types in :data:`MESSAGE_FIELDS`)."""
+        raw = _scan(pathlib.Path(path))
+        return _build(pathlib.Path(path), raw)
+
+
+class _Raw:
+    """What one pass over the file collected."""
+
+    def __init__(self) -> None:
+        self.rows = {t: RowBuffer(_HEAD + f) for t, f in MESSAGE_FIELDS.items()}
+        self.text: list[tuple[int, int, int, str]] = []          # (sys, comp, idx, text)
+        self.params: list[tuple[int, int, str, float]] = []      # (sys, comp, name, value)
+        self.bad = 0
+        self.bad_ids: Counter = Counter()
+        self.sources: Counter = Counter()
+        self.first_wall = math.nan
+        self.last_wall = math.nan
+        self.output = ""
+        self.tail_bytes = 0   # bytes after the last whole packet that formed no packet
+
+
+def _scan(path: pathlib.Path) -> _Raw:
+    from pymavlink import mavutil
+
+    raw = _Raw()
+    wanted = set(MESSAGE_FIELDS) | {"STATUSTEXT", "PARAM_VALUE"}
+    nan = math.nan
+    with captured_output() as out:
+        if mavutil.current_dialect != "ardupilotmega":
+            mavutil.set_dialect("ardupilotmega")
+        # mavlogfile directly: mavlink_connection would pick DFReader for a tlog named .bin
+        conn = mavutil.mavlogfile(str(path), robust_parsing=True)
+        try:
+            idx, good_end, bad_since_good = 0, 0, False
+            while True:
+                # every message is decoded anyway; filtering here keeps the tail check exact
+                msg = conn.recv_msg()
+                if msg is None:
+                    break
+                idx += 1
+                mtype = msg.get_type()
+                wall = float(msg._timestamp)
+                if mtype == "BAD_DATA":
+                    raw.bad += 1
+                    bad_since_good = True
+                    m = _BAD_ID_RE.search(str(getattr(msg, "reason", "")))
+                    if m:
+                        raw.bad_ids[int(m.group(1))] += 1
+                    continue
+                good_end, bad_since_good = conn.f.tell(), False
+                if raw.first_wall != raw.first_wall:
+                    raw.first_wall = wall
+                raw.last_wall = wall
+                src = (msg.get_srcSystem(), msg.get_srcComponent())
+                raw.sources[src] += 1
+                if mtype not in wanted:
+                    continue
+                if mtype == "STATUSTEXT":
+                    raw.text.append((src[0], src[1], idx, str(msg.text)))
+                elif mtype == "PARAM_VALUE":
+                    raw.params.append((src[0], src[1], str(msg.param_id), float(msg.param_value)))
+                else:
+                    fields = MESSAGE_FIELDS[mtype]
+                    raw.rows[mtype].append((idx, wall) + src
+                                           + tuple(getattr(msg, f, nan) for f in fields))
+            if not bad_since_good:
+                raw.tail_bytes = conn.filesize - good_end
+        finally:
+            conn.close()
+    raw.output = out.getvalue()
+    return raw
+
+
+def _main_source(raw: _Raw, path: pathlib.Path) -> tuple[int, int, int, int]:
+    """(system, component, MAV_TYPE, MAV_AUTOPILOT) of the first autopilot HEARTBEAT."""
+    hb = raw.rows["HEARTBEAT"].rows
+    for _, _, s, c, mtype, autopilot in hb:
+        if int(autopilot) != _MAV_AUTOPILOT_INVALID:
+            return int(s), int(c), int(mtype), int(autopilot)
+    if raw.sources:
+        (s, c), _ = raw.sources.most_common(1)[0]
+        log.warning("%s: no autopilot HEARTBEAT; using the busiest sender %d:%d", path, s, c)
+        return s, c, 0, -1
+    raise LogFormatError("no MAVLink messages could be decoded", path)
+
+
+def _is_reboot(boot: np.ndarray, wall: np.ndarray, i: int, before: float,
+               wall_before: float, window_s: float = 5.0) -> bool:
+    """Tell a reboot from a burst of late packets after the boot clock fell back at ``i``.
+
+    Over the next ``window_s`` of receive time, a new boot session follows the line
+    ``boot[i] + dwall``; late packets are followed by stamps on the old line
+    ``before + dwall``. The line the following stamps sit closer to wins.
+    """
+    j = i + 1 + np.flatnonzero(wall[i + 1:i + 400] - wall[i] <= window_s)
+    if len(j) == 0:
+        return True
+    new = np.abs(boot[j] - (boot[i] + wall[j] - wall[i]))
+    old = np.abs(boot[j] - (before + wall[j] - wall_before))
+    return bool(np.median(new) < np.median(old))
+
+
+class _Clock:
+    """Maps message clocks onto one continuous boot-clock base (s), bridging reboots."""
+
+    def __init__(self, idx: np.ndarray, wall: np.ndarray, boot: np.ndarray,
+                 unix_idx: np.ndarray, unix_minus_boot: np.ndarray) -> None:
+        order = np.argsort(idx, kind="stable")
+        self.idx, self.wall, boot = idx[order], wall[order], boot[order]
+        self.starts, self.offsets, self.reboots = [0.0], [0.0], []
+        cont = np.empty(len(boot))
+        off, bmax, wmax, last_t, last_wall = 0.0, -np.inf, np.nan, None, None
+        for i, b in enumerate(boot):
+            if (last_t is not None and bmax - b > REBOOT_JUMP_S
+                    and _is_reboot(boot, self.wall, i, bmax, wmax)):
+                off = last_t + max(0.0, self.wall[i] - last_wall) - b
+                self.starts.append(float(self.idx[i]))
+                self.offsets.append(off)
+                self.reboots.append({"time_s": float(b + off), "wall_time": float(self.wall[i]),
+                                     "boot_clock_before_s": float(bmax)})
+                bmax = -np.inf
+            if b > bmax:
+                bmax, wmax = b, self.wall[i]
+            cont[i] = b + off
+            if last_t is None or cont[i] >= last_t:
+                last_t, last_wall = cont[i], self.wall[i]
+        self.cont = cont
+        n = np.arange(len(cont))
+        ahead = cont >= np.maximum.accumulate(cont) if len(cont) else np.ones(0, bool)
+        self.lead = np.maximum.accumulate(np.where(ahead, n, 0)) if len(cont) else n
+        self.starts_a = np.asarray(self.starts)
+        self.offsets_a = np.asarray(self.offsets)
+        self.unix_idx, self.unix_minus_boot = unix_idx, unix_minus_boot
+
+    def _session(self, idx: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.starts_a, idx, side="right") - 1, 0, None)
+
+    def _session_offset(self, idx: np.ndarray) -> np.ndarray:
+        return self.offsets_a[self._session(idx)]
+
+    def boot(self, idx: np.ndarray, boot_s: np.ndarray) -> np.ndarray:
+        """Own boot-clock stamps (s) onto the continuous base."""
+        return boot_s + self._session_offset(idx)
+
+    def from_wall(self, idx: np.ndarray, wall: np.ndarray) -> np.ndarray:
+        """Clockless samples: dated by the boot stamp of the nearest stamped message.
+
+        Autopilots send clockless messages (VFR_HUD, AHRS) in the same bursts as
+        stamped ones, so the stamp of the nearest (in receive time) stamped message
+        before or after it in the file dates it to within the burst. When both are
+        more than ``_STALE_S`` away, the receive time since the last stamp is added.
+        """
+        if len(self.cont) == 0:
+            return wall - wall[0] if len(wall) else wall
+        j = np.searchsorted(self.idx, idx, side="right") - 1
+        jp = self.lead[np.clip(j, 0, None)]
+        jn = np.clip(j + 1, 0, len(self.cont) - 1)
+        d_prev = np.where(j >= 0, wall - self.wall[jp], np.inf)
+        d_next = np.where(j + 1 < len(self.cont), self.wall[jn] - wall, np.inf)
+        t_prev = self.cont[jp] + np.where(d_prev > _STALE_S, d_prev, 0.0)
+        t_next = np.where(j >= 0, np.maximum(self.cont[jn], self.cont[jp]), self.cont[jn])
+        t_next = t_next - np.where(d_next > _STALE_S, d_next, 0.0)
+        return np.where(d_next < d_prev, t_next, t_prev)
+
+    def from_unix(self, idx: np.ndarray, unix_s: np.ndarray, wall: np.ndarray) -> np.ndarray:
+        """Unix-time stamps (s) through the latest SYSTEM_TIME offset; receive time without one."""
+        if len(self.unix_idx) == 0:
+            return self.from_wall(idx, wall)
+        j = np.clip(np.searchsorted(self.unix_idx, idx, side="right") - 1, 0, None)
+        return unix_s - self.unix_minus_boot[j] + self._session_offset(idx)
+
+    def any_clock(self, idx: np.ndarray, usec: np.ndarray, wall: np.ndarray) -> np.ndarray:
+        """``time_usec`` that may be boot time, Unix time, or 0 (unknown)."""
+        t = self.from_wall(idx, wall)
+        boot = (usec > 0) & (usec < _EPOCH_US)
+        unix = usec >= _EPOCH_US
+        t[boot] = self.boot(idx[boot], usec[boot] * 1e-6)
+        t[unix] = self.from_unix(idx[unix], usec[unix] * 1e-6, wall[unix])
+        return t
+
+
+def _select(buf: RowBuffer, sysid: int, comp: int) -> dict[str, np.ndarray]:
+    a = buf.arrays()
+    keep = (a["sys"] == sysid) & (a["comp"] == comp)
+    return {k: v[keep] for k, v in a.items()}
+
+
+def _make_clock(d: dict[str, dict[str, np.ndarray]]) -> _Clock:
+    idx, wall, boot = [], [], []
+    for t in _BOOT_MS_TYPES:
+        a = d[t]
+        idx.append(a["idx"]), wall.append(a["wall"]), boot.append(a["time_boot_ms"] * 1e-3)
+    for t in ("RAW_IMU", "HIGHRES_IMU"):
+        a = d[t]
+        ok = (a["time_usec"] > 0) & (a["time_usec"] < _EPOCH_US)
+        idx.append(a["idx"][ok]), wall.append(a["wall"][ok]), boot.append(a["time_usec"][ok] * 1e-6)
+    st = d["SYSTEM_TIME"]
+    ok = st["time_unix_usec"] > 0
+    return _Clock(np.concatenate(idx), np.concatenate(wall), np.concatenate(boot),
+                  st["idx"][ok], st["time_unix_usec"][ok] * 1e-6 - st["time_boot_ms"][ok] * 1e-3)
+
+
+def _repairs(raw: _Raw, mtype: str) -> Repairs:
+    r = Repairs()
+    n = raw.bad_ids.get(_MSG_IDS.get(mtype, -1), 0)
+    if n:
+        r.corrupt_packets = n
+        r.notes.append(f"{n} {mtype} packets failed their CRC")
+    return r
+
+
+def _imu_streams(d, clock: _Clock, raw: _Raw, ardupilot: bool,
+                 notes: list[str]) -> tuple[list[Stream], list[Stream]]:
+    """(one stream per instance, the other candidates) from RAW/SCALED/HIGHRES_IMU."""
+    candidates: list[tuple[int, int, Stream]] = []   # (instance, preference, stream)
+    mg = G0 * 1e-3
+    specs = [("RAW_IMU", 0, 1, "time_usec", mg, 1e-3), ("SCALED_IMU", 0, 2, "time_boot_ms", mg, 1e-3),
+             ("SCALED_IMU2", 1, 2, "time_boot_ms", mg, 1e-3),
+             ("SCALED_IMU3", 2, 2, "time_boot_ms", mg, 1e-3)]
+    for mtype, inst, pref, tfield, acc_k, gyr_k in specs:
+        a = d[mtype]
+        if not len(a["idx"]):
+            continue
+        if mtype == "RAW_IMU" and not ardupilot:
+            notes.append("RAW_IMU skipped: outside ArduPilot it holds raw sensor counts")
+            continue
+        if tfield == "time_boot_ms":
+            t = clock.boot(a["idx"], a["time_boot_ms"] * 1e-3)
+        else:
+            t = clock.any_clock(a["idx"], a["time_usec"], a["wall"])
+        cols = {"gyro_x": a["xgyro"] * gyr_k, "gyro_y": a["ygyro"] * gyr_k, "gyro_z": a["zgyro"] * gyr_k,
+                "accel_x": a["xacc"] * acc_k, "accel_y": a["yacc"] * acc_k, "accel_z": a["zacc"] * acc_k,
+                "wall_time": a["wall"]}
+        unit = "milli-g and mrad/s"
+        candidates.append((inst, pref, make_stream("imu", t, cols, source=mtype, instance=inst,
+                                                   repairs=_repairs(raw, mtype),
+                                                   notes={"source_units": unit}), ))
+    a = d["HIGHRES_IMU"]
+    if len(a["idx"]):
+        ids = np.nan_to_num(a["id"], nan=0.0).astype(int)
+        for inst in np.unique(ids):
+            m = ids == inst
+            t = clock.any_clock(a["idx"][m], a["time_usec"][m], a["wall"][m])
+            cols = {"gyro_x": a["xgyro"][m], "gyro_y": a["ygyro"][m], "gyro_z": a["zgyro"][m],
+                    "accel_x": a["xacc"][m], "accel_y": a["yacc"][m], "accel_z": a["zacc"][m],
+                    "wall_time": a["wall"][m]}
+            candidates.append((int(inst), 0, make_stream(
+                "imu", t, cols, source="HIGHRES_IMU", instance=int(inst),
+                repairs=_repairs(raw, "HIGHRES_IMU"), notes={"source_units": "m/s^2 and rad/s"})))
+    chosen: dict[int, Stream] = {}
+    for inst, _, s in sorted(candidates, key=lambda c: (c[0], -len(c[2]), c[1])):
+        chosen.setdefault(inst, s)
+    return [chosen[i] for i in sorted(chosen)], [s for _, _, s in candidates
+                                                 if chosen.get(s.instance) is not s]
+
+
+def _gps_stream(a, clock: _Clock, raw: _Raw, mtype: str, inst: int) -> Stream:
+    t = clock.any_clock(a["idx"], a["time_usec"], a["wall"])
+
+    def known(x, scale):
+        x = np.asarray(x, dtype=np.float64)
+        return np.where((x > 0) & (x < 65535) & np.isfinite(x), x * scale, np.nan)
+
+    vel = np.where(a["vel"] < 65535, a["vel"] * 1e-2, np.nan)
+    cog = np.where(a["cog"] < 65535, a["cog"] * 1e-2, np.nan)
+    vn, ve = ned_velocity(vel, cog)
+    ell = np.nan_to_num(a["alt_ellipsoid"], nan=0.0)
+    fix = a["fix_type"]
+    use_ell = bool(np.any(fix >= 3)) and bool(np.all(ell[fix >= 3] != 0))
+    height = ell * 1e-3 if use_ell else a["alt"] * 1e-3
+    h_acc = np.where((a["h_acc"] > 0) & (a["h_acc"] < 2**32 - 1), a["h_acc"] * 1e-3, np.nan)
+    v_acc = np.where((a["v_acc"] > 0) & (a["v_acc"] < 2**32 - 1), a["v_acc"] * 1e-3, np.nan)
+    s_acc = np.where((a["vel_acc"] > 0) & (a["vel_acc"] < 2**32 - 1), a["vel_acc"] * 1e-3, np.nan)
+    cols = {"lat": a["lat"] * 1e-7, "lon": a["lon"] * 1e-7, "height": height,
+            "vel_n": vn, "vel_e": ve, "vel_d": np.full(len(t), np.nan),
+            "fix_type": fix.astype(np.int64), "satellites": a["satellites_visible"].astype(np.int64),
+            "h_acc": h_acc, "v_acc": v_acc, "s_acc": s_acc,
+            "hdop": known(a["eph"], 1e-2), "vdop": known(a["epv"], 1e-2), "wall_time": a["wall"]}
+    usec = a["time_usec"]
+    clock_kind = ("unix" if np.any(usec >= _EPOCH_US) else "boot") if np.any(usec > 0) else "receive"
+    notes = {"height_datum": "ellipsoid" if use_ell else "msl", "time_source": clock_kind,
+             "samples_without_own_time": int(np.sum(usec <= 0))}
+    return make_stream("gps", t, cols, source=mtype, instance=inst,
+                       repairs=_repairs(raw, mtype), notes=notes)
+
+
+def _attitude(d, clock: _Clock, raw: _Raw) -> Stream | None:
+    a = d["ATTITUDE"]
+    if len(a["idx"]):
+        t = clock.boot(a["idx"], a["time_boot_ms"] * 1e-3)
+        cols = {"roll": a["roll"], "pitch": a["pitch"], "yaw": a["yaw"], "wall_time": a["wall"]}
+        return make_stream("attitude", t, cols, source="ATTITUDE", repairs=_repairs(raw, "ATTITUDE"))
+    a = d["ATTITUDE_QUATERNION"]
+    if len(a["idx"]):
+        t = clock.boot(a["idx"], a["time_boot_ms"] * 1e-3)
+        rpy = quaternion_to_euler(np.column_stack([a["q1"], a["q2"], a["q3"], a["q4"]]))
+        cols = {"roll": rpy[:, 0], "pitch": rpy[:, 1], "yaw": rpy[:, 2], "wall_time": a["wall"]}
+        return make_stream("attitude", t, cols, source="ATTITUDE_QUATERNION",
+                           repairs=_repairs(raw, "ATTITUDE_QUATERNION"))
+    return None
+
+
+def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
+    sysid, comp, mav_type, autopilot = _main_source(raw, path)
+    d = {t: _select(buf, sysid, comp) for t, buf in raw.rows.items()}
+    clock = _make_clock(d)
+    ardupilot = autopilot == _MAV_AUTOPILOT_ARDUPILOTMEGA
+    flog = FlightLog(path=str(path), format="tlog")
+    notes: list[str] = []
+
+    params: dict[str, float] = {}
+    for s, c, name, value in raw.params:
+        if (s, c) == (sysid, comp):
+            params[name] = value
+    flog.params = params
+
+    flog.imu, spare_imu = _imu_streams(d, clock, raw, ardupilot, notes)
+    for s in spare_imu:
+        flog.extra[f"imu:{s.source}"] = s
+    for mtype, inst in (("GPS_RAW_INT", 0), ("GPS2_RAW", 1)):
+        if len(d[mtype]["idx"]):
+            flog.gps.append(_gps_stream(d[mtype], clock, raw, mtype, inst))
+    flog.attitude = _attitude(d, clock, raw)
+
+    texts = [tx for s, c, _, tx in raw.text if (s, c) == (sysid, comp)]
+    fw = next((p for p in map(parse_ardupilot_firmware, texts) if p), None)
+    family = fw[0] if fw else (family_from_params(params) if ardupilot else None)
+    firmware = next((tx for tx in texts if parse_ardupilot_firmware(tx)), None)
+    frame_text = next((tx for tx in texts if tx.startswith("Frame:")), None)
+    base = type_from_mav_type(mav_type)
+    vtype = type_from_ardupilot(family, params, frame_text, base) if ardupilot else base
+
+    a = d["VFR_HUD"]
+    if len(a["idx"]):
+        t = clock.from_wall(a["idx"], a["wall"])
+        s = make_stream("airspeed", t, {"airspeed": a["airspeed"], "wall_time": a["wall"]},
+                        source="VFR_HUD", repairs=_repairs(raw, "VFR_HUD"),
+                        notes={"airspeed_kind": "indicated (VFR_HUD)", "time_source": "receive"})
+        has_sensor = params.get("ARSPD_TYPE", 0) > 0 or params.get("ARSPD_ENABLE", 0) > 0
+        if vehicle_class(vtype) in ("multirotor", "helicopter") and not has_sensor:
+            s.notes["why_extra"] = "no airspeed sensor configured: VFR_HUD airspeed is an estimate"
+            flog.extra["vfr_hud_airspeed"] = s
+        else:
+            flog.airspeed = s
+
+    a = d["AHRS"]
+    if len(a["idx"]):
+        t = clock.from_wall(a["idx"], a["wall"])
+        cols = bias_columns(len(t), {"gyro_bias_x": -a["omegaIx"], "gyro_bias_y": -a["omegaIy"],
+                                     "gyro_bias_z": -a["omegaIz"]})
+        cols["wall_time"] = a["wall"]
+        flog.onboard_bias.append(make_stream(
+            "onboard_bias", t, cols, source="AHRS", repairs=_repairs(raw, "AHRS"),
+            notes={"sign": "gyro_bias = -AHRS.omegaI (ArduPilot's gyro drift)",
+                   "time_source": "receive", "applies_to": "RAW_IMU (IMU 0) rates"}))
+
+    a = d["GLOBAL_POSITION_INT"]
+    if len(a["idx"]):
+        t = clock.boot(a["idx"], a["time_boot_ms"] * 1e-3)
+        cols = {"lat": a["lat"] * 1e-7, "lon": a["lon"] * 1e-7, "height": a["alt"] * 1e-3,
+                "relative_height": a["relative_alt"] * 1e-3, "vel_n": a["vx"] * 1e-2,
+                "vel_e": a["vy"] * 1e-2, "vel_d": a["vz"] * 1e-2, "wall_time": a["wall"]}
+        flog.extra["global_position"] = make_stream(
+            "global_position", t, cols, source="GLOBAL_POSITION_INT",
+            repairs=_repairs(raw, "GLOBAL_POSITION_INT"),
+            notes={"height_datum": "msl", "what": "the autopilot's fused position estimate"})
+
+    a = d["SENSOR_OFFSETS"]
+    if len(a["idx"]):
+        t = clock.from_wall(a["idx"], a["wall"])
+        cols = {k: a[k] for k in MESSAGE_FIELDS["SENSOR_OFFSETS"]}
+        cols["wall_time"] = a["wall"]
+        flog.extra["sensor_offsets"] = make_stream(
+            "sensor_offsets", t, cols, source="SENSOR_OFFSETS",
+            notes={"what": "INS calibration offsets subtracted before RAW_IMU (rad/s, m/s^2)",
+                   "time_source": "receive"})
+
+    flog.corrupt_packets = raw.bad + (1 if raw.tail_bytes else 0)
+    if raw.tail_bytes:
+        flog.notes.append(f"file ends inside a record: the last {raw.tail_bytes} bytes were "
+                          "not a whole packet (truncated log)")
+    if raw.bad:
+        flog.notes.append(f"{raw.bad} corrupt or undecodable packets skipped "
+                          "(bad CRC, bad start byte or truncated)")
+    if clock.reboots:
+        flog.notes.append(f"the autopilot rebooted {len(clock.reboots)} time(s); later boot "
+                          "sessions were shifted onto the first one with the receive clock")
+    flog.notes.extend(notes)
+    others = {f"{s}:{c}": n for (s, c), n in raw.sources.items() if (s, c) != (sysid, comp)}
+    flog.meta.update({
+        "vehicle_type": vtype,
+        "vehicle_class": vehicle_class(vtype),
+        "autopilot": _AUTOPILOT_NAMES.get(autopilot, f"mav_autopilot_{autopilot}"),
+        "firmware": firmware,
+        "firmware_family": family,
+        "frame": frame_text,
+        "system_id": sysid,
+        "component_id": comp,
+        "start_wall_time": raw.first_wall,
+        "file_span_s": raw.last_wall - raw.first_wall if raw.sources else 0.0,
+        "other_sources": others,
+        "reboots": clock.reboots,
+        "time_base": "autopilot boot clock (s)" if len(clock.cont) else "receive clock (s)",
+    })
+    if raw.output.strip():
+        log.debug("pymavlink said: %s", raw.output.strip()[:500])
+    return flog

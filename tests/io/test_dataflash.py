@@ -1,0 +1,175 @@
+"""DataFlashReader: values equal DFReader's own decoding in SI; EKF bias units and sign."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import DFReader
+
+from fprlog.io import read_log
+from fprlog.io.dataflash import DataFlashReader
+
+DKLA = "dkla_log171.bin"      # ArduCopter 3.3: IMU/IMU2/IMU3, GPS with TimeMS + T, EKF1/EKF2
+UOB = "uob_2023-07-06_10-12-18.bin"   # ArduCopter 4.3: IMU[I], XKF1/XKF2 per core
+DEG = np.pi / 180.0
+
+
+@functools.lru_cache(maxsize=None)
+def _read(path: Path):
+    return read_log(path, clean=False)
+
+
+@functools.lru_cache(maxsize=None)
+def _dfreader(path: Path) -> dict[str, list]:
+    """DFReader's own decoding of the messages the reader uses."""
+    log = DFReader.DFReader_binary(str(path))
+    types = ["IMU", "IMU2", "IMU3", "GPS", "ATT", "EKF1", "EKF2", "XKF1", "XKF2", "GPA"]
+    out: dict[str, list] = {}
+    while (m := log.recv_match(type=types)) is not None:
+        out.setdefault(m.get_type(), []).append(m.to_dict())
+    return out
+
+
+def _col(rows, field, scale=1.0):
+    return np.array([r[field] for r in rows], dtype=float) * scale
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+@pytest.mark.realdata
+def test_old_copter_log_equals_dfreader(real_log):
+    path = real_log(DKLA)
+    flog, ref = _read(path), _dfreader(path)
+    for inst, name in enumerate(("IMU", "IMU2", "IMU3")):
+        imu, rows = flog.imu[inst], ref[name]
+        np.testing.assert_allclose(imu.time, _col(rows, "TimeMS", 1e-3))
+        for axis in "XYZ":
+            np.testing.assert_allclose(imu[f"gyro_{axis.lower()}"], _col(rows, f"Gyr{axis}"))
+            np.testing.assert_allclose(imu[f"accel_{axis.lower()}"], _col(rows, f"Acc{axis}"))
+    gps, rows = flog.gps[0], ref["GPS"]
+    np.testing.assert_allclose(gps.time, _col(rows, "T", 1e-3))     # boot ms, not GPS week ms
+    np.testing.assert_allclose(gps["lat"], _col(rows, "Lat"))
+    np.testing.assert_allclose(gps["lon"], _col(rows, "Lng"))
+    np.testing.assert_allclose(gps["height"], _col(rows, "Alt"))
+    crs = _col(rows, "GCrs", DEG)
+    np.testing.assert_allclose(gps["vel_n"], _col(rows, "Spd") * np.cos(crs))
+    np.testing.assert_allclose(gps["vel_e"], _col(rows, "Spd") * np.sin(crs))
+    np.testing.assert_allclose(gps["vel_d"], _col(rows, "VZ"))
+    np.testing.assert_array_equal(gps["fix_type"], _col(rows, "Status"))
+    np.testing.assert_array_equal(gps["satellites"], _col(rows, "NSats"))
+    att, rows = flog.attitude, ref["ATT"]
+    np.testing.assert_allclose(att["roll"], _col(rows, "Roll", DEG))
+    np.testing.assert_allclose(att["pitch"], _col(rows, "Pitch", DEG))
+    np.testing.assert_allclose(att["yaw"], _wrap(_col(rows, "Yaw", DEG)))
+    bias = flog.onboard_bias[0]
+    assert bias.source == "EKF1+EKF2[0]" and bias.notes["estimator"] == "EKF1"
+    for axis in "XYZ":   # EKF1 GX..GZ: deg/s
+        np.testing.assert_allclose(bias[f"gyro_bias_{axis.lower()}"], _col(ref["EKF1"], f"G{axis}", DEG))
+    # EKF2 AZ1bias: int8 holding 100 * m/s^2 (pymavlink does not scale 'b' fields)
+    np.testing.assert_allclose(bias["accel_bias_z"], _col(ref["EKF2"], "AZ1bias", 0.01))
+    assert np.all(np.isnan(bias["accel_bias_x"]))
+    assert flog.meta["vehicle_type"] == "quadrotor"            # from the "Frame: QUAD" message
+    assert flog.meta["firmware_family"] == "ArduCopter"
+    assert len(flog.params) == 491 and flog.params["SYSID_SW_TYPE"] == 10
+
+
+@pytest.mark.realdata
+def test_ekf3_log_equals_dfreader(real_log):
+    path = real_log(UOB)
+    flog, ref = _read(path), _dfreader(path)
+    rows = ref["IMU"]
+    inst = _col(rows, "I")
+    assert [s.instance for s in flog.imu] == [0, 1, 2]
+    for i, imu in enumerate(flog.imu):
+        sel = [r for r, k in zip(rows, inst) if k == i]
+        np.testing.assert_allclose(imu.time, _col(sel, "TimeUS", 1e-6))
+        np.testing.assert_allclose(imu["gyro_y"], _col(sel, "GyrY"))
+        np.testing.assert_allclose(imu["accel_z"], _col(sel, "AccZ"))
+    gpa = ref["GPA"]
+    np.testing.assert_allclose(flog.gps[0]["h_acc"], _col(gpa, "HAcc"))
+    np.testing.assert_allclose(flog.gps[0]["s_acc"], _col(gpa, "SAcc"))
+    x1, x2 = ref["XKF1"], ref["XKF2"]
+    for core, bias in enumerate(flog.onboard_bias):
+        g = [r for r in x1 if r["C"] == core]
+        a = [r for r in x2 if r["C"] == core]
+        np.testing.assert_allclose(bias.time, _col(g, "TimeUS", 1e-6))
+        np.testing.assert_allclose(bias["gyro_bias_z"], _col(g, "GZ", DEG))
+        ta = _col(a, "TimeUS", 1e-6)
+        matched = np.isin(bias.time, ta)
+        np.testing.assert_allclose(bias["accel_bias_x"][matched],
+                                   _col(a, "AX")[np.isin(ta, bias.time)])
+        assert bias.notes["imu_instance"] == core                 # EK3_IMU_MASK = 7
+    assert flog.meta["firmware"] == "ArduCopter V4.3.6 (0c5e999c)"
+    assert flog.meta["vehicle_type"] == "quadrotor"            # FRAME_CLASS = 1
+
+
+@pytest.mark.realdata
+def test_ekf_gyro_bias_sign_is_measured_minus_true(real_log):
+    """The true rate is common to the three IMUs, so mean(measured_i - measured_0) over
+    the flight must equal bias_i - bias_0 if bias = measured - true (and not its negative)."""
+    flog = _read(real_log(UOB))
+    same, flipped, checked = 0.0, 0.0, 0
+    for i in (1, 2):
+        for axis in "xyz":
+            d_meas = np.mean(flog.imu[i][f"gyro_{axis}"] - flog.imu[0][f"gyro_{axis}"])
+            c = f"gyro_bias_{axis}"
+            d_bias = np.nanmean(flog.onboard_bias[i][c]) - np.nanmean(flog.onboard_bias[0][c])
+            same += (d_meas - d_bias) ** 2
+            flipped += (d_meas + d_bias) ** 2
+            if abs(d_bias) > 2e-3:          # rad/s: large enough to tell the signs apart
+                assert abs(d_meas - d_bias) < 0.5 * abs(d_bias)
+                assert abs(d_meas + d_bias) > 1.5 * abs(d_bias)
+                checked += 1
+    assert checked >= 3 and same < 0.05 * flipped
+
+
+def test_text_dataflash_log(tmp_path):
+    text = "\n".join([
+        "FMT, 128, 89, FMT, BBnNZ, Type,Length,Name,Format,Columns",
+        "FMT, 129, 23, PARM, QNf, TimeUS,Name,Value",
+        "FMT, 130, 40, IMU, QBffffff, TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ",
+        "FMT, 131, 20, ATT, QccC, TimeUS,Roll,Pitch,Yaw",
+        "FMT, 132, 75, MSG, QZ, TimeUS,Message",
+        "FMT, 133, 18, NKF1, QBccc, TimeUS,C,GX,GY,GZ",
+        "FMT, 134, 13, NKF2, QBb, TimeUS,C,AZbias",
+        "PARM, 1000, Q_ENABLE, 1",
+        "MSG, 1000, ArduPlane V4.5.0 (abcdef12)",
+    ] + [f"IMU, {1_000_000 + 20_000 * k}, 0, 0.01, -0.02, 0.03, 0.1, 0.2, -9.8" for k in range(50)]
+      + [f"ATT, {1_000_000 + 100_000 * k}, 1.5, -2.5, 350" for k in range(10)]
+      + [f"NKF1, {1_000_000 + 100_000 * k}, {c}, 0.5, -0.25, {c}" for k in range(10) for c in (0, 1)]
+      + [f"NKF2, {1_000_000 + 100_000 * k}, {c}, {12 + c}" for k in range(10) for c in (0, 1)]
+    ) + "\n"
+    path = tmp_path / "flight.log"
+    path.write_text(text)
+    assert DataFlashReader().sniff(text.encode()[:4096])
+    flog = read_log(path)
+    assert flog.format == "dataflash" and flog.meta["vehicle_type"] == "vtol"
+    imu = flog.imu[0]
+    assert len(imu) == 50 and imu.rate_hz == pytest.approx(50.0)
+    np.testing.assert_allclose(imu["gyro_y"], -0.02)
+    np.testing.assert_allclose(flog.attitude["yaw"], np.radians(-10.0))
+    np.testing.assert_allclose(flog.attitude["pitch"], np.radians(-2.5))
+    # EKF2 lanes: GX.. deg/s; AZbias int8 cm/s^2
+    assert [b.instance for b in flog.onboard_bias] == [0, 1]
+    for core, b in enumerate(flog.onboard_bias):
+        assert b.notes["estimator"] == "EKF2" and len(b) == 10
+        np.testing.assert_allclose(b["gyro_bias_y"], np.radians(-0.25))
+        np.testing.assert_allclose(b["gyro_bias_z"], np.radians(core))
+        np.testing.assert_allclose(b["accel_bias_z"], (12 + core) / 100)
+
+
+@pytest.mark.realdata
+def test_truncated_binary_log_reads_the_whole_records(real_log, tmp_path):
+    data = real_log(UOB).read_bytes()
+    cut = tmp_path / "cut.bin"
+    cut.write_bytes(data[: len(data) // 3 + 5])
+    half = read_log(cut, clean=False)
+    full = _read(real_log(UOB))
+    n = len(half.imu[0])
+    assert 0 < n < len(full.imu[0])
+    np.testing.assert_array_equal(half.imu[0]["gyro_x"], full.imu[0]["gyro_x"][:n])
