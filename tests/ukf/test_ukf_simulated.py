@@ -1,0 +1,65 @@
+"""The UKF baseline on the simulator's flights (fprlog.sim.flight), through prepare().
+
+The simulator draws random gains and biases, adds GPS white noise plus slow
+wander, an EKF-like correlated attitude error and airspeed noise, so the filter
+is checked against a world it does not share its noise model with exactly.
+All twelve sensor parameters are estimated (gains left out would bias the biases).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from fprlog.prepare import prepare
+from fprlog.sim.flight import simulate_flight
+from fprlog.ukf import run_ukf
+
+BIASES = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
+          "accel_bias_x", "accel_bias_y", "accel_bias_z")
+
+
+def _run(profile: str, seed: int, noise, duration: float, segment):
+    sim = simulate_flight(profile, seed=seed, noise=noise, duration_s=duration)
+    prepared = prepare(sim.log)
+    b = sim.truth["boot_time_s"]
+    segments = None if segment is None else [(b + segment[0], b + segment[1])]
+    truth = {k: v["value"] for k, v in sim.truth["parameters"].items()}
+    return run_ukf(prepared, segments=segments), truth, sim
+
+
+def _check(result, truth, kinds):
+    for name in BIASES:
+        est = result.parameters[name]
+        err = est["value"] - truth[name]
+        assert est["identifiable"], name
+        assert abs(err) <= 3.0 * est["sigma"], (name, err, est["sigma"])
+        if name.startswith("gyro"):
+            assert abs(err) <= 0.002, (name, err)
+    for name, est in result.parameters.items():
+        if est["identifiable"]:
+            assert abs(est["value"] - truth[name]) <= 3.0 * est["sigma"], name
+        else:
+            assert est["value"] == (1.0 if "_gain_" in name else 0.0)
+    assert set(result.nis) == set(kinds)
+    for kind in kinds:
+        assert 0.5 <= result.nis[kind].mean_square <= 2.0, (kind, result.nis[kind])
+
+
+@pytest.mark.parametrize("profile,seed,duration,segment,kinds", [
+    ("plane", 3, 110.0, (50.0, 110.0), ("gps_pos", "gps_vel", "attitude", "airspeed")),
+    ("copter", 4, 195.0, (135.0, 195.0), ("gps_pos", "gps_vel", "attitude")),
+])
+def test_one_minute_of_simulated_flight_mems_imu(profile, seed, duration, segment, kinds):
+    """One minute (a turn / a yaw spin with steps) with a MEMS-grade IMU."""
+    result, truth, _ = _run(profile, seed, "mems", duration, segment)
+    _check(result, truth, kinds)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("profile,seed", [("plane", 1), ("plane", 5), ("copter", 1),
+                                          ("copter", 6)])
+def test_three_minute_flights_study_noise(profile, seed):
+    """Three-minute flights with the source study's IMU noise (0.07 rad/s, 0.12 m/s^2)."""
+    kinds = ("gps_pos", "gps_vel", "attitude") + (("airspeed",) if profile == "plane" else ())
+    result, truth, _ = _run(profile, seed, 1.0, 180.0, None)
+    _check(result, truth, kinds)
