@@ -1,0 +1,14 @@
+"""The kinematic model and the output-error problem (see ``docs/model.md``).
+
+Modules: :mod:`~fprlog.model.kernels` (numba simulation and residual kernels),
+:mod:`~fprlog.model.channels` (output channels, noise estimates),
+:mod:`~fprlog.model.parameters` (names, instrument ranges),
+:mod:`~fprlog.model.segment` (the data of a time window),
+:mod:`~fprlog.model.problem` (:class:`~fprlog.model.problem.OutputErrorProblem`),
+:mod:`~fprlog.model.fit` (fitting with identifiability screening),
+:mod:`~fprlog.model.uncertainty` (covariance, identifiability),
+:mod:`~fprlog.model.simdata` (segments from the simulator).
+Nothing is imported here, so that ``import fprlog.model.uncertainty`` does not load numba.
+"""
+
+__all__: list[str] = []

@@ -1,0 +1,392 @@
+"""Numba kernels: the kinematic model integrated on the IMU clock, outputs and residuals.
+
+One kernel serves both state forms and both number types: compiled for float64
+it simulates, compiled for complex128 it gives complex-step derivatives
+(Squire & Trapp, SIAM Review 40(1), 1998; Martins, Sturdza & Alonso, ACM TOMS
+29(3), 2003), exact to machine precision. The code is therefore written with
+complex-analytic operations only: no ``abs``, ``max`` or ``atan2`` on model
+values; branches and quadrant fixes look at real parts (:func:`_atan2`).
+
+State (10 values): velocity (body ``u v w`` for the study's form, NED for the
+navigation form), attitude as a unit quaternion ``qw qx qy qz`` (body -> NED,
+the ZYX Euler equations of dissertation eq. 3.4 without their singularity) and
+NED position. Equations (dissertation eqs. 3.1-3.5, Stevens & Lewis 2003
+sec. 1.7):
+
+    body form:  dv_b/dt = f + C^T [0 0 g] - omega x v_b,   dp/dt = C v_b
+    nav form:   dv_n/dt = C f + [0 0 g],                   dp/dt = v_n
+    both:       dq/dt   = 0.5 q (x) [0, omega]
+
+with ``omega`` and ``f`` the corrected gyro and accelerometer signals
+``true = (measured - bias) / gain`` (eq. 3.6). Integration: classical RK4 per
+IMU interval using the samples at both ends and a cubic-interpolated midpoint
+(4th order overall); the quaternion is renormalised after each step. Outputs at
+measurement times come from the cubic Hermite interpolant of the state between
+the two neighbouring IMU samples, built from the states and their derivatives at
+both ends (4th order, no rounding to the nearest sample).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange, types
+from numba.extending import overload
+
+__all__ = ["sweep_parallel", "sweep_serial", "sweep_complex", "midpoint_weights"]
+
+_PI = np.pi
+_TWO_PI = 2.0 * np.pi
+
+
+def midpoint_weights(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lagrange weights giving each IMU interval's midpoint value from 4 neighbours.
+
+    Parameters
+    ----------
+    t : ndarray (N,)
+        IMU sample times (s), strictly increasing, ``N >= 4``.
+
+    Returns
+    -------
+    idx : ndarray (N-1, 4) of int
+        Sample indices used for interval ``i`` (``i-1 .. i+2``, shifted inwards at the ends).
+    wts : ndarray (N-1, 4)
+        Cubic Lagrange weights at ``(t[i] + t[i+1]) / 2``; for uniform sampling
+        ``(-1, 9, 9, -1) / 16``.
+    """
+    n = t.size
+    start = np.clip(np.arange(n - 1) - 1, 0, n - 4)
+    idx = start[:, None] + np.arange(4)[None, :]
+    tm = 0.5 * (t[:-1] + t[1:])
+    nodes = t[idx]
+    wts = np.ones((n - 1, 4))
+    for a in range(4):
+        for b in range(4):
+            if a != b:
+                wts[:, a] *= (tm - nodes[:, b]) / (nodes[:, a] - nodes[:, b])
+    return idx, wts
+
+
+def _cs_atan(z):
+    """arctan; for complex-step numbers ``a + i b`` (``|b|`` infinitesimal) the first-order
+    expansion ``atan(a) + i b / (1 + a^2)``, exact to O(b^2) like the complex step itself
+    and several times cheaper than the complex arctan."""
+    return np.arctan(z)
+
+
+def _cs_sqrt(z):
+    """sqrt; complex-step numbers: ``sqrt(a) + i b / (2 sqrt(a))``."""
+    return np.sqrt(z)
+
+
+def _cs_div(y, x):
+    """y / x; complex-step numbers: ``yr/xr + i (yi xr - yr xi) / xr^2``."""
+    return y / x
+
+
+@overload(_cs_atan, inline="always")
+def _ol_cs_atan(z):
+    if isinstance(z, types.Complex):
+        def impl(z):
+            a = z.real
+            return complex(np.arctan(a), z.imag / (1.0 + a * a))
+        return impl
+    return lambda z: np.arctan(z)
+
+
+@overload(_cs_sqrt, inline="always")
+def _ol_cs_sqrt(z):
+    if isinstance(z, types.Complex):
+        def impl(z):
+            s = np.sqrt(z.real)
+            return complex(s, 0.5 * z.imag / s)
+        return impl
+    return lambda z: np.sqrt(z)
+
+
+@overload(_cs_div, inline="always")
+def _ol_cs_div(y, x):
+    if isinstance(y, types.Complex) or isinstance(x, types.Complex):
+        def impl(y, x):
+            yr, yi, xr, xi = y.real, y.imag, x.real, x.imag
+            q = yr / xr
+            return complex(q, (yi - q * xi) / xr)
+        return impl
+    return lambda y, x: y / x
+
+
+@njit(inline="always")
+def _atan2(y, x):
+    """atan2 that is complex-step differentiable (quadrant chosen on real parts)."""
+    if abs(x.real) >= abs(y.real):
+        a = _cs_atan(_cs_div(y, x))
+        if x.real < 0.0:
+            if y.real >= 0.0:
+                a = a + _PI
+            else:
+                a = a - _PI
+        return a
+    a = -_cs_atan(_cs_div(x, y))
+    if y.real > 0.0:
+        return a + 0.5 * _PI
+    return a - 0.5 * _PI
+
+
+@njit(inline="always")
+def _deriv(nav, x, wx, wy, wz, fx, fy, fz, g):
+    """State derivative (see module docstring); ``x`` is the 10-tuple state."""
+    vx, vy, vz, qw, qx, qy, qz = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
+    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    r01 = 2.0 * (qx * qy - qw * qz)
+    r02 = 2.0 * (qx * qz + qw * qy)
+    r10 = 2.0 * (qx * qy + qw * qz)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    r12 = 2.0 * (qy * qz - qw * qx)
+    r20 = 2.0 * (qx * qz - qw * qy)
+    r21 = 2.0 * (qy * qz + qw * qx)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    dqw = 0.5 * (-qx * wx - qy * wy - qz * wz)
+    dqx = 0.5 * (qw * wx + qy * wz - qz * wy)
+    dqy = 0.5 * (qw * wy + qz * wx - qx * wz)
+    dqz = 0.5 * (qw * wz + qx * wy - qy * wx)
+    if nav:
+        dvx = r00 * fx + r01 * fy + r02 * fz
+        dvy = r10 * fx + r11 * fy + r12 * fz
+        dvz = r20 * fx + r21 * fy + r22 * fz + g
+        dpx = vx
+        dpy = vy
+        dpz = vz
+    else:
+        dvx = fx + g * r20 - (wy * vz - wz * vy)
+        dvy = fy + g * r21 - (wz * vx - wx * vz)
+        dvz = fz + g * r22 - (wx * vy - wy * vx)
+        dpx = r00 * vx + r01 * vy + r02 * vz
+        dpy = r10 * vx + r11 * vy + r12 * vz
+        dpz = r20 * vx + r21 * vy + r22 * vz
+    return (dvx, dvy, dvz, dqw, dqx, dqy, dqz, dpx, dpy, dpz)
+
+
+@njit(inline="always")
+def _axpy(x, a, k):
+    return (x[0] + a * k[0], x[1] + a * k[1], x[2] + a * k[2], x[3] + a * k[3],
+            x[4] + a * k[4], x[5] + a * k[5], x[6] + a * k[6], x[7] + a * k[7],
+            x[8] + a * k[8], x[9] + a * k[9])
+
+
+@njit(inline="always")
+def _rk4_combine(x, h6, k1, k2, k3, k4):
+    y = (x[0] + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
+         x[1] + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
+         x[2] + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
+         x[3] + h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3]),
+         x[4] + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4]),
+         x[5] + h6 * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5]),
+         x[6] + h6 * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6]),
+         x[7] + h6 * (k1[7] + 2.0 * (k2[7] + k3[7]) + k4[7]),
+         x[8] + h6 * (k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8]),
+         x[9] + h6 * (k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9]))
+    # one Newton step for 1/sqrt(n2) about 1: |q|^2 = 1 + O(h^5), so the neglected
+    # term O((n2 - 1)^2) is below rounding; it avoids complex division and sqrt
+    inv = 0.5 * (3.0 - (y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]))
+    return (y[0], y[1], y[2], y[3] * inv, y[4] * inv, y[5] * inv, y[6] * inv, y[7], y[8], y[9])
+
+
+@njit(inline="always")
+def _hermite(x0, f0, x1, f1, s, h):
+    """Cubic Hermite interpolant at fraction ``s`` of an interval of length ``h``."""
+    s2 = s * s
+    s3 = s2 * s
+    a0 = 2.0 * s3 - 3.0 * s2 + 1.0
+    b0 = (s3 - 2.0 * s2 + s) * h
+    a1 = -2.0 * s3 + 3.0 * s2
+    b1 = (s3 - s2) * h
+    return (a0 * x0[0] + b0 * f0[0] + a1 * x1[0] + b1 * f1[0],
+            a0 * x0[1] + b0 * f0[1] + a1 * x1[1] + b1 * f1[1],
+            a0 * x0[2] + b0 * f0[2] + a1 * x1[2] + b1 * f1[2],
+            a0 * x0[3] + b0 * f0[3] + a1 * x1[3] + b1 * f1[3],
+            a0 * x0[4] + b0 * f0[4] + a1 * x1[4] + b1 * f1[4],
+            a0 * x0[5] + b0 * f0[5] + a1 * x1[5] + b1 * f1[5],
+            a0 * x0[6] + b0 * f0[6] + a1 * x1[6] + b1 * f1[6],
+            a0 * x0[7] + b0 * f0[7] + a1 * x1[7] + b1 * f1[7],
+            a0 * x0[8] + b0 * f0[8] + a1 * x1[8] + b1 * f1[8],
+            a0 * x0[9] + b0 * f0[9] + a1 * x1[9] + b1 * f1[9])
+
+
+@njit(inline="always")
+def _event_basis(nav, x):
+    """Normalised attitude quaternion, body -> NED rotation and NED velocity at state ``x``."""
+    n2 = x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6]
+    inv = 0.5 * (3.0 - n2)  # Newton step for 1/sqrt(n2), |n2 - 1| = O(h^4)
+    qw, qx, qy, qz = x[3] * inv, x[4] * inv, x[5] * inv, x[6] * inv
+    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    r01 = 2.0 * (qx * qy - qw * qz)
+    r02 = 2.0 * (qx * qz + qw * qy)
+    r10 = 2.0 * (qx * qy + qw * qz)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    r12 = 2.0 * (qy * qz - qw * qx)
+    r20 = 2.0 * (qx * qz - qw * qy)
+    r21 = 2.0 * (qy * qz + qw * qx)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    if nav:
+        vn, ve, vd = x[0], x[1], x[2]
+    else:
+        vn = r00 * x[0] + r01 * x[1] + r02 * x[2]
+        ve = r10 * x[0] + r11 * x[1] + r12 * x[2]
+        vd = r20 * x[0] + r21 * x[1] + r22 * x[2]
+    return (r00, r01, r02, r10, r11, r12, r20, r21, r22, vn, ve, vd)
+
+
+@njit(inline="always")
+def _channel_value(code, nav, x, e, wn, we, wd):
+    """Value of output channel ``code`` (see :mod:`fprlog.model.channels`) at state ``x``
+    with its :func:`_event_basis` ``e``."""
+    if code <= 2:
+        return x[7 + code]
+    if code == 9:
+        return _atan2(e[7], e[8])
+    if code == 10:
+        return _atan2(-e[6], _cs_sqrt(e[0] * e[0] + e[3] * e[3]))
+    if code == 11:
+        return _atan2(e[3], e[0])
+    if code == 3:
+        return e[9]
+    if code == 4:
+        return e[10]
+    if code == 5:
+        return e[11]
+    if code == 12:
+        return _cs_sqrt(e[9] * e[9] + e[10] * e[10])
+    if code == 13:
+        return _atan2(e[10], e[9])
+    if code >= 14:
+        if nav:
+            k = code - 14
+            return e[k] * e[9] + e[3 + k] * e[10] + e[6 + k] * e[11]
+        return x[code - 14]
+    an, ae, ad = e[9] - wn, e[10] - we, e[11] - wd
+    au = e[0] * an + e[3] * ae + e[6] * ad
+    if code == 7:
+        return _atan2(e[2] * an + e[5] * ae + e[8] * ad, au)
+    av = e[1] * an + e[4] * ae + e[7] * ad
+    aw = e[2] * an + e[5] * ae + e[8] * ad
+    if code == 6:
+        return _cs_sqrt(au * au + av * av + aw * aw)
+    return _atan2(av, _cs_sqrt(au * au + aw * aw))
+
+
+@njit(inline="always")
+def _corrected(um, row, ig, cg):
+    return (um[row, 0] * ig[0] + cg[0], um[row, 1] * ig[1] + cg[1], um[row, 2] * ig[2] + cg[2],
+            um[row, 3] * ig[3] + cg[3], um[row, 4] * ig[4] + cg[4], um[row, 5] * ig[5] + cg[5])
+
+
+def _sweep(t, um, umid, g, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+           grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R):
+    """Simulate ``B`` parameter sets over one segment and write weighted residuals.
+
+    Parameters
+    ----------
+    t : (N,) float64
+        IMU times (s).
+    um : (N, 6) float64
+        Measured gyro (rad/s) and accelerometer (m/s^2) samples.
+    umid : (N-1, 6) float64
+        Measured signals at the interval midpoints (cubic interpolation).
+    g : float
+        Gravity (m/s^2, down).
+    nav : bool
+        Navigation form (NED velocity state) instead of the body form.
+    imu : (B, 12)
+        gyro bias xyz, gyro gain xyz, accel bias xyz, accel gain xyz.
+    x0 : (B, 10)
+        Initial states.
+    wind : (B, 3)
+        Constant NED wind (m/s) for the air-data outputs.
+    dt : (B,)
+        Time offset (s) subtracted from the times of groups with ``grp_shift``.
+    grp_start : (G+1,) int64
+        Event ranges of each measurement group in ``ev_t``.
+    grp_shift : (G,) bool
+        Whether the group's times are shifted by ``dt``.
+    ev_t : (E,) float64
+        Measurement times, sorted within each group.
+    grp_chan_start : (G+1,) int64
+        Channel ranges of each group.
+    chan_code, chan_row0 : (C,) int64
+        Channel code and first residual row of each channel.
+    outk, outd : (B, C)
+        Output gain and bias per channel (dissertation eq. 5.4).
+    ymeas, wts : (M,) float64
+        Measured output and weight (1 / sigma) per residual row.
+    R : (B, M)
+        Output: ``R[b, row] = wts * (outk * y_model + outd - ymeas)``, angle
+        channels wrapped to [-pi, pi).
+    """
+    for b in prange(imu.shape[0]):
+        if nav:
+            _trajectory(True, b, t, um, umid, g, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+                        grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
+        else:
+            _trajectory(False, b, t, um, umid, g, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+                        grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
+
+
+@njit(inline="always")
+def _trajectory(nav, b, t, um, umid, g, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+                grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R):
+    """One parameter set ``b`` of :func:`_sweep` (``nav`` is a compile-time constant)."""
+    n = t.size
+    n_groups = grp_start.size - 1
+    if True:
+        ig = (1.0 / imu[b, 3], 1.0 / imu[b, 4], 1.0 / imu[b, 5],
+              1.0 / imu[b, 9], 1.0 / imu[b, 10], 1.0 / imu[b, 11])
+        cg = (-imu[b, 0] * ig[0], -imu[b, 1] * ig[1], -imu[b, 2] * ig[2],
+              -imu[b, 6] * ig[3], -imu[b, 7] * ig[4], -imu[b, 8] * ig[5])
+        wn, we, wd = wind[b, 0], wind[b, 1], wind[b, 2]
+        x = (x0[b, 0], x0[b, 1], x0[b, 2], x0[b, 3], x0[b, 4], x0[b, 5], x0[b, 6],
+             x0[b, 7], x0[b, 8], x0[b, 9])
+        u = _corrected(um, 0, ig, cg)
+        f = _deriv(nav, x, u[0], u[1], u[2], u[3], u[4], u[5], g)
+        ptr = grp_start[:-1].copy()
+        for i in range(n - 1):
+            h = t[i + 1] - t[i]
+            um_ = _corrected(umid, i, ig, cg)
+            k2 = _deriv(nav, _axpy(x, 0.5 * h, f), um_[0], um_[1], um_[2], um_[3], um_[4],
+                        um_[5], g)
+            k3 = _deriv(nav, _axpy(x, 0.5 * h, k2), um_[0], um_[1], um_[2], um_[3], um_[4],
+                        um_[5], g)
+            u = _corrected(um, i + 1, ig, cg)
+            k4 = _deriv(nav, _axpy(x, h, k3), u[0], u[1], u[2], u[3], u[4], u[5], g)
+            xn = _rk4_combine(x, h / 6.0, f, k2, k3, k4)
+            fn = _deriv(nav, xn, u[0], u[1], u[2], u[3], u[4], u[5], g)
+            last = i == n - 2
+            for grp in range(n_groups):
+                shift = dt[b] if grp_shift[grp] else 0.0 * dt[b]
+                while ptr[grp] < grp_start[grp + 1]:
+                    te = ev_t[ptr[grp]] - shift
+                    if te.real > t[i + 1] and not last:
+                        break
+                    if te == t[i + 1]:
+                        xs = xn
+                    else:
+                        xs = _hermite(x, f, xn, fn, (te - t[i]) * (1.0 / h), h)
+                    e = _event_basis(nav, xs)
+                    j = ptr[grp] - grp_start[grp]
+                    for c in range(grp_chan_start[grp], grp_chan_start[grp + 1]):
+                        code = chan_code[c]
+                        row = chan_row0[c] + j
+                        y = outk[b, c] * _channel_value(code, nav, xs, e, wn, we, wd) + outd[b, c]
+                        r = y - ymeas[row]
+                        if code == 9 or code == 11 or code == 13:
+                            r = r - _TWO_PI * np.floor((r.real + _PI) / _TWO_PI)
+                        R[b, row] = wts[row] * r
+                    ptr[grp] += 1
+            x = xn
+            f = fn
+
+
+_FAST = {"contract", "arcp", "reassoc", "nsz"}
+sweep_parallel = njit(parallel=True, cache=True, fastmath=_FAST)(_sweep)
+sweep_serial = njit(cache=True, fastmath=_FAST)(_sweep)
+#: for complex-step derivatives; fast-math flags made the complex code ~3x slower
+sweep_complex = njit(parallel=True, cache=True)(_sweep)

@@ -1,0 +1,463 @@
+"""OutputErrorProblem: the output-error parameter estimation problem of a flight.
+
+Residuals are the weighted differences between the model's outputs (driven by
+the corrected IMU signals, :mod:`fprlog.model.kernels`) and the measured ones,
+``r = (y_model - y_measured) / sigma`` per sample; the cost is ``0.5 * ||r||^2``
+(maximum likelihood for Gaussian output noise of known sigma: Maine & Iliff,
+NASA RP-1168, 1986; Klein & Morelli 2006 ch. 6). It satisfies the optimizer
+contract of :class:`fprlog.optimizers.base.Problem`.
+
+Counting: every simulated parameter vector adds one to ``nfev`` (the study's
+index I3); ``residuals_batch`` of B vectors adds B; a complex-step Jacobian of
+n free parameters simulates n perturbed vectors and adds n.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from fprlog.model.channels import CHANNELS, estimate_noise_sigma
+from fprlog.model.kernels import midpoint_weights, sweep_complex, sweep_parallel, sweep_serial
+from fprlog.model.parameters import (IMU_PARAMS, RANGE_PRESETS, InstrumentRanges,
+                                     ParameterSpec, imu_spec, nuisance_spec, state_names)
+from fprlog.model.segment import GPS_GROUP, Segment
+
+__all__ = ["OutputErrorProblem", "euler_to_quaternion"]
+
+log = logging.getLogger(__name__)
+
+_COMPLEX_STEP = 1e-20
+
+
+def euler_to_quaternion(roll, pitch, yaw):
+    """Unit quaternion (w, x, y, z), body -> NED, of ZYX Euler angles (rad).
+
+    Works on real or complex arrays (complex-step friendly). Returns a tuple of 4 arrays.
+    """
+    cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
+    cp, sp = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
+    cy, sy = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
+    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+
+
+class _SegmentData:
+    """Kernel-ready arrays of one segment (built once)."""
+
+    def __init__(self, seg: Segment, index: int, row0: int, shift_margin: float) -> None:
+        self.segment = seg
+        self.t = seg.t
+        self.um = np.ascontiguousarray(np.hstack([seg.gyro, seg.accel]))
+        idx, w = midpoint_weights(seg.t)
+        self.umid = np.ascontiguousarray(np.einsum("ij,ijk->ik", w, self.um[idx]))
+        self.gravity = float(seg.gravity)
+        ev_t, grp_start, grp_shift, grp_chan = [], [0], [], [0]
+        self.channels: list[tuple[str, np.ndarray, object]] = []  # (name, values, sigma)
+        self.group_of_channel: list[str] = []
+        codes, rows0 = [], []
+        row = row0
+        for grp in seg.groups:
+            shifted = grp.name == GPS_GROUP
+            margin = shift_margin if shifted else 0.0
+            g = grp.window(seg.t[0] + margin, seg.t[-1] - margin)
+            if g.time.size == 0:
+                continue
+            ev_t.append(g.time)
+            grp_start.append(grp_start[-1] + g.time.size)
+            grp_shift.append(shifted)
+            for ch in g.channels:
+                codes.append(CHANNELS[ch][0])
+                rows0.append(row)
+                row += g.time.size
+                self.channels.append((ch, g.values[ch], g.sigma.get(ch)))
+                self.group_of_channel.append(g.name)
+            grp_chan.append(grp_chan[-1] + len(g.channels))
+        self.ev_t = np.concatenate(ev_t) if ev_t else np.zeros(0)
+        self.grp_start = np.array(grp_start, dtype=np.int64)
+        self.grp_shift = np.array(grp_shift, dtype=np.bool_)
+        self.grp_chan_start = np.array(grp_chan, dtype=np.int64)
+        self.chan_code = np.array(codes, dtype=np.int64)
+        self.chan_row0 = np.array(rows0, dtype=np.int64)
+        self.row0, self.row1 = row0, row
+        self.index = index
+
+
+class OutputErrorProblem:
+    """Fit IMU gains and biases (and nuisance parameters) to a flight's outputs.
+
+    Parameters
+    ----------
+    segments : Segment or sequence of Segment
+        Time windows fitted together: common sensor parameters, per-segment initial
+        states (``seg<k>.<state>``).
+    form : {"nav", "body"}
+        State form: navigation (NED velocity, for logs) or the study's body
+        velocity (u v w).
+    estimate : sequence of str
+        Names of the free parameters (any of :attr:`all_names`); the rest stay at
+        their nominal values.
+    ranges : {"mems", "study"} or InstrumentRanges
+        Instrument ranges that set the IMU parameters' bounds (nominal +- range)
+        and identifiability scales.
+    nominal : dict of str -> float, optional
+        Nominal values overriding the defaults (gain 1, bias 0, initial state from
+        the data, no wind, no time offset).
+    sigma : dict of channel -> float, optional
+        Output noise sigmas (channel unit) where the data do not carry them
+        (a group's own ``sigma`` wins). Missing ones are estimated from the data by
+        third differences (:func:`fprlog.model.channels.estimate_noise_sigma`);
+        :meth:`reweight` then re-estimates them from the fit residuals.
+    time_offset_max : float
+        Bound (s) of ``gps_time_offset``; GPS samples closer than this to a
+        segment's ends are left out when the offset is free.
+
+    Attributes
+    ----------
+    n_params, param_names, x_nominal, bounds, scale
+        Free parameters, their nominal values, bounds and identifiability scales.
+    output_names, output_slices
+        One name and one residual slice per (segment, channel); with one segment
+        the names are the channel names, else ``seg<k>.<channel>``.
+    nfev : int
+        Model simulations so far.
+    """
+
+    def __init__(self, segments: Segment | Sequence[Segment], *, form: str = "nav",
+                 estimate: Iterable[str] = IMU_PARAMS, ranges: str | InstrumentRanges = "mems",
+                 nominal: dict[str, float] | None = None, sigma: dict[str, float] | None = None,
+                 time_offset_max: float = 0.5) -> None:
+        if isinstance(segments, Segment):
+            segments = [segments]
+        if form not in ("nav", "body"):
+            raise ValueError(f"form must be 'nav' or 'body', got {form!r}")
+        self.nav = form == "nav"
+        self.form = form
+        self.ranges = RANGE_PRESETS[ranges] if isinstance(ranges, str) else ranges
+        estimate = list(estimate)
+        shift_margin = time_offset_max if "gps_time_offset" in estimate else 0.0
+        self._segs: list[_SegmentData] = []
+        row = 0
+        for k, seg in enumerate(segments):
+            sd = _SegmentData(seg, k, row, shift_margin)
+            row = sd.row1
+            self._segs.append(sd)
+        self.n_residuals = row
+        self._build_table(time_offset_max, nominal or {})
+        self._build_outputs(sigma or {})
+        self.nfev = 0
+        self.njev = 0
+        self.set_free(estimate)
+
+    # ------------------------------------------------------------------ setup
+    def _build_table(self, time_offset_max: float, nominal: dict[str, float]) -> None:
+        specs: list[ParameterSpec] = imu_spec(self.ranges)
+        specs.append(nuisance_spec("time_offset", "gps_time_offset", 0.0,
+                                   time_offset_max=time_offset_max))
+        specs += [nuisance_spec("wind", f"wind_{a}", 0.0) for a in "ned"]
+        chans = list(dict.fromkeys(ch for sd in self._segs for ch, _, _ in sd.channels))
+        for ch in chans:
+            specs.append(nuisance_spec("out_gain", f"out.{ch}.gain", 1.0))
+            specs.append(nuisance_spec("out_bias", f"out.{ch}.bias", 0.0))
+        snames = state_names(self.nav)
+        for sd in self._segs:
+            for s, v in zip(snames, sd.segment.initial_state):
+                specs.append(nuisance_spec("state", f"seg{sd.index}.{s}", v))
+        unknown = set(nominal) - {s.name for s in specs}
+        if unknown:
+            raise KeyError(f"unknown parameter(s) {sorted(unknown)}")
+        specs = [s if s.name not in nominal else
+                 ParameterSpec(s.name, float(nominal[s.name]),
+                               s.lower - s.nominal + nominal[s.name],
+                               s.upper - s.nominal + nominal[s.name], s.unit, s.scale)
+                 for s in specs]
+        self.specs = specs
+        self.all_names = [s.name for s in specs]
+        self._index = {n: i for i, n in enumerate(self.all_names)}
+        self.nominal_full = np.array([s.nominal for s in specs])
+        self._i_dt = self._index["gps_time_offset"]
+        self._i_wind = [self._index[f"wind_{a}"] for a in "ned"]
+        for sd in self._segs:
+            sd.gain_idx = np.array([self._index[f"out.{ch}.gain"] for ch, _, _ in sd.channels],
+                                   dtype=np.int64)
+            sd.bias_idx = np.array([self._index[f"out.{ch}.bias"] for ch, _, _ in sd.channels],
+                                   dtype=np.int64)
+            sd.state_idx = np.array([self._index[f"seg{sd.index}.{s}"] for s in snames])
+
+    def _build_outputs(self, sigma: dict[str, float]) -> None:
+        m = self.n_residuals
+        self._ymeas = np.zeros(m)
+        self._wts = np.zeros(m)
+        self.valid = np.zeros(m, dtype=bool)
+        self.output_slices: list[slice] = []
+        self.output_names: list[str] = []
+        self.sigma_source: dict[str, str] = {}
+        multi = len(self._segs) > 1
+        for sd in self._segs:
+            for c, (ch, vals, sig) in enumerate(sd.channels):
+                r0 = int(sd.chan_row0[c])
+                sl = slice(r0, r0 + vals.size)
+                name = f"seg{sd.index}.{ch}" if multi else ch
+                if sig is not None:
+                    s, src = np.broadcast_to(np.asarray(sig, float), vals.shape), "data"
+                elif ch in sigma:
+                    s, src = np.full(vals.shape, float(sigma[ch])), "given"
+                else:
+                    s, src = np.full(vals.shape, estimate_noise_sigma(vals, ch)), "estimated"
+                ok = np.isfinite(vals) & np.isfinite(s) & (s > 0)
+                self._ymeas[sl] = np.where(ok, vals, 0.0)
+                self._wts[sl] = np.where(ok, 1.0 / np.where(ok, s, 1.0), 0.0)
+                self.valid[sl] = ok
+                self.output_slices.append(sl)
+                self.output_names.append(name)
+                self.sigma_source[name] = src
+        self._n_valid = np.array([max(int(self.valid[s].sum()), 1) for s in self.output_slices])
+
+    def set_free(self, names: Iterable[str]) -> None:
+        """Choose the free parameters (the others keep their nominal values)."""
+        names = list(names)
+        bad = [n for n in names if n not in self._index]
+        if bad:
+            raise KeyError(f"unknown parameter(s) {bad}; see OutputErrorProblem.all_names")
+        if len(set(names)) != len(names):
+            raise ValueError("duplicate parameter names")
+        self.param_names = names
+        self._free = np.array([self._index[n] for n in names], dtype=np.int64)
+        self.n_params = len(names)
+        self.x_nominal = self.nominal_full[self._free].copy()
+        lo = np.array([self.specs[i].lower for i in self._free])
+        hi = np.array([self.specs[i].upper for i in self._free])
+        self.bounds = (lo, hi)
+        self.scale = np.array([self.specs[i].scale for i in self._free])
+        self.units = [self.specs[i].unit for i in self._free]
+
+    def with_free(self, names: Iterable[str], values: dict[str, float] | None = None
+                  ) -> "OutputErrorProblem":
+        """A copy sharing the data, with other free parameters and nominal values.
+
+        Parameters
+        ----------
+        names : iterable of str
+            The new free set.
+        values : dict, optional
+            New nominal values (e.g. the current estimates of parameters now fixed).
+        """
+        new = copy.copy(self)
+        new.nominal_full = self.nominal_full.copy()
+        for k, v in (values or {}).items():
+            new.nominal_full[self._index[k]] = float(v)
+        new.nfev = 0
+        new.njev = 0
+        new.set_free(names)
+        return new
+
+    @property
+    def n_objectives(self) -> int:
+        """Number of objectives (one per output slice)."""
+        return len(self.output_slices)
+
+    @property
+    def segments(self) -> list[Segment]:
+        """The fitted segments."""
+        return [sd.segment for sd in self._segs]
+
+    def full_parameters(self, theta: np.ndarray) -> dict[str, float]:
+        """Every parameter's value (free from ``theta``, the others nominal)."""
+        P = self._expand(np.atleast_2d(np.asarray(theta, float)))[0]
+        return dict(zip(self.all_names, P.tolist()))
+
+    # --------------------------------------------------------------- simulate
+    def _expand(self, thetas: np.ndarray) -> np.ndarray:
+        B = thetas.shape[0]
+        if thetas.shape[1] != self.n_params:
+            raise ValueError(f"parameter vectors have {thetas.shape[1]} entries, "
+                             f"the problem has {self.n_params}")
+        P = np.empty((B, self.nominal_full.size), dtype=thetas.dtype)
+        P[:] = self.nominal_full
+        P[:, self._free] = thetas
+        return P
+
+    def _initial_states(self, P: np.ndarray, sd: _SegmentData) -> np.ndarray:
+        S = P[:, sd.state_idx]
+        q = euler_to_quaternion(S[:, 3], S[:, 4], S[:, 5])
+        return np.ascontiguousarray(np.column_stack([S[:, 0], S[:, 1], S[:, 2], *q,
+                                                     S[:, 6], S[:, 7], S[:, 8]]))
+
+    def _simulate(self, P: np.ndarray, ymeas: np.ndarray, wts: np.ndarray,
+                  segs: list[_SegmentData] | None = None) -> np.ndarray:
+        B = P.shape[0]
+        R = np.empty((B, self.n_residuals), dtype=P.dtype)
+        imu = np.ascontiguousarray(P[:, :12])
+        wind = np.ascontiguousarray(P[:, self._i_wind])
+        dt = np.ascontiguousarray(P[:, self._i_dt])
+        if P.dtype == np.complex128:
+            kernel = sweep_complex
+        else:
+            kernel = sweep_serial if B == 1 else sweep_parallel
+        for sd in self._segs if segs is None else segs:
+            if sd.chan_code.size == 0:
+                continue
+            kernel(sd.t, sd.um, sd.umid, sd.gravity, self.nav, imu, self._initial_states(P, sd),
+                   wind, dt, sd.grp_start, sd.grp_shift, sd.ev_t, sd.grp_chan_start,
+                   sd.chan_code, sd.chan_row0, np.ascontiguousarray(P[:, sd.gain_idx]),
+                   np.ascontiguousarray(P[:, sd.bias_idx]), ymeas, wts, R)
+        return R
+
+    def residuals_batch(self, thetas: np.ndarray) -> np.ndarray:
+        """Weighted residuals of many parameter vectors in one parallel simulation.
+
+        Parameters
+        ----------
+        thetas : ndarray (B, n_params)
+
+        Returns
+        -------
+        ndarray (B, m)
+            Counts B simulations.
+        """
+        thetas = np.atleast_2d(np.asarray(thetas, dtype=np.float64))
+        self.nfev += thetas.shape[0]
+        return self._simulate(self._expand(thetas), self._ymeas, self._wts)
+
+    def residuals(self, theta: np.ndarray) -> np.ndarray:
+        """Weighted residuals ``(y_model - y_measured) / sigma``, shape (m,); one simulation."""
+        return self.residuals_batch(np.asarray(theta, float)[None, :])[0]
+
+    def cost(self, theta: np.ndarray) -> float:
+        """``0.5 * ||residuals||^2``; one simulation."""
+        r = self.residuals(theta)
+        return 0.5 * float(r @ r)
+
+    def _rmse(self, R: np.ndarray) -> np.ndarray:
+        R2 = R * R
+        return np.sqrt(np.stack([R2[:, s].sum(axis=1) for s in self.output_slices], axis=1)
+                       / self._n_valid)
+
+    def objectives(self, theta: np.ndarray) -> np.ndarray:
+        """RMS of the weighted residuals of each output slice, shape (n_objectives,)."""
+        return self._rmse(self.residuals_batch(np.asarray(theta, float)[None, :]))[0]
+
+    def objectives_batch(self, thetas: np.ndarray) -> np.ndarray:
+        """Objectives of many vectors, shape (B, n_objectives); counts B simulations."""
+        return self._rmse(self.residuals_batch(thetas))
+
+    def residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals and their exact Jacobian by complex step.
+
+        ``J[:, k] = Im r(theta + i h e_k) / h`` with ``h = 1e-20``: no subtractive
+        cancellation, so exact to rounding (Squire & Trapp 1998). The n perturbed
+        vectors run as one complex batch; counts n simulations (the real part of any
+        of them is the residual vector, so the residuals come free).
+
+        Returns
+        -------
+        r : ndarray (m,)
+        J : ndarray (m, n_params)
+        """
+        theta = np.asarray(theta, dtype=np.float64)
+        n = self.n_params
+        self.nfev += max(n, 1)
+        self.njev += 1
+        r = np.zeros(self.n_residuals)
+        J = np.zeros((self.n_residuals, n))
+        owner = np.array([_segment_of(name) for name in self.param_names], dtype=np.int64)
+        for sd in self._segs:
+            # a segment's residuals depend on the common parameters and its own initial
+            # state only: simulate just those columns (block-sparse Jacobian)
+            cols = np.flatnonzero((owner < 0) | (owner == sd.index))
+            Tc = np.tile(theta.astype(np.complex128), (max(cols.size, 1), 1))
+            Tc[np.arange(cols.size), cols] += 1j * _COMPLEX_STEP
+            Rc = self._simulate(self._expand(Tc), self._ymeas, self._wts, [sd])
+            rows = slice(sd.row0, sd.row1)
+            r[rows] = Rc[0, rows].real
+            J[rows, cols] = Rc[: cols.size, rows].imag.T / _COMPLEX_STEP
+        return r, J
+
+    def jacobian(self, theta: np.ndarray) -> np.ndarray:
+        """d residuals / d theta, shape (m, n_params), exact (complex step); n simulations."""
+        return self.residuals_and_jacobian(theta)[1]
+
+    # ------------------------------------------------------------ outputs
+    def predict(self, theta: np.ndarray) -> np.ndarray:
+        """Model outputs (channel units, output gain/bias applied) in residual-row order.
+
+        Angle channels are wrapped to [-pi, pi). Counts one simulation.
+        """
+        self.nfev += 1
+        P = self._expand(np.asarray(theta, float)[None, :])
+        m = self.n_residuals
+        return self._simulate(P, np.zeros(m), np.ones(m))[0]
+
+    def measurements(self) -> np.ndarray:
+        """Measured outputs in residual-row order (0 where missing)."""
+        return self._ymeas.copy()
+
+    def sigmas(self) -> np.ndarray:
+        """Noise sigma of each residual row (inf where the sample is not used)."""
+        with np.errstate(divide="ignore"):
+            return np.where(self._wts > 0, 1.0 / self._wts, np.inf)
+
+    def set_measurements(self, y: np.ndarray) -> None:
+        """Replace the measured outputs (rows as :meth:`predict`); weights unchanged."""
+        y = np.asarray(y, dtype=np.float64)
+        if y.shape != (self.n_residuals,):
+            raise ValueError(f"expected {self.n_residuals} values, got {y.shape}")
+        self._ymeas = np.where(self.valid, y, 0.0)
+
+    def reweight(self, theta: np.ndarray) -> np.ndarray:
+        """Re-estimate each output's noise level from the residuals at ``theta``.
+
+        Each slice's weights are divided by the RMS of its weighted residuals, so the
+        weighted residuals of every output have unit RMS: the maximum-likelihood
+        noise estimate of output-error practice (Maine & Iliff 1986; Klein &
+        Morelli 2006 eq. 6.27), alternated with the parameter fit. Counts one
+        simulation.
+
+        Returns
+        -------
+        ndarray (n_objectives,)
+            The factor each output's sigma was multiplied by.
+        """
+        rms = self.objectives(theta)
+        factor = np.where(rms > 0, rms, 1.0)
+        wts = self._wts.copy()
+        for s, f in zip(self.output_slices, factor):
+            wts[s] /= f
+        self._wts = wts
+        return factor
+
+    # ------------------------------------------------------------ uncertainty
+    def covariance(self, theta: np.ndarray, *, colored: bool = True):
+        """Parameter covariance at ``theta`` (see :mod:`fprlog.model.uncertainty`).
+
+        Uses the exact Jacobian (n simulations) and the residual colour of each
+        output slice (Morelli & Klein 1997).
+        """
+        from fprlog.model.uncertainty import parameter_covariance
+
+        r, J = self.residuals_and_jacobian(theta)
+        v = self.valid
+        slices = _compress_slices(self.output_slices, v)
+        return parameter_covariance(J[v], r[v], slices, colored=colored)
+
+
+def _segment_of(name: str) -> int:
+    """Segment index of a ``seg<k>.<state>`` parameter, -1 for the common ones."""
+    if name.startswith("seg") and "." in name:
+        head = name.split(".", 1)[0][3:]
+        if head.isdigit():
+            return int(head)
+    return -1
+
+
+def _compress_slices(slices: list[slice], valid: np.ndarray) -> list[slice]:
+    """The slices after dropping the rows where ``valid`` is False."""
+    out, start = [], 0
+    for s in slices:
+        k = int(valid[s].sum())
+        out.append(slice(start, start + k))
+        start += k
+    return out
