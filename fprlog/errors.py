@@ -17,6 +17,8 @@ __all__ = [
     "InsufficientDataError",
     "PluginError",
     "ThresholdExceededError",
+    "FastPathUnsupported",
+    "CalibrationExportError",
     "exit_code_for",
 ]
 
@@ -93,6 +95,20 @@ class ThresholdExceededError(FprlogError):
     """A ``--fail-on`` check failed; the message lists the parameters beyond their limit."""
 
     exit_code = 4
+
+
+class FastPathUnsupported(FprlogError):
+    """The fast columnar decoder (:mod:`fprlog.io.fast`) does not handle this file; the
+    readers catch it and decode the file with pymavlink instead. The message says why."""
+
+    exit_code = 1
+
+
+class CalibrationExportError(FprlogError):
+    """A calibration cannot be written as the autopilot's parameters (unknown autopilot or
+    IMU instance, a custom board rotation, nothing identifiable); the message says why."""
+
+    exit_code = 2
 
 
 def exit_code_for(exc: BaseException) -> int:

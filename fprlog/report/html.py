@@ -1,0 +1,129 @@
+"""The self-contained HTML post-flight report.
+
+:func:`render_html` fills ``templates/report.html.j2`` (jinja2, autoescape on)
+with a ``fprlog.calibration/1`` result, its rebuilt time histories
+(:func:`fprlog.report.histories.build_histories`) and the figures of
+:mod:`fprlog.report.plots`, inlined as ``data:`` URIs: one file, no network,
+no scripts. Sections (their ``id`` attributes, :data:`SECTION_IDS`): summary
+and warnings, the NED track coloured by segment, the segments with maneuver
+and excitation, the parameter table (output-error, UKF, onboard EKF, sigmas,
+identifiability), measured vs reconstructed outputs with residuals, the UKF's
+parameter histories with 1-sigma bands, the onboard estimator's bias
+histories, the log's health (streams, rates, gaps, repairs) and the versions
+and options used.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from importlib import metadata
+from typing import Any, Mapping
+
+from fprlog.report import plots
+from fprlog.report.histories import Histories
+from fprlog.report.markdown import (fit_rows, log_info, parameter_rows, segment_rows,
+                                    template_environment)
+
+__all__ = ["SECTION_IDS", "render_html", "library_versions"]
+
+#: the ``id`` of every section of the HTML report, in page order
+SECTION_IDS = ("summary", "track", "segments", "parameters", "outputs", "ukf", "onboard",
+               "health", "versions")
+_BIAS = [f"{k}_{a}" for k in ("gyro_bias", "accel_bias") for a in "xyz"]
+_GAINS = [f"{k}_{a}" for k in ("gyro_gain", "accel_gain") for a in "xyz"]
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of Python and of the libraries behind the result and the report."""
+    out = {"python": platform.python_version()}
+    for dist in ("fprlog", "numpy", "scipy", "pymavlink", "pyulog", "filterpy", "numba",
+                 "matplotlib", "jinja2"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def _json(value: Any) -> str:
+    return json.dumps(value, indent=2, sort_keys=True, default=str)
+
+
+def _figures(h: Histories) -> dict[str, Any]:
+    outputs = []
+    for ch in h.channels():
+        traces = [o for o in h.outputs if o.channel == ch]
+        unit, f = plots.DISPLAY.get(traces[0].unit, (traces[0].unit, 1.0))
+        rms = ", ".join(f"seg {o.segment}: {o.rmse * f:.3g}" for o in traces)
+        outputs.append({"channel": ch, "uri": plots.output_figure(h, ch),
+                        "caption": f"{ch}: RMS residual ({unit}) {rms}"})
+    ukf = None
+    if h.ukf is not None:
+        ukf = {"bias": plots.bias_figure(h.ukf, _BIAS), "source": h.ukf.source,
+               "gain": plots.bias_figure(h.ukf, _GAINS) if any(g in h.ukf.values for g in _GAINS)
+               else None}
+    onboard = [{"uri": plots.bias_figure(t), "source": t.source} for t in h.onboard]
+    return {"track": plots.track_figure(h), "outputs": outputs, "ukf": ukf, "onboard": onboard}
+
+
+def _health(summary: Mapping[str, Any]) -> dict[str, Any]:
+    streams = []
+    for s in summary.get("streams", []):
+        r = s.get("repairs", {})
+        gaps = r.get("gaps") or []
+        streams.append({
+            "name": s["name"], "source": s.get("source", ""), "count": s.get("count", 0),
+            "span": (f"{s['t_start_s']:.1f}–{s['t_end_s']:.1f}"
+                     if s.get("t_start_s") is not None else "–"),
+            "rate": f"{s['rate_hz']:.1f}" if s.get("rate_hz") else "–",
+            "median_rate": f"{s['median_rate_hz']:.1f}" if s.get("median_rate_hz") else "–",
+            "largest_gap": f"{s['largest_gap_s']:.2f}" if s.get("largest_gap_s") else "–",
+            "gaps": len(gaps),
+            "dropped": (r.get("duplicate_timestamps", 0) + r.get("backward_timestamps", 0)
+                        + r.get("invalid_values", 0)),
+            "notes": "; ".join(r.get("notes") or []),
+        })
+    return {"streams": streams, "gps": summary.get("gps") or {},
+            "repairs": summary.get("repairs") or {}, "notes": summary.get("notes") or [],
+            "corrupt_packets": summary.get("corrupt_packets", 0),
+            "vehicle": summary.get("vehicle_type"), "autopilot": summary.get("autopilot"),
+            "firmware": summary.get("firmware"), "onboard": summary.get("onboard_bias")}
+
+
+def render_html(result: Mapping[str, Any], histories: Histories, *,
+                title: str | None = None) -> str:
+    """The HTML report of a result and its histories, as one self-contained page.
+
+    Parameters
+    ----------
+    result : mapping
+        A ``fprlog.calibration/1`` JSON report.
+    histories : Histories
+        From :func:`fprlog.report.histories.build_histories`.
+    title : str, optional
+        Page title; default from the log's file name.
+
+    Returns
+    -------
+    str
+        The page (UTF-8 text).
+    """
+    log = log_info(result)
+    method = result.get("method") or {}
+    ctx = {
+        "title": title or f"fprlog report: {log['path'].rsplit('/', 1)[-1]}",
+        "log": log, "version": str(result.get("fprlog_version", "?")),
+        "schema": str(result.get("schema", "?")),
+        "method_name": str(method.get("name", "?")) if isinstance(method, Mapping) else str(method),
+        "method_json": _json(method), "timing": result.get("timing") or {},
+        "warnings": list(result.get("warnings") or []), "notes": list(histories.notes),
+        "params": parameter_rows(result), "segments": segment_rows(result),
+        "fit": fit_rows(result), "figures": _figures(histories),
+        "health": _health(histories.summary), "versions": library_versions(),
+        "ukf_json": _json({k: v for k, v in (result.get("ukf") or {}).items()
+                           if k not in ("parameters",)}) if result.get("ukf") else None,
+        "onboard_source": (result.get("onboard") or {}).get("source"),
+        "section_ids": SECTION_IDS,
+    }
+    return template_environment(True).get_template("report.html.j2").render(**ctx)

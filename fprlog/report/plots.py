@@ -1,0 +1,121 @@
+"""The report's figures: matplotlib (Agg, no display), returned as inline ``data:`` URIs.
+
+Each function takes :class:`fprlog.report.histories.Histories` (or one of its
+traces) and returns ``data:image/png;base64,...``, so the HTML report needs no
+other file and no network. Figures are built on ``matplotlib.figure.Figure``
+directly (no pyplot state), so report generation is safe in library code.
+Display units are for people: angles and rates in degrees, positions in m;
+the data stay SI.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+
+import numpy as np
+
+from fprlog.report.histories import BiasTrace, Histories
+
+__all__ = ["to_data_uri", "track_figure", "output_figure", "bias_figure", "DISPLAY"]
+
+#: SI unit -> (display unit, factor)
+DISPLAY = {"rad": ("deg", 180.0 / np.pi), "rad/s": ("deg/s", 180.0 / np.pi),
+           "m": ("m", 1.0), "m/s": ("m/s", 1.0), "m/s^2": ("m/s²", 1.0), "1": ("1", 1.0)}
+_DPI = 80
+
+
+def _figure(w: float, h: float, rows: int = 1, cols: int = 1, **kw):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(w, h), dpi=_DPI, layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False, **kw)
+    return fig, axes
+
+
+def to_data_uri(fig, fmt: str = "png") -> str:
+    """Render a figure to a ``data:image/png;base64,`` (or ``svg+xml``) URI."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt)
+    mime = "image/svg+xml" if fmt == "svg" else f"image/{fmt}"
+    return f"data:{mime};base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _colors(n: int) -> list:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    return [cmap(i % 10) for i in range(n)]
+
+
+def track_figure(h: Histories) -> str:
+    """North-east track and height over time, each used segment in its own colour."""
+    fig, ax = _figure(10, 4.2, 1, 2, width_ratios=[1, 1.4])
+    t, ned = h.track_time, h.track_ned
+    ax[0, 0].plot(ned[:, 1], ned[:, 0], color="0.75", lw=1, label="flight")
+    ax[0, 1].plot(t, -ned[:, 2], color="0.75", lw=1)
+    used = [w for w in h.segments if w.used]
+    for w, c in zip(used, _colors(len(used))):
+        m = (t >= w.t_start) & (t <= w.t_end)
+        label = f"{w.index}: {w.kind}"
+        ax[0, 0].plot(ned[m, 1], ned[m, 0], color=c, lw=2, label=label)
+        ax[0, 1].plot(t[m], -ned[m, 2], color=c, lw=2)
+        ax[0, 1].axvspan(w.t_start, w.t_end, color=c, alpha=0.12)
+    if ned.shape[0]:
+        ax[0, 0].plot(ned[0, 1], ned[0, 0], "k^", ms=7, label="first fix")
+    ax[0, 0].set(xlabel="east (m)", ylabel="north (m)", title="track (NED about the first fix)")
+    ax[0, 0].set_aspect("equal", adjustable="datalim")
+    ax[0, 0].legend(fontsize=7, loc="best")
+    ax[0, 1].set(xlabel="time (s)", ylabel="height above first fix (m)",
+                 title="height; used segments shaded")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+    return to_data_uri(fig)
+
+
+def output_figure(h: Histories, channel: str) -> str:
+    """Measured (dots) vs reconstructed (line) of one channel over the used segments, and
+    the residual below."""
+    traces = [o for o in h.outputs if o.channel == channel]
+    unit, f = DISPLAY.get(traces[0].unit if traces else "1", (traces[0].unit if traces else "", 1.0))
+    fig, ax = _figure(10, 3.6, 2, 1, sharex=True, height_ratios=[2, 1])
+    for o, c in zip(traces, _colors(len(traces))):
+        meas = np.unwrap(o.measured) if o.channel in ("yaw", "roll", "course") else o.measured
+        model = meas + o.residual
+        ax[0, 0].plot(o.time, meas * f, ".", color="0.35", ms=2.5)
+        ax[0, 0].plot(o.time, model * f, "-", color=c, lw=1.4, label=f"seg {o.segment}")
+        ax[1, 0].plot(o.time, o.residual * f, "-", color=c, lw=0.9)
+    ax[0, 0].set(ylabel=f"{channel} ({unit})", title=f"{channel}: measured (dots) and "
+                 "reconstructed (lines)")
+    ax[1, 0].axhline(0.0, color="k", lw=0.6)
+    ax[1, 0].set(xlabel="time (s)", ylabel=f"residual ({unit})")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+    return to_data_uri(fig)
+
+
+def bias_figure(trace: BiasTrace, names: list[str] | None = None) -> str:
+    """Parameter histories of one estimator, one panel per parameter, 1-sigma bands where
+    known. Biases in deg/s and m/s^2, gains dimensionless."""
+    names = [n for n in (names or list(trace.values)) if n in trace.values]
+    cols = 3
+    rows = max(1, -(-len(names) // cols))
+    fig, ax = _figure(10, 1.9 * rows + 0.6, rows, cols, sharex=True)
+    for a in ax.flat[len(names):]:
+        a.set_visible(False)
+    for a, name in zip(ax.flat, names):
+        unit = "rad/s" if name.startswith("gyro_bias") else "m/s^2" if name.startswith(
+            "accel_bias") else "1"
+        du, f = DISPLAY[unit]
+        v = trace.values[name] * f
+        a.plot(trace.time, v, lw=1.1, color="C0")
+        s = trace.sigma.get(name)
+        if s is not None:
+            a.fill_between(trace.time, v - s * f, v + s * f, color="C0", alpha=0.25, lw=0,
+                           label="±1σ")
+        a.set_title(f"{name} ({du})", fontsize=9)
+        a.grid(alpha=0.3)
+    for a in ax[-1]:
+        a.set_xlabel("time (s)")
+    fig.suptitle(trace.source, fontsize=10)
+    return to_data_uri(fig)

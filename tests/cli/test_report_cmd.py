@@ -1,0 +1,79 @@
+"""``fprlog report``: HTML and Markdown from a result JSON, --params-out, bad input."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import html5lib
+import pytest
+
+from fprlog.cli import main
+from fprlog.report.html import SECTION_IDS
+from fprlog.report.params_export import read_params
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "report"))
+from report_fixtures import fit_result, shared_dir, simulated_log  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def result_json(tmp_path_factory):
+    path, _ = simulated_log(shared_dir())
+    result, _ = fit_result(path, ukf=True)
+    out = tmp_path_factory.mktemp("report_cmd") / "result.json"
+    out.write_text(json.dumps(result))
+    return out
+
+
+def test_html_report_and_params_file(result_json, capsys):
+    html, params = result_json.with_name("r.html"), result_json.with_name("cal.param")
+    code = main(["report", str(result_json), "-o", str(html), "--params-out", str(params),
+                 "--no-ukf"])
+    assert code == 0
+    doc = html5lib.HTMLParser(strict=True).parse(html.read_text(encoding="utf-8"))
+    ids = [s.get("id") for s in doc.iter("{http://www.w3.org/1999/xhtml}section")]
+    assert ids == list(SECTION_IDS)
+    values = read_params(params.read_text())
+    result = json.loads(result_json.read_text())
+    # the simulator's log has INS_GYROFFS_* = 0: the new offset is the estimated bias
+    assert values["INS_GYROFFS_X"] == pytest.approx(result["parameters"]["gyro_bias_x"]["value"],
+                                                    rel=1e-7)
+    assert all(n.startswith("INS_") for n in values)
+    head = params.read_text().splitlines()[:6]
+    assert any(result["log"]["sha256"] in line for line in head)
+    err = capsys.readouterr().err
+    assert "report written" in err and "parameters written" in err
+
+
+def test_markdown_to_stdout(result_json, capsys):
+    assert main(["report", str(result_json), "--format", "md"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("## fprlog IMU calibration")
+    assert "| gyro_bias_x | deg/s |" in out
+
+
+@pytest.mark.parametrize("content, reason", [
+    ("{not json", "not a JSON file"),
+    ('{"schema": "other/1"}', "not a fprlog calibration result"),
+])
+def test_bad_result_exit_2_nothing_written(tmp_path, capsys, content, reason):
+    bad = tmp_path / "bad.json"
+    bad.write_text(content)
+    out = tmp_path / "out.html"
+    assert main(["report", str(bad), "-o", str(out), "--params-out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and reason in err[0] and str(bad) in err[0]
+    assert "Traceback" not in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json"]
+
+
+def test_missing_log_exit_2(result_json, tmp_path, capsys):
+    result = json.loads(result_json.read_text())
+    result["log"]["path"] = str(tmp_path / "gone.bin")
+    moved = tmp_path / "moved.json"
+    moved.write_text(json.dumps(result))
+    assert main(["report", str(moved), "-o", str(tmp_path / "x.html")]) == 2
+    err = capsys.readouterr().err
+    assert "gone.bin" in err and "--log" in err
+    assert not (tmp_path / "x.html").exists()
