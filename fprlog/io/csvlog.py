@@ -182,7 +182,7 @@ class CsvReader:
             Not a file, not text, no known layout, bad unit flags, or no data rows.
         """
         path = pathlib.Path(path)
-        text = _read_text(path)
+        text, damaged = _read_text(path)
         flags, mapping, first = _header_lines(text)
         flags = {**self.flags, **flags}
         mapping = {**self.mapping, **mapping}
@@ -203,25 +203,42 @@ class CsvReader:
         flight.corrupt_packets += bad_rows
         if bad_rows:
             flight.notes.append(f"{bad_rows} CSV rows could not be parsed and were skipped")
+        if damaged:
+            flight.notes.append(f"{damaged} lines held bytes that are not UTF-8 text (shown "
+                                "as U+FFFD); the rows among them were skipped")
         vehicle = flags.get("vehicle", "unknown")
         flight.meta.update({"layout": layout, "flags": flags, "vehicle_type": vehicle,
                             "vehicle_class": vehicle_class(vehicle)})
         return flight
 
 
-def _read_text(path: pathlib.Path) -> str:
+_TEXT_HEAD = 4096  # bytes at the start of a file that must be text (as the sniffer sees)
+
+
+def _read_text(path: pathlib.Path) -> tuple[str, int]:
+    """The file's text and the count of lines damaged by bytes that are not UTF-8 text."""
     try:
         raw = path.read_bytes()
     except IsADirectoryError as exc:
         raise LogFormatError("is a directory, not a log file", path) from exc
     except OSError as exc:
         raise LogFormatError(f"cannot read: {exc.strerror or exc}", path) from exc
-    if b"\x00" in raw:
+    if b"\x00" in raw[:_TEXT_HEAD]:
         raise LogFormatError("binary data, not a CSV text file", path)
     try:
-        return raw.decode("utf-8-sig")
+        return raw.decode("utf-8-sig"), 0
     except UnicodeDecodeError as exc:
-        raise LogFormatError(f"not UTF-8 text (byte {exc.start})", path) from exc
+        if exc.start < _TEXT_HEAD and not _mostly_text(raw[:_TEXT_HEAD]):
+            raise LogFormatError(f"not UTF-8 text (byte {exc.start})", path) from exc
+    # damage further in (a flipped byte, a zero-filled tail after a power loss): the
+    # lines holding it are marked with U+FFFD, fail to parse and are counted as skipped
+    text = re.sub("\x00+", "\ufffd", raw.decode("utf-8-sig", errors="replace"))
+    return text, sum("\ufffd" in line for line in text.splitlines())
+
+
+def _mostly_text(head: bytes) -> bool:
+    """True when nearly all of ``head`` decodes as UTF-8 (a few damaged bytes at most)."""
+    return head.decode("utf-8", errors="replace").count("\ufffd") <= max(2, len(head) // 500)
 
 
 def _check_flags(flags: dict[str, str], path: pathlib.Path) -> None:

@@ -50,6 +50,7 @@ cut by the end of the file) is counted in ``FlightLog.corrupt_packets``.
 from __future__ import annotations
 
 import logging
+import math
 import pathlib
 import re
 from collections import defaultdict
@@ -117,6 +118,7 @@ class DataFlashReader:
         texts: list[str] = []
         params: dict[str, float] = {}
         wanted: dict[str, list[str]] = {}
+        bad_params = 0
         with captured_output() as out:
             cls = DFReader.DFReader_binary if binary else DFReader.DFReader_text
             reader = cls(str(path), zero_time_base=False)
@@ -127,7 +129,11 @@ class DataFlashReader:
                         break
                     name = m.get_type()
                     if name == "PARM":
-                        params[str(m.Name)] = float(m.Value)
+                        value = float(m.Value)
+                        if math.isfinite(value):
+                            params[str(m.Name)] = value
+                        else:
+                            bad_params += 1
                         continue
                     if name == "MSG":
                         texts.append(str(m.Message))
@@ -148,6 +154,9 @@ class DataFlashReader:
         printed = out.getvalue()
         tables = {name: _table(wanted[name], r) for name, r in rows.items()}
         flog = _build(path, tables, fmt, texts, params, printed)
+        if bad_params:
+            flog.corrupt_packets += bad_params
+            flog.notes.append(f"{bad_params} PARM records with a NaN or infinite value skipped")
         if tail > 0:
             flog.corrupt_packets += 1
             flog.notes.append(f"file ends inside a record: the last record lacks {tail} bytes "
@@ -378,8 +387,28 @@ def _corruption(printed: str) -> tuple[int, list[str]]:
     return events, notes
 
 
+_NEEDED = {"GPS": ("Lat", "Lng", "Alt", "Spd", "GCrs", "Status", "NSats"),
+           "ATT": ("Roll", "Pitch", "Yaw"), "ARSP": ("Airspeed",)}
+
+
+def _usable(tables: dict, notes: list[str]) -> dict:
+    """The tables that have a time column and the columns their stream needs; the others
+    (an FMT record damaged in its column names) are left out and named in ``notes``."""
+    out = {}
+    for name, t in tables.items():
+        missing = [c for c in _NEEDED.get(name.rstrip("0123456789"), ()) if c not in t]
+        if _time(name, t) is None:
+            notes.append(f"{name} records skipped: their FMT has no TimeUS/TimeMS column")
+        elif missing:
+            notes.append(f"{name} records skipped: their FMT lacks {', '.join(missing)}")
+        else:
+            out[name] = t
+    return out
+
+
 def _build(path, tables, fmt, texts, params, printed) -> FlightLog:
     flog = FlightLog(path=str(path), format="dataflash")
+    tables = _usable(tables, flog.notes)
     flog.imu = _imu(tables)
     flog.gps = _gps(tables)
     flog.attitude = _attitude(tables)

@@ -78,6 +78,7 @@ from fprlog.io._mavlink_common import (
 from fprlog.io.vehicle import (
     family_from_params, parse_ardupilot_firmware, type_from_ardupilot, type_from_mav_type, vehicle_class,
 )
+from fprlog.prepare import time_outliers
 
 __all__ = ["TlogReader", "MESSAGE_FIELDS", "REBOOT_JUMP_S"]
 
@@ -256,8 +257,13 @@ class _Clock:
         self.idx, self.wall, boot = idx[order], wall[order], boot[order]
         self.starts, self.offsets, self.reboots = [0.0], [0.0], []
         cont = np.empty(len(boot))
+        # a lone stamp far ahead (a damaged packet that passed its CRC) is no reboot
+        odd = time_outliers(boot, REBOOT_JUMP_S)
         off, bmax, wmax, last_t, last_wall = 0.0, -np.inf, np.nan, None, None
         for i, b in enumerate(boot):
+            if odd[i]:
+                cont[i] = b + off
+                continue
             if (last_t is not None and bmax - b > REBOOT_JUMP_S
                     and _is_reboot(boot, self.wall, i, bmax, wmax)):
                 off = last_t + max(0.0, self.wall[i] - last_wall) - b
@@ -271,6 +277,9 @@ class _Clock:
             cont[i] = b + off
             if last_t is None or cont[i] >= last_t:
                 last_t, last_wall = cont[i], self.wall[i]
+        if odd.any() and not odd.all():   # outliers date nothing: they take a neighbour's time
+            good = np.flatnonzero(~odd)
+            cont[odd] = cont[good[np.clip(np.searchsorted(good, np.flatnonzero(odd)) - 1, 0, None)]]
         self.cont = cont
         n = np.arange(len(cont))
         ahead = cont >= np.maximum.accumulate(cont) if len(cont) else np.ones(0, bool)
@@ -456,10 +465,16 @@ def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
     notes: list[str] = []
 
     params: dict[str, float] = {}
+    bad_params = 0
     for s, c, name, value in raw.params:
         if (s, c) == (sysid, comp):
-            params[name] = value
+            if math.isfinite(value):
+                params[name] = value
+            else:
+                bad_params += 1
     flog.params = params
+    if bad_params:
+        notes.append(f"{bad_params} PARAM_VALUE messages with a NaN or infinite value skipped")
 
     flog.imu, spare_imu = _imu_streams(d, clock, raw, ardupilot, notes)
     for s in spare_imu:

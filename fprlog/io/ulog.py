@@ -57,6 +57,8 @@ from typing import Any
 import numpy as np
 
 from fprlog.errors import LogFormatError
+from fprlog.flightlog import ATTITUDE_COLUMNS as _ATT_COLUMNS
+from fprlog.flightlog import IMU_COLUMNS as _IMU_COLUMNS
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.io.vehicle import type_from_mav_type, vehicle_class
 
@@ -145,7 +147,8 @@ def quaternion_to_euler(q: np.ndarray) -> np.ndarray:
     attitude", eq. 290, for the 3-2-1 sequence), after normalising q.
     """
     q = np.asarray(q, dtype=np.float64)
-    w, x, y, z = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
+    with np.errstate(invalid="ignore", divide="ignore"):  # a zero q gives NaN, dropped later
+        w, x, y, z = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
     roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = np.arcsin(np.clip(2.0 * (w * y - x * z), -1.0, 1.0))
     yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -160,14 +163,46 @@ def decode_ver_sw_release(value: int) -> str:
     return f"v{major}.{minor}.{patch}" + (f"-{suffix}" if suffix else "")
 
 
-def _parse(path: pathlib.Path) -> tuple[Any, list[str]]:
-    """pyulog.ULog on ``path``, its console output captured as notes."""
+class _NoProgress(LogFormatError):
+    """pyulog kept re-reading the same bytes (a refusal, like any undecodable file)."""
+
+
+class _GuardedBytes(io.BytesIO):
+    """The file's bytes for pyulog, refusing to be read over and over.
+
+    On some damaged files pyulog's record loop seeks back past what it has just read
+    (a record header whose size runs beyond the end of the file) and never ends. Plain
+    reading never goes back more than once or twice over a byte, so a position read
+    again more than ``max_revisits`` times means the decoder is going round in circles.
+    """
+
+    def __init__(self, data: bytes, max_revisits: int = 64) -> None:
+        super().__init__(data)
+        self._high = 0
+        self._revisits: dict[int, int] = {}
+        self._max = max_revisits
+
+    def read(self, size: int | None = -1) -> bytes:
+        pos = self.tell()
+        if pos < self._high:
+            count = self._revisits.get(pos, 0) + 1
+            if count > self._max:
+                raise _NoProgress(f"the decoder went back to byte {pos} {count} times "
+                                  "(damaged record headers); stopped")
+            self._revisits[pos] = count
+        out = super().read(size)
+        self._high = max(self._high, pos + len(out))
+        return out
+
+
+def _parse(path: pathlib.Path, data: bytes) -> tuple[Any, list[str]]:
+    """pyulog.ULog on the file's bytes, its console output captured as notes."""
     import pyulog
 
     captured = io.StringIO()
     try:
         with contextlib.redirect_stdout(captured), contextlib.redirect_stderr(captured):
-            ulog = pyulog.ULog(str(path), _TOPICS)
+            ulog = pyulog.ULog(_GuardedBytes(data), _TOPICS)
     except Exception as exc:  # pyulog raises bare Exceptions and struct errors alike
         raise LogFormatError(f"cannot parse ULog: {exc}", path) from exc
     notes = [f"pyulog: {line.strip()}" for line in captured.getvalue().splitlines() if line.strip()]
@@ -277,11 +312,38 @@ def _bias_stream(d: Any) -> Stream:
                   source=f"estimator_sensor_bias[{d.multi_id}]", instance=d.multi_id, notes=notes)
 
 
-def _params(ulog: Any) -> dict[str, float]:
-    params = {k: float(v) for k, v in ulog.initial_parameters.items()}
-    for _, name, value in ulog.changed_parameters:
-        params[name] = float(value)
-    return params
+def _params(ulog: Any) -> tuple[dict[str, float], int]:
+    """(parameters, count of values that were not finite numbers): a damaged type string
+    in a parameter record makes pyulog hand back the raw bytes; those, NaN and inf are
+    skipped."""
+    params: dict[str, float] = {}
+    bad = 0
+    items = list(ulog.initial_parameters.items()) + [(n, v) for _, n, v in ulog.changed_parameters]
+    for name, value in items:
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            value = np.nan
+        if np.isfinite(value):
+            params[str(name)] = value
+        else:
+            bad += 1
+    return params, bad
+
+
+def _drop_nonfinite(stream: Stream, columns: tuple[str, ...]) -> Stream:
+    """Drop the rows whose time or any of ``columns`` is NaN/inf, counted in
+    ``repairs.invalid_values`` (as the MAVLink readers do)."""
+    ok = np.isfinite(stream.time)
+    for c in columns:
+        ok &= np.isfinite(stream.columns[c])
+    bad = int(np.count_nonzero(~ok))
+    if not bad:
+        return stream
+    out = stream.select(ok)
+    out.repairs.invalid_values += bad
+    out.repairs.notes.append(f"{bad} samples without a valid time or value dropped")
+    return out
 
 
 def _vehicle_type(params: dict[str, float], status: list[Any]) -> str:
@@ -296,7 +358,7 @@ def _vehicle_type(params: dict[str, float], status: list[Any]) -> str:
 
 def _firmware(info: dict[str, Any]) -> str:
     parts = [str(info.get("sys_name", "PX4"))]
-    if "ver_sw_release" in info:
+    if isinstance(info.get("ver_sw_release"), (int, np.integer)):  # bytes when damaged
         parts.append(decode_ver_sw_release(int(info["ver_sw_release"])))
     if "ver_sw" in info:
         parts.append(f"({str(info['ver_sw'])[:8]})")
@@ -306,10 +368,10 @@ def _firmware(info: dict[str, Any]) -> str:
 def _start_wall_time(raw: list[Any]) -> float | None:
     """Unix time (s) of boot, from the first GPS record with a UTC time."""
     for d in raw:
-        utc = d.data.get("time_utc_usec")
-        if utc is not None and np.any(utc > 0):
+        utc, boot = d.data.get("time_utc_usec"), d.data.get("timestamp")
+        if utc is not None and boot is not None and np.any(utc > 0):
             i = int(np.argmax(utc > 0))
-            return float(utc[i] * _US - d.data["timestamp"][i] * _US)
+            return float(utc[i] * _US - boot[i] * _US)
     return None
 
 
@@ -395,7 +457,7 @@ class ULogReader:
             raise LogFormatError("not a ULog file (missing the 'ULog' magic bytes)", path)
         if len(data) < _HEADER_BYTES:
             raise LogFormatError(f"ULog file too short ({len(data)} bytes) for its header", path)
-        ulog, notes = _parse(path)
+        ulog, notes = _parse(path, data)
         if not ulog.data_list and not ulog.initial_parameters:
             raise LogFormatError("ULog holds no readable data (truncated or corrupt in its "
                                  "definitions section)", path)
@@ -411,30 +473,52 @@ def _read_bytes(path: pathlib.Path) -> bytes:
         raise LogFormatError(f"cannot read: {exc.strerror or exc}", path) from exc
 
 
+def _convert(builder, datasets: list[Any], skipped: list[str]) -> list[Stream]:
+    """``builder(d)`` for each dataset; one whose format definition lacks a field the
+    builder needs (damaged or foreign definitions) is skipped and named in ``skipped``."""
+    out = []
+    for d in datasets:
+        try:
+            out.append(builder(d))
+        except KeyError as exc:
+            skipped.append(f"topic {d.name}[{d.multi_id}] skipped: its format has no field "
+                           f"{exc.args[0]!r} (damaged or unknown message definition)")
+    return out
+
+
 def _build(path: pathlib.Path, ulog: Any, scan: RecordScan, notes: list[str]) -> FlightLog:
-    params = _params(ulog)
-    status = _datasets(ulog, "vehicle_status")
+    params, bad_params = _params(ulog)
+    skipped: list[str] = []
+    if bad_params:
+        skipped.append(f"{bad_params} parameter values were not finite numbers (damaged "
+                       "records) and were skipped")
+    status = [d for d in _datasets(ulog, "vehicle_status") if "vehicle_type" in d.data]
     gps_raw, gps_other = _gps_topics(ulog)
     airspeed, airspeed_other = _airspeed_topics(ulog)
-    gps = [_gps_stream(d) for d in gps_raw]
-    attitude = _datasets(ulog, "vehicle_attitude")
+    gps = _convert(_gps_stream, gps_raw, skipped)
+    attitude = _convert(lambda d: _drop_nonfinite(_attitude_stream(d), _ATT_COLUMNS),
+                        _datasets(ulog, "vehicle_attitude")[:1], skipped)
+    air = _convert(lambda d: _drop_nonfinite(_airspeed_stream(d), ("airspeed",)),
+                   [airspeed] if airspeed is not None else [], skipped)
     flight = FlightLog(
         path=str(path), format="ulog",
-        imu=[_imu_stream(d) for d in _datasets(ulog, "sensor_combined")],
+        imu=_convert(lambda d: _drop_nonfinite(_imu_stream(d), _IMU_COLUMNS),
+                     _datasets(ulog, "sensor_combined"), skipped),
         gps=gps,
-        attitude=_attitude_stream(attitude[0]) if attitude else None,
-        airspeed=_airspeed_stream(airspeed) if airspeed is not None else None,
-        onboard_bias=[_bias_stream(d) for d in _datasets(ulog, "estimator_sensor_bias")],
+        attitude=attitude[0] if attitude else None,
+        airspeed=air[0] if air else None,
+        onboard_bias=_convert(_bias_stream, _datasets(ulog, "estimator_sensor_bias"), skipped),
         params=params,
         meta=_meta(ulog, params, status),
         corrupt_packets=scan.damaged,
         notes=notes + _damage_notes(ulog, scan) + _gps_fix_note(gps),
     )
     flight.meta["start_wall_time"] = _start_wall_time(gps_raw + gps_other)
-    for d in gps_other:
-        flight.extra[f"{d.name}[{d.multi_id}]"] = _gps_stream(d)
-    for d in airspeed_other:
-        flight.extra[f"{d.name}[{d.multi_id}]"] = _airspeed_stream(d)
+    for s in _convert(_gps_stream, gps_other, skipped):
+        flight.extra[s.source] = s
+    for s in _convert(_airspeed_stream, airspeed_other, skipped):
+        flight.extra[s.source] = s
+    flight.notes.extend(skipped)
     _logger.debug("read %s: %d streams, %d damaged records", path, len(list(flight.streams())),
                   scan.damaged)
     return flight
