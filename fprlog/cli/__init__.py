@@ -26,6 +26,10 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "inspect": ("inspect_cmd", "inspect", "Summarise a log: format, vehicle, streams, rates, repairs."),
     "simulate": ("simulate_cmd", "simulate", "Write a synthetic flight log with known sensor errors."),
     "plugins": ("plugins_cmd", "plugins", "List the optimizer plugins and any that failed to load."),
+    "report": ("report_cmd", "report", "Post-flight report (HTML/Markdown) and autopilot parameter file."),
+    "calibrate": ("calibrate_cmd", "calibrate", "Estimate IMU gains and biases from a flight log."),
+    "bench": ("bench_cmd", "bench", "Rerun the source study's 260-scenario comparison with the Cramer-Rao bound."),
+    "batch": ("batch_cmd", "batch", "Calibrate many logs (resumable; process pool or Dask) with a fleet summary."),
 }
 
 

@@ -1,0 +1,595 @@
+"""The orchestration behind ``fprlog calibrate``: from a log file to a calibration report.
+
+Stages (each timed; the times go into the report's ``timing``):
+
+1. **read** the log (:func:`fprlog.io.read_log`) and check that it can give a
+   calibration at all: an IMU fast enough to integrate (>= ``min_imu_rate_hz``),
+   a GPS 3D fix, enough time with both;
+2. **prepare** it (:func:`fprlog.prepare.prepare`), block-averaging the IMU down
+   to at most ``max_imu_rate_hz`` (the model is integrated on the IMU clock);
+3. **segments**: airborne pieces short enough for open-loop integration, scored
+   and chosen (:func:`fprlog.segments.find_segments`);
+4. **fit**: one :class:`fprlog.joint.JointProblem` over the used segments (sensor
+   parameters, GPS time offset and wind common to all; initial states and the
+   attitude estimate's roll / pitch offsets per segment), fitted by the chosen
+   optimizer with Huber reweighting (:func:`fprlog.joint.robust_fit`);
+5. **identifiability**: the sensor parameters the flight cannot determine are
+   held at nominal and the fit repeated (:func:`screen`, :func:`uncertainty`); the 1-sigma of the rest
+   combines the coloured-residual covariance (Morelli & Klein 1997) with the
+   effect of the IMU's own noise, which output error leaves out;
+6. **ukf**: the filter baseline (:func:`fprlog.ukf.run_ukf`) on the best
+   segments (at most ``ukf_max_s`` seconds of them);
+7. **onboard**: the autopilot's own bias estimates over the used segments
+   (:func:`fprlog.onboard.onboard_summary`) and their comparison;
+8. **report**: the ``fprlog.calibration/1`` dictionary
+   (:func:`fprlog.report.json_report.build_report`).
+
+Logs that cannot be calibrated raise :class:`~fprlog.errors.InsufficientDataError`
+or :class:`~fprlog.errors.MissingStreamError` (exit code 3) with one line saying
+what is missing and what would fix it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterator, Sequence
+
+import numpy as np
+
+from fprlog.errors import InsufficientDataError, MissingStreamError
+from fprlog.flightlog import FlightLog
+from fprlog.joint import JointProblem, RobustFit, robust_fit
+from fprlog.model.parameters import IMU_PARAMS, THETA1
+from fprlog.model.segment import segment_from_prepared
+from fprlog.model.uncertainty import identifiability
+from fprlog.prepare import PreparedFlight, prepare
+from fprlog.ukf.noise import white_noise_sigma
+
+__all__ = ["CalibrationOptions", "Calibration", "calibrate", "calibrate_log", "parse_params",
+           "parse_outputs", "PARAM_PRESETS", "OUTPUTS", "STAGES"]
+
+_logger = logging.getLogger(__name__)
+
+#: ``--params`` presets
+PARAM_PRESETS: dict[str, tuple[str, ...]] = {
+    "all": IMU_PARAMS,
+    "biases": THETA1,
+    "gyro": tuple(n for n in IMU_PARAMS if n.startswith("gyro")),
+    "accel": tuple(n for n in IMU_PARAMS if n.startswith("accel")),
+    "gyro_bias": tuple(n for n in IMU_PARAMS if n.startswith("gyro_bias")),
+    "accel_bias": tuple(n for n in IMU_PARAMS if n.startswith("accel_bias")),
+    "theta1": THETA1,
+    "theta2": IMU_PARAMS,
+}
+#: ``--outputs`` names (as :mod:`fprlog.segments.excitation` calls them)
+OUTPUTS = ("position", "velocity", "attitude", "airspeed")
+#: the stages, in order (the keys of the report's ``timing``)
+STAGES = ("read", "prepare", "segments", "fit", "identifiability", "ukf", "onboard", "report")
+#: a sensor parameter is identifiable when its 1-sigma is at most this fraction of its range
+REL_SIGMA_MAX = 0.1
+
+ProgressCallback = Callable[[str], Any]
+
+
+@dataclass
+class CalibrationOptions:
+    """Settings of :func:`calibrate` (SI units).
+
+    Attributes
+    ----------
+    method : str or None
+        Optimizer name (None: :data:`fprlog.optimizers.DEFAULT_METHOD`).
+    method_options : dict
+        Options for the optimizer (merged over the defaults chosen here).
+    params : sequence of str
+        Sensor parameters to estimate.
+    outputs : "auto" or sequence of str
+        Observed outputs among :data:`OUTPUTS` (position is always used).
+    segments : "auto" or list of (t0, t1)
+        Segment selection.
+    imu : int
+        IMU instance.
+    ukf : bool
+        Run the UKF baseline.
+    seed : int
+        Seed of stochastic optimizers.
+    gps_time_offset : float or None
+        Fixed GPS time offset (s, GPS stamp minus the true time of the fix); None estimates it.
+    segment_length, min_segment_length : float
+        Target and shortest segment length (s).
+    max_segments : int or None
+        Use at most this many segments (the best-scored).
+    min_imu_rate_hz : float
+        Slowest IMU that can be integrated.
+    max_imu_rate_hz : float
+        The IMU is block-averaged down to at most this rate.
+    min_flight_s : float
+        Shortest span of IMU and GPS data worth trying.
+    ukf_max_s : float
+        Seconds of the best segments the UKF runs on.
+    robust_rounds : int
+        Huber reweighting rounds after the first fit.
+    """
+
+    method: str | None = None
+    method_options: dict[str, Any] = field(default_factory=dict)
+    params: Sequence[str] = IMU_PARAMS
+    outputs: str | Sequence[str] = "auto"
+    segments: str | list[tuple[float, float]] = "auto"
+    imu: int = 0
+    ukf: bool = True
+    seed: int = 0
+    gps_time_offset: float | None = None
+    segment_length: float = 30.0
+    min_segment_length: float = 10.0
+    max_segments: int | None = 6
+    min_imu_rate_hz: float = 20.0
+    max_imu_rate_hz: float = 50.0
+    min_flight_s: float = 20.0
+    ukf_max_s: float = 60.0
+    robust_rounds: int = 1
+
+
+@dataclass
+class Calibration:
+    """Everything a calibration produced; ``report`` is the JSON-ready result."""
+
+    report: dict[str, Any]
+    log: FlightLog
+    prepared: PreparedFlight
+    segments: list[Any]
+    problem: JointProblem
+    x: np.ndarray
+    fit: RobustFit
+    assessment: Any
+    ukf: Any
+    timing: dict[str, float]
+
+
+def parse_params(text: str | Sequence[str]) -> tuple[str, ...]:
+    """``--params``: a preset (:data:`PARAM_PRESETS`) or a comma list of parameter names.
+
+    Raises
+    ------
+    ValueError
+        Naming the unknown entries and the valid ones.
+    """
+    items = [text] if isinstance(text, str) else list(text)
+    names: list[str] = []
+    for item in items:
+        for part in filter(None, (p.strip() for p in item.split(","))):
+            if part in PARAM_PRESETS:
+                names += PARAM_PRESETS[part]
+            elif part in IMU_PARAMS:
+                names.append(part)
+            else:
+                raise ValueError(f"--params: unknown {part!r}; use a preset "
+                                 f"({', '.join(PARAM_PRESETS)}) or names such as gyro_bias_x")
+    if not names:
+        raise ValueError("--params: nothing to estimate")
+    return tuple(n for n in IMU_PARAMS if n in set(names))
+
+
+def parse_outputs(text: str | Sequence[str]) -> str | tuple[str, ...]:
+    """``--outputs``: ``auto`` or a comma list of :data:`OUTPUTS` (position is added)."""
+    if isinstance(text, str) and text.strip().lower() == "auto":
+        return "auto"
+    items = text.split(",") if isinstance(text, str) else list(text)
+    outs = [p.strip() for p in items if p.strip()]
+    bad = [o for o in outs if o not in OUTPUTS]
+    if bad:
+        raise ValueError(f"--outputs: unknown {bad}; choose from {', '.join(OUTPUTS)} or auto")
+    return tuple(o for o in OUTPUTS if o in set(outs) | {"position"})
+
+
+class _Clock:
+    """Stage timer that also reports each stage to an optional progress callback."""
+
+    def __init__(self, progress: ProgressCallback | None) -> None:
+        self.timing: dict[str, float] = {}
+        self.progress = progress
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        if self.progress is not None:
+            self.progress(name)
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timing[name] = round(time.perf_counter() - t0, 4)
+            _logger.info("stage %s: %.2f s", name, self.timing[name])
+
+
+# ------------------------------------------------------------------ checks
+def check_imu_rate(log: FlightLog, imu: int, min_rate_hz: float) -> None:
+    """Raise InsufficientDataError when the IMU is logged too slowly to integrate."""
+    if not log.imu:
+        raise MissingStreamError("no IMU stream (gyro and accelerometer) in the log: "
+                                 "log the raw IMU (ArduPilot IMU / RAW_IMU, PX4 sensor_combined)",
+                                 log.path)
+    if not 0 <= imu < len(log.imu):
+        raise MissingStreamError(f"IMU instance {imu} not in the log (it has {len(log.imu)}: "
+                                 f"0..{len(log.imu) - 1}); choose another with --imu", log.path)
+    s = log.imu[imu]
+    rate = s.median_rate_hz
+    if rate < min_rate_hz:
+        hint = ("raise the telemetry rate of RAW_IMU (ArduPilot SRn_RAW_SENS) or use the "
+                "autopilot's onboard log" if log.format == "tlog"
+                else "log the IMU at a higher rate")
+        raise InsufficientDataError(
+            f"IMU {s.source or imu} is logged at {rate:.1f} Hz, too slow to integrate: "
+            f"need >= {min_rate_hz:g} Hz ({hint})", log.path)
+
+
+def _prepare(log: FlightLog, imu: int) -> PreparedFlight:
+    try:
+        return prepare(log, imu=imu)
+    except MissingStreamError as exc:
+        reason = exc.reason
+        if "fix" in reason:
+            reason += ": calibration needs GPS positions with a 3D fix in flight (fly with a " \
+                      "GPS lock, or use a log that records the GPS)"
+        raise MissingStreamError(reason, log.path) from exc
+
+
+def check_duration(prep: PreparedFlight, min_s: float) -> None:
+    """Raise InsufficientDataError when IMU and GPS overlap for less than ``min_s`` seconds."""
+    lo = max(prep.t_imu[0], prep.t_gps[0])
+    hi = min(prep.t_imu[-1], prep.t_gps[-1])
+    span = max(hi - lo, 0.0)
+    if span < min_s:
+        raise InsufficientDataError(
+            f"too short: IMU and GPS overlap for {span:.1f} s; need at least {min_s:g} s of "
+            "flight (a few steady stretches of >= 10 s with turns and attitude changes)",
+            prep.log.path)
+
+
+def decimate_imu(prep: PreparedFlight, max_rate_hz: float) -> tuple[PreparedFlight, int]:
+    """Block-average the IMU by the smallest integer factor that brings it to <= max_rate_hz.
+
+    Averaging ``k`` consecutive samples is the rate / specific-force average over
+    the block (what a delta-angle / delta-velocity logger gives), stamped at the
+    block's mean time. Returns the new flight and the factor (1: unchanged).
+    """
+    dt = float(np.median(np.diff(prep.t_imu)))
+    k = int(np.ceil((1.0 / dt) / max_rate_hz - 1e-9)) if dt > 0 else 1
+    if k <= 1:
+        return prep, 1
+    n = (prep.t_imu.size // k) * k
+
+    def avg(a: np.ndarray) -> np.ndarray:
+        return a[:n].reshape(n // k, k, *a.shape[1:]).mean(axis=1)
+
+    t = avg(prep.t_imu)
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    return dataclasses.replace(prep, t_imu=t[keep], gyro=avg(prep.gyro)[keep],
+                               accel=avg(prep.accel)[keep]), k
+
+
+# ------------------------------------------------------------------ model
+def _used_outputs(prep: PreparedFlight, outputs: str | Sequence[str]) -> tuple[str, ...]:
+    have = ["position"]
+    if prep.vel_ned is not None:
+        have.append("velocity")
+    if prep.euler is not None:
+        have.append("attitude")
+    if prep.airspeed is not None and prep.vel_ned is not None:
+        have.append("airspeed")
+    if outputs == "auto":
+        return tuple(have)
+    missing = [o for o in outputs if o not in have]
+    if missing:
+        raise MissingStreamError(f"--outputs asks for {', '.join(missing)}, which the log "
+                                 f"does not have (it has {', '.join(have)})", prep.log.path)
+    return tuple(o for o in OUTPUTS if o in outputs)
+
+
+def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
+                  params: Sequence[str], outputs: Sequence[str],
+                  gps_time_offset: float | None) -> JointProblem:
+    """The joint problem over ``windows``: common sensor parameters, per-segment states.
+
+    Common: ``params``, ``gps_time_offset`` (unless given) and, with airspeed,
+    ``wind_n``, ``wind_e``. Per segment: the nine initial states and, with
+    attitude, the roll and pitch offsets of the logged attitude
+    (``out.roll.bias``, ``out.pitch.bias``: an EKF's tilt error is slowly
+    varying, so a constant per segment absorbs it and leaves the attitude to
+    inform the rotations).
+    """
+    segs = [segment_from_prepared(prep, a, b, use_velocity="velocity" in outputs,
+                                  use_attitude="attitude" in outputs,
+                                  use_airspeed="airspeed" in outputs, label=f"seg{k}")
+            for k, (a, b) in enumerate(windows)]
+    common = list(params)
+    fixed: dict[str, float] = {}
+    if gps_time_offset is None:
+        common.append("gps_time_offset")
+    else:
+        fixed["gps_time_offset"] = float(gps_time_offset)
+    if "airspeed" in outputs:
+        common += ["wind_n", "wind_e"]
+    local = ["out.roll.bias", "out.pitch.bias"] if "attitude" in outputs else []
+    return JointProblem(segs, common, local=local, fixed=fixed)
+
+
+def _method_options(method: str, user: dict[str, Any]) -> dict[str, Any]:
+    """Looser stopping tolerances for the derivative methods (the estimate is noise-limited)."""
+    from fprlog.optimizers import get
+
+    opt = get(method)
+    known = opt.options() if hasattr(opt, "options") else {}
+    ours = {"ftol": 1e-7, "xtol": 1e-7, "max_iter": 40}
+    return {**{k: v for k, v in ours.items() if k in known}, **user}
+
+
+def screen(problem: JointProblem, x: np.ndarray, params: Sequence[str], *,
+           rel_sigma_max: float = REL_SIGMA_MAX) -> tuple[dict[str, bool], dict[str, str], float]:
+    """Identifiability screening of the free sensor parameters, nuisance projected out.
+
+    :func:`fprlog.model.uncertainty.identifiability` on the sensor parameters'
+    information with every nuisance parameter (initial states, attitude offsets,
+    wind, time offset) free: no sensitivity, 1-sigma beyond ``rel_sigma_max`` x the
+    instrument range, or correlation beyond 0.999 with another one.
+
+    Returns (identifiable, reasons, condition number) for the sensor parameters
+    that are free in ``problem``.
+    """
+    from fprlog.joint import project_out
+
+    J, r, slices = problem.weighted_system(x)
+    names = [n for n in problem.param_names if n in set(params)]
+    keep = np.array([n in set(names) for n in problem.param_names])
+    ident = identifiability(project_out(J, keep), r, names, problem.scale[keep], slices,
+                            rel_sigma_max=rel_sigma_max)
+    return ({n: bool(v) for n, v in zip(names, ident.identifiable)}, dict(ident.reasons),
+            ident.condition_number)
+
+
+def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarray, np.ndarray],
+                *, held: Sequence[str] = (), draws: int = 16,
+                seed: int = 0) -> dict[str, dict[str, float]]:
+    """1-sigma of every free common parameter: output noise, IMU noise and held parameters.
+
+    * output noise: the coloured-residual covariance (:func:`fprlog.joint.marginal_covariance`);
+    * IMU noise, which output error leaves out: :func:`fprlog.joint.imu_noise_covariance`;
+    * held parameters: each sensor parameter held at its nominal value is a
+      *consider parameter* (Maine & Iliff, NASA RP-1168, 1986, sec. 5.3): its prior
+      uncertainty (uniform over its instrument range, sigma = range / sqrt(3))
+      propagates into the estimates through ``d theta / d h = -(J^T J)^-1 J^T J_h``.
+      An accelerometer bias whose gain the flight cannot give is then as
+      uncertain as the gain's range times the specific force allows.
+
+    Returns
+    -------
+    dict
+        name -> {"sigma", "sigma_output_noise", "sigma_imu_noise", "sigma_held"} (SI).
+    """
+    from fprlog.joint import imu_noise_covariance, marginal_covariance
+
+    names = list(problem.common)
+    cov = marginal_covariance(problem, x, names)
+    c_imu = np.diag(imu_noise_covariance(problem, x, names, *imu_sigma, draws=draws, rng=seed))
+    c_held = _consider_variance(problem, x, names, list(held))
+    total = np.sqrt(np.clip(np.diag(cov.cov) + c_imu + c_held, 0.0, None))
+    return {n: {"sigma": float(t), "sigma_output_noise": float(so),
+                "sigma_imu_noise": float(np.sqrt(max(si, 0.0))),
+                "sigma_held": float(np.sqrt(max(sh, 0.0)))}
+            for n, t, so, si, sh in zip(names, total, cov.sigma, c_imu, c_held)}
+
+
+def _consider_variance(problem: JointProblem, x: np.ndarray, names: list[str],
+                       held: list[str]) -> np.ndarray:
+    """Variance of ``names`` due to the prior uncertainty of the held parameters."""
+    if not held:
+        return np.zeros(len(names))
+    wide = problem.with_common(list(problem.common) + held, {})
+    xw = np.concatenate([x[:problem.n_common], wide.x_nominal[problem.n_common:
+                                                              problem.n_common + len(held)],
+                         x[problem.n_common:]])
+    J, _, _ = wide.weighted_system(xw)
+    h = np.array([n in set(held) for n in wide.param_names])
+    Jf, Jh = J[:, ~h], J[:, h]
+    norms = np.linalg.norm(Jf, axis=0)
+    norms[norms == 0] = 1.0
+    Jn = Jf / norms
+    K = -(np.linalg.pinv(Jn.T @ Jn, rcond=1e-12, hermitian=True) @ (Jn.T @ Jh)) / norms[:, None]
+    free_names = [n for n in wide.param_names if n not in set(held)]
+    rows = [free_names.index(n) for n in names]
+    prior = (wide.scale[h] / np.sqrt(3.0)) ** 2
+    return np.einsum("ij,j,ij->i", K[rows], prior, K[rows])
+
+
+@dataclass
+class Assessment:
+    """Identifiability and uncertainty of the sensor parameters at the final estimate.
+
+    Attributes
+    ----------
+    identifiable : dict of str -> bool
+    reasons : dict of str -> str
+        Why each non-identifiable parameter is not.
+    sigma : dict of str -> dict
+        :func:`uncertainty` of the free common parameters.
+    condition_number : float
+        Of the scaled information of the identifiable sensor parameters.
+    """
+
+    identifiable: dict[str, bool]
+    reasons: dict[str, str]
+    sigma: dict[str, dict[str, float]]
+    condition_number: float
+
+
+# ------------------------------------------------------------------ the run
+def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
+                  progress: ProgressCallback | None = None,
+                  clock: _Clock | None = None) -> Calibration:
+    """Calibrate from an already read FlightLog (see :func:`calibrate`)."""
+    from fprlog.optimizers import DEFAULT_METHOD
+    from fprlog.report.json_report import build_report
+    from fprlog.segments import find_segments, require_usable
+
+    o = options or CalibrationOptions()
+    clock = clock or _Clock(progress)
+    method = o.method or DEFAULT_METHOD
+    params = tuple(o.params)
+    warnings: list[str] = []
+    check_imu_rate(log, o.imu, o.min_imu_rate_hz)
+    with clock.stage("prepare"):
+        prep = _prepare(log, o.imu)
+        check_duration(prep, o.min_flight_s)
+        prep, factor = decimate_imu(prep, o.max_imu_rate_hz)
+        if factor > 1:
+            _logger.info("IMU block-averaged by %d to %.1f Hz", factor,
+                         1.0 / float(np.median(np.diff(prep.t_imu))))
+        outputs = _used_outputs(prep, o.outputs)
+    with clock.stage("segments"):
+        segs = find_segments(prep, segments=o.segments, length=o.segment_length,
+                             min_length=min(o.min_segment_length, o.segment_length),
+                             params=params, outputs=outputs,
+                             max_segments=o.max_segments if o.segments == "auto" else None)
+        used = require_usable(segs, log.path)
+        windows = [(s.t_start, s.t_end) for s in used]
+    with clock.stage("fit"):
+        problem = build_problem(prep, windows, params, outputs, o.gps_time_offset)
+        mopts = _method_options(method, o.method_options)
+        fit = robust_fit(problem, problem.x_nominal, method=method, rng=o.seed, options=mopts,
+                         rounds=o.robust_rounds)
+        x = fit.x
+    with clock.stage("identifiability"):
+        problem, x, a = _identify(problem, x, fit, params, prep, method, mopts, o, log.path)
+        free = [n for n in params if a.identifiable[n]]
+    ukf_res = None
+    with clock.stage("ukf"):
+        if o.ukf:
+            ukf_res = _run_ukf(prep, used, free, o.ukf_max_s, warnings)
+    with clock.stage("onboard"):
+        from fprlog.onboard import onboard_summary
+
+        onboard = onboard_summary(log, windows, o.imu)
+    with clock.stage("report"):
+        report = build_report(log=log, prepared=prep, segments=segs, problem=problem, x=x,
+                              fit=fit, assessment=a, params=params,
+                              method=method, method_options=mopts, ukf=ukf_res,
+                              onboard=onboard, warnings=warnings, timing=clock.timing,
+                              options=o, outputs=outputs, imu_decimation=factor)
+    return Calibration(report, log, prep, segs, problem, x, fit, a, ukf_res, clock.timing)
+
+
+def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequence[str],
+              prep: PreparedFlight, method: str, mopts: dict, o: CalibrationOptions,
+              path: str) -> tuple[JointProblem, np.ndarray, Assessment]:
+    """Screen, hold the non-identifiable at nominal, refit, until the free set is stable."""
+    imu_sigma = (white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel))
+    scale = dict(zip(problem.param_names, problem.scale))
+    ok = {n: True for n in params}
+    reasons: dict[str, str] = {}
+    for _ in range(4):
+        good, why, cond = screen(problem, x, params)
+        sig = uncertainty(problem, x, imu_sigma, seed=o.seed,
+                          held=[n for n in params if not ok[n]])
+        for n in good:
+            if good[n] and sig[n]["sigma"] > REL_SIGMA_MAX * scale[n]:
+                good[n] = False
+                part = ("the held parameters' ranges" if sig[n]["sigma_held"] >
+                        max(sig[n]["sigma_imu_noise"], sig[n]["sigma_output_noise"])
+                        else "the IMU noise")
+                why[n] = (f"1-sigma including {part} is "
+                          f"{sig[n]['sigma'] / scale[n]:.2g} x its range "
+                          f"(limit {REL_SIGMA_MAX:g})")
+        held = {n: (1.0 if "_gain_" in n else 0.0) for n, v in good.items() if not v}
+        for n in held:
+            ok[n], reasons[n] = False, why.get(n, "not identifiable")
+        if not held:
+            return problem, x, Assessment(ok, reasons, sig, cond)
+        if not any(ok.values()):
+            raise InsufficientDataError(
+                "no excitation for the requested parameters (" + "; ".join(
+                    f"{n}: {reasons[n]}" for n in list(reasons)[:3])
+                + "): fly turns, climbs and attitude changes", path)
+        old = problem
+        problem = old.with_common([c for c in old.common if c not in held], held)
+        keep = [i for i, n in enumerate(old.param_names) if n not in held]
+        refit = robust_fit(problem, x[keep], method=method, rng=o.seed, options=mopts, rounds=0)
+        fit.results += refit.results
+        fit.nfev += refit.nfev
+        x = refit.x
+    raise InsufficientDataError("the identifiable parameter set did not settle in 4 rounds",
+                                path)
+
+
+def _run_ukf(prep: PreparedFlight, used: list, params: Sequence[str], max_s: float,
+             warnings: list[str]):
+    """The UKF on the best-scored used segments, at most ``max_s`` seconds of them."""
+    from fprlog.errors import FprlogError
+    from fprlog.ukf import run_ukf
+
+    ranked = sorted(used, key=lambda s: -s.mean_score)
+    chosen, total = [], 0.0
+    for s in ranked:
+        if chosen and total + s.duration > max_s:
+            continue
+        chosen.append(s)
+        total += s.duration
+    windows = sorted((s.t_start, s.t_end) for s in chosen)
+    try:
+        return run_ukf(prep, segments=windows, params=params, options={"rate_hz": 10.0})
+    except (FprlogError, ValueError, np.linalg.LinAlgError) as exc:
+        warnings.append(f"UKF baseline not run: {exc}")
+        _logger.warning("UKF failed: %s", exc)
+        return None
+
+
+def calibrate(path: str, options: CalibrationOptions | None = None, *,
+              progress: ProgressCallback | None = None) -> Calibration:
+    """Read a log and calibrate its IMU.
+
+    Parameters
+    ----------
+    path : str
+        The log file (tlog, DataFlash .bin/.log, ULog, CSV).
+    options : CalibrationOptions, optional
+    progress : callable, optional
+        Called with each stage name (:data:`STAGES`) as it starts.
+
+    Returns
+    -------
+    Calibration
+        ``report`` is the ``fprlog.calibration/1`` dictionary.
+
+    Raises
+    ------
+    LogFormatError
+        The file cannot be read (exit code 2).
+    MissingStreamError, InsufficientDataError
+        The log cannot give a calibration; the message says why and what would fix it
+        (exit code 3).
+    """
+    from fprlog.io import read_log
+
+    clock = _Clock(progress)
+    with clock.stage("read"):
+        log = read_log(path)
+    return calibrate_log(log, options, clock=clock)
+
+
+def _single_threaded_blas(func):
+    """Run with one BLAS thread: the least-squares steps are small dense problems, and a
+    multithreaded BLAS competing with numba's threads is several times slower."""
+    import functools
+
+    from threadpoolctl import threadpool_limits
+
+    @functools.wraps(func)
+    def wrapper(*args, **kwargs):
+        with threadpool_limits(1, user_api="blas"):
+            return func(*args, **kwargs)
+    return wrapper
+
+
+calibrate_log = _single_threaded_blas(calibrate_log)

@@ -1,0 +1,139 @@
+"""``fprlog calibrate LOG``: estimate the IMU's gains and biases from a flight log.
+
+Prints the parameter table (human units) on stdout, progress on stderr
+(tqdm, for stages longer than a second), writes the ``fprlog.calibration/1``
+JSON atomically with ``--json FILE`` (or ``--out DIR`` as ``<log stem>.calibration.json``).
+Exit codes: 0 done; 2 bad usage or unreadable log; 3 the log cannot give a
+calibration (one line says why and what would fix it); 4 a ``--fail-on`` check
+failed (the report is still written).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+
+__all__ = ["calibrate"]
+
+
+class _Progress:
+    """A tqdm bar over the calibration stages, shown only once a stage has run 1 s."""
+
+    def __init__(self, enabled: bool) -> None:
+        from tqdm import tqdm
+
+        from fprlog.calibrate import STAGES
+
+        self.bar = tqdm(total=len(STAGES), desc="calibrate", unit="stage", file=sys.stderr,
+                        delay=1.0, disable=not enabled, leave=False,
+                        bar_format="{desc}: {n_fmt}/{total_fmt} stages [{elapsed}] {postfix}")
+        self.started = False
+
+    def __call__(self, stage: str) -> None:
+        if self.started:
+            self.bar.update(1)
+        self.started = True
+        self.bar.set_postfix_str(stage)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _json_path(json_file: str | None, out_dir: str | None, log: str) -> Path | None:
+    if json_file:
+        return Path(json_file)
+    if out_dir:
+        return Path(out_dir) / f"{Path(log).stem}.calibration.json"
+    return None
+
+
+def _segments(text: str):
+    from fprlog.segments import parse_segment_spec
+
+    try:
+        return parse_segment_spec(text)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--segments") from None
+
+
+@click.command("calibrate")
+@click.argument("log", type=click.Path(dir_okay=False))
+@click.option("--method", default=None, metavar="NAME",
+              help="Optimizer (see `fprlog plugins`); default levenberg-marquardt.")
+@click.option("--params", "params", default="all", show_default=True, metavar="LIST|preset",
+              help="Parameters to estimate: all, biases, gyro, accel, gyro_bias, accel_bias, "
+                   "theta1, theta2, or names (gyro_bias_x,...).")
+@click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
+              help="Outputs to fit: position,velocity,attitude,airspeed.")
+@click.option("--segments", "segments", default="auto", show_default=True,
+              metavar="auto|T0:T1,...", help="Segments (s on the log's clock) or auto.")
+@click.option("--imu", default=0, show_default=True, type=click.IntRange(min=0),
+              help="IMU instance.")
+@click.option("--ukf/--no-ukf", default=True, show_default=True,
+              help="Run the UKF baseline.")
+@click.option("--json", "json_file", default=None, metavar="FILE",
+              help="Write the JSON report here.")
+@click.option("--out", "out_dir", default=None, metavar="DIR",
+              help="Write <log>.calibration.json into DIR.")
+@click.option("--fail-on", "fail_on", default=None, metavar="EXPR",
+              help="e.g. 'gyro_bias>0.5deg/s,accel_bias>0.2m/s^2': exit 4 when exceeded.")
+@click.option("--gps-time-offset", "gps_offset", default="auto", show_default=True,
+              metavar="auto|SECONDS", help="GPS time offset: estimate it, or fix it (s).")
+@click.option("--seed", default=0, show_default=True, type=int,
+              help="Seed of stochastic optimizers.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress and no table.")
+def calibrate(log: str, method: str | None, params: str, outputs: str, segments: str, imu: int,
+              ukf: bool, json_file: str | None, out_dir: str | None, fail_on: str | None,
+              gps_offset: str, seed: int, quiet: bool) -> int:
+    """Estimate the IMU's gains and biases of LOG by output-error flight path reconstruction."""
+    from fprlog.calibrate import CalibrationOptions, calibrate as run, parse_outputs, parse_params
+    from fprlog.report.json_report import write_report
+    from fprlog.report.text import render_report
+    from fprlog.thresholds import enforce_thresholds, parse_fail_on
+
+    try:
+        opts = CalibrationOptions(method=method, params=parse_params(params),
+                                  outputs=parse_outputs(outputs), segments=_segments(segments),
+                                  imu=imu, ukf=ukf, seed=seed,
+                                  gps_time_offset=_offset(gps_offset))
+        checks = parse_fail_on(fail_on) if fail_on is not None else None
+    except ValueError as exc:
+        raise click.UsageError(str(exc)) from None
+    if method is not None:
+        from fprlog.optimizers import available
+
+        if method not in available():
+            raise click.UsageError(f"--method: unknown optimizer {method!r}; installed: "
+                                   f"{', '.join(sorted(available()))}")
+    target = _json_path(json_file, out_dir, log)
+    if target is not None and not target.parent.is_dir():
+        raise click.UsageError(f"--json/--out: folder {str(target.parent)!r} does not exist")
+    progress = _Progress(not quiet)
+    t0 = time.perf_counter()
+    try:
+        result = run(log, opts, progress=progress)
+    finally:
+        progress.close()
+    report = result.report
+    report["timing"]["total"] = round(time.perf_counter() - t0, 4)
+    if target is not None:
+        write_report(report, target)
+    if not quiet:
+        click.echo(render_report(report))
+        if target is not None:
+            click.echo(f"\nreport written to {target}")
+    if checks:
+        enforce_thresholds(report["parameters"], checks, log)
+    return 0
+
+
+def _offset(text: str) -> float | None:
+    if text.strip().lower() == "auto":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"--gps-time-offset: expected auto or seconds, got {text!r}") from None

@@ -1,0 +1,479 @@
+"""Joint output-error estimation over several segments, with a robust (Huber) reweighting.
+
+:class:`JointProblem` fits the sensor parameters common to every segment and one
+initial state per segment. It wraps one :class:`fprlog.model.OutputErrorProblem`
+per segment and assembles the block-sparse Jacobian from them: segment ``k``'s
+residuals depend only on the common parameters and on its own nine initial
+states, so each block costs ``n_common + 9`` complex-step simulations of that
+segment alone instead of ``n_common + 9 K`` simulations of the whole flight (a
+K-fold saving for K segments). It satisfies the optimizer contract of
+:class:`fprlog.optimizers.base.Problem`, so any registered optimizer can fit it.
+
+Robustness (:func:`robust_fit`): iteratively reweighted least squares with
+Huber's weights on the residuals normalised by each output's robust scale
+(Huber, *Robust Statistics*, 1981; Holland & Welsch, Commun. Statist. A6(9),
+1977). After each fit, every output channel of every segment gets its noise
+level re-estimated as 1.4826 x the median absolute residual (the
+maximum-likelihood noise update of output-error practice, Klein & Morelli 2006
+sec. 6.2, in its robust form), samples beyond ``k`` scale units are
+down-weighted by ``k / |z|`` and samples beyond ``reject`` units (GPS glitches)
+get weight 0 and are counted.
+
+Counting: ``nfev`` counts whole-flight simulations, as the output-error problem
+does: a residual evaluation is one; a Jacobian costs ``n_common + 9`` (each
+segment simulated that many times).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from fprlog.model.parameters import state_names
+from fprlog.model.problem import OutputErrorProblem
+from fprlog.model.segment import Segment
+from fprlog.model.uncertainty import Covariance, parameter_covariance
+
+__all__ = ["JointProblem", "RobustFit", "robust_fit", "huber_weights", "project_out",
+           "marginal_covariance", "imu_noise_covariance", "HUBER_K", "REJECT_Z"]
+
+_logger = logging.getLogger(__name__)
+
+#: Huber's tuning constant (95 % efficiency at the normal distribution)
+HUBER_K = 1.345
+#: residuals beyond this many robust scale units are rejected as outliers
+REJECT_Z = 6.0
+_STATES = state_names(True)
+
+
+class JointProblem:
+    """Common sensor parameters and per-segment initial states of several segments.
+
+    Parameters
+    ----------
+    segments : sequence of fprlog.model.Segment
+        The windows fitted together (navigation form).
+    common : sequence of str
+        Free parameters shared by all segments (IMU parameters, ``gps_time_offset``,
+        ``wind_n|e|d``, output gains/biases).
+    fixed : dict of str -> float, optional
+        Values for common parameters that are not free (default: their nominal).
+    time_offset_max : float
+        Bound (s) of ``gps_time_offset`` when it is free.
+    ranges : str
+        Instrument-range preset of the IMU bounds (see :mod:`fprlog.model.parameters`).
+    problems : list of OutputErrorProblem, optional
+        Already built per-segment problems to reuse (internal: :meth:`with_common`).
+
+    Attributes
+    ----------
+    param_names : list of str
+        ``common`` then ``seg<k>.<state>`` for each segment.
+    n_params, bounds, x_nominal, scale
+        As the optimizer contract asks.
+    output_names, output_slices : list
+        One per (segment, channel), named ``seg<k>.<channel>``.
+    valid : ndarray of bool (m,)
+        Rows that hold a measurement.
+    row_weight : ndarray (m,)
+        Robust weights multiplying the residuals (1 to start).
+    nfev, njev : int
+        Whole-flight simulations and Jacobians so far.
+    """
+
+    def __init__(self, segments: Sequence[Segment], common: Sequence[str], *,
+                 local: Sequence[str] = (), fixed: dict[str, float] | None = None,
+                 time_offset_max: float = 0.5, ranges: str = "mems",
+                 problems: list[OutputErrorProblem] | None = None) -> None:
+        self.common = list(common)
+        self.local = [f"seg0.{s}" for s in _STATES] + list(local)
+        self.fixed = dict(fixed or {})
+        self.time_offset_max, self.ranges = float(time_offset_max), ranges
+        seg_free = self.common + self.local
+        if problems is None:
+            estimate = seg_free + (["gps_time_offset"] if "gps_time_offset" not in seg_free
+                                   else [])
+            problems = [OutputErrorProblem(seg, estimate=estimate, ranges=ranges,
+                                           time_offset_max=time_offset_max)
+                        for seg in segments]
+        self.problems = [p.with_free(seg_free, self.fixed) for p in problems]
+        self._layout()
+        self.row_weight = np.ones(self.n_residuals)
+        self._jac_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self.nfev = 0
+        self.njev = 0
+
+    def _layout(self) -> None:
+        nc, nl = len(self.common), len(self.local)
+        self.n_common, self.n_local = nc, nl
+        self.param_names = list(self.common)
+        lo, hi, x0, sc, units = [], [], [], [], []
+        self.output_names, self.output_slices, self._rows = [], [], []
+        row = 0
+        for k, p in enumerate(self.problems):
+            self.param_names += [_local_name(n, k) for n in self.local]
+            sel = (list(range(nc)) if k == 0 else []) + list(range(nc, nc + nl))
+            lo += list(p.bounds[0][sel]); hi += list(p.bounds[1][sel])
+            x0 += list(p.x_nominal[sel]); sc += list(p.scale[sel])
+            units += [p.units[i] for i in sel]
+            self._rows.append(slice(row, row + p.n_residuals))
+            for name, s in zip(p.output_names, p.output_slices):
+                self.output_names.append(f"seg{k}.{name}")
+                self.output_slices.append(slice(row + s.start, row + s.stop))
+            row += p.n_residuals
+        self.n_residuals = row
+        self.n_params = len(self.param_names)
+        self.bounds = (np.array(lo), np.array(hi))
+        self.x_nominal = np.array(x0)
+        self.scale = np.array(sc)
+        self.units = units
+        self.valid = np.concatenate([p.valid for p in self.problems])
+        self.channels = [n.split(".", 1)[1] for n in self.output_names]
+
+    # ----------------------------------------------------------- the contract
+    def _sub(self, thetas: np.ndarray, k: int) -> np.ndarray:
+        nc, nl = self.n_common, self.n_local
+        return np.hstack([thetas[:, :nc], thetas[:, nc + nl * k: nc + nl * (k + 1)]])
+
+    def _check(self, thetas) -> np.ndarray:
+        thetas = np.atleast_2d(np.asarray(thetas, dtype=np.float64))
+        if thetas.shape[1] != self.n_params:
+            raise ValueError(f"parameter vectors have {thetas.shape[1]} entries, "
+                             f"the problem has {self.n_params}")
+        return thetas
+
+    def raw_residuals_batch(self, thetas: np.ndarray) -> np.ndarray:
+        """Weighted residuals before the robust weights, shape (B, m); counts B simulations."""
+        thetas = self._check(thetas)
+        self.nfev += thetas.shape[0]
+        return np.hstack([p.residuals_batch(self._sub(thetas, k))
+                          for k, p in enumerate(self.problems)])
+
+    def residuals_batch(self, thetas: np.ndarray) -> np.ndarray:
+        """Robustly weighted residuals of many vectors, shape (B, m); counts B simulations."""
+        return self.raw_residuals_batch(thetas) * self.row_weight
+
+    def residuals(self, theta: np.ndarray) -> np.ndarray:
+        """Robustly weighted residuals, shape (m,); one simulation."""
+        return self.residuals_batch(np.asarray(theta, float)[None, :])[0]
+
+    def cost(self, theta: np.ndarray) -> float:
+        """``0.5 * ||residuals||^2``; one simulation."""
+        r = self.residuals(theta)
+        return 0.5 * float(r @ r)
+
+    def _rmse(self, R: np.ndarray) -> np.ndarray:
+        out = np.empty((R.shape[0], len(self.output_slices)))
+        for j, s in enumerate(self.output_slices):
+            n = max(int(np.count_nonzero(self.valid[s] & (self.row_weight[s] > 0))), 1)
+            out[:, j] = np.sqrt((R[:, s] ** 2).sum(axis=1) / n)
+        return out
+
+    def objectives(self, theta: np.ndarray) -> np.ndarray:
+        """RMS of the weighted residuals per (segment, channel); one simulation."""
+        return self._rmse(self.residuals_batch(np.asarray(theta, float)[None, :]))[0]
+
+    def objectives_batch(self, thetas: np.ndarray) -> np.ndarray:
+        """Objectives of many vectors, shape (B, n_objectives); counts B simulations."""
+        return self._rmse(self.residuals_batch(thetas))
+
+    @property
+    def n_objectives(self) -> int:
+        """One objective per (segment, channel)."""
+        return len(self.output_slices)
+
+    def raw_residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals and exact Jacobian before the robust weights (block-sparse assembly).
+
+        Counts ``n_common + 9`` simulations and one Jacobian.
+        """
+        theta = self._check(theta)
+        key = theta.tobytes()
+        if self._jac_cache is not None and self._jac_cache[0] == key:
+            return self._jac_cache[1].copy(), self._jac_cache[2].copy()
+        nc, nl = self.n_common, self.n_local
+        r = np.empty(self.n_residuals)
+        J = np.zeros((self.n_residuals, self.n_params))
+        for k, p in enumerate(self.problems):
+            rk, Jk = p.residuals_and_jacobian(self._sub(theta, k)[0])
+            rows = self._rows[k]
+            r[rows] = rk
+            J[rows, :nc] = Jk[:, :nc]
+            J[rows, nc + nl * k: nc + nl * (k + 1)] = Jk[:, nc:]
+        self.nfev += nc + nl
+        self.njev += 1
+        self._jac_cache = (key, r, J)
+        return r.copy(), J.copy()
+
+    def jacobian(self, theta: np.ndarray) -> np.ndarray:
+        """d residuals / d theta (robust weights applied), shape (m, n)."""
+        _, J = self.raw_residuals_and_jacobian(theta)
+        return J * self.row_weight[:, None]
+
+    # ------------------------------------------------------------- helpers
+    def with_common(self, common: Sequence[str], fixed: dict[str, float]) -> "JointProblem":
+        """A problem on the same data with another free common set (others held at ``fixed``)."""
+        local = [n for n in self.local if not n.startswith("seg0.")]
+        new = JointProblem([], common, local=local, fixed={**self.fixed, **fixed},
+                           time_offset_max=self.time_offset_max, ranges=self.ranges,
+                           problems=self.problems)
+        new.row_weight = self.row_weight.copy()
+        return new
+
+    def local_values(self, theta: np.ndarray) -> np.ndarray:
+        """The (K, n_local) per-segment values of ``theta``."""
+        return np.asarray(theta[self.n_common:], float).reshape(-1, self.n_local)
+
+    def full_parameters(self, theta: np.ndarray) -> dict[str, float]:
+        """Every common parameter's value (free from ``theta``, others nominal or fixed)."""
+        out = self.problems[0].full_parameters(self._sub(np.atleast_2d(theta), 0)[0])
+        return {k: v for k, v in out.items() if not k.startswith("seg")}
+
+    def weighted_system(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[slice]]:
+        """(J, r, slices) on the used rows, robust weights applied.
+
+        Rows with zero robust weight (rejected outliers) and rows without data are
+        left out; ``slices`` are the output slices compressed accordingly.
+        """
+        r, J = self.raw_residuals_and_jacobian(theta)
+        w = self.row_weight
+        use = self.valid & (w > 0)
+        slices, start = [], 0
+        for s in self.output_slices:
+            k = int(np.count_nonzero(use[s]))
+            slices.append(slice(start, start + k))
+            start += k
+        return J[use] * w[use, None], r[use] * w[use], slices
+
+    def perturbed(self, rng: np.random.Generator, sigma_gyro: np.ndarray,
+                  sigma_accel: np.ndarray) -> "JointProblem":
+        """The same problem with white noise of the given sigmas added to the IMU samples."""
+        segs = []
+        for p in self.problems:
+            seg = p.segments[0]
+            n = seg.t.size
+            segs.append(Segment(seg.t, seg.gyro + rng.standard_normal((n, 3)) * sigma_gyro,
+                                seg.accel + rng.standard_normal((n, 3)) * sigma_accel,
+                                seg.gravity, seg.initial_state, seg.groups, seg.label))
+        new = JointProblem(segs, self.common, local=[n for n in self.local
+                                                     if not n.startswith("seg0.")],
+                           fixed=self.fixed, time_offset_max=self.time_offset_max,
+                           ranges=self.ranges)
+        new.row_weight = self.row_weight
+        return new
+
+
+def project_out(J: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """Columns ``keep`` of J with the span of the other columns projected out.
+
+    For least squares the error of the kept parameters is
+    ``(Jp^T Jp)^-1 Jp^T e`` with ``Jp`` this projection (the Schur complement):
+    their marginal covariance, sandwich or not, follows from ``Jp`` alone. The
+    projection uses the (column-scaled) normal equations of the other columns,
+    which are few and well conditioned once scaled.
+    """
+    other = J[:, ~keep]
+    A = J[:, keep]
+    if other.shape[1] == 0:
+        return A
+    norms = np.linalg.norm(other, axis=0)
+    other = other[:, norms > 0] / norms[norms > 0]
+    G = other.T @ other
+    coef = np.linalg.pinv(G, rcond=1e-12, hermitian=True) @ (other.T @ A)
+    return A - other @ coef
+
+
+def marginal_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[str], *,
+                        colored: bool = True) -> Covariance:
+    """Coloured-residual covariance of ``names`` with every other parameter free.
+
+    :func:`fprlog.model.uncertainty.parameter_covariance` on the Jacobian with the
+    other parameters projected out (:func:`project_out`).
+    """
+    J, r, slices = problem.weighted_system(theta)
+    keep = np.array([n in set(names) for n in problem.param_names])
+    return parameter_covariance(project_out(J, keep), r, slices, colored=colored)
+
+
+def imu_noise_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[str],
+                         sigma_gyro: np.ndarray, sigma_accel: np.ndarray, *, draws: int = 24,
+                         rng: np.random.Generator | int | None = 0) -> np.ndarray:
+    """Covariance of ``names`` caused by the IMU's white noise, by linearised Monte Carlo.
+
+    Output error treats the IMU as exact, so the integrated gyro and
+    accelerometer noise (a random walk in attitude and velocity) is missing from
+    the residual-based covariance and its effect on the estimate is
+    underestimated when it dominates (Maine & Iliff 1986 sec. 5 motivate the
+    filter-error method for this case). Here each draw adds white noise of the
+    measured per-axis level to the IMU samples, and the first-order estimate
+    change ``d theta = -J^+ (r_noisy - r)`` (one simulation per draw, the
+    Jacobian reused) gives the sample covariance.
+
+    Parameters
+    ----------
+    sigma_gyro, sigma_accel : ndarray (3,)
+        Per-sample white-noise sigmas (rad/s, m/s^2) of the IMU samples integrated.
+    draws : int
+        Monte-Carlo draws.
+
+    Returns
+    -------
+    ndarray (k, k)
+        In the order of ``names`` as they appear in ``problem.param_names``.
+    """
+    rng = np.random.default_rng(rng)
+    J, _, _ = problem.weighted_system(theta)
+    use = problem.valid & (problem.row_weight > 0)
+    keep = np.array([n in set(names) for n in problem.param_names])
+    Jp = project_out(J, keep)
+    solve = np.linalg.pinv(Jp)
+    x = np.asarray(theta, float)[None, :]
+    r0 = problem.raw_residuals_batch(x)[0]
+    d = []
+    for _ in range(draws):
+        pert = problem.perturbed(rng, sigma_gyro, sigma_accel)
+        dr = (pert.raw_residuals_batch(x)[0] - r0) * problem.row_weight
+        problem.nfev += 1
+        d.append(-(solve @ dr[use]))
+    d = np.array(d)
+    return d.T @ d / draws
+
+
+@dataclass
+class RobustFit:
+    """The result of :func:`robust_fit`.
+
+    Attributes
+    ----------
+    x : ndarray
+        Estimate (the problem's parameter vector).
+    results : list of OptimizeResult
+        One per reweighting round.
+    rejected : dict of str -> int
+        Samples rejected as outliers per channel (summed over segments).
+    downweighted : int
+        Samples with a Huber weight strictly between 0 and 1.
+    scale : dict of str -> float
+        Robust noise level per output (channel unit, each segment's channel).
+    rounds : int
+    """
+
+    x: np.ndarray
+    results: list[Any]
+    rejected: dict[str, int]
+    downweighted: int
+    scale: dict[str, float]
+    rounds: int
+    nfev: int = 0
+    elapsed_s: float = 0.0
+    messages: list[str] = field(default_factory=list)
+
+
+def _scales_per_row(problem: JointProblem, scales: dict[str, float]) -> np.ndarray:
+    out = np.ones(problem.n_residuals)
+    for name, s in zip(problem.output_names, problem.output_slices):
+        out[s] = scales.get(name, 1.0)
+    return out
+
+
+def _local_name(name: str, k: int) -> str:
+    return f"seg{k}.{name[5:]}" if name.startswith("seg0.") else f"seg{k}.{name}"
+
+
+def _robust_scale(z: np.ndarray) -> float:
+    med = np.median(np.abs(z - np.median(z)))
+    s = 1.4826 * med
+    return float(s) if s > 0 else float(np.sqrt(np.mean(z * z)) or 1.0)
+
+
+def huber_weights(problem: JointProblem, theta: np.ndarray, *, k: float = HUBER_K,
+                  reject: float = REJECT_Z) -> tuple[np.ndarray, dict[str, float]]:
+    """Row weights: 1 / robust scale of each output slice, times Huber's weight.
+
+    Returns the weights and each slice's robust scale in the weighted-residual
+    unit (a factor on the slice's prior sigma).
+    """
+    r = problem.raw_residuals_batch(np.asarray(theta, float)[None, :])[0]
+    w = np.zeros_like(r)
+    scales = {}
+    for name, s in zip(problem.output_names, problem.output_slices):
+        ok = problem.valid[s]
+        rs = r[s][ok]
+        if rs.size < 3:
+            continue
+        sc = _robust_scale(rs)
+        z = np.abs(r[s]) / sc
+        hw = np.where(z <= k, 1.0, k / np.maximum(z, 1e-300))
+        hw[z > reject] = 0.0
+        w[s] = np.where(ok, hw / sc, 0.0)
+        scales[name] = sc
+    return w, scales
+
+
+def robust_fit(problem: JointProblem, x0: np.ndarray, *, method: str,
+               rng: np.random.Generator | int | None = None,
+               options: dict[str, Any] | None = None, rounds: int = 3,
+               k: float = HUBER_K, reject: float = REJECT_Z, tol: float = 0.05,
+               callback: Callable[[int], Any] | None = None) -> RobustFit:
+    """Fit by iteratively reweighted least squares with Huber weights.
+
+    Parameters
+    ----------
+    problem : JointProblem
+        Its ``row_weight`` is updated in place.
+    x0 : ndarray
+        Starting point.
+    method : str
+        Optimizer name (:func:`fprlog.optimizers.available`).
+    rng, options
+        Passed to :func:`fprlog.optimizers.minimize`.
+    rounds : int
+        Fits after the first (each with re-estimated weights).
+    k, reject : float
+        Huber constant and rejection threshold (robust scale units).
+    tol : float
+        Stop when no slice's scale changed by more than this fraction and the
+        set of rejected samples is unchanged.
+    callback : callable, optional
+        Called with the round number before each fit.
+
+    Returns
+    -------
+    RobustFit
+    """
+    from fprlog.optimizers import minimize
+
+    x = np.asarray(x0, float)
+    results = []
+    prev_scales: dict[str, float] | None = None
+    prev_zero = None
+    nfev0 = problem.nfev
+    for rnd in range(rounds + 1):
+        if callback is not None:
+            callback(rnd)
+        res = minimize(problem, x, method=method, rng=rng, options=options)
+        results.append(res)
+        x = np.asarray(res.x, float)
+        w, scales = huber_weights(problem, x, k=k, reject=reject)
+        problem.row_weight = w
+        zero = problem.valid & (w == 0)
+        if prev_scales is not None and np.array_equal(zero, prev_zero):
+            change = max((abs(scales[n] / prev_scales[n] - 1.0) for n in scales
+                          if n in prev_scales), default=0.0)
+            if change < tol:
+                break
+        prev_scales, prev_zero = scales, zero
+    rejected: dict[str, int] = {}
+    for name, s in zip(problem.output_names, problem.output_slices):
+        n = int(np.count_nonzero(problem.valid[s] & (problem.row_weight[s] == 0)))
+        if n:
+            ch = name.split(".", 1)[1]
+            rejected[ch] = rejected.get(ch, 0) + n
+    down = int(np.count_nonzero(problem.valid & (w > 0) & (w * _scales_per_row(problem, scales)
+                                                       < 1.0 - 1e-12)))
+    return RobustFit(x, results, rejected, down, scales, len(results),
+                     nfev=problem.nfev - nfev0)
+

@@ -1,0 +1,325 @@
+"""The JSON report of a calibration, schema ``fprlog.calibration/1`` (ARCHITECTURE.md).
+
+Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
+
+=================  ==============================================================
+``schema``         ``"fprlog.calibration/1"``
+``fprlog_version`` the version that wrote it
+``log``            path, format, sha256, duration_s, vehicle, firmware, imu
+                   (instance used), imu_rate_hz (as integrated), corrupt_packets
+``segments``       one entry per segment found: t_start, t_end, duration_s, kind,
+                   excitation (0..1 per parameter), expected_sigma, used, reason
+``method``         optimizer name, options, and what it did (nfev, nit, rounds,
+                   success, message, elapsed_s), the outputs fitted and the
+                   robust-loss settings
+``parameters``     name -> {value, sigma, unit, identifiable[, reason]} for the
+                   sensor parameters asked for (SI: rad/s, m/s^2, 1), plus the
+                   common nuisance parameters ``gps_time_offset`` (s) and
+                   ``wind_n|e`` (m/s) when estimated; a parameter the flight cannot
+                   determine has identifiable = false, its nominal value and sigma
+                   null
+``ukf``            :meth:`fprlog.ukf.UkfResult.as_json` (``parameters`` of the same
+                   shape, consistency, noise, segments), or null when not run
+``onboard``        :func:`fprlog.onboard.onboard_summary` (``source``, ``parameters``
+                   name -> {value, std, unit}, ``cores``), or null
+``fit``            per observed output channel: rmse (channel unit, over every
+                   used segment), unit, samples, rejected (outliers given weight 0)
+``warnings``       list of one-line strings
+``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
+=================  ==============================================================
+
+:func:`validate_report` checks a dictionary against this shape (used by the
+tests and by anything that reads a report back); :func:`write_report` writes one
+atomically (temporary file in the target folder, then ``os.replace``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from fprlog import __version__
+from fprlog.model.channels import CHANNEL_UNITS
+
+__all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "build_report", "validate_report", "write_report",
+           "sha256_of", "to_jsonable"]
+
+SCHEMA = "fprlog.calibration/1"
+TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
+                  "onboard", "fit", "warnings", "timing")
+_UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1"}
+_NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
+
+
+def sha256_of(path: str | os.PathLike) -> str | None:
+    """SHA-256 of a file (hex), or None when it cannot be read."""
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+    except OSError:
+        return None
+    return h.hexdigest()
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Numpy scalars and arrays to Python; NaN and inf to None; tuples to lists."""
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [to_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    return obj
+
+
+def unit_of(name: str) -> str:
+    """SI unit of a reported parameter."""
+    return _NUISANCE.get(name) or _UNITS.get(name[:-2], "")
+
+
+def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]:
+    values = problem.full_parameters(x)
+    sig = assessment.sigma
+    out: dict[str, Any] = {}
+    for n in params:
+        ok = bool(assessment.identifiable.get(n, False)) and n in sig
+        entry = {"value": float(values[n]), "sigma": None,
+                 "unit": unit_of(n), "identifiable": ok}
+        if ok:
+            entry["sigma"] = float(sig[n]["sigma"])
+            entry["sigma_output_noise"] = float(sig[n]["sigma_output_noise"])
+            entry["sigma_imu_noise"] = float(sig[n]["sigma_imu_noise"])
+            entry["sigma_held_parameters"] = float(sig[n]["sigma_held"])
+        else:
+            entry["reason"] = assessment.reasons.get(n, "held at nominal")
+        out[n] = entry
+    for n in _NUISANCE:
+        if n in sig:
+            out[n] = {"value": float(values[n]), "sigma": float(sig[n]["sigma"]),
+                      "unit": unit_of(n), "identifiable": True}
+    return out
+
+
+def _fit(problem, x, fit) -> dict[str, Any]:
+    raw = problem.raw_residuals_batch(np.asarray(x, float)[None, :])[0]
+    sig = np.concatenate([p.sigmas() for p in problem.problems])
+    err = np.where(problem.valid, raw * np.where(np.isfinite(sig), sig, 0.0), 0.0)
+    acc: dict[str, dict[str, float]] = {}
+    for ch, s in zip(problem.channels, problem.output_slices):
+        v = problem.valid[s]
+        used = v & (problem.row_weight[s] > 0)
+        a = acc.setdefault(ch, {"sq": 0.0, "n": 0, "rejected": 0})
+        a["sq"] += float(np.sum(err[s][used] ** 2))
+        a["n"] += int(np.count_nonzero(used))
+        a["rejected"] += int(np.count_nonzero(v & (problem.row_weight[s] == 0)))
+    return {ch: {"rmse": math.sqrt(a["sq"] / a["n"]) if a["n"] else None,
+                 "unit": CHANNEL_UNITS.get(ch, ""), "samples": a["n"],
+                 "rejected": a["rejected"]} for ch, a in acc.items()}
+
+
+def _method(method: str, options: Mapping[str, Any], fit, outputs, problem) -> dict[str, Any]:
+    from fprlog.joint import HUBER_K, REJECT_Z
+
+    res = fit.results
+    return {"name": method, "options": dict(options),
+            "nfev": int(sum(r.nfev for r in res)), "nit": int(sum(r.nit for r in res)),
+            "rounds": len(res), "success": bool(res[-1].success), "message": res[-1].message,
+            "elapsed_s": float(sum(r.elapsed_s for r in res)), "outputs": list(outputs),
+            "robust": {"loss": "huber", "k": HUBER_K, "reject_beyond": REJECT_Z,
+                       "fits": len(res), "downweighted": int(fit.downweighted),
+                       "rejected": int(sum(fit.rejected.values()))},
+            "free_parameters": len(problem.param_names),
+            "residuals": int(np.count_nonzero(problem.valid))}
+
+
+def build_report(*, log, prepared, segments, problem, x, fit, assessment, params: Sequence[str], method: str, method_options: Mapping[str, Any], ukf,
+                 onboard, warnings: list[str], timing: Mapping[str, float], options,
+                 outputs: Sequence[str], imu_decimation: int = 1) -> dict[str, Any]:
+    """Assemble the ``fprlog.calibration/1`` dictionary from a calibration's pieces.
+
+    Adds the warnings that follow from the pieces: outliers rejected,
+    parameters held at nominal, disagreement with the onboard estimator, UKF
+    consistency. ``timing`` is copied (with ``total``) when this is called, so the
+    report stage itself is timed by the caller.
+    """
+    from fprlog.report.compare import comparison_warnings
+
+    parameters = _parameters(problem, x, assessment, params)
+    fit_block = _fit(problem, x, fit)
+    warns = list(warnings)
+    rejected = {ch: f["rejected"] for ch, f in fit_block.items() if f["rejected"]}
+    if rejected:
+        warns.append("outliers rejected (robust fit, beyond "
+                     f"{_reject()} robust sigmas): " + ", ".join(f"{ch} {n}" for ch, n in
+                                                               rejected.items()))
+    for n, p in parameters.items():
+        if not p["identifiable"]:
+            warns.append(f"{n} not identifiable from this flight, held at {p['value']:g}: "
+                         f"{p.get('reason', '')}")
+    if ukf is not None:
+        warns += [w for w in ukf.warnings if w not in warns]
+    warns += comparison_warnings(parameters, onboard, ukf.parameters if ukf else None)
+    dt_imu = float(np.median(np.diff(prepared.t_imu)))
+    report = {
+        "schema": SCHEMA,
+        "fprlog_version": __version__,
+        "log": {"path": str(log.path), "format": log.format, "sha256": sha256_of(log.path),
+                "duration_s": float(log.duration), "vehicle": log.meta.get("vehicle_type"),
+                "firmware": log.meta.get("firmware"), "imu": int(options.imu),
+                "imu_rate_hz": 1.0 / dt_imu, "imu_decimation": int(imu_decimation),
+                "corrupt_packets": int(log.corrupt_packets)},
+        "segments": [s.as_dict() for s in segments],
+        "method": _method(method, method_options, fit, outputs, problem),
+        "parameters": parameters,
+        "ukf": ukf.as_json() if ukf is not None else None,
+        "onboard": onboard,
+        "fit": fit_block,
+        "warnings": warns,
+        "timing": {**{k: float(v) for k, v in timing.items()}},
+    }
+    return to_jsonable(report)
+
+
+def _reject() -> float:
+    from fprlog.joint import REJECT_Z
+
+    return REJECT_Z
+
+
+def _need(obj: Mapping, key: str, kind, where: str, errors: list[str], nullable=False) -> Any:
+    if key not in obj:
+        errors.append(f"{where}: missing key {key!r}")
+        return None
+    v = obj[key]
+    if v is None and nullable:
+        return None
+    if not isinstance(v, kind) or (kind is not bool and isinstance(v, bool) and
+                                   bool not in (kind if isinstance(kind, tuple) else (kind,))):
+        errors.append(f"{where}.{key}: expected {getattr(kind, '__name__', kind)}, "
+                      f"got {type(v).__name__}")
+        return None
+    return v
+
+
+def _check_param_block(block: Mapping, where: str, errors: list[str], *, sigma_key="sigma",
+                       identifiable=True) -> None:
+    for name, p in block.items():
+        w = f"{where}.{name}"
+        if not isinstance(p, Mapping):
+            errors.append(f"{w}: expected an object")
+            continue
+        _need(p, "value", (int, float), w, errors)
+        _need(p, sigma_key, (int, float), w, errors, nullable=True)
+        _need(p, "unit", str, w, errors)
+        if identifiable:
+            ok = _need(p, "identifiable", bool, w, errors)
+            if ok is False and p.get(sigma_key) is not None and where == "parameters":
+                errors.append(f"{w}: not identifiable but has a sigma")
+
+
+def validate_report(report: Mapping[str, Any]) -> list[str]:
+    """Problems with a report's shape (empty when it follows ``fprlog.calibration/1``).
+
+    Checks every top-level key, the types of the ``log``, ``segments``,
+    ``method``, ``parameters``, ``ukf``, ``onboard``, ``fit``, ``warnings`` and
+    ``timing`` entries, SI units of the sensor parameters, and that the whole
+    dictionary survives a strict JSON round trip (no NaN).
+    """
+    errors: list[str] = []
+    if not isinstance(report, Mapping):
+        return ["report: expected an object"]
+    for k in TOP_LEVEL_KEYS:
+        if k not in report:
+            errors.append(f"missing top-level key {k!r}")
+    extra = set(report) - set(TOP_LEVEL_KEYS)
+    if extra:
+        errors.append(f"unknown top-level keys {sorted(extra)}")
+    if report.get("schema") != SCHEMA:
+        errors.append(f"schema: expected {SCHEMA!r}, got {report.get('schema')!r}")
+    _need(report, "fprlog_version", str, "report", errors)
+    lg = _need(report, "log", Mapping, "report", errors) or {}
+    for key, kind, nullable in (("path", str, False), ("format", str, False),
+                                ("sha256", str, True), ("duration_s", (int, float), False),
+                                ("vehicle", str, True), ("firmware", str, True)):
+        _need(lg, key, kind, "log", errors, nullable)
+    for i, s in enumerate(_need(report, "segments", list, "report", errors) or []):
+        w = f"segments[{i}]"
+        for key, kind in (("t_start", (int, float)), ("t_end", (int, float)), ("kind", str),
+                          ("excitation", Mapping), ("used", bool)):
+            _need(s, key, kind, w, errors)
+    m = _need(report, "method", Mapping, "report", errors) or {}
+    _need(m, "name", str, "method", errors)
+    _need(m, "options", Mapping, "method", errors)
+    params = _need(report, "parameters", Mapping, "report", errors) or {}
+    _check_param_block(params, "parameters", errors)
+    for n, p in params.items():
+        want = unit_of(n)
+        if want and isinstance(p, Mapping) and p.get("unit") != want:
+            errors.append(f"parameters.{n}.unit: expected {want!r} (SI), got {p.get('unit')!r}")
+    ukf = _need(report, "ukf", Mapping, "report", errors, nullable=True)
+    if ukf is not None:
+        _check_param_block(_need(ukf, "parameters", Mapping, "ukf", errors) or {},
+                           "ukf.parameters", errors)
+    onb = _need(report, "onboard", Mapping, "report", errors, nullable=True)
+    if onb is not None:
+        _need(onb, "source", str, "onboard", errors)
+        _check_param_block(_need(onb, "parameters", Mapping, "onboard", errors) or {},
+                           "onboard.parameters", errors, sigma_key="std", identifiable=False)
+    for ch, f in (_need(report, "fit", Mapping, "report", errors) or {}).items():
+        if not isinstance(f, Mapping):
+            errors.append(f"fit.{ch}: expected an object")
+            continue
+        _need(f, "rmse", (int, float), f"fit.{ch}", errors, nullable=True)
+        _need(f, "unit", str, f"fit.{ch}", errors)
+    for i, w in enumerate(_need(report, "warnings", list, "report", errors) or []):
+        if not isinstance(w, str):
+            errors.append(f"warnings[{i}]: expected a string")
+    for k, v in (_need(report, "timing", Mapping, "report", errors) or {}).items():
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or v < 0:
+            errors.append(f"timing.{k}: expected seconds >= 0")
+    try:
+        json.dumps(report, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        errors.append(f"not strict JSON: {exc}")
+    return errors
+
+
+def write_report(report: Mapping[str, Any], path: str | os.PathLike) -> Path:
+    """Write ``report`` as indented JSON, atomically (temporary file, then ``os.replace``).
+
+    Raises
+    ------
+    OSError
+        The folder does not exist or is not writable (nothing is left behind).
+    """
+    path = Path(path)
+    text = json.dumps(report, indent=2, allow_nan=False) + "\n"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path

@@ -1,0 +1,58 @@
+"""The terminal table: human units (deg/s, mg, %), one row per parameter, UKF and onboard."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import pytest
+
+from calibrate_cases import simulated_calibration
+from fprlog.report.text import human_unit, render_report, render_table, to_human
+
+
+def _row(text: str, name: str) -> list[str]:
+    return next(line.split() for line in text.splitlines() if line.startswith(name + " "))
+
+
+def test_human_units():
+    assert human_unit("gyro_bias_z")[0] == "deg/s"
+    assert to_human("gyro_bias_x", math.radians(0.5)) == pytest.approx(0.5)
+    assert to_human("accel_bias_y", 9.80665e-3) == pytest.approx(1.0)          # 1 mg
+    assert to_human("gyro_gain_x", 1.02) == pytest.approx(2.0)                 # %
+    assert to_human("gyro_gain_x", 0.01, sigma=True) == pytest.approx(1.0)     # no offset
+    assert to_human("gps_time_offset", 0.25) == pytest.approx(250.0)
+
+
+def test_table_rows_match_the_json():
+    report = simulated_calibration("plane").report
+    text = render_table(report)
+    for name, p in report["parameters"].items():
+        row = _row(text, name)
+        assert row[1] == human_unit(name)[0]
+        assert float(row[2]) == pytest.approx(to_human(name, p["value"]), abs=6e-5)
+        if p["identifiable"]:
+            assert row[4] == "yes"
+            assert float(row[3]) == pytest.approx(to_human(name, p["sigma"], sigma=True),
+                                                  abs=6e-5)
+        else:
+            assert row[3] == "-" and row[4] == "no"
+    ukf = report["ukf"]["parameters"]["gyro_bias_x"]["value"]
+    assert float(_row(text, "gyro_bias_x")[5]) == pytest.approx(math.degrees(ukf), abs=6e-5)
+    assert _row(text, "gyro_bias_x")[6] == "-"          # the simulated tlog has no onboard EKF
+
+
+def test_onboard_column_and_report_sections():
+    report = copy.deepcopy(simulated_calibration("plane").report)
+    report["onboard"] = {"source": "EKF3 XKF1+XKF2[0]", "selection": "test",
+                         "parameters": {"gyro_bias_x": {"value": math.radians(0.25), "std": 0.0,
+                                                        "unit": "rad/s"}}}
+    report["warnings"] = ["something to say"]
+    text = render_report(report)
+    assert float(_row(text, "gyro_bias_x")[6]) == pytest.approx(0.25)
+    assert "onboard: EKF3 XKF1+XKF2[0]" in text
+    assert "  - something to say" in text
+    assert "fit RMSE: pos_n" in text and "timing: read" in text
+    for n, p in report["parameters"].items():
+        if not p["identifiable"]:
+            assert f"  {n}: {p['reason']}" in text

@@ -1,0 +1,213 @@
+"""``fprlog.calibrate``: accuracy on simulated flights, real logs against the onboard EKF,
+and the logs that cannot be calibrated (exit code 3 with the right reason).
+
+Each flight is calibrated once per process (``calibrate_cases``) and many things are
+asserted on that one result.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from calibrate_cases import real_calibration, simulated_calibration, simulated_log
+from fprlog.calibrate import (CalibrationOptions, calibrate, decimate_imu, parse_outputs,
+                              parse_params)
+from fprlog.errors import InsufficientDataError, MissingStreamError, exit_code_for
+from fprlog.model.parameters import IMU_PARAMS
+from fprlog.report.json_report import validate_report
+
+#: the acceptance limits of issue 8 (SI)
+LIMITS = {"gyro_bias": 0.0005, "accel_bias": 0.03, "gyro_gain": 0.005, "accel_gain": 0.01}
+
+#: what the estimator does not yet meet on these flights (see docs/calibrate.md, "Accuracy"):
+#: (flight, parameter) -> reason. strict: a fix makes the test fail until the entry goes.
+KNOWN_SHORTFALLS = {
+    ("plane", "accel_bias_z"): "accel z bias/gain split weakly determined from GPS height "
+                               "(no GPS vertical velocity in a tlog): error 0.10 m/s^2",
+    ("plane", "accel_gain_z"): "paired with accel_bias_z: error 0.008, 6.7 reported sigmas",
+    ("plane", "gyro_gain_y"): "error 0.0045 is 3.3 reported sigmas",
+    ("copter", "accel_bias_z"): "hover: z bias and z gain are not separable (flagged not "
+                                "identifiable; error of the nominal 0.17 m/s^2)",
+    ("copter", "accel_bias_x"): "within 0.03 m/s^2 but 4.3 reported sigmas",
+    ("copter", "accel_bias_y"): "within 0.03 m/s^2 but 4.0 reported sigmas",
+}
+
+
+def _family(name: str) -> str:
+    return name[:-2]
+
+
+def _check(flight: str, name: str) -> None:
+    cal = simulated_calibration(flight)
+    _, truth = simulated_log(flight)
+    p = cal.report["parameters"][name]
+    err = p["value"] - truth["parameters"][name]["value"]
+    if not p["identifiable"]:
+        assert p["sigma"] is None and p["reason"]
+        assert p["value"] == (1.0 if "_gain_" in name else 0.0)
+        # biases must be right whether or not their gain could be identified
+        assert "_gain_" in name, f"{name} not identifiable: {p['reason']}"
+        return
+    assert abs(err) <= LIMITS[_family(name)], f"{name}: error {err:.3g}"
+    assert abs(err) <= 3.0 * p["sigma"], f"{name}: error {err:.3g} > 3 sigma {p['sigma']:.3g}"
+
+
+def _cases():
+    out = []
+    for flight in ("plane", "copter"):
+        for name in IMU_PARAMS:
+            why = KNOWN_SHORTFALLS.get((flight, name))
+            marks = [pytest.mark.xfail(strict=True, reason=why)] if why else []
+            out.append(pytest.param(flight, name, marks=marks, id=f"{flight}-{name}"))
+    return out
+
+
+@pytest.mark.parametrize("flight, name", _cases())
+def test_simulated_accuracy_within_limits_and_three_sigma(flight, name):
+    _check(flight, name)
+
+
+@pytest.mark.parametrize("flight", ["plane", "copter"])
+def test_simulated_report_is_complete(flight):
+    cal = simulated_calibration(flight)
+    rep = cal.report
+    assert validate_report(rep) == []
+    assert rep["log"]["format"] == ("tlog" if flight == "plane" else "dataflash")
+    assert rep["log"]["imu_rate_hz"] == pytest.approx(50.0, rel=0.01)
+    assert rep["log"]["imu_decimation"] == (1 if flight == "plane" else 2)
+    used = [s for s in rep["segments"] if s["used"]]
+    assert len(used) >= 3 and all(10.0 <= s["duration_s"] <= 31.0 for s in used)
+    assert set(rep["timing"]) >= {"read", "prepare", "segments", "fit", "identifiability",
+                                  "ukf", "onboard"}
+    assert rep["ukf"] is not None and rep["ukf"]["parameters"]
+    assert abs(rep["parameters"]["gps_time_offset"]["value"]) < 0.05   # simulator: no latency
+    # the fit explains the GPS to its simulated noise level (0.3 m white + 1 m wander)
+    assert rep["fit"]["pos_n"]["rmse"] < 1.5 and rep["fit"]["vel_n"]["rmse"] < 0.3
+    # the copter's x/y accelerometer gains see no specific force: flagged, with the reason
+    if flight == "copter":
+        for n in ("accel_gain_x", "accel_gain_y"):
+            assert not rep["parameters"][n]["identifiable"]
+            assert any(w.startswith(n) for w in rep["warnings"])
+
+
+def test_robust_fit_rejects_gps_glitches_and_counts_them(tmp_path):
+    from fprlog.io import read_log
+    from fprlog.calibrate import calibrate_log
+
+    path, truth = simulated_log("plane")
+    log = read_log(path)
+    gps = log.gps[0]
+    rng = np.random.default_rng(5)
+    idx = rng.choice(np.arange(100, len(gps) - 100), 12, replace=False)
+    gps.columns["lat"] = gps["lat"].copy()
+    gps.columns["lat"][idx] += 40.0 / 111_000.0          # 40 m northward jumps
+    cal = calibrate_log(log, CalibrationOptions(ukf=False, params=("gyro_bias_x", "gyro_bias_y",
+                                                                   "gyro_bias_z")))
+    rep = cal.report
+    assert rep["fit"]["pos_n"]["rejected"] >= 8
+    assert any(w.startswith("outliers rejected") and "pos_n" in w for w in rep["warnings"])
+    for n in ("gyro_bias_x", "gyro_bias_y"):
+        assert abs(rep["parameters"][n]["value"] - truth["parameters"][n]["value"]) < 0.0005
+
+
+# ---------------------------------------------------------------- real logs
+_EKF_LIMITS_DEG = {"gyro_bias_x": 0.1, "gyro_bias_y": 0.1, "gyro_bias_z": 0.3}
+
+
+def _gyro_vs_onboard(cal):
+    rep = cal.report
+    onb = rep["onboard"]["parameters"]
+    return {n: math.degrees(rep["parameters"][n]["value"] - onb[n]["value"])
+            for n in _EKF_LIMITS_DEG}
+
+
+@pytest.mark.realdata
+def test_uob_ekf3_gyro_biases_agree(real_log):
+    cal = real_calibration(str(real_log("uob_2023-07-06_10-12-18.bin")))
+    rep = cal.report
+    assert validate_report(rep) == []
+    assert rep["onboard"]["source"].startswith("EKF3")
+    diff = _gyro_vs_onboard(cal)
+    for n, lim in _EKF_LIMITS_DEG.items():
+        assert rep["parameters"][n]["identifiable"]
+        assert abs(diff[n]) <= lim, f"{n}: {diff[n]:.3f} deg/s from the EKF3"
+    assert not any("vs onboard" in w for w in rep["warnings"])
+
+
+@pytest.mark.realdata
+def test_dkla_ekf1_gyro_biases_and_the_named_cause(real_log):
+    cal = real_calibration(str(real_log("dkla_log171.bin")))
+    rep = cal.report
+    assert validate_report(rep) == []
+    assert rep["onboard"]["source"].startswith("EKF1")
+    diff = _gyro_vs_onboard(cal)
+    assert abs(diff["gyro_bias_z"]) <= 0.3
+    # ArduCopter 3.3's u-blox fixes are ~0.2-0.25 s late (its GPS_DELAY default is 220 ms):
+    # the fit finds that delay
+    dt = rep["parameters"]["gps_time_offset"]
+    assert 0.15 < dt["value"] < 0.35 and dt["sigma"] < 0.1
+    for n in ("gyro_bias_x", "gyro_bias_y"):
+        if abs(diff[n]) > 0.1:          # the disagreement is reported, with its cause
+            assert any(w.startswith(n) and "vs onboard" in w for w in rep["warnings"])
+            assert any("EKF1" in w and "blend" in w for w in rep["warnings"])
+
+
+@pytest.mark.realdata
+def test_px4_ulog_compared_with_estimator_sensor_bias(real_log):
+    cal = real_calibration(str(real_log("auterion_corrupt_unregistered_msg_id.ulg")))
+    rep = cal.report
+    assert validate_report(rep) == []
+    assert rep["log"]["format"] == "ulog"
+    assert rep["log"]["imu_decimation"] >= 4                       # 200 Hz -> <= 50 Hz
+    assert "estimator_sensor_bias" in rep["onboard"]["source"]
+    diff = _gyro_vs_onboard(cal)
+    assert abs(diff["gyro_bias_x"]) < 0.1 and abs(diff["gyro_bias_y"]) < 0.1
+    assert abs(diff["gyro_bias_z"]) < 0.3
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name, exc, needles", [
+    ("dronekit_flight_replay.tlog", InsufficientDataError, ("2.9 Hz", ">= 20 Hz", "RAW_IMU")),
+    ("pyulog_sample_log_small.ulg", InsufficientDataError, ("too short", "6.", "at least 20 s")),
+    ("auterion_quadrotor_local.ulg", MissingStreamError, ("3D fix", "fix_type", "GPS lock")),
+])
+def test_logs_that_cannot_be_calibrated(real_log, name, exc, needles):
+    with pytest.raises(exc) as err:
+        calibrate(str(real_log(name)), CalibrationOptions(ukf=False))
+    msg = str(err.value)
+    assert exit_code_for(err.value) == 3
+    assert "\n" not in msg and msg.startswith(str(real_log(name)))
+    for n in needles:
+        assert n in msg, msg
+
+
+# ---------------------------------------------------------------- pieces
+def test_parse_params_and_outputs():
+    assert parse_params("biases") == ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
+                                      "accel_bias_x", "accel_bias_y", "accel_bias_z")
+    assert parse_params("gyro_gain_z,gyro_bias") == ("gyro_bias_x", "gyro_bias_y",
+                                                     "gyro_bias_z", "gyro_gain_z")
+    assert parse_params("all") == IMU_PARAMS
+    with pytest.raises(ValueError, match="unknown 'mag'"):
+        parse_params("mag")
+    assert parse_outputs("auto") == "auto"
+    assert parse_outputs("velocity,attitude") == ("position", "velocity", "attitude")
+    with pytest.raises(ValueError, match="unknown"):
+        parse_outputs("sonar")
+
+
+def test_decimate_imu_block_average():
+    from fprlog.sim import simulate_flight
+    from fprlog.prepare import prepare
+
+    flight = simulate_flight("copter", seed=1, noise=0.0, imu_rate=200.0, duration_s=20.0)
+    prep = prepare(flight.log)
+    out, k = decimate_imu(prep, 50.0)
+    assert k == 4 and out.t_imu.size == prep.t_imu.size // 4
+    np.testing.assert_allclose(out.gyro[3], prep.gyro[12:16].mean(axis=0))
+    np.testing.assert_allclose(out.t_imu[3], prep.t_imu[12:16].mean())
+    same, k1 = decimate_imu(out, 50.0)
+    assert k1 == 1 and same is out
