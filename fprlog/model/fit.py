@@ -8,12 +8,15 @@
    (:meth:`OutputErrorProblem.reweight`) and refit: the relaxation of
    output-error practice between the noise covariance and the parameters
    (Maine & Iliff, NASA RP-1168, 1986, sec. 5.4);
-3. screen identifiability on the coloured-residual covariance
-   (:func:`fprlog.model.uncertainty.identifiability`); parameters the data cannot
-   determine are held at their nominal values and the fit is repeated without
-   them, until the free set is stable;
-4. report the covariance (Morelli & Klein 1997 correction, plus the white-noise
-   version) of the identifiable parameters.
+3. screen identifiability on the honest covariance
+   (:func:`fprlog.model.uncertainty.identifiability` with the problem's
+   :meth:`~OutputErrorProblem.error_model`: IMU process noise, slow attitude and
+   GPS errors); parameters the data cannot determine are held at their nominal
+   values and the fit is repeated without them, until the free set is stable;
+4. report the covariance (error model plus the white noise left in the
+   residuals, or Morelli & Klein's residual-colour correction with
+   ``errors=False``; the white-noise version beside it) of the identifiable
+   parameters.
 """
 
 from __future__ import annotations
@@ -46,8 +49,8 @@ class FitResult:
         Every originally free parameter: its estimate, or its nominal value when
         not identifiable.
     sigma, sigma_white : dict of str -> float
-        1-sigma (coloured-residual corrected, and white-noise) of the identifiable
-        parameters; NaN for the others.
+        1-sigma (honest: error model or coloured-residual corrected; and
+        white-noise) of the identifiable parameters; NaN for the others.
     identifiable : dict of str -> bool
     reasons : dict of str -> str
         Why each non-identifiable parameter was fixed.
@@ -142,7 +145,7 @@ def gauss_newton(problem: OutputErrorProblem, x0: np.ndarray, *, iterations: int
 def fit_identifiable(problem: OutputErrorProblem, x0: np.ndarray | None = None, *,
                      minimize: Minimizer | None = None, reweight: bool = True,
                      colored: bool = True, rel_sigma_max: float = 0.25, corr_max: float = 0.999,
-                     max_rounds: int = 4) -> FitResult:
+                     max_rounds: int = 4, errors: bool | dict = True) -> FitResult:
     """Fit, hold non-identifiable parameters at nominal, refit; report honest sigmas.
 
     Parameters
@@ -162,6 +165,9 @@ def fit_identifiable(problem: OutputErrorProblem, x0: np.ndarray | None = None, 
         Identifiability thresholds (:func:`fprlog.model.uncertainty.identifiability`).
     max_rounds : int
         Screen-and-refit rounds at most.
+    errors : bool or dict
+        Use the problem's :meth:`~OutputErrorProblem.error_model` (a dict gives its
+        keyword arguments) for screening and sigmas; False: residual colour only.
 
     Returns
     -------
@@ -172,11 +178,13 @@ def fit_identifiable(problem: OutputErrorProblem, x0: np.ndarray | None = None, 
     # gain nothing from threads
     with threadpool_limits(1, user_api="blas"):
         return _fit_identifiable(problem, x0, minimize or least_squares_fit, reweight, colored,
-                                 rel_sigma_max, corr_max, max_rounds)
+                                 rel_sigma_max, corr_max, max_rounds, errors)
 
 
 def _fit_identifiable(problem, x0, minimize, reweight, colored, rel_sigma_max, corr_max,
-                      max_rounds) -> FitResult:
+                      max_rounds, errors) -> FitResult:
+    model_kw = errors if isinstance(errors, dict) else {}
+    use_model = colored and errors is not False
     names0 = list(problem.param_names)
     nominal0 = dict(zip(names0, problem.x_nominal))
     x = problem.x_nominal.copy() if x0 is None else np.asarray(x0, float).copy()
@@ -193,12 +201,17 @@ def _fit_identifiable(problem, x0, minimize, reweight, colored, rel_sigma_max, c
     nfev += prob.nfev
     reasons: dict[str, str] = {}
     screening = None
+    # the replays' residual response does not depend on which parameters are free:
+    # one model serves every screening round
+    model = prob.error_model(x, **model_kw) if use_model else None
+    rounds_screened = rounds
     for _ in range(max_rounds):
         r, J = prob.residuals_and_jacobian(x)
         v = prob.valid
         ident = identifiability(J[v], r[v], prob.param_names, prob.scale,
                                 _compress_slices(prob.output_slices, v),
-                                rel_sigma_max=rel_sigma_max, corr_max=corr_max, colored=colored)
+                                rel_sigma_max=rel_sigma_max, corr_max=corr_max, colored=colored,
+                                errors=model)
         screening = screening or ident
         history.append({"free": list(prob.param_names), "reasons": dict(ident.reasons)})
         if ident.identifiable.all():
@@ -213,8 +226,10 @@ def _fit_identifiable(problem, x0, minimize, reweight, colored, rel_sigma_max, c
         prob._wts = wts
         x = minimize(prob, np.array([current[n] for n in keep]))
         rounds += 1
+    if use_model and rounds > rounds_screened:
+        model = prob.error_model(x, **model_kw)   # at the final estimate
     nfev += prob.nfev
-    cov = prob.covariance(x, colored=colored)
+    cov = prob.covariance(x, colored=colored, errors=model if use_model else False)
     est = dict(zip(prob.param_names, x))
     sig = dict(zip(prob.param_names, cov.sigma))
     sigw = dict(zip(prob.param_names, cov.sigma_white))

@@ -25,12 +25,25 @@ from fprlog.model.kernels import midpoint_weights, sweep_complex, sweep_parallel
 from fprlog.model.parameters import (IMU_PARAMS, RANGE_PRESETS, InstrumentRanges,
                                      ParameterSpec, imu_spec, nuisance_spec, state_names)
 from fprlog.model.segment import GPS_GROUP, Segment
+from fprlog.model.uncertainty import Covariance, ErrorModel, MarkovError, parameter_covariance
 
-__all__ = ["OutputErrorProblem", "euler_to_quaternion"]
+__all__ = ["OutputErrorProblem", "euler_to_quaternion", "ATTITUDE_ERROR", "ATTITUDE_ERROR_TAU",
+           "GPS_WANDER_DEFAULT", "GPS_WANDER_TAU", "IMU_REPLAYS"]
 
 log = logging.getLogger(__name__)
 
 _COMPLEX_STEP = 1e-20
+
+#: default slow error of an autopilot EKF's roll, pitch, yaw (rad) and its correlation
+#: time (s): the UKF's defaults (docs/ukf.md), typical of an EKF's misalignment
+ATTITUDE_ERROR = {"roll": float(np.radians(0.2)), "pitch": float(np.radians(0.2)),
+                  "yaw": float(np.radians(1.0))}
+ATTITUDE_ERROR_TAU = 30.0
+#: GPS position wander (m) when the receiver reports no accuracy, and its correlation time (s)
+GPS_WANDER_DEFAULT = {"pos_n": 2.0, "pos_e": 2.0, "pos_d": 3.0}
+GPS_WANDER_TAU = 100.0
+#: Monte-Carlo replays of the IMU noise for the process-noise covariance
+IMU_REPLAYS = 100
 
 
 def euler_to_quaternion(roll, pitch, yaw):
@@ -58,6 +71,7 @@ class _SegmentData:
         ev_t, grp_start, grp_shift, grp_chan = [], [0], [], [0]
         self.channels: list[tuple[str, np.ndarray, object]] = []  # (name, values, sigma)
         self.group_of_channel: list[str] = []
+        self.chan_time: list[np.ndarray] = []
         codes, rows0 = [], []
         row = row0
         for grp in seg.groups:
@@ -75,6 +89,7 @@ class _SegmentData:
                 row += g.time.size
                 self.channels.append((ch, g.values[ch], g.sigma.get(ch)))
                 self.group_of_channel.append(g.name)
+                self.chan_time.append(g.time)
             grp_chan.append(grp_chan[-1] + len(g.channels))
         self.ev_t = np.concatenate(ev_t) if ev_t else np.zeros(0)
         self.grp_start = np.array(grp_start, dtype=np.int64)
@@ -192,6 +207,7 @@ class OutputErrorProblem:
         self._ymeas = np.zeros(m)
         self._wts = np.zeros(m)
         self.valid = np.zeros(m, dtype=bool)
+        self._sigma_prior = np.zeros(m)
         self.output_slices: list[slice] = []
         self.output_names: list[str] = []
         self.sigma_source: dict[str, str] = {}
@@ -208,6 +224,7 @@ class OutputErrorProblem:
                 else:
                     s, src = np.full(vals.shape, estimate_noise_sigma(vals, ch)), "estimated"
                 ok = np.isfinite(vals) & np.isfinite(s) & (s > 0)
+                self._sigma_prior[sl] = s
                 self._ymeas[sl] = np.where(ok, vals, 0.0)
                 self._wts[sl] = np.where(ok, 1.0 / np.where(ok, s, 1.0), 0.0)
                 self.valid[sl] = ok
@@ -430,18 +447,151 @@ class OutputErrorProblem:
         return factor
 
     # ------------------------------------------------------------ uncertainty
-    def covariance(self, theta: np.ndarray, *, colored: bool = True):
+    def row_times(self) -> np.ndarray:
+        """Measurement time (s, IMU clock, before any GPS time offset) of each residual row."""
+        t = np.zeros(self.n_residuals)
+        for sd in self._segs:
+            for c, tc in enumerate(sd.chan_time):
+                r0 = int(sd.chan_row0[c])
+                t[r0:r0 + tc.size] = tc
+        return t
+
+    def imu_noise_sigma(self) -> np.ndarray:
+        """White-noise level of the IMU samples, from their high-frequency content.
+
+        Third differences remove locally quadratic motion; of white noise of
+        variance s^2 they have variance 20 s^2; robust scale ``1.4826 MAD``, pooled
+        over the segments (as :func:`fprlog.model.channels.estimate_noise_sigma`).
+        Vibration counts as noise here, which errs on the conservative side.
+
+        Returns
+        -------
+        ndarray (6,)
+            Gyro x y z (rad/s) and accelerometer x y z (m/s^2) sigma per sample.
+        """
+        d3 = np.vstack([np.diff(sd.um, n=3, axis=0) for sd in self._segs])
+        mad = np.median(np.abs(d3 - np.median(d3, axis=0)), axis=0)
+        return 1.4826 * mad / np.sqrt(20.0)
+
+    def imu_replays(self, theta: np.ndarray, n_replays: int = IMU_REPLAYS, *,
+                    sigma: np.ndarray | None = None, seed: int = 0) -> np.ndarray:
+        """Residual response to Monte-Carlo replays of the IMU's white noise.
+
+        Each replay adds independent white noise of ``sigma`` per axis to every IMU
+        sample (midpoint values re-interpolated from them, as for the data) and
+        simulates at ``theta``: ``dr_k = r(theta; u + du_k) - r(theta; u)``. Counts
+        ``n_replays + 1`` simulations.
+
+        Parameters
+        ----------
+        theta : ndarray (n_params,)
+        n_replays : int
+            K, the number of replays.
+        sigma : ndarray (6,), optional
+            Gyro (rad/s) and accelerometer (m/s^2) sigma per sample; default
+            :meth:`imu_noise_sigma`.
+        seed : int
+            Seed of the replay noise.
+
+        Returns
+        -------
+        ndarray (K, m)
+            Weighted-residual changes (0 on rows without data).
+        """
+        sigma = self.imu_noise_sigma() if sigma is None else np.asarray(sigma, float)
+        rng = np.random.default_rng(seed)
+        P = self._expand(np.asarray(theta, float)[None, :])
+        base = self._simulate(P, self._ymeas, self._wts)[0]
+        out = np.zeros((n_replays, self.n_residuals))
+        mids = [midpoint_weights(sd.t) for sd in self._segs]
+        for k in range(n_replays):
+            for sd, (idx, w) in zip(self._segs, mids):
+                pert = copy.copy(sd)
+                pert.um = np.ascontiguousarray(sd.um + sigma * rng.standard_normal(sd.um.shape))
+                pert.umid = np.ascontiguousarray(np.einsum("ij,ijk->ik", w, pert.um[idx]))
+                rows = slice(sd.row0, sd.row1)
+                R = self._simulate(P, self._ymeas, self._wts, [pert])
+                out[k, rows] = R[0, rows] - base[rows]
+        self.nfev += n_replays + 1
+        return np.where(self.valid, out, 0.0)
+
+    def error_model(self, theta: np.ndarray, *, replays: int = IMU_REPLAYS,
+                    imu_sigma: np.ndarray | None = None,
+                    attitude_error: dict[str, float] | None = None,
+                    attitude_tau: float = ATTITUDE_ERROR_TAU,
+                    gps_wander: dict[str, float] | None = None,
+                    gps_wander_tau: float = GPS_WANDER_TAU, seed: int = 0) -> ErrorModel:
+        """The errors residuals cannot show, on the rows with data (``valid``), for
+        :func:`fprlog.model.uncertainty.parameter_covariance`.
+
+        * process noise: :meth:`imu_replays` (``replays`` of them; none if 0);
+        * navigation form only (the study's body-form outputs are exact): a
+          Gauss-Markov error on each attitude channel, ``attitude_error`` (rad,
+          per channel, default :data:`ATTITUDE_ERROR`) with ``attitude_tau``, and
+          a GPS wander on each GPS position channel with ``gps_wander_tau``: of
+          ``gps_wander[channel]`` (m) when given, else of the receiver's own
+          ``h_acc`` / ``v_acc`` when the data carry them, else of
+          :data:`GPS_WANDER_DEFAULT`. Each spans all segments (the error is
+          continuous in time); a zero sigma leaves the channel out.
+
+        Returns
+        -------
+        ErrorModel
+        """
+        v = self.valid
+        new_row = np.cumsum(v) - 1
+        process = None
+        if replays > 0:
+            process = self.imu_replays(theta, replays, sigma=imu_sigma, seed=seed)[:, v]
+        markov: list[MarkovError] = []
+        if self.nav:
+            att = {**ATTITUDE_ERROR, **(attitude_error or {})}
+            gps_given = dict(gps_wander or {})
+            t_row = self.row_times()
+            rows: dict[str, list[np.ndarray]] = {}
+            sig: dict[str, list[np.ndarray]] = {}
+            for sd in self._segs:
+                for c, (ch, vals, given) in enumerate(sd.channels):
+                    is_gps_pos = sd.group_of_channel[c] == GPS_GROUP and ch in GPS_WANDER_DEFAULT
+                    if ch not in att and not is_gps_pos:
+                        continue
+                    r0 = int(sd.chan_row0[c])
+                    idx = np.arange(r0, r0 + vals.size)[v[r0:r0 + vals.size]]
+                    if ch in att:
+                        s = np.full(idx.size, att[ch])
+                    elif ch in gps_given:
+                        s = np.full(idx.size, gps_given[ch])
+                    elif given is not None:
+                        s = self._sigma_prior[idx]     # the receiver's accuracy
+                    else:
+                        s = np.full(idx.size, GPS_WANDER_DEFAULT[ch])
+                    rows.setdefault(ch, []).append(idx)
+                    sig.setdefault(ch, []).append(s * self._wts[idx])
+            for ch, parts in rows.items():
+                idx = np.concatenate(parts)
+                if not np.any(np.concatenate(sig[ch]) > 0):
+                    continue
+                markov.append(MarkovError(new_row[idx], t_row[idx], np.concatenate(sig[ch]),
+                                          attitude_tau if ch in att else gps_wander_tau, ch))
+        return ErrorModel(process, markov)
+
+    def covariance(self, theta: np.ndarray, *, colored: bool = True,
+                   errors: ErrorModel | bool = True) -> Covariance:
         """Parameter covariance at ``theta`` (see :mod:`fprlog.model.uncertainty`).
 
-        Uses the exact Jacobian (n simulations) and the residual colour of each
-        output slice (Morelli & Klein 1997).
+        Uses the exact Jacobian (n simulations). With ``errors`` (default: the
+        :meth:`error_model` with its defaults), the covariance of the IMU process
+        noise, of the slow attitude and GPS errors and of the white noise left in
+        the residuals; with ``errors=False``, the residual colour of each output
+        slice only (Morelli & Klein 1997). ``colored=False`` gives the white one.
         """
-        from fprlog.model.uncertainty import parameter_covariance
-
         r, J = self.residuals_and_jacobian(theta)
         v = self.valid
         slices = _compress_slices(self.output_slices, v)
-        return parameter_covariance(J[v], r[v], slices, colored=colored)
+        if errors is True and colored:
+            errors = self.error_model(theta)
+        return parameter_covariance(J[v], r[v], slices, colored=colored,
+                                    errors=errors if isinstance(errors, ErrorModel) else None)
 
 
 def _segment_of(name: str) -> int:

@@ -15,7 +15,8 @@ import numpy as np
 
 from fprlog.model.segment import MeasurementGroup, Segment, segment_from_prepared
 
-__all__ = ["prepared_from_simulation", "nav_segments", "body_segment"]
+__all__ = ["prepared_from_simulation", "nav_segments", "body_segment", "sigma_trial",
+           "GYRO_BIASES", "ACCEL_BIASES"]
 
 
 def prepared_from_simulation(flight):
@@ -83,34 +84,42 @@ def body_segment(flight, outputs=("pos_n", "pos_e", "pos_d", "airspeed", "alpha"
 
 
 GYRO_BIASES = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
+ACCEL_BIASES = ("accel_bias_x", "accel_bias_y", "accel_bias_z")
 
 
 def sigma_trial(profile: str, seed: int, *, n_segments: int = 2, imu_rate: float = 50.0,
                 duration_s: float | None = None, noise="mems",
-                names: tuple[str, ...] = GYRO_BIASES,
-                extra: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+                names: tuple[str, ...] = GYRO_BIASES, extra: tuple[str, ...] = (),
+                replays: int | None = None, model: dict | None = None,
+                **simulate_kwargs) -> dict[str, np.ndarray]:
     """One noisy simulated flight fitted by output error: estimate errors over sigmas.
 
     All 12 IMU parameters and every segment's initial state are estimated
     (trust-region fit, noise levels re-estimated from the residuals, refit), then
-    the covariance is computed both ways (:meth:`OutputErrorProblem.covariance`).
-    ``extra`` names further free parameters (e.g. ``out.yaw.bias``).
+    the covariance is computed three ways (:meth:`OutputErrorProblem.covariance`):
+    with the error model (IMU process noise by replays, slow attitude and GPS
+    errors; the default), from the residual autocorrelation only, and white.
+    ``extra`` names further free parameters (e.g. ``out.yaw.bias``);
+    ``simulate_kwargs`` go to :func:`fprlog.sim.flight.simulate_flight` (e.g.
+    ``gps=``, ``attitude_noise=`` to isolate one noise source), ``model`` to
+    :meth:`OutputErrorProblem.error_model` (``replays`` is its number of IMU replays).
 
     Returns
     -------
     dict
-        ``z_colored`` and ``z_white``: (estimate - truth) / sigma for ``names``;
-        ``error`` (estimate - truth) and ``sigma`` / ``sigma_white``.
+        ``z_colored``, ``z_residual`` and ``z_white``: (estimate - truth) / sigma for
+        ``names`` with the three covariances; ``error`` (estimate - truth),
+        ``sigma``, ``sigma_residual``, ``sigma_white``; ``nfev``.
     """
     from threadpoolctl import threadpool_limits
 
     from fprlog.model.fit import least_squares_fit
     from fprlog.model.parameters import IMU_PARAMS, state_names
-    from fprlog.model.problem import OutputErrorProblem
+    from fprlog.model.problem import IMU_REPLAYS, OutputErrorProblem
     from fprlog.sim.flight import simulate_flight
 
     flight = simulate_flight(profile, seed=seed, noise=noise, imu_rate=imu_rate,
-                             duration_s=duration_s, errors="random")
+                             duration_s=duration_s, errors="random", **simulate_kwargs)
     segs = nav_segments(flight, n_segments)
     free = list(IMU_PARAMS) + [f"seg{k}.{s}" for k in range(n_segments)
                                for s in state_names(True)] + list(extra)
@@ -119,10 +128,14 @@ def sigma_trial(profile: str, seed: int, *, n_segments: int = 2, imu_rate: float
         x = least_squares_fit(prob, prob.x_nominal)
         prob.reweight(x)
         x = least_squares_fit(prob, x)
-        cov = prob.covariance(x)
+        em = prob.error_model(x, replays=IMU_REPLAYS if replays is None else replays,
+                              seed=seed, **(model or {}))
+        cov = prob.covariance(x, errors=em)
+        res = prob.covariance(x, errors=False)
     truth = flight.errors.as_params()
     idx = [prob.param_names.index(n) for n in names]
     err = x[idx] - np.array([truth[n] for n in names])
-    return {"error": err, "sigma": cov.sigma[idx], "sigma_white": cov.sigma_white[idx],
-            "z_colored": err / cov.sigma[idx], "z_white": err / cov.sigma_white[idx],
+    return {"error": err, "sigma": cov.sigma[idx], "sigma_residual": res.sigma[idx],
+            "sigma_white": cov.sigma_white[idx], "z_colored": err / cov.sigma[idx],
+            "z_residual": err / res.sigma[idx], "z_white": err / cov.sigma_white[idx],
             "nfev": prob.nfev}

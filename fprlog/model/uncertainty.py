@@ -23,22 +23,50 @@ is returned beside it so users can see the difference.
 
 Residuals and Jacobian rows are assumed grouped in ``output_slices``: each slice
 holds one output channel of one segment, in time order at a uniform rate.
+
+Residual autocorrelation cannot see two error sources of output-error flight path
+reconstruction, because the fit absorbs what they do (section "Honest sigmas" of
+docs/model.md shows both on simulated flights):
+
+* process noise: the IMU's white noise drives the model, so it is integrated into
+  random-walk attitude and velocity errors which gyro biases, accelerometer
+  biases and initial states largely fit away (Maine & Iliff, NASA RP-1168, 1986,
+  ch. 5 and 7: the reason for the filter-error method). Its covariance
+  contribution is computed by Monte-Carlo replays: K copies of the IMU inputs
+  with white noise of the data's own level, simulated at the estimate; each
+  replay's residual change ``dr_k`` moves the estimate by the Gauss-Newton step
+  ``-A^-1 J^T dr_k``, and the steps' sample covariance is the contribution;
+* slow measurement errors: an EKF's attitude output and GPS positions carry
+  first-order Gauss-Markov errors with time constants of tens of seconds to
+  minutes, correlated across segments. Their covariance enters the sandwich
+  directly, ``A^-1 J_g^T C_g J_g A^-1`` with ``C_g(i, j) = s_i s_j
+  exp(-|t_i - t_j| / tau)`` over all rows of a channel (Brown & Hwang,
+  *Introduction to Random Signals and Applied Kalman Filtering*, sec. 2.9).
+
+With such an :class:`ErrorModel` the residuals only set the level of the
+remaining white measurement noise, net of what the modelled errors are
+expected to leave in them (so nothing is counted twice):
+``s_w^2 = (||r_g||^2 - E||(I - H) e_g||^2) / (N_g - tr H_gg)`` per slice,
+``H = J A^-1 J^T`` (the hat matrix), ``e`` the modelled errors.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.signal import fftconvolve, lfilter
 
 __all__ = [
     "Covariance",
+    "ErrorModel",
+    "MarkovError",
     "Identifiability",
     "parameter_covariance",
     "identifiability",
     "correlation_length",
     "ar1_coefficient",
+    "exp_correlation_apply",
 ]
 
 
@@ -62,6 +90,12 @@ class Covariance:
         Autocorrelation lags used per output slice (0 for the white version).
     residual_var : ndarray (n_slices,)
         Residual variance per slice.
+    components : dict of str -> ndarray (n, n)
+        With an :class:`ErrorModel`: the parts of ``cov`` (``process``, ``markov``,
+        ``white``); empty otherwise.
+    white_var : ndarray (n_slices,) or None
+        With an :class:`ErrorModel`: the white measurement-noise variance left per
+        slice (weighted-residual units, 1 = the residual's own weight).
     """
 
     cov: np.ndarray
@@ -72,6 +106,53 @@ class Covariance:
     correlation: np.ndarray
     lags: list[int]
     residual_var: np.ndarray
+    components: dict[str, np.ndarray] = field(default_factory=dict)
+    white_var: np.ndarray | None = None
+
+
+@dataclass
+class MarkovError:
+    """A first-order Gauss-Markov error shared by some residual rows (one channel).
+
+    Its covariance is ``C(i, j) = sigma_i sigma_j exp(-|t_i - t_j| / tau)``.
+
+    Attributes
+    ----------
+    rows : ndarray of int (k,)
+        Indices of the residual rows (of the ``J`` and ``r`` passed on) it affects.
+    time : ndarray (k,)
+        Their measurement times (s).
+    sigma : ndarray (k,)
+        Stationary standard deviation of the error at each row, in weighted-residual
+        units (the channel-unit sigma times the row's weight).
+    tau : float
+        Correlation time (s).
+    name : str
+        For reports.
+    """
+
+    rows: np.ndarray
+    time: np.ndarray
+    sigma: np.ndarray
+    tau: float
+    name: str = ""
+
+
+@dataclass
+class ErrorModel:
+    """Errors the residuals cannot show, for :func:`parameter_covariance`.
+
+    Attributes
+    ----------
+    process : ndarray (K, m) or None
+        Weighted-residual change of each of K independent Monte-Carlo replays of
+        the IMU noise, simulated at the estimate (rows as ``J`` and ``r``).
+    markov : list of MarkovError
+        Slow measurement errors.
+    """
+
+    process: np.ndarray | None = None
+    markov: list[MarkovError] = field(default_factory=list)
 
 
 @dataclass
@@ -186,9 +267,83 @@ def _hac_middle(Jg: np.ndarray, v: np.ndarray, lag: int | None,
     return 0.5 * (mid + mid.T), tau, L
 
 
+def exp_correlation_apply(G: np.ndarray, time: np.ndarray, tau: float) -> np.ndarray:
+    """``E @ G`` with ``E(i, j) = exp(-|t_i - t_j| / tau)``, for times in increasing order.
+
+    The exponential kernel splits into a causal and an anti-causal first-order
+    recursion, ``f_i = G_i + a_i f_(i-1)`` and ``b_i = G_i + a_(i+1) b_(i+1)`` with
+    ``a_i = exp(-(t_i - t_(i-1)) / tau)``, so ``E G = f + b - G`` costs O(k) for any
+    (irregular) sampling, gaps between segments included.
+
+    Parameters
+    ----------
+    G : ndarray (k,) or (k, p)
+    time : ndarray (k,)
+        Non-decreasing times (s).
+    tau : float
+        Correlation time (s), > 0.
+    """
+    G = np.asarray(G, float)
+    a = np.exp(-np.diff(np.asarray(time, float)) / float(tau))
+    f = G.copy()
+    b = G.copy()
+    for i in range(1, G.shape[0]):
+        f[i] += a[i - 1] * f[i - 1]
+    for i in range(G.shape[0] - 2, -1, -1):
+        b[i] += a[i] * b[i + 1]
+    return f + b - G
+
+
+def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.ndarray,
+                   errors: ErrorModel) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The process, Markov and white-remainder covariances of an :class:`ErrorModel`.
+
+    Returns the three (n, n) parts and the white variance left per slice.
+    """
+    m, n = J.shape
+    JA = J @ Ainv
+    leverage = np.einsum("ij,ij->i", JA, J)
+    visible = np.zeros(m)
+    cov_proc = np.zeros((n, n))
+    if errors.process is not None and errors.process.size:
+        P = np.asarray(errors.process, float)
+        steps = -(P @ JA)                       # Gauss-Newton step of each replay
+        cov_proc = steps.T @ steps / P.shape[0]  # the replays have zero mean by construction
+        visible += np.mean((P + steps @ J.T) ** 2, axis=0)
+    mid_mk = np.zeros((n, n))
+    for mk in errors.markov:
+        order = np.argsort(mk.time, kind="stable")
+        rows, s = np.asarray(mk.rows)[order], np.asarray(mk.sigma, float)[order]
+        G = s[:, None] * J[rows]
+        EG = exp_correlation_apply(G, np.asarray(mk.time, float)[order], mk.tau)
+        mid_mk += G.T @ EG
+        # expected squared post-fit residual: diag of (I - H) C (I - H), the H C H
+        # term added once for all Markov errors below
+        visible[rows] += s * s - 2.0 * s * np.einsum("ij,ij->i", JA[rows], EG)
+    mid_mk = 0.5 * (mid_mk + mid_mk.T)
+    visible += np.einsum("ij,ij->i", JA @ mid_mk, JA)
+    mid_white = np.zeros((n, n))
+    white_var = []
+    for g in groups:
+        v = r[g]
+        if v.size == 0:
+            continue
+        ss = float(v @ v)
+        dof = max(v.size - float(leverage[g].sum()), 1.0)
+        # the white remainder: residual sum of squares net of what the modelled
+        # errors leave in it, floored so that a too-large model cannot make it vanish
+        var = max(ss - float(visible[g].sum()), 0.01 * ss) / dof
+        white_var.append(var)
+        mid_white += var * (J[g].T @ J[g])
+    parts = {"process": 0.5 * (cov_proc + cov_proc.T), "markov": Ainv @ mid_mk @ Ainv,
+             "white": Ainv @ mid_white @ Ainv}
+    return parts, np.array(white_var)
+
+
 def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice] | None = None,
                          *, colored: bool = True, lag: int | None = None,
-                         threshold: float = 0.05) -> Covariance:
+                         threshold: float = 0.05, errors: ErrorModel | None = None
+                         ) -> Covariance:
     """Covariance of an output-error estimate from its Jacobian and residuals.
 
     Parameters
@@ -206,6 +361,10 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
         every slice; by default each slice's :func:`correlation_length`.
     threshold : float
         Autocorrelation level passed to :func:`correlation_length`.
+    errors : ErrorModel, optional
+        Process noise and slow measurement errors (module docstring). With it and
+        ``colored``, ``cov`` is their covariance plus that of the white noise left in
+        the residuals, instead of the residual-autocorrelation correction.
 
     Returns
     -------
@@ -231,7 +390,7 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
         mid_white += var * (Jg.T @ Jg)
         fisher += (Jg.T @ Jg) / var
         L, tau = 0, 1.0
-        if colored:
+        if colored and errors is None:
             mid, tau, L = _hac_middle(Jg, v, lag, threshold)
             mid_col += mid
         n_eff += v.size / tau
@@ -240,7 +399,14 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
     # degrees-of-freedom factor, on the effective sample count when residuals are coloured
     dof = n_eff / max(n_eff - n, 1.0) if n_eff > n else float(n)
     cov_white = (Ainv @ mid_white @ Ainv) * (m / max(m - n, 1))
-    cov = (Ainv @ mid_col @ Ainv) * dof if colored else cov_white
+    parts, white_var = {}, None
+    if not colored:
+        cov = cov_white
+    elif errors is None:
+        cov = (Ainv @ mid_col @ Ainv) * dof
+    else:
+        parts, white_var = _modeled_parts(J, r, groups, Ainv, errors)
+        cov = parts["process"] + parts["markov"] + parts["white"]
     cov = 0.5 * (cov + cov.T)
     sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     sigma_white = np.sqrt(np.clip(np.diag(cov_white), 0.0, None))
@@ -248,12 +414,14 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
         corr = cov / np.outer(sigma, sigma)
     corr = np.nan_to_num(corr)
     np.fill_diagonal(corr, 1.0)
-    return Covariance(cov, cov_white, fisher, sigma, sigma_white, corr, lags, np.array(variances))
+    return Covariance(cov, cov_white, fisher, sigma, sigma_white, corr, lags, np.array(variances),
+                      parts, white_var)
 
 
 def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.ndarray,
                     output_slices: list[slice] | None = None, *, rel_sigma_max: float = 0.25,
-                    corr_max: float = 0.999, colored: bool = True) -> Identifiability:
+                    corr_max: float = 0.999, colored: bool = True,
+                    errors: ErrorModel | None = None) -> Identifiability:
     """Decide which parameters the data determine, removing the worst one at a time.
 
     A parameter is not identifiable when its 1-sigma (with the others that remain
@@ -282,6 +450,9 @@ def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.nd
         Largest acceptable absolute correlation.
     colored : bool
         Use the coloured-residual covariance.
+    errors : ErrorModel, optional
+        Passed to :func:`parameter_covariance` (the replays do not depend on which
+        parameters are free, so one model serves every subset).
 
     Returns
     -------
@@ -292,12 +463,12 @@ def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.nd
     n = J.shape[1]
     free = np.ones(n, bool)
     reasons: dict[str, str] = {}
-    first = parameter_covariance(J, r, output_slices, colored=colored)
+    first = parameter_covariance(J, r, output_slices, colored=colored, errors=errors)
     rel0 = first.sigma / scale
     corr0 = np.abs(first.correlation - np.eye(n))
     while free.any():
         idx = np.flatnonzero(free)
-        cov = parameter_covariance(J[:, idx], r, output_slices, colored=colored)
+        cov = parameter_covariance(J[:, idx], r, output_slices, colored=colored, errors=errors)
         rel = cov.sigma / scale[idx]
         col_norm = np.linalg.norm(J[:, idx] * scale[idx], axis=0)
         corr = np.abs(cov.correlation - np.eye(idx.size))

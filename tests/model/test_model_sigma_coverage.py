@@ -1,33 +1,43 @@
 """Honest sigmas: 2-sigma coverage of the gyro biases over noisy simulated flights.
 
-The study (``benchmarks/bench_sigma_coverage.py``, results in docs/model.md) runs 50
-flights; CI runs a few with a looser check.
+The study (``benchmarks/bench_sigma_coverage.py``, results in
+benchmarks/results/bench_sigma_coverage.md) runs 50 flights; CI runs 8 with fewer IMU
+replays and a looser check.
 """
 
 import numpy as np
 import pytest
 
-from fprlog.model.simdata import sigma_trial
+from fprlog.model.simdata import ACCEL_BIASES, GYRO_BIASES, sigma_trial
 
 
-def _study(n, seed0):
-    out = [sigma_trial("m3", seed0 + k, n_segments=2) for k in range(n)]
-    return (np.abs([o["z_colored"] for o in out]), np.abs([o["z_white"] for o in out]),
-            np.array([o["sigma"] for o in out]), np.array([o["sigma_white"] for o in out]))
+def _study(n, seed0, replays=None):
+    out = [sigma_trial("m3", seed0 + k, n_segments=2, names=GYRO_BIASES + ACCEL_BIASES,
+                       replays=replays) for k in range(n)]
+    return {key: np.abs([o[key] for o in out]) for key in ("z_colored", "z_residual", "z_white")}
 
 
-def test_colored_sigmas_quick():
-    """Three flights: the coloured-residual sigmas are several times the white ones and
-    their normalised errors are of order one, the white ones far beyond."""
-    zc, zw, sc, sw = _study(3, 1000)
-    assert np.all(sc > 2 * sw)
-    assert np.mean(zc <= 2) > np.mean(zw <= 2)
-    assert np.median(zc) < 3.0 < np.median(zw)
+def test_error_model_sigmas_quick():
+    """Eight flights: the error-model sigmas cover the gyro biases far better than the
+    white ones and than the residual-colour correction, without being inflated."""
+    z = _study(8, 1000, replays=40)
+    gyro = {k: v[:, :3] for k, v in z.items()}
+    coverage = {k: float(np.mean(v <= 2)) for k, v in gyro.items()}
+    assert coverage["z_colored"] > 0.75
+    assert coverage["z_white"] < 0.3
+    assert coverage["z_colored"] > coverage["z_residual"] + 0.15
+    assert 0.35 < np.median(gyro["z_colored"]) < 1.3 < np.median(gyro["z_residual"])
+    assert np.mean(z["z_colored"][:, 3:] <= 2) > 0.75        # accelerometer biases too
 
 
 @pytest.mark.slow
-def test_colored_sigmas_cover_the_truth_over_50_flights():
-    zc, zw, _, _ = _study(50, 1000)
-    coverage = np.mean(zc <= 2)
-    print(f"2-sigma coverage of gyro biases: colored {coverage:.1%}, white {np.mean(zw <= 2):.1%}")
+def test_error_model_sigmas_cover_the_truth_over_50_flights():
+    z = _study(50, 1000)
+    gyro = z["z_colored"][:, :3]
+    coverage = np.mean(gyro <= 2)
+    others = {k: np.mean(z[k][:, :3] <= 2) for k in ("z_residual", "z_white")}
+    print(f"2-sigma coverage of gyro biases: error model {coverage:.1%}, residual colour "
+          f"{others['z_residual']:.1%}, white {others['z_white']:.1%}")
     assert 0.85 <= coverage <= 0.99
+    assert 0.5 < np.median(gyro) < 0.9
+    assert np.mean(z["z_colored"][:, 3:] <= 2) >= 0.85

@@ -114,3 +114,88 @@ def test_identifiability_threshold_on_relative_sigma(rel_max, expected):
     ident = identifiability(X, rng.normal(0, 1, 300), ["a", "b"], np.ones(2),
                             rel_sigma_max=rel_max, colored=False)
     assert ident.identifiable.sum() == expected
+
+
+# ---------------------------------------------------------------- error models
+from fprlog.model.uncertainty import ErrorModel, MarkovError, exp_correlation_apply  # noqa: E402
+
+
+def _gm(rng, t, sigma, tau, trials):
+    """Stationary Gauss-Markov samples (len(t), trials) from the exact covariance."""
+    C = np.exp(-np.abs(t[:, None] - t[None, :]) / tau)
+    L = np.linalg.cholesky(C + 1e-12 * np.eye(t.size))
+    return sigma * L @ rng.normal(size=(t.size, trials))
+
+
+def test_exp_correlation_apply_matches_the_dense_kernel():
+    rng = np.random.default_rng(8)
+    t = np.sort(np.concatenate([rng.uniform(0, 10, 40), rng.uniform(30, 40, 25)]))
+    G = rng.normal(size=(t.size, 3))
+    E = np.exp(-np.abs(t[:, None] - t[None, :]) / 7.0)
+    np.testing.assert_allclose(exp_correlation_apply(G, t, 7.0), E @ G, rtol=1e-12, atol=1e-12)
+
+
+def _slow_error_trials(trials=200, seed=9):
+    """Linear fits to data with a slow Gauss-Markov error (tau = 3x the record) plus
+    white noise: |error| / sigma of the slope with and without the error model, and
+    the white variance recovered."""
+    rng = np.random.default_rng(seed)
+    n, tau, s_gm, s_w = 300, 90.0, 0.5, 0.1
+    t = np.linspace(0.0, 30.0, n)
+    X = np.column_stack([np.ones(n), t])
+    Y = (X @ np.array([1.0, 0.2]))[:, None] + _gm(rng, t, s_gm, tau, trials) \
+        + rng.normal(0, s_w, (n, trials))
+    errors = ErrorModel(markov=[MarkovError(np.arange(n), t, np.full(n, s_gm), tau)])
+    z_model, z_hac, wv = [], [], []
+    for y in Y.T:
+        est, *_ = np.linalg.lstsq(X, y, rcond=None)
+        with_model = parameter_covariance(X, X @ est - y, errors=errors)
+        without = parameter_covariance(X, X @ est - y)
+        z_model.append((est[1] - 0.2) / with_model.sigma[1])
+        z_hac.append((est[1] - 0.2) / without.sigma[1])
+        wv.append(with_model.white_var[0])
+    return np.abs(z_model), np.abs(z_hac), np.array(wv), s_w**2
+
+
+def test_markov_error_model_gives_honest_sigmas_where_residual_colour_cannot():
+    z_model, z_hac, white_var, true_var = _slow_error_trials()
+    # the fit absorbs most of the slow error: the residuals cannot show it
+    assert np.mean(z_hac <= 2) < 0.5
+    assert 0.9 <= np.mean(z_model <= 2) <= 0.99
+    assert 0.55 < np.median(z_model) < 0.8
+    # what is left in the residuals beyond the modelled error is the white noise
+    assert np.median(white_var) == pytest.approx(true_var, rel=0.3)
+
+
+def test_process_replays_give_the_covariance_of_the_noise_they_sample():
+    """Replays of a known coloured perturbation: the steps' covariance is the exact
+    sandwich A^-1 J^T C J A^-1, and the white remainder nets their visible part out."""
+    rng = np.random.default_rng(10)
+    n = 400
+    X = _design(n)
+    L = np.tril(np.ones((n, n))) * 0.05            # random walk: integrated white noise
+    C = L @ L.T
+    P = (L @ rng.normal(size=(n, 4000))).T
+    r = L @ rng.normal(size=n)
+    r = r - X @ np.linalg.lstsq(X, r, rcond=None)[0]
+    cov = parameter_covariance(X, r, errors=ErrorModel(process=P))
+    Ainv = np.linalg.inv(X.T @ X)
+    exact = Ainv @ X.T @ C @ X @ Ainv
+    np.testing.assert_allclose(np.sqrt(np.diag(cov.components["process"])),
+                               np.sqrt(np.diag(exact)), rtol=0.05)
+    # the residuals hold nothing but the modelled error: the white remainder is at its floor
+    assert cov.white_var[0] <= 0.011 * (r @ r) / (n - 3)
+    np.testing.assert_allclose(cov.cov, sum(cov.components.values()))
+
+
+def test_error_model_passes_through_identifiability():
+    rng = np.random.default_rng(11)
+    n = 300
+    t = np.linspace(0, 30, n)
+    X = np.column_stack([np.ones(n), t])
+    r = rng.normal(0, 0.01, n)
+    big = ErrorModel(markov=[MarkovError(np.arange(n), t, np.full(n, 10.0), 100.0)])
+    assert identifiability(X, r, ["a", "b"], np.ones(2)).identifiable.all()
+    # a slow error of 10 units leaves the offset undetermined at a scale of 1
+    ident = identifiability(X, r, ["a", "b"], np.ones(2), errors=big)
+    assert not ident.identifiable[0]
