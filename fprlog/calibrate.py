@@ -44,6 +44,7 @@ from fprlog.errors import InsufficientDataError, MissingStreamError
 from fprlog.flightlog import FlightLog
 from fprlog.joint import JointProblem, RobustFit, robust_fit
 from fprlog.model.parameters import IMU_PARAMS, THETA1
+from fprlog.model.problem import IMU_REPLAYS
 from fprlog.model.segment import segment_from_prepared
 from fprlog.model.uncertainty import identifiability
 from fprlog.prepare import PreparedFlight, prepare
@@ -351,12 +352,18 @@ def screen(problem: JointProblem, x: np.ndarray, params: Sequence[str], *,
 
 
 def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarray, np.ndarray],
-                *, held: Sequence[str] = (), draws: int = 16,
+                *, held: Sequence[str] = (), replays: int = IMU_REPLAYS,
                 seed: int = 0) -> dict[str, dict[str, float]]:
-    """1-sigma of every free common parameter: output noise, IMU noise and held parameters.
+    """1-sigma of every free common parameter: output errors, IMU noise and held parameters.
 
-    * output noise: the coloured-residual covariance (:func:`fprlog.joint.marginal_covariance`);
-    * IMU noise, which output error leaves out: :func:`fprlog.joint.imu_noise_covariance`;
+    :func:`fprlog.joint.joint_covariance` with the error model of
+    :meth:`fprlog.joint.JointProblem.error_model` (see
+    :mod:`fprlog.model.uncertainty`), whose parts are reported apart:
+
+    * output errors: the Gauss-Markov attitude and GPS errors (correlated across
+      segments) and the white measurement noise left in the residuals;
+    * IMU noise, which output error leaves out: ``replays`` Monte-Carlo replays of
+      the IMU's white noise at the measured per-axis level ``imu_sigma``;
     * held parameters: each sensor parameter held at its nominal value is a
       *consider parameter* (Maine & Iliff, NASA RP-1168, 1986, sec. 5.3): its prior
       uncertainty (uniform over its instrument range, sigma = range / sqrt(3))
@@ -369,17 +376,20 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
     dict
         name -> {"sigma", "sigma_output_noise", "sigma_imu_noise", "sigma_held"} (SI).
     """
-    from fprlog.joint import imu_noise_covariance, marginal_covariance
+    from fprlog.joint import joint_covariance
 
     names = list(problem.common)
-    cov = marginal_covariance(problem, x, names)
-    c_imu = np.diag(imu_noise_covariance(problem, x, names, *imu_sigma, draws=draws, rng=seed))
+    cov = joint_covariance(problem, x, names, imu_sigma=np.concatenate(imu_sigma),
+                           replays=replays, seed=seed)
+    parts = cov.components
+    c_out = np.diag(parts["white"] + parts["markov"])
+    c_imu = np.diag(parts["process"])
     c_held = _consider_variance(problem, x, names, list(held))
-    total = np.sqrt(np.clip(np.diag(cov.cov) + c_imu + c_held, 0.0, None))
-    return {n: {"sigma": float(t), "sigma_output_noise": float(so),
+    total = np.sqrt(np.clip(c_out + c_imu + c_held, 0.0, None))
+    return {n: {"sigma": float(t), "sigma_output_noise": float(np.sqrt(max(so, 0.0))),
                 "sigma_imu_noise": float(np.sqrt(max(si, 0.0))),
                 "sigma_held": float(np.sqrt(max(sh, 0.0)))}
-            for n, t, so, si, sh in zip(names, total, cov.sigma, c_imu, c_held)}
+            for n, t, so, si, sh in zip(names, total, c_out, c_imu, c_held)}
 
 
 def _consider_variance(problem: JointProblem, x: np.ndarray, names: list[str],

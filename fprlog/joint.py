@@ -33,12 +33,12 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from fprlog.model.parameters import state_names
-from fprlog.model.problem import OutputErrorProblem
+from fprlog.model.problem import IMU_REPLAYS, OutputErrorProblem
 from fprlog.model.segment import Segment
-from fprlog.model.uncertainty import Covariance, parameter_covariance
+from fprlog.model.uncertainty import Covariance, ErrorModel, MarkovError, parameter_covariance
 
 __all__ = ["JointProblem", "RobustFit", "robust_fit", "huber_weights", "project_out",
-           "marginal_covariance", "imu_noise_covariance", "HUBER_K", "REJECT_Z"]
+           "joint_covariance", "HUBER_K", "REJECT_Z"]
 
 _logger = logging.getLogger(__name__)
 
@@ -248,22 +248,58 @@ class JointProblem:
             start += k
         return J[use] * w[use, None], r[use] * w[use], slices
 
-    def perturbed(self, rng: np.random.Generator, sigma_gyro: np.ndarray,
-                  sigma_accel: np.ndarray) -> "JointProblem":
-        """The same problem with white noise of the given sigmas added to the IMU samples."""
-        segs = []
-        for p in self.problems:
-            seg = p.segments[0]
-            n = seg.t.size
-            segs.append(Segment(seg.t, seg.gyro + rng.standard_normal((n, 3)) * sigma_gyro,
-                                seg.accel + rng.standard_normal((n, 3)) * sigma_accel,
-                                seg.gravity, seg.initial_state, seg.groups, seg.label))
-        new = JointProblem(segs, self.common, local=[n for n in self.local
-                                                     if not n.startswith("seg0.")],
-                           fixed=self.fixed, time_offset_max=self.time_offset_max,
-                           ranges=self.ranges)
-        new.row_weight = self.row_weight
-        return new
+    def error_model(self, theta: np.ndarray, *, imu_sigma: np.ndarray | None = None,
+                    replays: int = IMU_REPLAYS, seed: int = 0) -> ErrorModel:
+        """The errors the residuals cannot show, over all segments, on the used rows.
+
+        Each segment problem's :meth:`fprlog.model.OutputErrorProblem.error_model`
+        (IMU-noise replays, Gauss-Markov attitude and GPS errors), put on the rows
+        of :meth:`weighted_system` with the robust weights applied. Replay ``k`` of
+        every segment forms replay ``k`` of the flight (independent noise per
+        segment: seed ``seed + segment``); the Gauss-Markov error of a channel spans
+        all segments, correlated by the time between them.
+
+        Parameters
+        ----------
+        theta : ndarray (n_params,)
+        imu_sigma : ndarray (6,), optional
+            Gyro (rad/s) and accelerometer (m/s^2) white-noise sigma per sample;
+            default: each segment's own estimate.
+        replays : int
+            IMU-noise replays (0: no process-noise part).
+        seed : int
+
+        Returns
+        -------
+        ErrorModel
+        """
+        theta = self._check(theta)
+        w = self.row_weight
+        use = self.valid & (w > 0)
+        new_row = np.cumsum(use) - 1
+        process = np.zeros((replays, self.n_residuals)) if replays > 0 else None
+        pieces: dict[tuple[str, float], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+        for k, p in enumerate(self.problems):
+            em = p.error_model(self._sub(theta, k)[0], replays=replays, imu_sigma=imu_sigma,
+                               seed=seed + k)
+            rows = self._rows[k].start + np.flatnonzero(p.valid)
+            if process is not None:
+                process[:, rows] = em.process
+            for mk in em.markov:
+                pieces.setdefault((mk.name, mk.tau), []).append(
+                    (rows[mk.rows], np.asarray(mk.time, float), np.asarray(mk.sigma, float)))
+        self.nfev += replays + 1 if replays > 0 else 0
+        markov = []
+        for (name, tau), parts in pieces.items():
+            rows = np.concatenate([q[0] for q in parts])
+            keep = use[rows]
+            rows = rows[keep]
+            markov.append(MarkovError(new_row[rows], np.concatenate([q[1] for q in parts])[keep],
+                                      np.concatenate([q[2] for q in parts])[keep] * w[rows],
+                                      tau, name))
+        if process is not None:
+            process = process[:, use] * w[use]
+        return ErrorModel(process, markov)
 
 
 def project_out(J: np.ndarray, keep: np.ndarray) -> np.ndarray:
@@ -286,60 +322,44 @@ def project_out(J: np.ndarray, keep: np.ndarray) -> np.ndarray:
     return A - other @ coef
 
 
-def marginal_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[str], *,
-                        colored: bool = True) -> Covariance:
-    """Coloured-residual covariance of ``names`` with every other parameter free.
+def joint_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[str], *,
+                     errors: ErrorModel | bool = True, imu_sigma: np.ndarray | None = None,
+                     replays: int = IMU_REPLAYS, seed: int = 0) -> Covariance:
+    """Covariance of ``names`` with every other parameter free, and its parts.
 
-    :func:`fprlog.model.uncertainty.parameter_covariance` on the Jacobian with the
-    other parameters projected out (:func:`project_out`).
-    """
-    J, r, slices = problem.weighted_system(theta)
-    keep = np.array([n in set(names) for n in problem.param_names])
-    return parameter_covariance(project_out(J, keep), r, slices, colored=colored)
-
-
-def imu_noise_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[str],
-                         sigma_gyro: np.ndarray, sigma_accel: np.ndarray, *, draws: int = 24,
-                         rng: np.random.Generator | int | None = 0) -> np.ndarray:
-    """Covariance of ``names`` caused by the IMU's white noise, by linearised Monte Carlo.
-
-    Output error treats the IMU as exact, so the integrated gyro and
-    accelerometer noise (a random walk in attitude and velocity) is missing from
-    the residual-based covariance and its effect on the estimate is
-    underestimated when it dominates (Maine & Iliff 1986 sec. 5 motivate the
-    filter-error method for this case). Here each draw adds white noise of the
-    measured per-axis level to the IMU samples, and the first-order estimate
-    change ``d theta = -J^+ (r_noisy - r)`` (one simulation per draw, the
-    Jacobian reused) gives the sample covariance.
-
-    Parameters
-    ----------
-    sigma_gyro, sigma_accel : ndarray (3,)
-        Per-sample white-noise sigmas (rad/s, m/s^2) of the IMU samples integrated.
-    draws : int
-        Monte-Carlo draws.
+    :func:`fprlog.model.uncertainty.parameter_covariance` on the whole robustly
+    weighted system (columns scaled to unit norm for the inversion, so that
+    initial states and sensor gains of very different sizes do not spoil it),
+    restricted to ``names``. With ``errors`` (default: :meth:`JointProblem.error_model`
+    with ``imu_sigma``, ``replays``, ``seed``) the covariance is that of the IMU
+    process noise, of the slow attitude and GPS errors and of the white noise left
+    in the residuals (``components`` ``process``, ``markov``, ``white``); with
+    ``errors=False``, the coloured-residual (Morelli-Klein) covariance.
 
     Returns
     -------
-    ndarray (k, k)
-        In the order of ``names`` as they appear in ``problem.param_names``.
+    Covariance
+        Of ``names`` in the order they appear in ``problem.param_names``.
     """
-    rng = np.random.default_rng(rng)
-    J, _, _ = problem.weighted_system(theta)
-    use = problem.valid & (problem.row_weight > 0)
-    keep = np.array([n in set(names) for n in problem.param_names])
-    Jp = project_out(J, keep)
-    solve = np.linalg.pinv(Jp)
-    x = np.asarray(theta, float)[None, :]
-    r0 = problem.raw_residuals_batch(x)[0]
-    d = []
-    for _ in range(draws):
-        pert = problem.perturbed(rng, sigma_gyro, sigma_accel)
-        dr = (pert.raw_residuals_batch(x)[0] - r0) * problem.row_weight
-        problem.nfev += 1
-        d.append(-(solve @ dr[use]))
-    d = np.array(d)
-    return d.T @ d / draws
+    J, r, slices = problem.weighted_system(theta)
+    if errors is True:
+        errors = problem.error_model(theta, imu_sigma=imu_sigma, replays=replays, seed=seed)
+    norms = np.linalg.norm(J, axis=0)
+    norms[norms == 0] = 1.0
+    full = parameter_covariance(J / norms, r, slices,
+                                errors=errors if isinstance(errors, ErrorModel) else None)
+    keep = np.flatnonzero([n in set(names) for n in problem.param_names])
+    inv = 1.0 / norms[keep]
+    outer = np.outer(inv, inv)
+
+    def sub(a: np.ndarray) -> np.ndarray:
+        return a[np.ix_(keep, keep)] * outer
+
+    return Covariance(sub(full.cov), sub(full.cov_white),
+                      full.fisher[np.ix_(keep, keep)] / outer, full.sigma[keep] * inv,
+                      full.sigma_white[keep] * inv, full.correlation[np.ix_(keep, keep)],
+                      full.lags, full.residual_var,
+                      {k: sub(v) for k, v in full.components.items()}, full.white_var)
 
 
 @dataclass

@@ -26,13 +26,10 @@ LIMITS = {"gyro_bias": 0.0005, "accel_bias": 0.03, "gyro_gain": 0.005, "accel_ga
 #: (flight, parameter) -> reason. strict: a fix makes the test fail until the entry goes.
 KNOWN_SHORTFALLS = {
     ("plane", "accel_bias_z"): "accel z bias/gain split weakly determined from GPS height "
-                               "(no GPS vertical velocity in a tlog): error 0.10 m/s^2",
-    ("plane", "accel_gain_z"): "paired with accel_bias_z: error 0.008, 6.7 reported sigmas",
-    ("plane", "gyro_gain_y"): "error 0.0045 is 3.3 reported sigmas",
+                               "(no GPS vertical velocity in a tlog): error 0.10 m/s^2 "
+                               "(3.3 sigmas), the same without IMU noise",
     ("copter", "accel_bias_z"): "hover: z bias and z gain are not separable (flagged not "
                                 "identifiable; error of the nominal 0.17 m/s^2)",
-    ("copter", "accel_bias_x"): "within 0.03 m/s^2 but 4.3 reported sigmas",
-    ("copter", "accel_bias_y"): "within 0.03 m/s^2 but 4.0 reported sigmas",
 }
 
 
