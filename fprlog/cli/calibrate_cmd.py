@@ -78,6 +78,10 @@ def _segments(text: str):
               help="Write the JSON report here.")
 @click.option("--out", "out_dir", default=None, metavar="DIR",
               help="Write <log>.calibration.json into DIR.")
+@click.option("--html", "html_file", default=None, metavar="FILE",
+              help="Write the self-contained HTML post-flight report here (needs the report extra).")
+@click.option("--params-out", "params_out", default=None, metavar="FILE",
+              help="Write the corrections as the autopilot's parameters (ArduPilot / PX4).")
 @click.option("--fail-on", "fail_on", default=None, metavar="EXPR",
               help="e.g. 'gyro_bias>0.5deg/s,accel_bias>0.2m/s^2': exit 4 when exceeded.")
 @click.option("--gps-time-offset", "gps_offset", default="auto", show_default=True,
@@ -86,8 +90,9 @@ def _segments(text: str):
               help="Seed of stochastic optimizers.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress and no table.")
 def calibrate(log: str, method: str | None, params: str, outputs: str, segments: str, imu: int,
-              ukf: bool, json_file: str | None, out_dir: str | None, fail_on: str | None,
-              gps_offset: str, seed: int, quiet: bool) -> int:
+              ukf: bool, json_file: str | None, out_dir: str | None, html_file: str | None,
+              params_out: str | None, fail_on: str | None, gps_offset: str, seed: int,
+              quiet: bool) -> int:
     """Estimate the IMU's gains and biases of LOG by output-error flight path reconstruction."""
     from fprlog.calibrate import CalibrationOptions, calibrate as run, parse_outputs, parse_params
     from fprlog.report.json_report import write_report
@@ -109,8 +114,10 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
             raise click.UsageError(f"--method: unknown optimizer {method!r}; installed: "
                                    f"{', '.join(sorted(available()))}")
     target = _json_path(json_file, out_dir, log)
-    if target is not None and not target.parent.is_dir():
-        raise click.UsageError(f"--json/--out: folder {str(target.parent)!r} does not exist")
+    for option, path in (("--json/--out", target), ("--html", html_file),
+                         ("--params-out", params_out)):
+        if path is not None and not Path(path).parent.is_dir():
+            raise click.UsageError(f"{option}: folder {str(Path(path).parent)!r} does not exist")
     progress = _Progress(not quiet)
     t0 = time.perf_counter()
     try:
@@ -121,6 +128,7 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
     report["timing"]["total"] = round(time.perf_counter() - t0, 4)
     if target is not None:
         write_report(report, target)
+    _extra_outputs(result, html_file, params_out)
     if not quiet:
         click.echo(render_report(report))
         if target is not None:
@@ -128,6 +136,20 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
     if checks:
         enforce_thresholds(report["parameters"], checks, log)
     return 0
+
+
+def _extra_outputs(result, html_file: str | None, params_out: str | None) -> None:
+    """The HTML report and the autopilot parameter file of a calibration, written atomically."""
+    from fprlog.cli.report_cmd import params_text, write_text_atomic
+
+    if html_file:
+        from fprlog.report.histories import build_histories
+        from fprlog.report.html import render_html
+
+        histories = build_histories(result.report, prepared=result.prepared, ukf_result=result.ukf)
+        write_text_atomic(Path(html_file), render_html(result.report, histories))
+    if params_out:
+        write_text_atomic(Path(params_out), params_text(result.report, result.log))
 
 
 def _offset(text: str) -> float | None:

@@ -39,13 +39,13 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from fprlog import __version__
+from fprlog.atomic import atomic_write_text
 from fprlog.model.channels import CHANNEL_UNITS
 
 __all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "build_report", "validate_report", "write_report",
@@ -310,16 +310,5 @@ def write_report(report: Mapping[str, Any], path: str | os.PathLike) -> Path:
     """
     path = Path(path)
     text = json.dumps(report, indent=2, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    atomic_write_text(path, text)
     return path

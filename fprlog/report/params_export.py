@@ -51,7 +51,6 @@ import datetime as _dt
 import math
 import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -59,6 +58,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from fprlog import __version__
+from fprlog.atomic import atomic_write_text
 from fprlog.errors import CalibrationExportError, FprlogError
 
 __all__ = [
@@ -505,16 +505,8 @@ def write_params(path: str | os.PathLike, text: str) -> Path:
     path = Path(path)
     if not path.parent.is_dir():
         raise FprlogError("directory does not exist", path.parent)
-    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-        tmp = None
+        atomic_write_text(path, text)
     except OSError as exc:
         raise FprlogError(f"cannot write: {exc.strerror or exc}", path) from exc
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
     return path

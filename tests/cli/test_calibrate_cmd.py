@@ -18,7 +18,8 @@ SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "m3_plane.tlog"
 def sample_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("cal")
     t0 = time.perf_counter()
-    code = main([ "calibrate", str(SAMPLE), "--out", str(out), "--quiet"])
+    code = main(["calibrate", str(SAMPLE), "--out", str(out), "--quiet",
+                 "--html", str(out / "report.html"), "--params-out", str(out / "cal.param")])
     return code, out / "m3_plane.calibration.json", time.perf_counter() - t0
 
 
@@ -37,6 +38,21 @@ def test_sample_log_end_to_end_with_timings(sample_run):
     # the README's claim (< 10 s, UKF included) is measured by benchmarks/bench_calibrate.py;
     # here only a loose bound, the test machine being shared
     assert timing["total"] < 60.0
+
+
+def test_html_report_and_params_file_written_beside_the_json(sample_run):
+    code, path, _ = sample_run
+    assert code == 0
+    html = (path.parent / "report.html").read_text(encoding="utf-8")
+    for section in ("summary", "track", "segments", "parameters", "outputs", "ukf", "health"):
+        assert f'id="{section}"' in html
+    assert html.count("data:image/") >= 3
+    report = json.loads(path.read_text())
+    params = (path.parent / "cal.param").read_text()
+    assert report["log"]["sha256"] in params
+    written = {line.split(",")[0] for line in params.splitlines() if line and line[0] != "#"}
+    assert {"INS_GYROFFS_X", "INS_GYROFFS_Y", "INS_GYROFFS_Z"} <= written
+    assert not list(path.parent.glob(".*.tmp"))
 
 
 def test_table_on_stdout_and_fail_on_exit_4(tmp_path, capsys):

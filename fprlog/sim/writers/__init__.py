@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
-from typing import Callable
 
+from fprlog.atomic import atomic_write_many
 from fprlog.errors import FprlogError
 
-__all__ = ["FORMATS", "format_from_path", "truth_path", "write_log", "atomic_write_many"]
+__all__ = ["FORMATS", "format_from_path", "truth_path", "write_log"]
 
 #: format name -> file extension
 FORMATS = {"tlog": ".tlog", "bin": ".bin", "csv": ".csv"}
@@ -47,35 +46,6 @@ def truth_path(path: str | os.PathLike) -> Path:
     """``dir/NAME.truth.json`` for the log ``dir/NAME.ext``."""
     p = Path(path)
     return p.with_name(p.stem + ".truth.json")
-
-
-def atomic_write_many(items: list[tuple[Path, Callable[[object], None]]]) -> None:
-    """Write each (path, writer(binary file)) to a temp file, then move all into place.
-
-    Nothing is replaced unless every writer succeeded; temp files are removed on error.
-    """
-    temps: list[tuple[str, Path]] = []
-    mode = 0o666 & ~_umask()
-    try:
-        for path, writer in items:
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-            temps.append((tmp, path))
-            os.fchmod(fd, mode)
-            with os.fdopen(fd, "wb") as fh:
-                writer(fh)
-        for tmp, path in temps:
-            os.replace(tmp, path)
-        temps = []
-    finally:
-        for tmp, _ in temps:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-
-
-def _umask() -> int:
-    current = os.umask(0o022)
-    os.umask(current)
-    return current
 
 
 def _truth_bytes(truth: dict) -> bytes:
