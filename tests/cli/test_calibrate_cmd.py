@@ -35,9 +35,10 @@ def test_sample_log_end_to_end_with_timings(sample_run):
     assert {"read", "fit", "ukf", "total"} <= set(timing)
     assert timing["total"] <= elapsed
     assert report["ukf"] is not None
-    # the README's claim (< 10 s, UKF included) is measured by benchmarks/bench_calibrate.py;
-    # here only a loose bound, the test machine being shared
-    assert timing["total"] < 60.0
+    # the README's claim (< 10 s, UKF included) is measured by benchmarks/bench_calibrate.py,
+    # not here (a first run also pays numba's compilation)
+    stages = sum(v for k, v in timing.items() if k != "total")
+    assert 0.0 < stages <= timing["total"] + 1e-6
 
 
 def test_html_report_and_params_file_written_beside_the_json(sample_run):
