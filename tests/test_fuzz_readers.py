@@ -9,6 +9,7 @@ past its time limit. ``benchmarks/fuzz_readers.py`` runs the same cases at lengt
 
 from __future__ import annotations
 
+import os
 import pathlib
 import struct
 
@@ -18,12 +19,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import fuzz_support as fs
-from conftest import REAL_LOGS
 from fprlog.errors import LogFormatError
 from fprlog.io import read_log
 from fprlog.prepare import clean_timestamps, time_outliers
 from fprlog.flightlog import Stream
 
+# as tests/conftest.py has it ("from conftest import" may find tests/io/fast/conftest.py)
+REAL_LOGS = pathlib.Path(os.environ.get(
+    "FPRLOG_REAL_LOGS", pathlib.Path(__file__).resolve().parents[2] / "shared" / "real_logs"))
 REAL = {"tlog": ["dronekit_flight_replay.tlog", "arduplane_sitl_vtol.tlog"],
         "dataflash": ["dkla_log171.bin", "uob_2023-07-06_10-12-18.bin"],
         "ulog": ["auterion_corrupt_unregistered_msg_id.ulg", "auterion_quadrotor_local.ulg",

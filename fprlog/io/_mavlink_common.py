@@ -28,10 +28,18 @@ __all__ = [
     "captured_output",
     "nearest_match",
     "bias_columns",
+    "DECODER_ENV",
+    "DECODERS",
+    "decoder_choice",
 ]
 
 #: Standard gravity (m/s^2), the constant ArduPilot uses for milli-g (GRAVITY_MSS).
 G0 = 9.80665
+
+#: Environment variable that picks the tlog/DataFlash decoder when the reader is not told.
+DECODER_ENV = "FPRLOG_DECODER"
+#: ``"fast"``: :mod:`fprlog.io.fast` (pymavlink when it cannot); ``"pymavlink"``: pymavlink only.
+DECODERS = ("fast", "pymavlink")
 
 # Columns that must be finite for a sample to be kept.
 _REQUIRED = {"imu": IMU_COLUMNS, "attitude": ("roll", "pitch", "yaw"), "airspeed": ("airspeed",)}
@@ -167,3 +175,18 @@ def bias_columns(n: int, values: dict[str, np.ndarray]) -> dict[str, np.ndarray]
     """The six onboard-bias columns, NaN where ``values`` lacks an axis."""
     return {c: np.asarray(values[c], dtype=np.float64) if c in values else np.full(n, np.nan)
             for c in BIAS_COLUMNS}
+
+
+def decoder_choice(decoder: str | None = None) -> str:
+    """The decoder to use: ``decoder`` if given, else ``$FPRLOG_DECODER``, else ``"fast"``.
+
+    Raises
+    ------
+    ValueError
+        Neither ``"fast"`` nor ``"pymavlink"``.
+    """
+    choice = (decoder or os.environ.get(DECODER_ENV) or "fast").strip().lower()
+    if choice not in DECODERS:
+        where = "decoder" if decoder else DECODER_ENV
+        raise ValueError(f"{where}={choice!r}: use one of {', '.join(DECODERS)}")
+    return choice

@@ -1,4 +1,13 @@
-"""ArduPilot DataFlash logs (binary ``.bin`` and text ``.log``), decoded by pymavlink's DFReader.
+"""ArduPilot DataFlash logs (binary ``.bin`` and text ``.log``).
+
+Binary logs are decoded by :func:`fprlog.io.fast.decode_dataflash` (DFReader's values,
+columnar), or by pymavlink's DFReader_binary when the fast decoder raises
+:class:`~fprlog.errors.FastPathUnsupported` (a type defined by two different FMT
+records, an FMT length that disagrees with its format, an index whose record lengths do
+not add up) and always with
+``DataFlashReader(decoder="pymavlink")`` or ``FPRLOG_DECODER=pymavlink``; text logs by
+DFReader_text. ``meta["decoder"]`` says which one ran; both give the same FlightLog
+bit for bit (``tests/io/test_fast_path_readers.py``).
 
 Fields kept and their source units (pymavlink applies the format's scaling, so
 ``c``-typed fields arrive divided by 100):
@@ -43,8 +52,11 @@ bias with gain 1, so the values map over unchanged.
 
 Time: ``TimeUS`` / 1e6 or ``TimeMS`` / 1e3 on the boot clock; the old GPS
 message (where ``TimeMS`` is GPS time of week) uses its boot-clock ``T`` field.
-Corruption pymavlink skips over (bad bytes, records it cannot unpack, a record
-cut by the end of the file) is counted in ``FlightLog.corrupt_packets``.
+Corruption is read off the record index (pymavlink's ``dfindexer`` rules, which
+both decoders follow) and counted in ``FlightLog.corrupt_packets``: each run of bad
+bytes the index skipped, an index that ends early (a record of a type no FMT
+defined: the rest of the file is not read), a last record cut by the end of the file,
+records DFReader cannot unpack, and PARM values that are NaN or infinite.
 """
 
 from __future__ import annotations
@@ -52,14 +64,15 @@ from __future__ import annotations
 import logging
 import math
 import pathlib
-import re
 from collections import defaultdict
 
 import numpy as np
 
+from fprlog.errors import FastPathUnsupported
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.io._mavlink_common import (
-    bias_columns, captured_output, make_stream, ned_velocity, nearest_match, wrap_pi,
+    bias_columns, captured_output, decoder_choice, make_stream, ned_velocity, nearest_match,
+    wrap_pi,
 )
 from fprlog.io.vehicle import (
     family_from_params, parse_ardupilot_firmware, type_from_ardupilot, vehicle_class,
@@ -84,7 +97,7 @@ _EKF_NAMES = {
 #: the DataFlash message types read
 MESSAGE_TYPES = tuple(_IMU_NAMES) + tuple(_GPS_NAMES) + tuple(_GPA_NAMES) + tuple(_ARSP_NAMES) \
     + ("ATT", "PARM", "MSG", "VER") + tuple(_EKF_NAMES)
-_SKIP_RE = re.compile(r"Skipped (\d+) bad bytes")
+_FMT_LENGTH = 89  # DFReader's length of FMT records until one says otherwise
 _IMU_F = ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ")
 # every field read from any of the types (others are not fetched)
 _FIELDS = frozenset(("TimeUS", "TimeMS", "T", "I", "Instance", "C") + _IMU_F + (
@@ -106,74 +119,209 @@ class DataFlashReader:
             return len(head) < 3 or head[2] == 0x80
         return head.lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"FMT,")
 
-    def read(self, path: pathlib.Path) -> FlightLog:
-        """Read ``path`` with DFReader, only the message types in :data:`MESSAGE_TYPES`."""
-        from pymavlink import DFReader
+    def __init__(self, decoder: str | None = None) -> None:
+        self.decoder = decoder
 
+    def read(self, path: pathlib.Path) -> FlightLog:
+        """Read ``path`` (the message types in :data:`MESSAGE_TYPES`): binary logs with the fast
+        decoder, or DFReader when it cannot (or ``decoder="pymavlink"`` /
+        ``FPRLOG_DECODER=pymavlink``); text logs with DFReader_text."""
         path = pathlib.Path(path)
         with path.open("rb") as f:
             binary = f.read(2) == b"\xa3\x95"
-        rows: dict[str, list] = defaultdict(list)
-        fmt: dict[str, tuple[list[str], str, list]] = {}
-        texts: list[str] = []
-        params: dict[str, float] = {}
-        wanted: dict[str, list[str]] = {}
-        bad_params = 0
-        with captured_output() as out:
-            cls = DFReader.DFReader_binary if binary else DFReader.DFReader_text
-            reader = cls(str(path), zero_time_base=False)
+        got = None
+        if binary and decoder_choice(self.decoder) == "fast":
             try:
-                while True:
-                    m = reader.recv_match(type=list(MESSAGE_TYPES))
-                    if m is None:
-                        break
-                    name = m.get_type()
-                    if name == "PARM":
-                        value = float(m.Value)
-                        if math.isfinite(value):
-                            params[str(m.Name)] = value
-                        else:
-                            bad_params += 1
-                        continue
-                    if name == "MSG":
-                        texts.append(str(m.Message))
-                        continue
-                    if name == "VER":
-                        fws = getattr(m, "FWS", None)
-                        if fws:
-                            texts.insert(0, str(fws))
-                        continue
-                    if name not in fmt:
-                        f = m.fmt
-                        fmt[name] = (list(f.columns), f.format, list(getattr(f, "units", None) or []))
-                        wanted[name] = [c for c in f.columns if c in _FIELDS]
-                    rows[name].append([getattr(m, c) for c in wanted[name]])
-                tail = _tail(reader) if binary else 0
-            finally:
-                _close(reader)
-        printed = out.getvalue()
-        tables = {name: _table(wanted[name], r) for name, r in rows.items()}
-        flog = _build(path, tables, fmt, texts, params, printed)
-        if bad_params:
-            flog.corrupt_packets += bad_params
-            flog.notes.append(f"{bad_params} PARM records with a NaN or infinite value skipped")
-        if tail > 0:
-            flog.corrupt_packets += 1
-            flog.notes.append(f"file ends inside a record: the last record lacks {tail} bytes "
-                              "(truncated log)")
-        elif tail < 0:
-            flog.notes.append(f"{-tail} bytes after the last record were not a record")
-        return flog
+                got = _decode_fast(path)
+            except FastPathUnsupported as exc:
+                log.info("%s: fast decoder not used (%s); decoding with DFReader", path, exc.reason)
+        if got is None:
+            got = _decode_dfreader(path, binary)
+        return _build(path, *got)
 
 
-def _tail(reader) -> int:
-    """Bytes missing from the last indexed record (> 0: cut short), or minus the unparsed
-    bytes after it (< 0), from DFReader's index of record offsets."""
-    offsets, formats = getattr(reader, "offsets", None), getattr(reader, "formats", {})
-    if not offsets:
-        return 0
-    ends = [o[-1] + formats[t].len for t, o in enumerate(offsets) if len(o) and t in formats]
-    return int(max(ends) - reader.data_len) if ends else 0
+class _Damage:
+    """What the record index passed over: runs of bad bytes, where it stopped early, the bytes
+    a last record lacks (cut by the end of the file), the bytes left after the last record."""
+
+    def __init__(self, runs: int = 0, nbytes: int = 0, stopped: dict | None = None,
+                 lacking: int = 0, leftover: int = 0, size: int = 0) -> None:
+        self.runs, self.nbytes, self.stopped = runs, nbytes, stopped
+        self.lacking, self.leftover, self.size = lacking, leftover, size
+
+    def events(self) -> tuple[int, list[str]]:
+        """(corrupt-record count, notes)."""
+        events, notes = 0, []
+        if self.runs:
+            events += self.runs
+            notes.append(f"{self.runs} runs of bad bytes skipped ({self.nbytes} bytes)")
+        if self.stopped:
+            events += 1
+            at = self.stopped["offset"]
+            notes.append(f"the record index ends at byte {at} ({self.stopped['reason']}): the "
+                         f"last {self.size - at} bytes were not read")
+        if self.lacking:
+            events += 1
+            notes.append(f"file ends inside a record: the last record lacks {self.lacking} bytes "
+                         "(truncated log)")
+        elif self.leftover:
+            notes.append(f"{self.leftover} bytes after the last record were not a record")
+        return events, notes
+
+
+def _texts(ver: list[str], msg: list[str]) -> list[str]:
+    """VER firmware strings (the latest first), then the MSG texts in file order."""
+    return [v for v in reversed(ver) if v] + msg
+
+
+def _params(names: list[str], values) -> tuple[dict[str, float], int]:
+    """PARM records -> (last finite value of each, count of NaN/infinite values)."""
+    params, bad = {}, 0
+    for name, value in zip(names, values):
+        value = float(value)
+        if math.isfinite(value):
+            params[name] = value
+        else:
+            bad += 1
+    return params, bad
+
+
+def _decode_fast(path: pathlib.Path):
+    """Tables, formats, texts, params, damage from :func:`~fprlog.io.fast.decode_dataflash`."""
+    from fprlog.io.fast import decode_dataflash
+
+    res = decode_dataflash(path, MESSAGE_TYPES)
+    tables, fmt = {}, {}
+    found = [(int(a["_offset"][0]), name) for name, a in res.messages.items()
+             if len(a) and name not in ("PARM", "MSG", "VER")]
+    for _, name in sorted(found):     # in order of first record, as DFReader returns them
+        a = res.messages[name]
+        tables[name] = {c: a[c].astype(float) for c in a.dtype.names
+                        if c in _FIELDS and a.dtype[c].kind in "iuf" and a.dtype[c].shape == ()}
+        f = res.formats[name]
+        fmt[name] = (list(f.columns), f.format, list(getattr(f, "units", None) or []))
+
+    def text(name: str, col: str) -> list[str]:
+        a = res.messages.get(name)
+        return res.text(name, col) if a is not None and col in a.dtype.names else []
+
+    parm = res.messages.get("PARM")
+    values = parm["Value"] if parm is not None and "Value" in parm.dtype.names else []
+    params, bad_params = _params(text("PARM", "Name"), values)
+    damage = _fast_damage(res, path)
+    texts = _texts(text("VER", "FWS"), text("MSG", "Message"))
+    return tables, fmt, texts, params, bad_params, damage, 0, "", "fast"
+
+
+def _fast_damage(res, path: pathlib.Path) -> _Damage:
+    """The index is contiguous (records and skipped bytes), so it ended at ``bad_bytes`` plus
+    every indexed record's length: past the end of the file when the last record is cut."""
+    lengths = {n: f.len for n, f in res.formats.items()}
+    lengths.setdefault("FMT", _FMT_LENGTH)     # no FMT record has redefined FMT itself
+    if not set(res.counts) <= set(lengths):
+        raise FastPathUnsupported("indexed records of a type without a format", path)
+    end = res.bad_bytes + sum(lengths[n] * k for n, k in res.counts.items())
+    d = _Damage(res.bad_runs, res.bad_bytes, res.stopped, size=res.size)
+    if res.stopped:
+        ok = end == res.stopped["offset"]
+    elif end > res.size:
+        d.lacking, ok = end - res.size, True
+    else:
+        d.leftover, ok = res.size - end, res.size - end <= 3
+    if not ok:
+        raise FastPathUnsupported("record lengths changed during the log (the index does not "
+                                  "add up)", path)
+    return d
+
+
+def _decode_dfreader(path: pathlib.Path, binary: bool):
+    """The same, from pymavlink's DFReader_binary (or DFReader_text for a text log)."""
+    from pymavlink import DFReader
+
+    rows: dict[str, list] = defaultdict(list)
+    fmt: dict[str, tuple[list[str], str, list]] = {}
+    ver: list[str] = []
+    msg: list[str] = []
+    pnames: list[str] = []
+    pvalues: list[float] = []
+    wanted: dict[str, list[str]] = {}
+    with captured_output() as out:
+        cls = DFReader.DFReader_binary if binary else DFReader.DFReader_text
+        reader = cls(str(path), zero_time_base=False)
+        try:
+            while True:
+                m = reader.recv_match(type=list(MESSAGE_TYPES))
+                if m is None:
+                    break
+                name = m.get_type()
+                if name == "PARM":
+                    pnames.append(str(m.Name))
+                    pvalues.append(float(m.Value))
+                    continue
+                if name == "MSG":
+                    msg.append(str(m.Message))
+                    continue
+                if name == "VER":
+                    fws = getattr(m, "FWS", None)
+                    ver.append(str(fws) if fws else "")
+                    continue
+                if name not in fmt:
+                    f = m.fmt
+                    fmt[name] = (list(f.columns), f.format, list(getattr(f, "units", None) or []))
+                    wanted[name] = [c for c in f.columns if c in _FIELDS]
+                rows[name].append([getattr(m, c) for c in wanted[name]])
+            damage = _index_damage(reader) if binary else _Damage()
+        finally:
+            _close(reader)
+    printed = out.getvalue()
+    tables = {name: _table(wanted[name], r) for name, r in rows.items()}
+    params, bad_params = _params(pnames, pvalues)
+    failed = printed.count("Failed to parse")
+    return (tables, fmt, _texts(ver, msg), params, bad_params, damage, failed, printed,
+            "pymavlink")
+
+
+def _index_damage(reader) -> _Damage:
+    """Runs of bad bytes, the stop and a cut record, from DFReader's record index.
+
+    The gaps between indexed records are the bytes pymavlink's indexer skipped; after
+    the last record it skips on to the next 0xA3 0x95 (where it stops: that record's
+    type has no FMT) or to 3 bytes before the end, as :mod:`fprlog.io.fast.dataflash_scan`
+    describes.
+    """
+    from fprlog.io.fast import dataflash_scan as ds
+    from fprlog.io.fast.dataflash import STOP_REASONS
+
+    size = int(reader.data_len)
+    formats = getattr(reader, "formats", {})
+    offsets = getattr(reader, "offsets", None) or []
+    spans = sorted((int(o), formats[t].len) for t, offs in enumerate(offsets)
+                   if t in formats for o in offs)
+    d = _Damage(size=size)
+    pos = 0
+    for o, n in spans:
+        if o > pos:
+            d.runs, d.nbytes = d.runs + 1, d.nbytes + o - pos
+        pos = max(pos, o + n)
+    if pos > size:
+        d.lacking = pos - size
+    elif pos < size - 3:
+        data = reader.data_map
+        k = data.find(b"\xa3\x95", pos, size - 2)
+        stop = k if k >= 0 else size - 3
+        if stop > pos:
+            d.runs, d.nbytes = d.runs + 1, d.nbytes + stop - pos
+        if k >= 0:
+            if data[k + 2] != 0x80:
+                why = ds.STOP_UNKNOWN_TYPE
+            else:
+                why = ds.STOP_CUT_FMT if k + 4 >= size else ds.STOP_BAD_FMT_LENGTH
+            d.stopped = {"offset": int(k), "reason": STOP_REASONS[why]}
+        else:
+            d.leftover = 3
+    else:
+        d.leftover = size - pos
+    return d
 
 
 def _close(reader) -> None:
@@ -374,19 +522,6 @@ def _bias(tables, fmt, params) -> list[Stream]:
     return out
 
 
-def _corruption(printed: str) -> tuple[int, list[str]]:
-    events, notes = 0, []
-    skipped = [int(n) for n in _SKIP_RE.findall(printed)]
-    if skipped:
-        events += len(skipped)
-        notes.append(f"{len(skipped)} runs of bad bytes skipped ({sum(skipped)} bytes)")
-    failed = printed.count("Failed to parse")
-    if failed:
-        events += failed
-        notes.append(f"{failed} records could not be unpacked")
-    return events, notes
-
-
 _NEEDED = {"GPS": ("Lat", "Lng", "Alt", "Spd", "GCrs", "Status", "NSats"),
            "ATT": ("Roll", "Pitch", "Yaw"), "ARSP": ("Airspeed",)}
 
@@ -406,7 +541,8 @@ def _usable(tables: dict, notes: list[str]) -> dict:
     return out
 
 
-def _build(path, tables, fmt, texts, params, printed) -> FlightLog:
+def _build(path, tables, fmt, texts, params, bad_params, damage, failed, printed,
+           decoder) -> FlightLog:
     flog = FlightLog(path=str(path), format="dataflash")
     tables = _usable(tables, flog.notes)
     flog.imu = _imu(tables)
@@ -427,7 +563,13 @@ def _build(path, tables, fmt, texts, params, printed) -> FlightLog:
     frame_text = next((tx for tx in texts if tx.startswith("Frame:")), None)
     family = fw[0] if fw else family_from_params(params)
     vtype = type_from_ardupilot(family, params, frame_text)
-    corrupt, notes = _corruption(printed)
+    corrupt, notes = damage.events()
+    if failed:
+        corrupt += failed
+        notes.append(f"{failed} records could not be unpacked")
+    if bad_params:
+        corrupt += bad_params
+        notes.append(f"{bad_params} PARM records with a NaN or infinite value skipped")
     flog.corrupt_packets = corrupt
     flog.notes.extend(notes)
     flog.meta.update({
@@ -440,6 +582,7 @@ def _build(path, tables, fmt, texts, params, printed) -> FlightLog:
         "onboard_estimator": primary,
         "time_base": "autopilot boot clock (s)",
         "messages": {name: len(next(iter(t.values()))) if t else 0 for name, t in tables.items()},
+        "decoder": decoder,
     })
     if printed.strip():
         log.debug("pymavlink said: %s", printed.strip()[:500])

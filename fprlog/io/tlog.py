@@ -1,4 +1,5 @@
-"""MAVLink telemetry logs (``.tlog``), decoded by pymavlink.
+"""MAVLink telemetry logs (``.tlog``), decoded by :func:`fprlog.io.fast.decode_tlog` (pymavlink's
+values, columnar) or, as the fallback and on request, by pymavlink itself.
 
 A tlog is a sequence of records: an 8-byte big-endian receive time (µs since
 the Unix epoch, the ground station's clock) followed by one MAVLink v1 (0xFE)
@@ -50,6 +51,16 @@ jumping back by more than 1 s) is bridged: later sessions are shifted so that
 time keeps running with the receive clock, and each reboot is listed in
 ``meta["reboots"]``. Every stream keeps the receive time as ``wall_time``.
 
+Decoders: both read the file with pymavlink's ``ardupilotmega`` MAVLink 2 definitions
+from the first byte on, so MAVLink 1 packets get their extension fields zero-padded;
+those zeros are read as "not sent" (NaN before conversion). The fast decoder gives the
+same FlightLog bit for bit (``tests/io/test_fast_path_readers.py``); the reader uses
+pymavlink when it raises :class:`~fprlog.errors.FastPathUnsupported` (here: a file whose
+last message has an id the dialect lacks, or whose last record cannot be located), and
+always with ``TlogReader(decoder="pymavlink")`` or ``FPRLOG_DECODER=pymavlink``.
+``meta["decoder"]`` says which one ran. Messages of ids the dialect lacks (UNKNOWN)
+count in neither the senders nor the file span.
+
 Only the main vehicle's messages are kept: the system and component of the
 first HEARTBEAT whose autopilot is not MAV_AUTOPILOT_INVALID (ground stations,
 radios). Other senders are counted in ``meta["other_sources"]``. Packets
@@ -60,6 +71,7 @@ stream's, in that stream's ``repairs.corrupt_packets``.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import pathlib
@@ -69,10 +81,10 @@ from collections import Counter
 
 import numpy as np
 
-from fprlog.errors import LogFormatError
+from fprlog.errors import FastPathUnsupported, LogFormatError
 from fprlog.flightlog import FlightLog, Repairs, Stream
 from fprlog.io._mavlink_common import (
-    G0, RowBuffer, bias_columns, captured_output, make_stream, ned_velocity,
+    G0, RowBuffer, bias_columns, captured_output, decoder_choice, make_stream, ned_velocity,
     quaternion_to_euler,
 )
 from fprlog.io.vehicle import (
@@ -145,9 +157,13 @@ class TlogReader:
             return head[nxt + 8] in (0xFE, 0xFD)
         return 0 < usec < 2**62
 
+    def __init__(self, decoder: str | None = None) -> None:
+        self.decoder = decoder
+
     def read(self, path: pathlib.Path) -> FlightLog:
-        """Read ``path`` (one pass, only the message types in :data:`MESSAGE_FIELDS`)."""
-        raw = _scan(pathlib.Path(path))
+        """Read ``path`` (the message types in :data:`MESSAGE_FIELDS`) with the fast decoder,
+        or pymavlink when it cannot (or ``decoder="pymavlink"`` / ``FPRLOG_DECODER=pymavlink``)."""
+        raw = _scan(pathlib.Path(path), decoder_choice(self.decoder))
         return _build(pathlib.Path(path), raw)
 
 
@@ -155,7 +171,7 @@ class _Raw:
     """What one pass over the file collected."""
 
     def __init__(self) -> None:
-        self.rows = {t: RowBuffer(_HEAD + f) for t, f in MESSAGE_FIELDS.items()}
+        self.cols: dict[str, dict[str, np.ndarray]] = {}          # type -> _HEAD + fields
         self.text: list[tuple[int, int, int, str]] = []          # (sys, comp, idx, text)
         self.params: list[tuple[int, int, str, float]] = []      # (sys, comp, name, value)
         self.bad = 0
@@ -165,21 +181,168 @@ class _Raw:
         self.last_wall = math.nan
         self.output = ""
         self.tail_bytes = 0   # bytes after the last whole packet that formed no packet
+        self.decoder = "fast"
 
 
-def _scan(path: pathlib.Path) -> _Raw:
+@functools.lru_cache(maxsize=1)
+def _extensions() -> dict[str, frozenset[str]]:
+    """Per type, the fields of :data:`MESSAGE_FIELDS` that are MAVLink 2 extensions (in the
+    v20 dialect but not in the v10 one)."""
+    from pymavlink.dialects.v10 import ardupilotmega as v10
+    from pymavlink.dialects.v20 import ardupilotmega as v20
+
+    out = {}
+    for name, fields in MESSAGE_FIELDS.items():
+        mid = getattr(v20, f"MAVLINK_MSG_ID_{name}")
+        base = set(getattr(v10.mavlink_map.get(mid), "fieldnames", ()))
+        out[name] = frozenset(f for f in fields if f not in base)
+    return out
+
+
+def _unsent_extensions(name: str, cols: dict[str, np.ndarray], v1: np.ndarray) -> None:
+    """Extension fields of MAVLink 1 packets hold pymavlink's zero padding: NaN (not sent)."""
+    for f in _extensions()[name]:
+        cols[f][v1 & (cols[f] == 0)] = np.nan
+
+
+def _scan(path: pathlib.Path, decoder: str) -> _Raw:
+    if decoder == "fast":
+        try:
+            return _scan_fast(path)
+        except FastPathUnsupported as exc:
+            log.info("%s: fast decoder not used (%s); decoding with pymavlink", path, exc.reason)
+    return _scan_pymavlink(path)
+
+
+def _scan_fast(path: pathlib.Path) -> _Raw:
+    """One :func:`~fprlog.io.fast.decode_tlog` pass: the same _Raw as :func:`_scan_pymavlink`."""
+    from fprlog.io.fast import decode_tlog
+
+    res = decode_tlog(path)      # every type: the senders and the file span count all messages
+    raw = _Raw()
+    raw.bad, raw.bad_ids = res.bad_data, Counter(res.bad_crc_ids)
+    nan = np.full(0, np.nan)
+    for name, fields in MESSAGE_FIELDS.items():
+        a = res.messages.get(name)
+        if a is None:
+            raw.cols[name] = {k: nan for k in _HEAD + fields}
+            continue
+        cols = {"idx": a["_index"].astype(float), "wall": a["_timestamp"].copy(),
+                "sys": a["_sysid"].astype(float), "comp": a["_compid"].astype(float)}
+        for f in fields:
+            cols[f] = a[f].astype(float) if f in a.dtype.names else np.full(len(a), np.nan)
+        _unsent_extensions(name, cols, a["_version"] == 1)
+        raw.cols[name] = cols
+    if "STATUSTEXT" in res.messages:
+        a = res.messages["STATUSTEXT"]
+        raw.text = list(zip(a["_sysid"].tolist(), a["_compid"].tolist(), a["_index"].tolist(),
+                            res.text("STATUSTEXT", "text")))
+    if "PARAM_VALUE" in res.messages:
+        a = res.messages["PARAM_VALUE"]
+        raw.params = list(zip(a["_sysid"].tolist(), a["_compid"].tolist(),
+                              res.text("PARAM_VALUE", "param_id"),
+                              a["param_value"].astype(float).tolist()))
+    _fast_sources(raw, res)
+    raw.tail_bytes = _fast_tail(path, res)
+    return raw
+
+
+def _fast_sources(raw: _Raw, res) -> None:
+    """Senders (in order of first message), first and last receive time, from every type."""
+    arrays = [a for a in res.messages.values() if len(a)]
+    if not arrays:
+        return
+    idx = np.concatenate([a["_index"] for a in arrays])
+    key = np.concatenate([a["_sysid"].astype(np.int64) * 256 + a["_compid"] for a in arrays])
+    wall = np.concatenate([a["_timestamp"] for a in arrays])
+    keys, first, n = np.unique(key, return_index=True, return_counts=True)
+    for i in np.argsort(idx[first], kind="stable"):
+        raw.sources[(int(keys[i]) // 256, int(keys[i]) % 256)] = int(n[i])
+    raw.first_wall, raw.last_wall = float(wall[np.argmin(idx)]), float(wall[np.argmax(idx)])
+
+
+def _fast_tail(path: pathlib.Path, res) -> int:
+    """Bytes after the end of the last message when it was a good one (what pymavlink's file
+    position says in :func:`_scan_pymavlink`), found from that message's record near the end."""
+    last = res.total_messages - 1
+    if last < 0:
+        return res.size
+    if len(res.events) and int(res.events["index"][-1]) == last:
+        return 0
+    name = next((n for n, a in res.messages.items() if len(a) and a["_index"][-1] == last), None)
+    if name is None:
+        raise FastPathUnsupported("the file ends with a message of an id the dialect lacks", path)
+    end = _record_end(path, res.size, res.messages[name][-1], res.layouts[name])
+    if end is None:
+        raise FastPathUnsupported("the end of the last good message could not be located", path)
+    return res.size - end
+
+
+def _record_end(path: pathlib.Path, size: int, row, layout) -> int | None:
+    """File offset just after the record (stamp + packet) of the decoded message ``row``, or
+    None when the packet is not stored right after its stamp, or may have been followed by
+    bytes pymavlink read ahead (a MAVLink 1 packet shorter than 12 bytes)."""
+    n = min(size, 4096)    # a record and the part of one after it: < 600 bytes
+    with path.open("rb") as f:
+        f.seek(size - n)
+        tail = f.read(n)
+    v2 = int(row["_version"]) == 2
+    head = struct.pack(">Q", int(row["_time_us"])) + (b"\xfd" if v2 else b"\xfe")
+    want = (int(row["_seq"]), int(row["_sysid"]), int(row["_compid"]), layout.msgid)
+    p = tail.rfind(head)
+    while p >= 0:     # several messages may share a stamp: the last one that is this message
+        end = _packet_end(tail, p + 8, v2, want, layout.crc_extra)
+        if end is not None:
+            return size - n + end
+        p = tail.rfind(head, 0, p)
+    return None
+
+
+def _packet_end(buf: bytes, q: int, v2: bool, want: tuple, crc_extra: int) -> int | None:
+    """End of the MAVLink packet at ``buf[q]`` if it is whole, has header ``want`` (seq,
+    sysid, compid, msgid) and a good CRC; else None."""
+    from pymavlink.generator.mavcrc import x25crc
+
+    if q + 12 > len(buf):
+        return None
+    # marker, length, [incompat, compat,] seq, sysid, compid, msgid (3 bytes in MAVLink 2)
+    sig = 13 if v2 and buf[q + 2] & 1 else 0
+    plen = buf[q + 1] + (12 if v2 else 8) + sig
+    if q + plen > len(buf) or (not v2 and plen < 12):
+        return None
+    if v2:
+        got = tuple(buf[q + 4:q + 7]) + (int.from_bytes(buf[q + 7:q + 10], "little"),)
+    else:
+        got = tuple(buf[q + 2:q + 6])
+    if got != want:
+        return None
+    crc = x25crc(buf[q + 1:q + plen - sig - 2])
+    crc.accumulate(bytes([crc_extra]))
+    if crc.crc != int.from_bytes(buf[q + plen - sig - 2:q + plen - sig], "little"):
+        return None
+    return q + plen
+
+
+def _scan_pymavlink(path: pathlib.Path) -> _Raw:
     from pymavlink import mavutil
+    from pymavlink.dialects.v20 import ardupilotmega as v20
 
     raw = _Raw()
+    raw.decoder = "pymavlink"
+    rows = {t: RowBuffer(_HEAD + f) for t, f in MESSAGE_FIELDS.items()}
+    ext = _extensions()
     wanted = set(MESSAGE_FIELDS) | {"STATUSTEXT", "PARAM_VALUE"}
     nan = math.nan
     with captured_output() as out:
-        if mavutil.current_dialect != "ardupilotmega":
-            mavutil.set_dialect("ardupilotmega")
         # mavlogfile directly: mavlink_connection would pick DFReader for a tlog named .bin
         conn = mavutil.mavlogfile(str(path), robust_parsing=True)
+        # the v20 dialect from the first byte on: mavlogfile keeps v10 definitions until it
+        # first sees a MAVLink 2 packet in the process, which would make results depend on it
+        conn.mav = v20.MAVLink(conn)
+        conn.mav.robust_parsing = True
+        conn.first_byte = False
         try:
-            idx, good_end, bad_since_good = 0, 0, False
+            idx, good_end, bad_since_good = -1, 0, False
             while True:
                 # every message is decoded anyway; filtering here keeps the tail check exact
                 msg = conn.recv_msg()
@@ -196,6 +359,8 @@ def _scan(path: pathlib.Path) -> _Raw:
                         raw.bad_ids[int(m.group(1))] += 1
                     continue
                 good_end, bad_since_good = conn.f.tell(), False
+                if mtype.startswith("UNKNOWN_"):
+                    continue
                 if raw.first_wall != raw.first_wall:
                     raw.first_wall = wall
                 raw.last_wall = wall
@@ -208,21 +373,25 @@ def _scan(path: pathlib.Path) -> _Raw:
                 elif mtype == "PARAM_VALUE":
                     raw.params.append((src[0], src[1], str(msg.param_id), float(msg.param_value)))
                 else:
-                    fields = MESSAGE_FIELDS[mtype]
-                    raw.rows[mtype].append((idx, wall) + src
-                                           + tuple(getattr(msg, f, nan) for f in fields))
+                    v1 = msg.get_msgbuf()[0] == 0xFE
+                    values = tuple(getattr(msg, f, nan) for f in MESSAGE_FIELDS[mtype])
+                    if v1 and ext[mtype]:
+                        values = tuple(nan if f in ext[mtype] and v == 0 else v
+                                       for f, v in zip(MESSAGE_FIELDS[mtype], values))
+                    rows[mtype].append((idx, wall) + src + values)
             if not bad_since_good:
                 raw.tail_bytes = conn.filesize - good_end
         finally:
             conn.close()
     raw.output = out.getvalue()
+    raw.cols = {t: buf.arrays() for t, buf in rows.items()}
     return raw
 
 
 def _main_source(raw: _Raw, path: pathlib.Path) -> tuple[int, int, int, int]:
     """(system, component, MAV_TYPE, MAV_AUTOPILOT) of the first autopilot HEARTBEAT."""
-    hb = raw.rows["HEARTBEAT"].rows
-    for _, _, s, c, mtype, autopilot in hb:
+    hb = raw.cols["HEARTBEAT"]
+    for s, c, mtype, autopilot in zip(hb["sys"], hb["comp"], hb["type"], hb["autopilot"]):
         if int(autopilot) != _MAV_AUTOPILOT_INVALID:
             return int(s), int(c), int(mtype), int(autopilot)
     if raw.sources:
@@ -335,8 +504,7 @@ class _Clock:
         return t
 
 
-def _select(buf: RowBuffer, sysid: int, comp: int) -> dict[str, np.ndarray]:
-    a = buf.arrays()
+def _select(a: dict[str, np.ndarray], sysid: int, comp: int) -> dict[str, np.ndarray]:
     keep = (a["sys"] == sysid) & (a["comp"] == comp)
     return {k: v[keep] for k, v in a.items()}
 
@@ -458,7 +626,7 @@ def _attitude(d, clock: _Clock, raw: _Raw) -> Stream | None:
 
 def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
     sysid, comp, mav_type, autopilot = _main_source(raw, path)
-    d = {t: _select(buf, sysid, comp) for t, buf in raw.rows.items()}
+    d = {t: _select(a, sysid, comp) for t, a in raw.cols.items()}
     clock = _make_clock(d)
     ardupilot = autopilot == _MAV_AUTOPILOT_ARDUPILOTMEGA
     flog = FlightLog(path=str(path), format="tlog")
@@ -563,6 +731,7 @@ def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
         "other_sources": others,
         "reboots": clock.reboots,
         "time_base": "autopilot boot clock (s)" if len(clock.cont) else "receive clock (s)",
+        "decoder": raw.decoder,
     })
     if raw.output.strip():
         log.debug("pymavlink said: %s", raw.output.strip()[:500])

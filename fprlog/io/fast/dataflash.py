@@ -329,7 +329,7 @@ def decode_dataflash(path: str | os.PathLike, types: Iterable[str] | None = None
                       else np.empty(first.counts[formats.name_to_id[n]], [("_offset", "<i8")]))
                   for n in collect}
         second = _Index(mf, chunk, {formats.name_to_id[n]: tables[n]["_offset"] for n in collect})
-        if not np.array_equal(second.count, [len(tables[n]) for n in collect]):
+        if not np.array_equal(second.count[:len(collect)], [len(tables[n]) for n in collect]):
             raise LogFormatError("the file changed while it was being read", mf.path)
         formats.apply_units(mf, {n: tables[n]["_offset"] for n in collect})
         messages, cut = {}, 0
