@@ -22,14 +22,20 @@ import numpy as np
 STUDY_SECONDS_PER_SIM = 0.8
 
 
-def _best(fn, repeat: int) -> float:
+def _best(fn, repeat: int) -> tuple[float, float]:
+    """Best wall time and best process CPU time (all threads) of ``repeat`` calls (s).
+
+    The CPU time is less sensitive to other processes on a shared machine than the
+    wall time (hardware instruction counters are not exposed in this VM).
+    """
     fn()
-    best = np.inf
+    best, best_cpu = np.inf, np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         fn()
         best = min(best, time.perf_counter() - t0)
-    return best
+        best_cpu = min(best_cpu, time.process_time() - c0)
+    return best, best_cpu
 
 
 def accuracy_table(profiles=("m3", "plane", "copter"), rates=(20, 50, 100, 200, 400)) -> None:
@@ -79,16 +85,17 @@ def main() -> None:
     rng = np.random.default_rng(0)
     X = x + rng.uniform(-1, 1, (args.batch, prob.n_params)) * prob.scale
     with threadpool_limits(1, user_api="blas"):
-        single = _best(lambda: prob.residuals(X[0]), args.repeat)
-        batch = _best(lambda: prob.residuals_batch(X), max(3, args.repeat // 4))
-        jac = _best(lambda: prob.jacobian(X[0]), max(3, args.repeat // 4))
+        single, single_cpu = _best(lambda: prob.residuals(X[0]), args.repeat)
+        batch, batch_cpu = _best(lambda: prob.residuals_batch(X), max(3, args.repeat // 4))
+        jac, jac_cpu = _best(lambda: prob.jacobian(X[0]), max(3, args.repeat // 4))
     n_imu = prob.segments[0].t.size
     per_batch = batch / args.batch
     rows = [
-        ("one simulation", single * 1e6, "us", STUDY_SECONDS_PER_SIM / single),
-        (f"batch of {args.batch}, per simulation", per_batch * 1e6, "us",
-         STUDY_SECONDS_PER_SIM / per_batch),
-        (f"Jacobian, {prob.n_params} parameters (complex step)", jac * 1e3, "ms",
+        ("one simulation", single * 1e6, single_cpu * 1e6, "us",
+         STUDY_SECONDS_PER_SIM / single),
+        (f"batch of {args.batch}, per simulation", per_batch * 1e6,
+         batch_cpu / args.batch * 1e6, "us", STUDY_SECONDS_PER_SIM / per_batch),
+        (f"Jacobian, {prob.n_params} parameters (complex step)", jac * 1e3, jac_cpu * 1e3, "ms",
          STUDY_SECONDS_PER_SIM * (prob.n_params + 1) / jac),
     ]
     cpu = platform.processor() or platform.machine()
@@ -97,9 +104,10 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.2f}")
     print(f"problem: study test set 5, {n_imu} IMU samples, {prob.n_residuals} residuals, "
           f"setup {setup:.2f} s")
-    print(f"{'case':44s} {'time':>10s}   {'x study speed':>14s}")
-    for name, value, unit, speedup in rows:
-        print(f"{name:44s} {value:8.1f} {unit:2s}   {speedup:14,.0f}")
+    print(f"{'case':44s} {'wall time':>11s} {'CPU time':>11s}   {'x study speed':>14s}")
+    for name, value, cpu, unit, speedup in rows:
+        print(f"{name:44s} {value:8.1f} {unit:2s} {cpu:8.1f} {unit:2s}   {speedup:14,.0f}")
+    print("CPU time: process CPU time of all threads (with 2 threads, the core-time spent)")
     print("study: 0.8 s per simulation (Simulink, 3 GHz PC, 2007); a forward-difference "
           "Jacobian of 12 parameters cost it 13 simulations (10.4 s)")
     print(f"targets: <= 50 us per simulation in a batch of 100 -> "
