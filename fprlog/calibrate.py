@@ -41,6 +41,7 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from fprlog.errors import InsufficientDataError, MissingStreamError
+from fprlog.faults import detect_faults, drop_faulty_gps, excluded_spans, has_yaw_reset
 from fprlog.flightlog import FlightLog
 from fprlog.joint import JointProblem, RobustFit, robust_fit
 from fprlog.model.parameters import IMU_PARAMS, THETA1
@@ -114,6 +115,9 @@ class CalibrationOptions:
         Seconds of the best segments the UKF runs on.
     robust_rounds : int
         Huber reweighting rounds after the first fit.
+    detect_faults : bool
+        Find GPS glitches and dropouts, attitude resets, IMU clipping and a dead IMU
+        (:mod:`fprlog.faults`), report them in ``warnings`` and keep them out of the fit.
     """
 
     method: str | None = None
@@ -133,6 +137,7 @@ class CalibrationOptions:
     min_flight_s: float = 20.0
     ukf_max_s: float = 60.0
     robust_rounds: int = 1
+    detect_faults: bool = False
 
 
 @dataclass
@@ -292,7 +297,7 @@ def _used_outputs(prep: PreparedFlight, outputs: str | Sequence[str]) -> tuple[s
 
 def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
                   params: Sequence[str], outputs: Sequence[str],
-                  gps_time_offset: float | None) -> JointProblem:
+                  gps_time_offset: float | None, *, yaw_offsets: bool = False) -> JointProblem:
     """The joint problem over ``windows``: common sensor parameters, per-segment states.
 
     Common: ``params``, ``gps_time_offset`` (unless given) and, with airspeed,
@@ -300,7 +305,9 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
     attitude, the roll and pitch offsets of the logged attitude
     (``out.roll.bias``, ``out.pitch.bias``: an EKF's tilt error is slowly
     varying, so a constant per segment absorbs it and leaves the attitude to
-    inform the rotations).
+    inform the rotations). ``yaw_offsets`` (after a detected yaw reset, see
+    :mod:`fprlog.faults`) adds a yaw offset per segment (``out.yaw.bias``): the
+    logged heading is then off by a different amount on each side of the reset.
     """
     segs = [segment_from_prepared(prep, a, b, use_velocity="velocity" in outputs,
                                   use_attitude="attitude" in outputs,
@@ -315,6 +322,8 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
     if "airspeed" in outputs:
         common += ["wind_n", "wind_e"]
     local = ["out.roll.bias", "out.pitch.bias"] if "attitude" in outputs else []
+    if yaw_offsets and local:
+        local.append("out.yaw.bias")
     return JointProblem(segs, common, local=local, fixed=fixed)
 
 
@@ -452,6 +461,9 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
     check_imu_rate(log, o.imu, o.min_imu_rate_hz)
     with clock.stage("prepare"):
         prep = _prepare(log, o.imu)
+        faults = detect_faults(prep) if o.detect_faults else []
+        warnings += [f.message for f in faults]
+        prep = drop_faulty_gps(prep, faults)
         check_duration(prep, o.min_flight_s)
         prep, factor = decimate_imu(prep, o.max_imu_rate_hz)
         if factor > 1:
@@ -462,11 +474,13 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
         segs = find_segments(prep, segments=o.segments, length=o.segment_length,
                              min_length=min(o.min_segment_length, o.segment_length),
                              params=params, outputs=outputs,
-                             max_segments=o.max_segments if o.segments == "auto" else None)
+                             max_segments=o.max_segments if o.segments == "auto" else None,
+                             exclude=excluded_spans(faults))
         used = require_usable(segs, log.path)
         windows = [(s.t_start, s.t_end) for s in used]
     with clock.stage("fit"):
-        problem = build_problem(prep, windows, params, outputs, o.gps_time_offset)
+        problem = build_problem(prep, windows, params, outputs, o.gps_time_offset,
+                                yaw_offsets=has_yaw_reset(faults))
         mopts = _method_options(method, o.method_options)
         fit = robust_fit(problem, problem.x_nominal, method=method, rng=o.seed, options=mopts,
                          rounds=o.robust_rounds)

@@ -164,7 +164,8 @@ def find_segments(flight, *, segments: str | Sequence[tuple[float, float]] = "au
                   noise: OutputNoise | None = None, prior: dict[str, float] | None = None,
                   imu_noise: tuple[float, float] | None = None,
                   airborne: AirborneConfig | None = None,
-                  maneuvers: ManeuverConfig | None = None) -> list[Segment]:
+                  maneuvers: ManeuverConfig | None = None,
+                  exclude: Sequence[tuple[float, float]] = ()) -> list[Segment]:
     """Segments of a prepared flight, classified, scored, and marked used or not.
 
     Parameters
@@ -186,6 +187,9 @@ def find_segments(flight, *, segments: str | Sequence[tuple[float, float]] = "au
         Passed to :func:`~fprlog.segments.excitation.excitation`.
     airborne, maneuvers : config objects, optional
         Thresholds of the airborne detector and the maneuver classifier.
+    exclude : sequence of (t0, t1)
+        Spans (s) of faulty data (:func:`fprlog.faults.excluded_spans`): automatic
+        segments never overlap them, and an explicit window that does is not used.
 
     Returns
     -------
@@ -199,6 +203,9 @@ def find_segments(flight, *, segments: str | Sequence[tuple[float, float]] = "au
     outs = available_outputs(flight) if outputs == "auto" else tuple(outputs)
     cues = log_cues(getattr(flight, "log", None))
     hard_gaps, gap_text = _gaps(flight, outs)
+    for a, b in exclude:
+        hard_gaps.append((float(a), float(b)))
+        gap_text.append(f"IMU-or-aiding fault excluded at {a:.1f}-{b:.1f} s")
     score_args = (params, outs, noise, prior, imu_noise, cues["vehicle"], maneuvers)
     if isinstance(segments, str):
         segments = parse_segment_spec(segments)
