@@ -1,0 +1,111 @@
+"""``fprlog bench``: the source study's comparison with the Cramér-Rao bound."""
+
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import time
+
+import click
+
+__all__ = ["bench"]
+
+QUICK_SETS = (2, 4, 5)
+QUICK_NOISE = (0.0, 1.0)
+
+
+def _split(values: tuple[str, ...]) -> list[str]:
+    return [v for item in values for v in item.replace(",", " ").split()]
+
+
+def _numbers(values: tuple[str, ...], kind, what: str) -> list:
+    try:
+        return [kind(v) for v in _split(values)]
+    except ValueError as exc:
+        raise click.BadParameter(f"{what}: {exc}") from None
+
+
+def machine_line() -> str:
+    """Date, CPU, cores, Python and load average, for the report header."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")),
+                       cpu)
+    except OSError:
+        pass
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg()) if hasattr(os, "getloadavg") else "?"
+    return (f"{datetime.datetime.now().isoformat(timespec='seconds')}; {cpu}, "
+            f"{os.cpu_count()} cores, Python {platform.python_version()}; load average {load}")
+
+
+@click.command("bench")
+@click.option("--algorithms", "-a", multiple=True,
+              help="Optimizers to compare (space/comma separated or repeated; default all "
+                   "installed, the study's 13 first, plugins after).")
+@click.option("--sets", multiple=True,
+              help="Test sets 1-5, e.g. 4,5 or repeated (default all; --quick: 2,4,5).")
+@click.option("--noise", multiple=True,
+              help="Noise multiples of sigma, e.g. 0,1 (default 0,1,2,4; --quick: 0,1).")
+@click.option("--realizations", type=click.IntRange(min=1), default=None,
+              help="Realizations per scenario (default 50, 1 for multi-objective methods).")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes.")
+@click.option("--quick", is_flag=True,
+              help="Small budgets and 2 realizations: a check that runs in about a minute.")
+@click.option("--seed", type=int, default=2007, show_default=True, help="Seeds every draw.")
+@click.option("--no-plots", is_flag=True, help="Skip the figures (no matplotlib needed).")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Directory for study.csv, study.md and fig_*.png.")
+def bench(algorithms, sets, noise, realizations, jobs, quick, seed, no_plots, out_dir) -> None:
+    """Rerun the source study: algorithms x test sets x noise, indices I1-I4,% and the bound.
+
+    Writes OUT/study.csv (one row per algorithm x set x noise), OUT/study.md (the
+    study's table layout, its published I2 / I3 / I4,% beside fprlog's, the
+    Cramér-Rao bound) and OUT/fig_<algorithm>.png.
+    """
+    from fprlog.bench.report import checks, write_all
+    from fprlog.bench.runner import STUDY_ORDER, run_study, scenarios
+    from fprlog.optimizers import available
+
+    installed = available()
+    algs = _split(algorithms) or ([a for a in STUDY_ORDER if a in installed]
+                                  + [a for a in installed if a not in STUDY_ORDER])
+    unknown = [a for a in algs if a not in installed]
+    if unknown:
+        raise click.UsageError(f"unknown algorithm(s) {', '.join(unknown)}; installed: "
+                               f"{', '.join(installed)}")
+    set_list = _numbers(sets, int, "--sets") or list(QUICK_SETS if quick else (1, 2, 3, 4, 5))
+    bad = [s for s in set_list if s not in (1, 2, 3, 4, 5)]
+    if bad:
+        raise click.UsageError(f"--sets must be among 1-5, got {bad}")
+    noise_list = _numbers(noise, float, "--noise") or list(QUICK_NOISE if quick
+                                                           else (0.0, 1.0, 2.0, 4.0))
+    if any(n < 0 for n in noise_list):
+        raise click.UsageError("--noise multiples must be >= 0")
+    plan = scenarios(algs, set_list, noise_list, realizations, quick=quick, seed=seed)
+    started = machine_line()
+    t0 = time.perf_counter()
+    done = [0]
+
+    def progress(row):
+        done[0] += 1
+        click.echo(f"[{done[0]}/{len(plan)}] {row['algorithm']} set {row['set']} noise "
+                   f"{row['noise']:g}: I4,% {row['I4_pct']:.3g} (bound {row['crlb_I4_pct']:.3g}) "
+                   f"in {row['seconds']:.1f} s", err=True)
+
+    rows = run_study(plan, jobs=jobs, on_row=progress)
+    wall = time.perf_counter() - t0
+    header = (f"Run: {len(plan)} scenarios ({len(algs)} algorithms x {len(set_list)} sets x "
+              f"{len(noise_list)} noise levels){' --quick' if quick else ''}, seed {seed}, "
+              f"{jobs} job(s); wall time {wall:.0f} s.  \nStarted {started}.  \n"
+              f"Finished with load average "
+              f"{', '.join(f'{v:.1f}' for v in os.getloadavg())}.")
+    paths = write_all(rows, out_dir, header, plots=not no_plots)
+    failed = [c for c in checks(rows) if c["pass"] is False]
+    n_plots = len(paths["plots"])
+    click.echo(f"{len(rows)} scenarios in {wall:.0f} s -> {paths['csv']}, {paths['markdown']}, "
+               f"{n_plots} plot(s)")
+    if failed:
+        click.echo(f"{len(failed)} check(s) not met (see {paths['markdown']}, section Checks)")
