@@ -19,6 +19,7 @@ __all__ = [
     "ThresholdExceededError",
     "FastPathUnsupported",
     "CalibrationExportError",
+    "ExecutorError",
     "exit_code_for",
 ]
 
@@ -107,6 +108,13 @@ class FastPathUnsupported(FprlogError):
 class CalibrationExportError(FprlogError):
     """A calibration cannot be written as the autopilot's parameters (unknown autopilot or
     IMU instance, a custom board rotation, nothing identifiable); the message says why."""
+
+    exit_code = 2
+
+
+class ExecutorError(FprlogError):
+    """A batch cannot start its workers: dask.distributed not installed, or the Dask
+    scheduler cannot be reached; the message says which."""
 
     exit_code = 2
 

@@ -1,0 +1,164 @@
+"""``fprlog batch PATHS... --out DIR``: calibrate many logs, resumably, locally or on Dask.
+
+Writes into DIR: ``reports/<log>-<sha8>.calibration.json`` (and ``.html`` with
+``--html``) per log, ``summary.csv`` (+ ``summary.parquet`` with pyarrow), the
+fleet report ``fleet.md`` / ``fleet.html``, and the ``records/`` that make a rerun
+skip the logs already done with the same options. Progress on stderr (tqdm),
+the counts on stdout. A bad log is recorded (failed / skipped, with its reason)
+and never stops the batch. Exit codes: 0 the batch ran to the end (whatever
+the logs' statuses); 2 bad usage, no logs found, or Dask unavailable /
+unreachable; 130 interrupted (rerun the same command to finish).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+__all__ = ["batch", "find_logs", "LOG_EXTENSIONS"]
+
+#: the extensions a folder is searched for when no --glob is given
+LOG_EXTENSIONS = (".tlog", ".bin", ".log", ".ulg")
+
+
+def find_logs(paths: tuple[str, ...], pattern: str | None, exclude: Path) -> list[Path]:
+    """The log files named by PATHS: files as given, folders searched recursively.
+
+    A folder yields the files matching ``pattern`` (a glob relative to it, e.g.
+    ``**/*.bin``), or by default the files with a :data:`LOG_EXTENSIONS` extension;
+    anything under ``exclude`` (the output folder) is left out. Order: as given,
+    each folder's files sorted; a file named twice is kept once.
+    """
+    found: list[Path] = []
+    ex = exclude.resolve()
+    for p in map(Path, paths):
+        if p.is_dir():
+            cands = p.glob(pattern) if pattern else (
+                f for f in p.rglob("*") if f.suffix.lower() in LOG_EXTENSIONS)
+            found += sorted(f for f in cands if f.is_file() and ex not in f.resolve().parents)
+        elif p.exists():
+            found.append(p)
+        else:
+            raise click.BadParameter(f"{p}: no such file or folder", param_hint="PATHS")
+    seen: set[Path] = set()
+    return [f for f in found if not (f.resolve() in seen or seen.add(f.resolve()))]
+
+
+def _settings(method, params, outputs, imu, ukf, gps_offset, seed, max_segments,
+              robust_rounds) -> dict:
+    from fprlog.batch.adapter import calibration_options
+    from fprlog.calibrate import parse_outputs, parse_params
+
+    try:
+        out = {"method": method, "params": list(parse_params(params)), "imu": imu, "ukf": ukf,
+               "seed": seed, "robust_rounds": robust_rounds, "max_segments": max_segments}
+        outs = parse_outputs(outputs)
+        out["outputs"] = outs if outs == "auto" else list(outs)
+        if gps_offset.strip().lower() != "auto":
+            try:
+                out["gps_time_offset"] = float(gps_offset)
+            except ValueError:
+                raise ValueError(f"--gps-time-offset: expected auto or seconds, "
+                                 f"got {gps_offset!r}") from None
+        calibration_options(out)
+    except ValueError as exc:
+        raise click.UsageError(str(exc)) from None
+    if method is not None:
+        from fprlog.optimizers import available
+
+        if method not in available():
+            raise click.UsageError(f"--method: unknown optimizer {method!r}; installed: "
+                                   f"{', '.join(sorted(available()))}")
+    return out
+
+
+class _Progress:
+    """tqdm over the logs, with the running counts."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc="batch", unit="log", file=sys.stderr,
+                        disable=not enabled, dynamic_ncols=True)
+        self.counts = {"ok": 0, "failed": 0, "skipped": 0, "reused": 0}
+
+    def __call__(self, record) -> None:
+        self.counts[record.get("status", "failed")] += 1
+        self.counts["reused"] += bool(record.get("reused"))
+        self.bar.set_postfix(self.counts, refresh=False)
+        self.bar.update(1)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+@click.command("batch")
+@click.argument("paths", nargs=-1, required=True, metavar="PATHS...|DIR")
+@click.option("--glob", "pattern", default=None, metavar="PATTERN",
+              help="Files to take from each folder, e.g. '**/*.bin' [default: every .tlog, "
+                   ".bin, .log, .ulg, recursively].")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Output folder (created; a rerun into it resumes).")
+@click.option("--jobs", "-j", default=1, show_default=True, type=click.IntRange(min=1),
+              help="Worker processes (local pool, or LocalCluster with --dask).")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run on this Dask scheduler (tcp://host:8786); needs fprlog[dask].")
+@click.option("--dask", "use_dask", is_flag=True,
+              help="Run on a Dask LocalCluster of --jobs workers; needs fprlog[dask].")
+@click.option("--method", default=None, metavar="NAME",
+              help="Optimizer (see `fprlog plugins`); default levenberg-marquardt.")
+@click.option("--params", "params", default="all", show_default=True, metavar="LIST|preset",
+              help="Parameters to estimate (as fprlog calibrate).")
+@click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
+              help="Outputs to fit: position,velocity,attitude,airspeed.")
+@click.option("--imu", default=0, show_default=True, type=click.IntRange(min=0),
+              help="IMU instance.")
+@click.option("--ukf/--no-ukf", default=True, show_default=True, help="Run the UKF baseline.")
+@click.option("--gps-time-offset", "gps_offset", default="auto", show_default=True,
+              metavar="auto|SECONDS", help="GPS time offset: estimate it, or fix it (s).")
+@click.option("--seed", default=0, show_default=True, type=int,
+              help="Seed of stochastic optimizers.")
+@click.option("--max-segments", default=6, show_default=True, type=click.IntRange(min=1),
+              help="Use at most this many segments per log (the best-scored).")
+@click.option("--robust-rounds", default=1, show_default=True, type=click.IntRange(min=0),
+              help="Huber reweighting rounds after the first fit.")
+@click.option("--html", is_flag=True, help="Also write each log's HTML report.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def batch(paths, pattern, out_dir, jobs, scheduler, use_dask, method, params, outputs, imu, ukf,
+          gps_offset, seed, max_segments, robust_rounds, html, quiet) -> int:
+    """Calibrate every log in PATHS (files, or folders searched for logs) into --out DIR.
+
+    A rerun with the same options skips the logs already done (same content
+    hash), so an interrupted batch is finished by running it again.
+    """
+    from fprlog.batch import run_batch
+
+    out = Path(out_dir)
+    if not out.parent.resolve().is_dir():
+        raise click.UsageError(f"--out: folder {str(out.parent)!r} does not exist")
+    settings = _settings(method, params, outputs, imu, ukf, gps_offset, seed, max_segments,
+                         robust_rounds)
+    logs = find_logs(paths, pattern, out)
+    if not logs:
+        raise click.UsageError(f"no logs found in {', '.join(paths)}"
+                               + (f" matching {pattern!r}" if pattern else ""))
+    executor = "dask" if (use_dask or scheduler) else "auto"
+    progress = _Progress(len(logs), not quiet)
+    try:
+        result = run_batch(logs, out, settings, jobs=jobs, executor=executor,
+                           scheduler=scheduler, html=html, progress=progress)
+    except KeyboardInterrupt:
+        progress.close()  # before the message, so the bar does not overwrite it
+        click.echo(f"fprlog: interrupted; finished logs are kept in {out}: run the same "
+                   "command again to do the rest", err=True)
+        raise
+    finally:
+        progress.close()
+    c = result.counts
+    click.echo(f"{len(logs)} logs: {c['ok']} ok, {c['failed']} failed, {c['skipped']} skipped "
+               f"({result.ran} run, {result.reused} reused) in {result.elapsed_s:.1f} s")
+    for name, path in result.files.items():
+        click.echo(f"{name}: {path}")
+    return 0
