@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from fprlog.batch.summary import parameter_names
+from fprlog.report.text import human_unit
 
 __all__ = ["Z_OUTLIER", "MIN_TREND_LOGS", "MIN_OUTLIER_LOGS", "FleetStats", "robust_z",
            "fleet_stats", "render_fleet_markdown", "render_fleet_html"]
@@ -37,20 +38,6 @@ __all__ = ["Z_OUTLIER", "MIN_TREND_LOGS", "MIN_OUTLIER_LOGS", "FleetStats", "rob
 Z_OUTLIER = 3.5
 MIN_TREND_LOGS = 3
 MIN_OUTLIER_LOGS = 5
-_G0 = 9.80665
-
-
-def _display(name: str) -> tuple[str, float, float]:
-    """(unit, factor, offset): shown = (SI - offset) * factor (as the per-log reports)."""
-    if name.startswith("gyro_bias"):
-        return "deg/s", 180.0 / math.pi, 0.0
-    if name.startswith("accel_bias"):
-        return "mg", 1000.0 / _G0, 0.0
-    if "_gain_" in name:
-        return "% (gain-1)", 100.0, 1.0
-    if name == "gps_time_offset":
-        return "s", 1.0, 0.0
-    return "m/s" if name.startswith("wind_") else "", 1.0, 0.0
 
 
 def robust_z(values: np.ndarray) -> np.ndarray:
@@ -83,7 +70,7 @@ class FleetStats:
 def _values(df: pd.DataFrame, name: str) -> pd.DataFrame:
     ok = df[(df["status"] == "ok") & df[f"{name}_identifiable"].fillna(False).astype(bool)]
     ok = ok[np.isfinite(ok[name].astype(float))]
-    unit, f, off = _display(name)
+    unit, f, off = human_unit(name)
     return pd.DataFrame({"path": ok["path"], "vehicle_id": ok["vehicle_id"],
                          "flight_time": ok["flight_time"],
                          "value": (ok[name].astype(float) - off) * f})
@@ -108,7 +95,7 @@ def _trends(values: dict[str, pd.DataFrame]) -> pd.DataFrame:
             sub = sub.sort_values("_t", kind="stable")
             x, per = _trend_x(sub)
             slope = float(np.polyfit(x, sub["value"].to_numpy(), 1)[0])
-            rows.append({"vehicle_id": vid, "parameter": name, "unit": _display(name)[0],
+            rows.append({"vehicle_id": vid, "parameter": name, "unit": human_unit(name)[0],
                          "n": len(sub), "first": float(sub["value"].iloc[0]),
                          "last": float(sub["value"].iloc[-1]),
                          "median": float(sub["value"].median()), "slope": slope, "per": per})
@@ -129,14 +116,14 @@ def fleet_stats(df: pd.DataFrame) -> FleetStats:
         values[name] = v
         x = v["value"].to_numpy()
         med = float(np.median(x))
-        dist.append({"parameter": name, "unit": _display(name)[0], "n": len(x), "median": med,
+        dist.append({"parameter": name, "unit": human_unit(name)[0], "n": len(x), "median": med,
                      "robust_sigma": float(1.4826 * np.median(np.abs(x - med))),
                      "p05": float(np.percentile(x, 5)), "p95": float(np.percentile(x, 95)),
                      "min": float(x.min()), "max": float(x.max())})
         z = robust_z(x) if len(x) >= MIN_OUTLIER_LOGS else np.zeros_like(x)
         for i in np.flatnonzero(np.abs(z) > Z_OUTLIER):
             outl.append({"path": v["path"].iloc[i], "vehicle_id": v["vehicle_id"].iloc[i],
-                         "parameter": name, "unit": _display(name)[0],
+                         "parameter": name, "unit": human_unit(name)[0],
                          "value": float(x[i]), "fleet_median": med, "robust_z": float(z[i])})
     bad = df[df["status"] != "ok"][["path", "status", "error_type", "error"]]
     return FleetStats(
@@ -222,7 +209,7 @@ def _histograms(stats: FleetStats) -> str | None:
     axes = fig.subplots(rows, cols, squeeze=False)
     for ax, name in zip(axes.flat, names):
         ax.hist(stats.values[name]["value"], bins="auto", color="#4477aa")
-        ax.set_title(f"{name} ({_display(name)[0]})", fontsize=9)
+        ax.set_title(f"{name} ({human_unit(name)[0]})", fontsize=9)
         ax.tick_params(labelsize=7)
     for ax in list(axes.flat)[len(names):]:
         ax.set_visible(False)

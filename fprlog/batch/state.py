@@ -23,10 +23,10 @@ from __future__ import annotations
 import json
 import logging
 import os
-import tempfile
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Mapping
+from typing import Any, Mapping
+
+from fprlog.atomic import atomic_target, atomic_write_bytes
 
 __all__ = ["BatchState", "RECORD_SCHEMA", "atomic_target", "atomic_write", "file_sha256"]
 
@@ -35,32 +35,9 @@ _logger = logging.getLogger(__name__)
 RECORD_SCHEMA = "fprlog.batch-record/1"
 
 
-@contextmanager
-def atomic_target(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; move it onto ``path`` when the block succeeds.
-
-    On any error (or interrupt) the temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
 def atomic_write(path: str | os.PathLike, data: str | bytes) -> Path:
     """Write text (UTF-8) or bytes to ``path`` atomically."""
-    with atomic_target(path) as tmp:
-        tmp.write_bytes(data.encode("utf-8") if isinstance(data, str) else data)
-    return Path(path)
+    return atomic_write_bytes(path, data.encode("utf-8") if isinstance(data, str) else data)
 
 
 def file_sha256(path: str | os.PathLike) -> str:

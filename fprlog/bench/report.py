@@ -16,10 +16,10 @@ from __future__ import annotations
 import csv
 import logging
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable
+
+from fprlog.atomic import atomic_write_text
 
 __all__ = ["CSV_COLUMNS", "write_csv", "read_csv", "markdown_report", "checks", "write_plots",
            "write_all"]
@@ -36,15 +36,7 @@ _INTS = ("set", "mode_count", "realizations", "converged")
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_text(path, text)
 
 
 def _cell(key: str, value: Any) -> str:

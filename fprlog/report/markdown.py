@@ -15,6 +15,8 @@ from typing import Any, Mapping
 
 import jinja2
 
+from fprlog.report.text import human_unit
+
 __all__ = ["PARAM_ORDER", "display", "parameter_rows", "segment_rows", "estimator_parameters",
            "fit_rows", "log_info",
            "render_markdown", "template_environment"]
@@ -22,19 +24,15 @@ __all__ = ["PARAM_ORDER", "display", "parameter_rows", "segment_rows", "estimato
 #: sensor parameters in report order
 PARAM_ORDER = tuple(f"{k}_{a}" for k in ("gyro_bias", "accel_bias", "gyro_gain", "accel_gain")
                     for a in "xyz")
-_G0 = 9.80665
 _TEMPLATES = Path(__file__).with_name("templates")
 
 
 def display(name: str) -> tuple[str, float, float]:
-    """(display unit, factor, offset) of a sensor parameter: shown = (SI - offset) * factor."""
-    if name.startswith("gyro_bias"):
-        return "deg/s", 180.0 / math.pi, 0.0
-    if name.startswith("accel_bias"):
-        return "mg", 1000.0 / _G0, 0.0
-    if "_gain_" in name:
-        return "% (gain-1)", 100.0, 1.0
-    return "", 1.0, 0.0
+    """(display unit, factor, offset) of a parameter: shown = (SI - offset) * factor.
+
+    The terminal table's units (:func:`fprlog.report.text.human_unit`).
+    """
+    return human_unit(name)
 
 
 def _num(v: Any) -> float | None:
