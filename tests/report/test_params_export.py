@@ -209,7 +209,8 @@ def calibrated_flight():
     return sf, raw_g, raw_a, est
 
 
-#: issue 8's accuracy targets for the biases (rad/s, m/s^2)
+#: issue 8's accuracy targets for the biases (rad/s, m/s^2): an injected error this much
+#: larger than them must shrink
 TARGET = {"gyro": 0.0005, "accel": 0.03}
 
 
@@ -217,9 +218,7 @@ def test_round_trip_removes_injected_errors_within_sigmas(calibrated_flight):
     """Export, apply to the raw samples as ArduPilot would, compare with the true motion.
 
     What remains after the new calibration is exactly the estimation error (the export
-    adds nothing to it), at most 3 reported sigmas or issue 8's accuracy target,
-    whichever is larger: on this flight the fit's sigma is optimistic for gyro_bias_y
-    (error 4.6 sigma, 1.7e-4 rad/s, inside the target), an estimator matter.
+    adds nothing to it), and it is within 3 reported sigmas.
     """
     sf, raw_g, raw_a, est = calibrated_flight
     assert all(p["identifiable"] for p in est.values())
@@ -237,6 +236,6 @@ def test_round_trip_removes_injected_errors_within_sigmas(calibrated_flight):
             before = float(np.mean(old_c[:, i] - truth[kind][:, i]))   # logged-frame bias
             after = float(np.mean(new_c[:, i] - truth[kind][:, i]))
             assert after == pytest.approx(before - est[name]["value"], abs=1e-8)
-            assert abs(after) <= max(3 * est[name]["sigma"], TARGET[kind]), (name, after)
+            assert abs(after) <= 3 * est[name]["sigma"], (name, after, est[name]["sigma"])
             if abs(before) > 3 * max(3 * est[name]["sigma"], TARGET[kind]):
                 assert abs(after) < 0.2 * abs(before), (name, before, after)
