@@ -12,6 +12,8 @@ callback once per iteration.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 from typing import Any, Callable, ClassVar
 
 import numpy as np
@@ -142,7 +144,7 @@ def _at_roundoff(state: LsqState, x_old: np.ndarray, c_old: float) -> bool:
     return (g @ g) ** 2 / (2.0 * curvature) <= 64 * np.finfo(float).eps * max(c_old, 1e-300)
 
 
-class DerivativeOptimizer:
+class DerivativeOptimizer(ABC):
     """Base of the built-in derivative methods: options, bounds, scaling, the loop.
 
     Subclasses set ``name``, ``summary``, ``defaults`` (added to
@@ -220,7 +222,8 @@ class DerivativeOptimizer:
         """Facts for ``OptimizeResult.extra``."""
         return {}
 
+    @abstractmethod
     def step(self, state: LsqState, opts: dict[str, Any],
              memory: dict[str, Any]) -> tuple[bool, str]:
         """Move ``state`` to a better point; return (moved, reason when not)."""
-        raise NotImplementedError
+        ...

@@ -20,6 +20,7 @@ code and these settings: running the module again reproduces them byte for byte.
 
 from __future__ import annotations
 
+import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,8 @@ SAMPLES: dict[str, dict[str, Any]] = {
 }
 
 
+_log = logging.getLogger(__name__)
+
 def write_samples(directory: str | Path) -> list[Path]:
     """Write every sample log and its truth file into ``directory`` (created if needed)."""
     out = Path(directory)
@@ -56,8 +59,9 @@ def write_samples(directory: str | Path) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry: ``python -m fprlog.sim.samples [DIR]`` (default ``sample_logs``)."""
     args = sys.argv[1:] if argv is None else argv
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
     for path in write_samples(args[0] if args else "sample_logs"):
-        print(f"{path} ({path.stat().st_size} bytes)")   # noqa: T201 - a script's own output
+        _log.info("%s (%d bytes)", path, path.stat().st_size)
     return 0
 
 

@@ -25,6 +25,8 @@ exact WGS-84 NED -> geodetic transform (:mod:`fprlog.geodesy`) about ``ref``.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -150,7 +152,7 @@ def _attitude(factors: list[tuple[int, np.ndarray, np.ndarray]]) -> tuple[np.nda
     return tail, omega
 
 
-class Profile:
+class Profile(ABC):
     """An analytic, smooth (C3) flight: evaluate the true motion at any time.
 
     Subclasses implement :meth:`velocity_ned` and :meth:`_motion` and list their
@@ -188,13 +190,15 @@ class Profile:
         self.home_height = self.ref[2]
 
     # -- to implement ---------------------------------------------------------------
+    @abstractmethod
     def velocity_ned(self, t: np.ndarray) -> np.ndarray:
         """Inertial velocity (n, 3) m/s at times ``t`` (s)."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def _motion(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
         """(v_ned (n,3) m/s, a_ned (n,3) m/s^2, rotation factors [(axis, angle, rate)])."""
-        raise NotImplementedError
+        ...
 
     def breakpoints(self) -> list[float]:
         """Times (s) where the profile's piecewise definition changes piece."""

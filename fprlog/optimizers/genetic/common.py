@@ -10,6 +10,8 @@ one chosen estimate (rule ``estimate``, see
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import logging
 import time
 from dataclasses import dataclass
@@ -233,7 +235,7 @@ def resolve_bounds(problem, bounds) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-class GeneticAlgorithm:
+class GeneticAlgorithm(ABC):
     """Base of the five genetic algorithms: the plugin-contract ``minimize``.
 
     Subclasses set ``name``, ``summary``, ``options_class`` and implement
@@ -290,9 +292,10 @@ class GeneticAlgorithm:
     def extra_info(self) -> dict[str, Any]:
         return {}
 
+    @abstractmethod
     def evolve(self, run: GeneticRun, x0: np.ndarray | None, state: dict) -> None:
         """Run the generations, keeping ``state["final"]`` (population + elite) current."""
-        raise NotImplementedError
+        ...
 
 
 class GenerationalGA(GeneticAlgorithm):
@@ -305,9 +308,10 @@ class GenerationalGA(GeneticAlgorithm):
     :meth:`merit` form the next population. Used by VEGA, WBGA and MOGA.
     """
 
+    @abstractmethod
     def merit(self, pool: Population, run: GeneticRun) -> np.ndarray:
         """The algorithm's merit of every member of ``pool`` (higher is better)."""
-        raise NotImplementedError
+        ...
 
     def parents(self, pool: Population, run: GeneticRun) -> np.ndarray:
         """N indices into ``pool``: selection on :meth:`merit`."""
