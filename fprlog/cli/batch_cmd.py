@@ -17,6 +17,8 @@ from pathlib import Path
 
 import click
 
+from fprlog.cli._options import check_method, parse_gps_offset
+
 __all__ = ["batch", "find_logs", "LOG_EXTENSIONS"]
 
 #: the extensions a folder is searched for when no --glob is given
@@ -56,21 +58,13 @@ def _settings(method, params, outputs, imu, ukf, gps_offset, seed, max_segments,
                "seed": seed, "robust_rounds": robust_rounds, "max_segments": max_segments}
         outs = parse_outputs(outputs)
         out["outputs"] = outs if outs == "auto" else list(outs)
-        if gps_offset.strip().lower() != "auto":
-            try:
-                out["gps_time_offset"] = float(gps_offset)
-            except ValueError:
-                raise ValueError(f"--gps-time-offset: expected auto or seconds, "
-                                 f"got {gps_offset!r}") from None
+        offset = parse_gps_offset(gps_offset)
+        if offset is not None:
+            out["gps_time_offset"] = offset
         calibration_options(out)
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None
-    if method is not None:
-        from fprlog.optimizers import available
-
-        if method not in available():
-            raise click.UsageError(f"--method: unknown optimizer {method!r}; installed: "
-                                   f"{', '.join(sorted(available()))}")
+    check_method(method)
     return out
 
 

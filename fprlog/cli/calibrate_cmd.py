@@ -16,6 +16,8 @@ from pathlib import Path
 
 import click
 
+from fprlog.cli._options import check_method, parse_gps_offset
+
 __all__ = ["calibrate"]
 
 
@@ -103,16 +105,11 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
         opts = CalibrationOptions(method=method, params=parse_params(params),
                                   outputs=parse_outputs(outputs), segments=_segments(segments),
                                   imu=imu, ukf=ukf, seed=seed,
-                                  gps_time_offset=_offset(gps_offset))
+                                  gps_time_offset=parse_gps_offset(gps_offset))
         checks = parse_fail_on(fail_on) if fail_on is not None else None
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None
-    if method is not None:
-        from fprlog.optimizers import available
-
-        if method not in available():
-            raise click.UsageError(f"--method: unknown optimizer {method!r}; installed: "
-                                   f"{', '.join(sorted(available()))}")
+    check_method(method)
     target = _json_path(json_file, out_dir, log)
     for option, path in (("--json/--out", target), ("--html", html_file),
                          ("--params-out", params_out)):
@@ -150,12 +147,3 @@ def _extra_outputs(result, html_file: str | None, params_out: str | None) -> Non
         write_text_atomic(Path(html_file), render_html(result.report, histories))
     if params_out:
         write_text_atomic(Path(params_out), params_text(result.report, result.log))
-
-
-def _offset(text: str) -> float | None:
-    if text.strip().lower() == "auto":
-        return None
-    try:
-        return float(text)
-    except ValueError:
-        raise ValueError(f"--gps-time-offset: expected auto or seconds, got {text!r}") from None
