@@ -81,7 +81,8 @@ def _positive(ctx, param, value):
               help="Sensor gains/biases: random, none, or a JSON file (truth or report).")
 @click.option("--error-ranges", type=click.Choice(["mems", "study"]), default="mems",
               show_default=True, help="Ranges of random errors.")
-@click.option("--format", "fmt", type=click.Choice(["tlog", "bin", "csv"], case_sensitive=False),
+@click.option("--format", "fmt",
+              type=click.Choice(["tlog", "bin", "ulg", "csv"], case_sensitive=False),
               default=None, help="Log format [default: from OUT's extension].")
 @click.option("--duration", type=float, default=None, callback=_positive,
               help="Cut or extend the profile, s.")
@@ -93,7 +94,7 @@ def _positive(ctx, param, value):
               help="Multiplies GPS, attitude and airspeed noise (0 = perfect).")
 def simulate(out: Path, profile: str, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise) -> None:
-    """Write a synthetic flight log OUT (.tlog, .bin or .csv) and OUT's .truth.json."""
+    """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import GpsNoise
     from fprlog.sim.flight import simulate_flight
     from fprlog.sim.writers import format_from_path, write_log

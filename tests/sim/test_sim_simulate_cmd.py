@@ -59,7 +59,7 @@ def test_bad_options_exit_2_with_one_message(tmp_path, capsys, args, needle):
 
 
 def test_bad_outputs_and_bad_errors_files_exit_2(tmp_path, capsys):
-    assert main(["simulate", str(tmp_path / "x.ulg"), "--profile", "m1", "--seed", "1"]) == 2
+    assert main(["simulate", str(tmp_path / "x.ulog"), "--profile", "m1", "--seed", "1"]) == 2
     assert "extension" in capsys.readouterr().err
     assert main(["simulate", str(tmp_path / "no" / "x.tlog"), "--profile", "m1", "--seed", "1"]) == 2
     assert "does not exist" in capsys.readouterr().err

@@ -196,4 +196,4 @@ def test_truth_file_holds_the_errors_and_writes_are_atomic(plane, tmp_path, monk
         write_log(plane, tmp_path / "nope" / "y.tlog")
     assert format_from_path("A.BIN") == "bin"
     with pytest.raises(ValueError):
-        format_from_path("a.ulg")
+        format_from_path("a.ulog")

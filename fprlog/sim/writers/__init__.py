@@ -1,8 +1,9 @@
 """Write a :class:`~fprlog.sim.flight.SimulatedFlight` as a real log file plus its truth JSON.
 
 Formats: ``tlog`` (MAVLink telemetry log, :mod:`.tlog`), ``bin`` (ArduPilot
-DataFlash, :mod:`.dataflash`), ``csv`` (the source study's 25-column layout,
-:mod:`.studycsv`). Each log ``NAME.ext`` gets ``NAME.truth.json`` beside it.
+DataFlash, :mod:`.dataflash`), ``ulg`` (PX4 ULog, :mod:`.ulog`), ``csv`` (the
+source study's 25-column layout, :mod:`.studycsv`). Each log ``NAME.ext`` gets
+``NAME.truth.json`` beside it.
 
 Both files are written atomically: each goes to a temporary file in the
 target directory and is moved into place with ``os.replace`` only when both
@@ -23,11 +24,11 @@ from fprlog.errors import FprlogError
 __all__ = ["FORMATS", "format_from_path", "truth_path", "write_log"]
 
 #: format name -> file extension
-FORMATS = {"tlog": ".tlog", "bin": ".bin", "csv": ".csv"}
+FORMATS = {"tlog": ".tlog", "bin": ".bin", "ulg": ".ulg", "csv": ".csv"}
 
 
 def format_from_path(path: str | os.PathLike) -> str:
-    """The format implied by ``path``'s extension (``.tlog``, ``.bin``, ``.csv``).
+    """The format implied by ``path``'s extension (``.tlog``, ``.bin``, ``.ulg``, ``.csv``).
 
     Raises
     ------
@@ -39,7 +40,7 @@ def format_from_path(path: str | os.PathLike) -> str:
         if ext == e:
             return name
     raise ValueError(f"cannot tell the log format from extension {ext or '(none)'!r}; "
-                     f"use .tlog, .bin or .csv, or give the format")
+                     f"use .tlog, .bin, .ulg or .csv, or give the format")
 
 
 def truth_path(path: str | os.PathLike) -> Path:
@@ -60,7 +61,7 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None) -> tuple[
     flight : SimulatedFlight
     path : str or PathLike
         The log file to write; its directory must exist.
-    fmt : {"tlog", "bin", "csv"}, optional
+    fmt : {"tlog", "bin", "ulg", "csv"}, optional
 
     Returns
     -------
@@ -76,13 +77,15 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None) -> tuple[
     path = Path(path)
     fmt = format_from_path(path) if fmt is None else fmt.lower()
     if fmt not in FORMATS:
-        raise ValueError(f"unknown format {fmt!r}; choose tlog, bin or csv")
+        raise ValueError(f"unknown format {fmt!r}; choose tlog, bin, ulg or csv")
     if not path.parent.is_dir():
         raise FprlogError("directory does not exist", path.parent)
     if fmt == "tlog":
         from fprlog.sim.writers.tlog import tlog_bytes as encode
     elif fmt == "bin":
         from fprlog.sim.writers.dataflash import dataflash_bytes as encode
+    elif fmt == "ulg":
+        from fprlog.sim.writers.ulog import ulog_bytes as encode
     else:
         from fprlog.sim.writers.studycsv import csv_bytes as encode
     data, details = encode(flight)

@@ -1,0 +1,407 @@
+"""PX4 ULog (.ulg) writer, laid out as PX4 v1.11's logger writes a file.
+
+File structure (ULog file format, version 1; all little-endian):
+
+* 16-byte header: the magic ``"ULog" 0x01 0x12 0x35``, version byte 1, uint64
+  start time (us since boot: the first sample's time);
+* definitions: the flag-bits record ``B`` first (all flags 0, no appended data),
+  info records ``I`` (``sys_name`` PX4, ``ver_sw``, ``ver_sw_release`` v1.11.3,
+  ``ver_hw`` PX4_SITL, ...), one format record ``F`` per topic
+  (``name:type field;...``, fields in PX4's size-sorted order with the trailing
+  ``_padding0`` array), and the parameters ``P``;
+* data: one subscription ``A`` (multi_id 0, msg_id, name) per topic, then the
+  logged strings ``L`` and the data records ``D`` (uint16 msg_id, then the fields
+  packed without alignment, the trailing padding left out as PX4 does) in time
+  order, with a sync record ``S`` at every whole second of the boot clock.
+
+Every record starts with ``uint16 msg_size`` (bytes after the 3-byte header)
+and ``uint8 msg_type``.
+
+Topics (uORB layouts of PX4 v1.11, copied from the format records of a real
+v1.11.2 log; units of the fields used):
+
+========================  ============  ===========================================
+topic                     rate          content
+========================  ============  ===========================================
+``sensor_combined``       IMU rate      gyro_rad[3] rad/s, accelerometer_m_s2[3]
+                                        m/s^2 (float32), gyro/accelerometer
+                                        integral_dt = the sample interval (us),
+                                        accelerometer_timestamp_relative 0
+``vehicle_gps_position``  GPS rate      lat / lon int32 1e-7 deg, alt / alt_ellipsoid
+                                        int32 mm (MSL = ellipsoid in the simulator),
+                                        vel_n|e|d_m_s, vel_m_s, cog_rad, eph / epv m,
+                                        s_variance_m_s m/s, fix_type 3, 14 satellites,
+                                        time_utc_usec from the boot epoch
+``vehicle_attitude``      att. rate     q[4] = [w, x, y, z] (Hamilton, body FRD ->
+                                        NED, float32) of the ZYX Euler angles
+``airspeed``              airspeed      true_airspeed_m_s; indicated = TAS x
+(fixed wing only)         rate          sqrt(rho / rho0) (ISA at the GPS height),
+                                        ISA air temperature
+``airspeed_validated``    airspeed      the same speeds, sensor 1 selected
+(fixed wing only)         rate
+``vehicle_status``        1 Hz          vehicle_type (1 rotary wing, 2 fixed wing),
+                                        system_type = MAV_TYPE, armed, AUTO_MISSION
+========================  ============  ===========================================
+
+Parameters: CAL_GYRO0_[XYZ]OFF = 0, CAL_ACC0_[XYZ]OFF = 0, CAL_ACC0_[XYZ]SCALE
+= CAL_GYRO0_[XYZ]SCALE = 1 (the logged IMU is the raw sensor, so the truth errors
+are the whole error), SYS_AUTOSTART (2100 standard plane / 4001 generic quad),
+MAV_TYPE, MAV_SYS_ID, SENS_BOARD_ROT 0. Logged strings (level INFO): the logger
+start line and a simulator note.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import Any
+
+import numpy as np
+
+from fprlog.sim.flight import WALL_EPOCH
+
+__all__ = ["ulog_bytes", "TOPICS", "VER_SW_RELEASE", "px4_params"]
+
+_MAGIC = b"ULog\x01\x12\x35"
+_VERSION = 1
+_SYNC = bytes([0x2F, 0x73, 0x13, 0x20, 0x25, 0x0C, 0xBB, 0x12])
+#: PX4 v1.11.3 release: 0xAABBCCTT with TT = 255 for a release
+VER_SW_RELEASE = 0x010B03FF
+_VER_SW = "0" * 40
+_LOG_LEVEL_INFO = ord("6")
+
+#: topic -> uORB fields ``(type, name)`` of PX4 v1.11 (a ``[n]`` suffix on the type
+#: makes an array), the last one PX4's trailing padding
+TOPICS: dict[str, list[tuple[str, str]]] = {
+    "sensor_combined": [
+        ("uint64_t", "timestamp"), ("float[3]", "gyro_rad"), ("uint32_t", "gyro_integral_dt"),
+        ("int32_t", "accelerometer_timestamp_relative"), ("float[3]", "accelerometer_m_s2"),
+        ("uint32_t", "accelerometer_integral_dt"), ("uint8_t", "accelerometer_clipping"),
+        ("uint8_t[3]", "_padding0")],
+    "vehicle_gps_position": [
+        ("uint64_t", "timestamp"), ("uint64_t", "time_utc_usec"), ("int32_t", "lat"),
+        ("int32_t", "lon"), ("int32_t", "alt"), ("int32_t", "alt_ellipsoid"),
+        ("float", "s_variance_m_s"), ("float", "c_variance_rad"), ("float", "eph"),
+        ("float", "epv"), ("float", "hdop"), ("float", "vdop"), ("int32_t", "noise_per_ms"),
+        ("int32_t", "jamming_indicator"), ("float", "vel_m_s"), ("float", "vel_n_m_s"),
+        ("float", "vel_e_m_s"), ("float", "vel_d_m_s"), ("float", "cog_rad"),
+        ("int32_t", "timestamp_time_relative"), ("float", "heading"),
+        ("float", "heading_offset"), ("uint8_t", "fix_type"), ("bool", "vel_ned_valid"),
+        ("uint8_t", "satellites_used"), ("uint8_t[5]", "_padding0")],
+    "vehicle_attitude": [
+        ("uint64_t", "timestamp"), ("float[4]", "q"), ("float[4]", "delta_q_reset"),
+        ("uint8_t", "quat_reset_counter"), ("uint8_t[7]", "_padding0")],
+    "airspeed": [
+        ("uint64_t", "timestamp"), ("float", "indicated_airspeed_m_s"),
+        ("float", "true_airspeed_m_s"), ("float", "air_temperature_celsius"),
+        ("float", "confidence")],
+    "airspeed_validated": [
+        ("uint64_t", "timestamp"), ("float", "indicated_airspeed_m_s"),
+        ("float", "equivalent_airspeed_m_s"), ("float", "true_airspeed_m_s"),
+        ("float", "equivalent_ground_minus_wind_m_s"), ("float", "true_ground_minus_wind_m_s"),
+        ("bool", "airspeed_sensor_measurement_valid"), ("int8_t", "selected_airspeed_index"),
+        ("uint8_t[2]", "_padding0")],
+    "vehicle_status": [
+        ("uint64_t", "timestamp"), ("uint64_t", "nav_state_timestamp"),
+        ("uint32_t", "onboard_control_sensors_present"),
+        ("uint32_t", "onboard_control_sensors_enabled"),
+        ("uint32_t", "onboard_control_sensors_health"), ("uint8_t", "nav_state"),
+        ("uint8_t", "arming_state"), ("uint8_t", "hil_state"), ("bool", "failsafe"),
+        ("uint8_t", "system_type"), ("uint8_t", "system_id"), ("uint8_t", "component_id"),
+        ("uint8_t", "vehicle_type"), ("bool", "is_vtol"), ("bool", "is_vtol_tailsitter"),
+        ("bool", "vtol_fw_permanent_stab"), ("bool", "in_transition_mode"),
+        ("bool", "in_transition_to_fw"), ("bool", "rc_signal_lost"), ("uint8_t", "rc_input_mode"),
+        ("bool", "data_link_lost"), ("uint8_t", "data_link_lost_counter"),
+        ("bool", "high_latency_data_link_lost"), ("bool", "engine_failure"),
+        ("bool", "mission_failure"), ("uint8_t", "failure_detector_status"),
+        ("uint8_t", "latest_arming_reason"), ("uint8_t", "latest_disarming_reason"),
+        ("uint8_t[5]", "_padding0")],
+}
+
+_NUMPY = {"int8_t": "i1", "uint8_t": "u1", "int16_t": "<i2", "uint16_t": "<u2",
+          "int32_t": "<i4", "uint32_t": "<u4", "int64_t": "<i8", "uint64_t": "<u8",
+          "float": "<f4", "double": "<f8", "bool": "u1", "char": "S1"}
+_INFO_CODES = {"int32_t": "<i", "uint32_t": "<I"}
+
+# PX4 enums (v1.11 msg/vehicle_status.msg, MAVLink MAV_TYPE)
+_PX4_VEHICLE_TYPE = {"fixed_wing": 2, "quadrotor": 1}
+_MAV_TYPE = {"fixed_wing": 1, "quadrotor": 2}
+_AUTOSTART = {"fixed_wing": 2100, "quadrotor": 4001}
+_NAV_STATE_AUTO_MISSION = 3
+_ARMING_STATE_ARMED = 2
+_SENSOR_DEVICE_ID = 1310988          # a simulated IMU's PX4 device id
+_RHO0 = 1.225                        # ISA sea-level density, kg/m^3
+
+
+def _split(typ: str) -> tuple[str, int]:
+    base, _, rest = typ.partition("[")
+    return base, int(rest[:-1]) if rest else 0
+
+
+def _dtype(topic: str) -> np.dtype:
+    """Packed record dtype: the 3-byte record header, msg_id, then the fields without
+    the trailing padding (which PX4 leaves out of the data records)."""
+    fields: list[tuple] = [("_msg_size", "<u2"), ("_msg_type", "u1"), ("_msg_id", "<u2")]
+    for typ, name in TOPICS[topic]:
+        if name.startswith("_padding"):
+            continue
+        base, n = _split(typ)
+        fields.append((name, _NUMPY[base], (n,)) if n else (name, _NUMPY[base]))
+    return np.dtype(fields)
+
+
+def _format_record(topic: str) -> bytes:
+    text = topic + ":" + "".join(f"{typ} {name};" for typ, name in TOPICS[topic])
+    return _record(b"F", text.encode("ascii"))
+
+
+def _record(kind: bytes, body: bytes) -> bytes:
+    return struct.pack("<HB", len(body), kind[0]) + body
+
+
+def _key_value(typ: str, key: str, value: Any) -> bytes:
+    """Body of an info or parameter record: uint8 key length, ``"type name"``, value."""
+    if typ == "float":
+        raw = struct.pack("<f", value)
+    elif typ in _INFO_CODES:
+        raw = struct.pack(_INFO_CODES[typ], value)
+    else:
+        raw = value.encode("ascii")
+        typ = f"char[{len(raw)}]"
+    k = f"{typ} {key}".encode("ascii")
+    return bytes([len(k)]) + k + raw
+
+
+def px4_params(vehicle: str) -> dict[str, tuple[str, float | int]]:
+    """PX4 parameters of the simulated log: ``name -> (ULog type, value)``.
+
+    Parameters
+    ----------
+    vehicle : {"fixed_wing", "quadrotor"}
+
+    Returns
+    -------
+    dict
+        The IMU calibration in effect (offsets 0, scales 1: the logged IMU is the
+        raw sensor), the airframe and the vehicle identity.
+    """
+    p: dict[str, tuple[str, float | int]] = {
+        "CAL_ACC0_ID": ("int32_t", _SENSOR_DEVICE_ID),
+        "CAL_GYRO0_ID": ("int32_t", _SENSOR_DEVICE_ID)}
+    for ax in "XYZ":
+        p[f"CAL_ACC0_{ax}OFF"] = ("float", 0.0)
+        p[f"CAL_ACC0_{ax}SCALE"] = ("float", 1.0)
+        p[f"CAL_GYRO0_{ax}OFF"] = ("float", 0.0)
+        p[f"CAL_GYRO0_{ax}SCALE"] = ("float", 1.0)
+        p[f"SENS_BOARD_{ax}_OFF"] = ("float", 0.0)
+    p.update({"MAV_SYS_ID": ("int32_t", 1), "MAV_TYPE": ("int32_t", _MAV_TYPE[vehicle]),
+              "SENS_BOARD_ROT": ("int32_t", 0), "SYS_AUTOSTART": ("int32_t", _AUTOSTART[vehicle])})
+    if vehicle == "fixed_wing":
+        p["FW_ARSP_MODE"] = ("int32_t", 0)        # use the airspeed sensor
+    return dict(sorted(p.items()))
+
+
+def _info(vehicle: str) -> list[tuple[str, str, Any]]:
+    return [("char", "sys_name", "PX4"), ("char", "ver_sw", _VER_SW),
+            ("uint32_t", "ver_sw_release", VER_SW_RELEASE), ("char", "ver_sw_branch", "v1.11.3"),
+            ("char", "ver_hw", "PX4_SITL"), ("char", "sys_os_name", "Linux"),
+            ("int32_t", "ver_data_format", 1), ("int32_t", "time_ref_utc", 0),
+            ("char", "sys_airframe", "Standard Plane" if vehicle == "fixed_wing"
+             else "Generic Quadcopter")]
+
+
+def _us(t: np.ndarray) -> np.ndarray:
+    return np.rint(np.asarray(t, dtype=np.float64) * 1e6).astype(np.uint64)
+
+
+def _table(topic: str, msg_id: int, n: int) -> np.ndarray:
+    dt = _dtype(topic)
+    arr = np.zeros(n, dtype=dt)
+    arr["_msg_size"] = dt.itemsize - 3
+    arr["_msg_type"] = ord("D")
+    arr["_msg_id"] = msg_id
+    return arr
+
+
+def _euler_to_q(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Hamilton [w, x, y, z] of R = Rz(yaw) Ry(pitch) Rx(roll) (body -> NED), w >= 0."""
+    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
+    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    q = np.column_stack([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                         cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+    return np.where(q[:, :1] < 0, -q, q)
+
+
+def _isa(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(density ratio rho / rho0, temperature degC) of the ISA troposphere at ``h`` m."""
+    theta = 1.0 - 2.25577e-5 * h
+    return theta ** 4.25588, 15.0 - 6.5e-3 * h
+
+
+def _sensor_combined(flight, msg_id: int) -> np.ndarray:
+    imu = flight.log.imu[0]
+    arr = _table("sensor_combined", msg_id, len(imu))
+    arr["timestamp"] = _us(imu.time)
+    arr["gyro_rad"] = imu.stack(("gyro_x", "gyro_y", "gyro_z"))
+    arr["accelerometer_m_s2"] = imu.stack(("accel_x", "accel_y", "accel_z"))
+    dt = np.diff(arr["timestamp"].astype(np.int64), prepend=0)
+    dt[0] = int(round(1e6 / imu.median_rate_hz))
+    arr["gyro_integral_dt"] = dt
+    arr["accelerometer_integral_dt"] = dt
+    return arr
+
+
+def _gps(flight, msg_id: int) -> np.ndarray:
+    gps = flight.log.gps[0]
+    arr = _table("vehicle_gps_position", msg_id, len(gps))
+    us = _us(gps.time)
+    vn, ve, vd = gps["vel_n"], gps["vel_e"], gps["vel_d"]
+    alt_mm = np.rint(gps["height"] * 1e3).astype(np.int64)
+    arr["timestamp"] = us
+    arr["time_utc_usec"] = us + np.uint64(round(WALL_EPOCH * 1e6))
+    arr["lat"] = np.rint(gps["lat"] * 1e7).astype(np.int64)
+    arr["lon"] = np.rint(gps["lon"] * 1e7).astype(np.int64)
+    arr["alt"] = alt_mm
+    arr["alt_ellipsoid"] = alt_mm
+    arr["s_variance_m_s"] = gps["s_acc"]
+    arr["c_variance_rad"] = 0.01
+    arr["eph"], arr["epv"] = gps["h_acc"], gps["v_acc"]
+    arr["hdop"], arr["vdop"] = 0.8, 1.2
+    arr["noise_per_ms"] = 100
+    arr["vel_m_s"] = np.hypot(vn, ve)
+    arr["vel_n_m_s"], arr["vel_e_m_s"], arr["vel_d_m_s"] = vn, ve, vd
+    arr["cog_rad"] = np.arctan2(ve, vn)
+    arr["heading"] = np.nan                   # no dual-antenna heading, as PX4 logs it
+    arr["fix_type"] = gps["fix_type"].astype(np.int64)
+    arr["vel_ned_valid"] = 1
+    arr["satellites_used"] = gps["satellites"].astype(np.int64)
+    return arr
+
+
+def _attitude(flight, msg_id: int) -> np.ndarray:
+    att = flight.log.attitude
+    arr = _table("vehicle_attitude", msg_id, len(att))
+    arr["timestamp"] = _us(att.time)
+    arr["q"] = _euler_to_q(att["roll"], att["pitch"], att["yaw"])
+    return arr
+
+
+def _airspeed(flight, msg_ids: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    s = flight.log.airspeed
+    gps = flight.log.gps[0]
+    sigma, temp = _isa(np.interp(s.time, gps.time, gps["height"]))
+    tas = s["airspeed"]
+    eas = tas * np.sqrt(sigma)
+    raw = _table("airspeed", msg_ids[0], len(s))
+    raw["timestamp"] = _us(s.time)
+    raw["indicated_airspeed_m_s"] = eas
+    raw["true_airspeed_m_s"] = tas
+    raw["air_temperature_celsius"] = temp
+    raw["confidence"] = 1.0
+    val = _table("airspeed_validated", msg_ids[1], len(s))
+    val["timestamp"] = raw["timestamp"]
+    val["indicated_airspeed_m_s"] = val["equivalent_airspeed_m_s"] = eas
+    val["true_airspeed_m_s"] = tas
+    val["equivalent_ground_minus_wind_m_s"] = eas
+    val["true_ground_minus_wind_m_s"] = tas
+    val["airspeed_sensor_measurement_valid"] = 1
+    val["selected_airspeed_index"] = 1        # first airspeed sensor
+    return raw, val
+
+
+def _status(flight, msg_id: int, t0: float, t1: float) -> np.ndarray:
+    vehicle = flight.truth["vehicle"]
+    times = np.arange(np.ceil(t0), np.floor(t1) + 1.0)
+    times = times[times >= t0]
+    arr = _table("vehicle_status", msg_id, len(times))
+    arr["timestamp"] = _us(times)
+    arr["nav_state_timestamp"] = _us(t0)
+    arr["nav_state"] = _NAV_STATE_AUTO_MISSION
+    arr["arming_state"] = _ARMING_STATE_ARMED
+    arr["system_type"] = _MAV_TYPE[vehicle]
+    arr["system_id"] = arr["component_id"] = 1
+    arr["vehicle_type"] = _PX4_VEHICLE_TYPE[vehicle]
+    return arr
+
+
+def _definitions(flight, t0_us: int, vehicle: str, topics: list[str]) -> bytes:
+    out = [_MAGIC, bytes([_VERSION]), struct.pack("<Q", t0_us),
+           _record(b"B", bytes(16) + struct.pack("<3Q", 0, 0, 0))]
+    out += [_record(b"I", _key_value(typ, key, value)) for typ, key, value in _info(vehicle)]
+    out += [_format_record(t) for t in topics]
+    out += [_record(b"P", _key_value(typ, name, value))
+            for name, (typ, value) in px4_params(vehicle).items()]
+    return b"".join(out)
+
+
+def _logging(t_us: int, text: str) -> bytes:
+    return _record(b"L", struct.pack("<BQ", _LOG_LEVEL_INFO, t_us) + text.encode("ascii"))
+
+
+def ulog_bytes(flight) -> tuple[bytes, dict]:
+    """Encode ``flight`` as a PX4 ULog file.
+
+    Parameters
+    ----------
+    flight : SimulatedFlight
+
+    Returns
+    -------
+    (bytes, dict)
+        The file's bytes and the details for the truth file (record counts per
+        topic, quantisation, the PX4 version whose layouts are used).
+    """
+    vehicle = flight.truth["vehicle"]
+    topics = ["sensor_combined", "vehicle_gps_position", "vehicle_attitude"]
+    if flight.log.airspeed is not None:
+        topics += ["airspeed", "airspeed_validated"]
+    topics.append("vehicle_status")
+    ids = {t: i for i, t in enumerate(topics)}
+
+    tables = {"sensor_combined": _sensor_combined(flight, ids["sensor_combined"]),
+              "vehicle_gps_position": _gps(flight, ids["vehicle_gps_position"]),
+              "vehicle_attitude": _attitude(flight, ids["vehicle_attitude"])}
+    if flight.log.airspeed is not None:
+        tables["airspeed"], tables["airspeed_validated"] = _airspeed(
+            flight, (ids["airspeed"], ids["airspeed_validated"]))
+    starts = [float(s.time[0]) for _, s in flight.log.streams() if len(s)]
+    ends = [float(s.time[-1]) for _, s in flight.log.streams() if len(s)]
+    t0, t1 = min(starts), max(ends)
+    tables["vehicle_status"] = _status(flight, ids["vehicle_status"], t0, t1)
+    t0_us = int(_us(t0))
+
+    head = _definitions(flight, t0_us, vehicle, topics)
+    subs = b"".join(_record(b"A", struct.pack("<BH", 0, ids[t]) + t.encode("ascii"))
+                    for t in topics)
+    logs = (_logging(t0_us, "[logger] Start file log (type: full)")
+            + _logging(t0_us, f"fprlog simulator: profile {flight.truth['profile']}, "
+                              f"seed {flight.truth['seed']}"))
+
+    # merge every record by (time, kind): sync first at a whole second, then topics in order
+    sync_times = _us(np.arange(np.floor(t0) + 1.0, np.floor(t1) + 1.0))
+    sync = _record(b"S", _SYNC)
+    rows: list[bytes] = [sync] * len(sync_times)
+    keys_t = [sync_times]
+    keys_p = [np.zeros(len(sync_times), dtype=np.int64)]
+    for t in topics:
+        table = tables[t]
+        u8 = table.view(np.uint8).reshape(len(table), table.dtype.itemsize)
+        rows.extend(r.tobytes() for r in u8)
+        keys_t.append(table["timestamp"])
+        keys_p.append(np.full(len(table), 1 + ids[t], dtype=np.int64))
+    kt, kp = np.concatenate(keys_t), np.concatenate(keys_p)
+    order = np.lexsort((np.arange(len(kt)), kp, kt))
+    data = b"".join(rows[i] for i in order)
+
+    counts = {t: int(len(tables[t])) for t in topics}
+    counts["sync"] = int(len(sync_times))
+    details = {"px4_version": "v1.11.3 (uORB layouts of PX4 v1.11)",
+               "messages": counts,
+               "quantisation": {"sensor_combined": "float32",
+                                "vehicle_gps_position.lat/lon": "1e-7 deg (int32)",
+                                "vehicle_gps_position.alt": "1 mm (int32, MSL = ellipsoid)",
+                                "vehicle_gps_position.vel_*": "float32",
+                                "vehicle_attitude.q": "float32",
+                                "airspeed": "float32", "timestamps": "1 us"},
+               "formats": {t: _format_record(t)[3:].decode("ascii") for t in topics}}
+    return head + subs + logs + data, details
