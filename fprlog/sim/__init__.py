@@ -7,8 +7,8 @@
 * :mod:`fprlog.sim.aiding` -- GPS, attitude-estimate and airspeed error models;
 * :mod:`fprlog.sim.flight` -- :func:`simulate_flight` -> :class:`SimulatedFlight`
   (an in-memory FlightLog and its truth);
-* :mod:`fprlog.sim.writers` -- :func:`write_log`: tlog, DataFlash .bin, the study's CSV,
-  each with ``<name>.truth.json``;
+* :mod:`fprlog.sim.writers` -- :func:`write_log`: tlog, DataFlash .bin, PX4 ULog .ulg, the
+  study's CSV, each with ``<name>.truth.json``;
 * :mod:`fprlog.sim.samples` -- regenerates ``sample_logs/``.
 
 The simulator is flat-earth with constant gravity (the source study's model).

@@ -245,7 +245,8 @@ def _sensor_combined(flight, msg_id: int) -> np.ndarray:
     arr["gyro_rad"] = imu.stack(("gyro_x", "gyro_y", "gyro_z"))
     arr["accelerometer_m_s2"] = imu.stack(("accel_x", "accel_y", "accel_z"))
     dt = np.diff(arr["timestamp"].astype(np.int64), prepend=0)
-    dt[0] = int(round(1e6 / imu.median_rate_hz))
+    dt[0] = int(round(1e6 / imu.median_rate_hz)) if len(imu) > 1 else 0
+    dt = np.clip(dt, 0, None)                 # a backward stamp (injected fault) integrates 0
     arr["gyro_integral_dt"] = dt
     arr["accelerometer_integral_dt"] = dt
     return arr
