@@ -92,8 +92,12 @@ def _positive(ctx, param, value):
 @click.option("--bias-drift", is_flag=True, help="Add a bias random walk (MEMS intensities).")
 @click.option("--aux-noise", type=float, default=1.0, show_default=True,
               help="Multiplies GPS, attitude and airspeed noise (0 = perfect).")
+@click.option("--imu-message", type=click.Choice(["raw", "highres"], case_sensitive=False),
+              default="raw", show_default=True,
+              help="tlog IMU message: RAW_IMU (milli-g, mrad/s) or HIGHRES_IMU (float SI units).")
 def simulate(out: Path, profile: str, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
-             error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise) -> None:
+             error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
+             imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import GpsNoise
     from fprlog.sim.flight import simulate_flight
@@ -106,6 +110,8 @@ def simulate(out: Path, profile: str, seed: int, noise, imu_rate, gps_rate, att_
             raise click.BadParameter(str(exc), param_hint="OUT") from None
     if not out.parent.resolve().is_dir():
         raise click.BadParameter(f"{out}: directory {out.parent} does not exist", param_hint="OUT")
+    if imu_message.lower() != "raw" and fmt.lower() != "tlog":
+        raise click.UsageError("--imu-message is for tlog output only")
     if not gps_latency >= 0 or not aux_noise >= 0:
         raise click.UsageError("--gps-latency and --aux-noise must be >= 0")
     try:
@@ -116,7 +122,8 @@ def simulate(out: Path, profile: str, seed: int, noise, imu_rate, gps_rate, att_
                                  gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise)
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None
-    log_path, truth_path = write_log(flight, out, fmt.lower())
+    log_path, truth_path = write_log(flight, out, fmt.lower(),
+                                      imu_message=imu_message.lower())
     size = log_path.stat().st_size
     click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): profile "
                f"{flight.truth['profile']}, {flight.truth['duration_s']:g} s, "

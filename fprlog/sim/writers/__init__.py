@@ -53,7 +53,8 @@ def _truth_bytes(truth: dict) -> bytes:
     return (json.dumps(truth, indent=2, sort_keys=False, allow_nan=False) + "\n").encode()
 
 
-def write_log(flight, path: str | os.PathLike, fmt: str | None = None) -> tuple[Path, Path]:
+def write_log(flight, path: str | os.PathLike, fmt: str | None = None, *,
+              imu_message: str = "raw") -> tuple[Path, Path]:
     """Write ``flight`` to ``path`` in ``fmt`` (default: from the extension) and its truth JSON.
 
     Parameters
@@ -62,6 +63,8 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None) -> tuple[
     path : str or PathLike
         The log file to write; its directory must exist.
     fmt : {"tlog", "bin", "ulg", "csv"}, optional
+    imu_message : {"raw", "highres"}
+        tlog only: the IMU as RAW_IMU (milli-g, mrad/s) or HIGHRES_IMU (float SI units).
 
     Returns
     -------
@@ -78,6 +81,8 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None) -> tuple[
     fmt = format_from_path(path) if fmt is None else fmt.lower()
     if fmt not in FORMATS:
         raise ValueError(f"unknown format {fmt!r}; choose tlog, bin, ulg or csv")
+    if imu_message != "raw" and fmt != "tlog":
+        raise ValueError(f"imu_message={imu_message!r} is for tlog only, not {fmt}")
     if not path.parent.is_dir():
         raise FprlogError("directory does not exist", path.parent)
     if fmt == "tlog":
@@ -88,7 +93,7 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None) -> tuple[
         from fprlog.sim.writers.ulog import ulog_bytes as encode
     else:
         from fprlog.sim.writers.studycsv import csv_bytes as encode
-    data, details = encode(flight)
+    data, details = encode(flight, imu_message=imu_message) if fmt == "tlog" else encode(flight)
     truth = dict(flight.truth)
     truth["log"] = {"file": path.name, "format": fmt, **details}
     tpath = truth_path(path)

@@ -17,6 +17,8 @@ STATUSTEXT           once         firmware string, frame, simulator note
 PARAM_VALUE          once         INS_GYROFFS_* (rad/s), INS_ACCOFFS_* (m/s^2), INS_ACCSCAL_*
 RAW_IMU              IMU rate     acc int16 milli-g (1 g = 9.80665 m/s^2), gyro int16
                                   mrad/s, mag mGauss, time_usec = boot us
+HIGHRES_IMU          IMU rate     instead of RAW_IMU with ``imu_message="highres"``: float32
+                                  acc m/s^2, gyro rad/s, mag gauss, time_usec = boot us
 GPS_RAW_INT          GPS rate     lat/lon 1e-7 deg, alt mm (MSL = ellipsoid here),
                                   vel cm/s ground speed, cog cdeg, eph/epv cm,
                                   h_acc/v_acc mm, vel_acc mm/s; time_usec = boot us
@@ -70,6 +72,20 @@ def _raw_imu(flight) -> list:
         a, g, m = acc[k].tolist(), gyr[k].tolist(), mag[k].tolist()
         recs.append((int(t_us[k]), 5, lambda mv, k=k, a=a, g=g, m=m: mv.raw_imu_encode(
             int(t_us[k]), *a, *g, *m, 0, 4000)))
+    return recs
+
+
+def _highres_imu(flight) -> list:
+    imu = flight.log.imu[0]
+    t_us = np.rint(imu.time * 1e6).astype(np.int64)
+    acc = imu.stack(("accel_x", "accel_y", "accel_z"))
+    gyr = imu.stack(("gyro_x", "gyro_y", "gyro_z"))
+    mag = np.einsum("nji,j->ni", flight.trajectory.dcm, EARTH_FIELD_NED_MGAUSS) * 1e-3
+    recs = []
+    for k in range(len(imu)):
+        a, g, m = acc[k].tolist(), gyr[k].tolist(), mag[k].tolist()
+        recs.append((int(t_us[k]), 5, lambda mv, k=k, a=a, g=g, m=m: mv.highres_imu_encode(
+            int(t_us[k]), *a, *g, *m, 0.0, 0.0, 0.0, 40.0, 0x1FF | 0x1000, 0)))
     return recs
 
 
@@ -152,9 +168,16 @@ def _housekeeping(flight) -> list:
     return recs
 
 
-def tlog_bytes(flight) -> tuple[bytes, dict]:
-    """Encode ``flight`` as tlog bytes; returns (bytes, details for the truth file)."""
-    recs = _housekeeping(flight) + _raw_imu(flight) + _gps_raw(flight) + _attitude_group(flight)
+def tlog_bytes(flight, imu_message: str = "raw") -> tuple[bytes, dict]:
+    """Encode ``flight`` as tlog bytes; returns (bytes, details for the truth file).
+
+    ``imu_message``: ``"raw"`` (RAW_IMU, milli-g and mrad/s) or ``"highres"`` (HIGHRES_IMU,
+    float SI units, as PX4 and ArduPilot send it).
+    """
+    if imu_message not in ("raw", "highres"):
+        raise ValueError(f"imu_message must be 'raw' or 'highres', got {imu_message!r}")
+    imu_recs = _raw_imu(flight) if imu_message == "raw" else _highres_imu(flight)
+    recs = _housekeeping(flight) + imu_recs + _gps_raw(flight) + _attitude_group(flight)
     order = sorted(range(len(recs)), key=lambda i: (recs[i][0], recs[i][1], i))
     buf = io.BytesIO()
     mv = mavlink.MAVLink(buf, srcSystem=1, srcComponent=1)
@@ -165,13 +188,15 @@ def tlog_bytes(flight) -> tuple[bytes, dict]:
         packet = build(mv).pack(mv)
         buf.write(stamp.pack(epoch_us + t_us))
         buf.write(packet)
+    imu_name = "RAW_IMU" if imu_message == "raw" else "HIGHRES_IMU"
+    imu_quant = ({"RAW_IMU.acc": "1 milli-g, 1 g = 9.80665 m/s^2", "RAW_IMU.gyro": "1 mrad/s"}
+                 if imu_message == "raw" else {"HIGHRES_IMU": "float32 m/s^2 and rad/s"})
     details = {
-        "messages": {"RAW_IMU": len(flight.log.imu[0]), "GPS_RAW_INT": len(flight.log.gps[0]),
+        "messages": {imu_name: len(flight.log.imu[0]), "GPS_RAW_INT": len(flight.log.gps[0]),
                      "ATTITUDE": len(flight.log.attitude),
                      "GLOBAL_POSITION_INT": len(flight.log.attitude),
                      "VFR_HUD": len(flight.log.attitude)},
-        "quantisation": {"RAW_IMU.acc": "1 milli-g, 1 g = 9.80665 m/s^2",
-                         "RAW_IMU.gyro": "1 mrad/s", "GPS_RAW_INT.latlon": "1e-7 deg",
+        "quantisation": {**imu_quant, "GPS_RAW_INT.latlon": "1e-7 deg",
                          "GPS_RAW_INT.alt": "1 mm"},
         "wall_time_epoch": WALL_EPOCH,
         "vfr_hud_airspeed": ("airspeed sensor" if flight.log.airspeed is not None
