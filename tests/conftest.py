@@ -24,3 +24,15 @@ def real_log_path(name: str) -> Path:
 def real_log():
     """``real_log("dkla_log171.bin")`` -> Path, skipping when the file is absent."""
     return real_log_path
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    """Say (even with -q) how many tests skipped for want of the real logs, and where
+    they were looked for: README.md, "Test logs"."""
+    skipped = [r for r in terminalreporter.stats.get("skipped", [])
+               if "real log" in str(getattr(r, "longrepr", ""))]
+    if skipped:
+        terminalreporter.write_line(
+            f"{len(skipped)} test(s) skipped: real logs not found in {REAL_LOGS} "
+            "(put them there, or set FPRLOG_REAL_LOGS=DIR; see README.md, Test logs)",
+            yellow=True)

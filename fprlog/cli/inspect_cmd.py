@@ -25,7 +25,11 @@ def _firmware(s: dict[str, Any]) -> str:
 
 
 def format_summary(s: dict[str, Any]) -> str:
-    """The human-readable table for a summary from :func:`fprlog.inspect.summarize`."""
+    """The human-readable table for a summary from :func:`fprlog.inspect.summarize`.
+
+    ``rate Hz`` is each stream's median sample rate, the rate ``fprlog calibrate``
+    checks and reports (the JSON also has the mean, ``rate_hz``, which gaps lower).
+    """
     lines = [
         f"log        {s['path']}",
         f"format     {s['format']}",
@@ -34,8 +38,13 @@ def format_summary(s: dict[str, Any]) -> str:
         f"duration   {_f(s['duration_s'])} s"
         + (f" (file spans {_f(s['file_span_s'])} s of receive time)" if s.get("file_span_s") else ""),
         "",
-        f"{'stream':<22} {'source':<22} {'count':>7} {'rate Hz':>8} {'max gap s':>9}  repairs",
     ]
+    # columns as wide as their longest entry: a source name is never cut
+    wn = max([len("stream")] + [len(st["name"]) for st in s["streams"]])
+    ws = max([len("source")] + [len(st["source"] or "") for st in s["streams"]])
+    # the median rate: the one `fprlog calibrate` checks and integrates at
+    lines.append(f"{'stream':<{wn}} {'source':<{ws}} {'count':>7} {'rate Hz':>8} "
+                 f"{'max gap s':>9}  repairs")
     for st in s["streams"]:
         r = st["repairs"]
         fixes = []
@@ -49,8 +58,9 @@ def format_summary(s: dict[str, Any]) -> str:
             fixes.append(f"{r['corrupt_packets']} corrupt")
         if r["gaps"]:
             fixes.append(f"{len(r['gaps'])} gaps")
-        lines.append(f"{st['name'][:22]:<22} {st['source'][:22]:<22} {st['count']:>7} "
-                     f"{_f(st['rate_hz'], '{:.2f}'):>8} {_f(st['largest_gap_s'], '{:.2f}'):>9}  "
+        rate = st.get("median_rate_hz", st["rate_hz"])
+        lines.append(f"{st['name']:<{wn}} {st['source'] or '':<{ws}} {st['count']:>7} "
+                     f"{_f(rate, '{:.2f}'):>8} {_f(st['largest_gap_s'], '{:.2f}'):>9}  "
                      f"{', '.join(fixes) or '-'}")
     g = s["gps"]
     lines += ["", f"GPS        {g['receivers']} receiver(s), best fix {g['best_fix']}, "
