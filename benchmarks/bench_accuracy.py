@@ -1,0 +1,563 @@
+"""Accuracy of ``fprlog calibrate`` on seeded flights, side by side with a plain baseline (issue 17).
+
+Run: ``.venv/bin/python benchmarks/bench_accuracy.py [--flights N] [--quick] [--jobs 2]
+[--out DIR] [--only fprlog|baseline] [--json FILE] [--md FILE]``.
+
+Flights: fprlog's own simulator (``fprlog simulate --profile plane|copter_cal``) and the JSBSim
+engine (``fprlog simulate --engine jsbsim --aircraft c172x|J3Cub|F450``), as 50 Hz RAW_IMU
+tlogs and 100-400 Hz HIGHRES_IMU tlog / DataFlash / ULog logs; no, light and moderate turbulence;
+GPS latency 0 and 0.15 s; 3- and 10-minute flights; MEMS IMU noise and error ranges. The full
+list has 41 seeded flights, ordered so that the first N of ``--flights N`` span every kind; the two
+shared independent flights (``../shared/independent_flights/*.tlog``) are added when present.
+A flight whose engine or format is not there is reported as "engine not available".
+
+Each flight is simulated once into the out dir (the file name holds engine, model, seed and
+options, so reruns reuse it), then calibrated by ``fprlog calibrate LOG --json J --no-ukf -q``
+(a subprocess; the UKF is off, it does not change the estimates) and by the plain baseline
+(``benchmarks/baseline_estimator.py``, no fprlog code; its results are cached by the baseline's
+source hash). Both are scored against the truth JSON:
+
+* per parameter class and group (engine, vehicle): median and 95th percentile of |error| over the
+  parameters the estimator reports identifiable, the share it flags not identifiable, and the
+  2-sigma coverage (|error| <= 2 sigma) of the identifiable ones;
+* fit RMSE per output over that output's noise (the truth file's GPS / attitude / airspeed noise:
+  white and wander together, ``sqrt(white^2 + wander^2)``), median over the group's flights;
+* wall and CPU time per flight.
+
+The issue's target row (3-minute JSBSim fixed wing, 50 Hz RAW_IMU tlog, light turbulence) is
+checked with pass / fail. Results go to ``benchmarks/results/bench_accuracy.md`` (``--quick``: into
+the out dir), per-flight rows to ``--json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import datetime
+import hashlib
+import json
+import math
+import os
+import shlex
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+BASELINE = Path(__file__).resolve().with_name("baseline_estimator.py")
+SHARED = REPO.parent / "shared" / "independent_flights"
+RESULTS = REPO / "benchmarks" / "results" / "bench_accuracy.md"
+CLASSES = ("gyro_bias", "gyro_gain", "accel_bias", "accel_gain")
+NAMES = [f"{c}_{a}" for c in CLASSES for a in "xyz"]
+OUTPUTS = ("roll", "pitch", "yaw", "vel_n", "vel_e", "vel_d", "pos_n", "pos_e", "pos_d", "airspeed")
+#: issue 17's target, 95th percentile of |error| per class (gains as fractions)
+TARGET = {"gyro_bias": 1e-4, "gyro_gain": 0.003, "accel_bias": 0.02, "accel_gain": 0.005}
+TARGET_FLAGGED, TARGET_COVERAGE, TARGET_RMSE = 2, (0.90, 0.98), 1.5
+SIM_TIMEOUT_S, CAL_TIMEOUT_S = 1800, 3600
+THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                               "NUMBA_NUM_THREADS")}
+
+
+@dataclass(frozen=True)
+class Flight:
+    engine: str                 # own | jsbsim | shared
+    model: str                  # profile (own) or aircraft (jsbsim) or file stem (shared)
+    vehicle: str                # fixed_wing | quadrotor
+    seed: int = 0
+    fmt: str = "tlog"           # tlog | bin | ulg
+    imu: str = "raw"            # raw | highres (tlog only)
+    rate: float = 50.0
+    latency: float = 0.0
+    duration: float = 180.0
+    turbulence: str = "-"       # none | light | moderate (jsbsim)
+
+    @property
+    def name(self) -> str:
+        if self.engine == "shared":
+            return f"shared-{self.model}"
+        turb = f"-{self.turbulence}" if self.engine == "jsbsim" else ""
+        imu = "-hr" if self.fmt == "tlog" and self.imu == "highres" else ""
+        return (f"{self.engine}-{self.model}-s{self.seed}-{self.fmt}{imu}-{self.rate:g}hz"
+                f"-lat{self.latency:g}-{self.duration:g}s{turb}")
+
+    @property
+    def log_kind(self) -> str:
+        if self.fmt == "tlog":
+            return f"tlog {'HIGHRES_IMU' if self.imu == 'highres' else 'RAW_IMU'} {self.rate:g} Hz"
+        return f"{self.fmt} {self.rate:g} Hz"
+
+    @property
+    def is_target(self) -> bool:
+        return (self.engine == "jsbsim" and self.vehicle == "fixed_wing" and self.fmt == "tlog"
+                and self.imu == "raw" and self.rate == 50 and self.duration == 180
+                and self.turbulence == "light")
+
+    def simulate_args(self, out: Path) -> list[str]:
+        a = ["simulate", str(out), "--seed", str(self.seed), "--noise", "mems",
+             "--imu-rate", f"{self.rate:g}", "--duration", f"{self.duration:g}",
+             "--gps-latency", f"{self.latency:g}"]
+        if self.engine == "own":
+            a += ["--profile", self.model]
+        else:
+            a += ["--engine", "jsbsim", "--aircraft", self.model, "--turbulence", self.turbulence]
+        if self.fmt == "tlog" and self.imu == "highres":
+            a += ["--imu-message", "highres"]
+        return a
+
+
+def full_flights() -> list[Flight]:
+    """The full list, round-robin over its kinds so that any first N spans them."""
+    own_p = dict(engine="own", model="plane", vehicle="fixed_wing")
+    own_c = dict(engine="own", model="copter_cal", vehicle="quadrotor")
+    c172 = dict(engine="jsbsim", model="c172x", vehicle="fixed_wing", turbulence="light")
+    f450 = dict(engine="jsbsim", model="F450", vehicle="quadrotor", turbulence="light")
+    kinds = [
+        [Flight(**c172, seed=s) for s in range(1, 7)],                       # the target row
+        [Flight(**own_p, seed=s) for s in range(1, 5)],
+        [Flight(**own_c, seed=s) for s in range(1, 4)],
+        [Flight(**f450, seed=s) for s in range(1, 4)],
+        [Flight(**own_p, seed=11, fmt="bin", rate=400),                      # high-rate logs
+         Flight(**c172, seed=11, imu="highres", rate=200),
+         Flight(**own_c, seed=12, fmt="ulg", rate=250),
+         Flight(**c172, seed=12, fmt="bin", rate=400),
+         Flight(**f450, seed=13, fmt="ulg", rate=200),
+         Flight(**own_p, seed=13, imu="highres", rate=200),
+         Flight(**c172, seed=14, fmt="ulg", rate=250),
+         Flight(**own_c, seed=14, fmt="bin", rate=400),
+         Flight(**{**f450, "seed": 15}, imu="highres", rate=100)],
+        [Flight(**{**c172, "turbulence": t}, seed=s)                         # turbulence
+         for t, s in (("none", 21), ("moderate", 23), ("none", 22), ("moderate", 24))]
+        + [Flight(**{**f450, "turbulence": "moderate"}, seed=25),
+           Flight(**{**f450, "turbulence": "none"}, seed=26)],
+        [Flight(**own_p, seed=31, latency=0.15), Flight(**c172, seed=31, latency=0.15),
+         Flight(**own_c, seed=33, latency=0.15), Flight(**c172, seed=32, latency=0.15),
+         Flight(**own_p, seed=32, latency=0.15)],
+        [Flight(**own_p, seed=41, duration=600), Flight(**c172, seed=41, duration=600),
+         Flight(**own_c, seed=42, fmt="bin", rate=100, duration=600),
+         Flight(**f450, seed=42, duration=600)],
+        [Flight(engine="jsbsim", model="J3Cub", vehicle="fixed_wing", turbulence="light", seed=51)],
+    ]
+    out = []
+    for i in range(max(map(len, kinds))):
+        out += [k[i] for k in kinds if i < len(k)]
+    return out
+
+
+def quick_flights() -> list[Flight]:
+    return [Flight(engine="own", model="plane", vehicle="fixed_wing", seed=1, duration=60),
+            Flight(engine="own", model="copter_cal", vehicle="quadrotor", seed=2, fmt="bin",
+                   rate=100, duration=60)]
+
+
+def shared_flights() -> list[Flight]:
+    if not SHARED.is_dir():
+        return []
+    out = []
+    for p in sorted(SHARED.glob("*.tlog")):
+        if not p.with_name(p.stem + ".truth.json").is_file():
+            continue
+        t = json.loads(p.with_name(p.stem + ".truth.json").read_text())
+        out.append(Flight(engine="shared", model=p.stem,
+                          vehicle="quadrotor" if t.get("kind") == "copter" else "fixed_wing",
+                          imu="highres" if t.get("imu_message") == "HIGHRES_IMU" else "raw",
+                          rate=float(t.get("imu_hz", 50))))
+    return out
+
+
+# ---------------------------------------------------------------- running
+def _exe() -> str:
+    cand = Path(sys.executable).with_name("fprlog")
+    return str(cand if cand.exists() else REPO / ".venv" / "bin" / "fprlog")
+
+
+def _run(cmd: list[str], stdout: Path, timeout: float) -> tuple[int, float, float, str]:
+    """(exit code, wall s, CPU s of the child, stderr tail); CPU from wait4, so load-independent."""
+    env = {**os.environ, **THREAD_ENV}
+    with open(stdout, "wb") as out, tempfile.TemporaryFile() as err:
+        t0 = time.perf_counter()
+        p = subprocess.Popen(cmd, stdout=out, stderr=err, env=env, cwd=REPO)
+        timer = threading.Timer(timeout, p.kill)
+        timer.start()
+        _, status, ru = os.wait4(p.pid, 0)
+        timer.cancel()
+        p.returncode = os.waitstatus_to_exitcode(status)
+        wall = time.perf_counter() - t0
+        err.seek(0)
+        tail = err.read().decode(errors="replace").strip().splitlines()[-3:]
+    return p.returncode, wall, ru.ru_utime + ru.ru_stime, " | ".join(tail)
+
+
+_engine_lock = threading.Lock()
+_engine_ok: dict[str, str | None] = {}
+
+
+def engine_problem(engine: str) -> str | None:
+    """None when ``fprlog simulate --engine ENGINE`` exists, else why not."""
+    if engine in ("own", "shared"):
+        return None
+    with _engine_lock:
+        if engine not in _engine_ok:
+            help_text = subprocess.run([_exe(), "simulate", "--help"], capture_output=True,
+                                       text=True, cwd=REPO).stdout
+            if "--engine" not in help_text:
+                _engine_ok[engine] = "engine not available (no --engine in fprlog simulate)"
+            elif not (REPO / "fprlog" / "sim" / "jsbsim_engine.py").is_file():
+                _engine_ok[engine] = "engine not available (no fprlog/sim/jsbsim_engine.py)"
+            else:
+                _engine_ok[engine] = None
+        return _engine_ok[engine]
+
+
+def ensure_log(f: Flight, out: Path) -> tuple[Path | None, str]:
+    """The flight's log (simulated now or reused), or None and why not."""
+    if f.engine == "shared":
+        return SHARED / f"{f.model}.tlog", "shared"
+    log = out / f"{f.name}.{f.fmt}"
+    truth = out / f"{f.name}.truth.json"
+    if log.is_file() and truth.is_file():
+        return log, "cached"
+    why = engine_problem(f.engine)
+    if why:
+        return None, why
+    code, wall, _, err = _run([_exe(), *f.simulate_args(log)], out / f"{f.name}.sim.txt",
+                              SIM_TIMEOUT_S)
+    if code != 0 or not log.is_file():
+        low = err.lower()
+        if f.engine == "jsbsim" and ("jsbsim" in low and ("unavailable" in low or "no module" in low
+                                                           or "not installed" in low)):
+            return None, f"engine not available ({err[-200:]})"
+        return None, f"simulate failed (exit {code}): {err[-300:]}"
+    return log, f"simulated in {wall:.0f} s"
+
+
+def truth_of(f: Flight, log: Path) -> tuple[dict, dict]:
+    """(parameter -> true value, output -> noise sigma)."""
+    p = log.with_name(log.stem + ".truth.json")
+    t = json.loads(p.read_text())
+    if f.engine == "shared":        # the shared generator's own format; noise from its README
+        vals = {f"{c}_{a}": float(t[c][i]) for c in CLASSES for i, a in enumerate("xyz")}
+        noise = {"pos_n": 0.4, "pos_e": 0.4, "pos_d": 0.8, "vel_n": 0.08, "vel_e": 0.08,
+                 "vel_d": 0.08, "roll": 0.003, "pitch": 0.003, "yaw": 0.003}
+        return vals, noise
+    vals = {n: float(v["value"]) for n, v in t["parameters"].items() if n in NAMES}
+    k = float(t.get("aux_noise_factor", 1.0))
+    g, a = t.get("gps_noise", {}), t.get("attitude_noise", {})
+    h = math.hypot(g.get("pos_white_h", 0), g.get("wander_h", 0))
+    v = math.hypot(g.get("pos_white_v", 0), g.get("wander_v", 0))
+    rp = math.hypot(a.get("gm_roll_pitch", 0), a.get("white", 0))
+    yaw = math.hypot(a.get("gm_yaw", 0), a.get("white", 0))
+    noise = {"pos_n": h, "pos_e": h, "pos_d": v, "vel_n": g.get("vel_white_h", 0),
+             "vel_e": g.get("vel_white_h", 0), "vel_d": g.get("vel_white_v", 0),
+             "roll": rp, "pitch": rp, "yaw": yaw}
+    if (t.get("airspeed_noise") or {}).get("sigma"):
+        noise["airspeed"] = t["airspeed_noise"]["sigma"]
+    return vals, {o: s * k for o, s in noise.items() if s > 0}
+
+
+def run_fprlog(f: Flight, log: Path, out: Path) -> dict:
+    js = out / f"{f.name}.fprlog.json"
+    js.unlink(missing_ok=True)
+    code, wall, cpu, err = _run([_exe(), "calibrate", str(log), "--json", str(js), "--no-ukf", "-q"],
+                                out / f"{f.name}.fprlog.txt", CAL_TIMEOUT_S)
+    if not js.is_file():
+        return {"status": f"failed (exit {code}): {err[-300:]}", "wall_s": wall, "cpu_s": cpu}
+    rep = json.loads(js.read_text())
+    params = rep["parameters"]
+    est = {n: params[n]["value"] for n in NAMES if n in params}
+    sig = {n: params[n]["sigma"] for n in NAMES if n in params}
+    flagged = [n for n in NAMES if n in params and not params[n]["identifiable"]]
+    rmse = {ch: v["rmse"] for ch, v in (rep.get("fit") or {}).items() if v.get("rmse") is not None}
+    return {"status": "ok" if code == 0 else f"ok (exit {code})", "estimates": est, "sigmas": sig,
+            "flagged": flagged, "rmse": rmse, "wall_s": wall, "cpu_s": cpu,
+            "reasons": {n: params[n].get("reason", "") for n in flagged}}
+
+
+def _baseline_sha() -> str:
+    return hashlib.sha256(BASELINE.read_bytes()).hexdigest()[:16]
+
+
+def run_baseline(f: Flight, log: Path, out: Path) -> dict:
+    js = out / f"{f.name}.baseline.json"
+    sha = _baseline_sha()
+    if js.is_file():
+        try:
+            old = json.loads(js.read_text())
+            if old.get("baseline_sha") == sha and old.get("status") == "ok":
+                return {**old, "status": "ok (cached)"}
+        except json.JSONDecodeError:
+            pass
+    # GLOBAL_POSITION_INT is the GPS NED velocity in the shared files only (their README); in
+    # fprlog's simulated tlogs it is the true state (an ideal EKF), so the baseline leaves it out.
+    cmd = [sys.executable, str(BASELINE), str(log)] + (["--gpi-velocity"] if f.engine == "shared" else [])
+    tmp = out / f"{f.name}.baseline.tmp"
+    code, wall, cpu, err = _run(cmd, tmp, CAL_TIMEOUT_S)
+    if code != 0:
+        tmp.unlink(missing_ok=True)
+        return {"status": f"failed (exit {code}): {err[-300:]}", "wall_s": wall, "cpu_s": cpu}
+    res = json.loads(tmp.read_text())
+    tmp.unlink()
+    row = {"status": "ok", "estimates": res["estimates"], "sigmas": res["sigmas"],
+           "flagged": res["flagged"], "reasons": res["flag_reasons"], "rmse": res["rmse"],
+           "wall_s": wall, "cpu_s": cpu, "used": res["used"], "baseline_sha": sha}
+    js.write_text(json.dumps(row, indent=1))
+    return row
+
+
+def run_flight(f: Flight, out: Path, only: str | None) -> dict:
+    row = {"flight": f.name, **asdict(f), "log_kind": f.log_kind, "target": f.is_target}
+    log, how = ensure_log(f, out)
+    row["log"] = how
+    if log is None:
+        row["status"] = how
+        return row
+    row["status"] = "ok"
+    truth, noise = truth_of(f, log)
+    row["truth"], row["noise"] = truth, noise
+    for est, fn in (("fprlog", run_fprlog), ("baseline", run_baseline)):
+        if only in (None, est):
+            r = fn(f, log, out)
+            if "estimates" in r:
+                r["errors"] = {n: r["estimates"][n] - truth[n] for n in NAMES
+                               if n in truth and n in r["estimates"]}
+            row[est] = r
+    return row
+
+
+# ---------------------------------------------------------------- scoring
+def _pct(x, q):
+    return float(np.percentile(x, q)) if len(x) else math.nan
+
+
+def score(rows: list[dict], est: str) -> dict:
+    """Class statistics of one estimator over rows: n, median, p95, flagged share, coverage."""
+    out = {}
+    runs = [r[est] for r in rows if est in r and "errors" in r[est]]
+    for c in CLASSES:
+        err, inside, flagged, total = [], [], 0, 0
+        for r in runs:
+            for n in (f"{c}_{a}" for a in "xyz"):
+                if n not in r["errors"]:
+                    continue
+                total += 1
+                if n in r["flagged"]:
+                    flagged += 1
+                    continue
+                e = abs(r["errors"][n])
+                err.append(e)
+                s = r["sigmas"].get(n)
+                if s is not None and math.isfinite(s):
+                    inside.append(e <= 2 * s)
+        out[c] = {"n": len(err), "median": _pct(err, 50), "p95": _pct(err, 95),
+                  "flagged": flagged / total if total else math.nan,
+                  "coverage": float(np.mean(inside)) if inside else math.nan}
+    ratios = {}
+    for o in OUTPUTS:
+        v = [r["rmse"][o] / row["noise"][o] for row, r in ((row, row[est]) for row in rows
+                                                            if est in row and "errors" in row[est])
+             if o in r.get("rmse", {}) and o in row["noise"]]
+        if v:
+            ratios[o] = {"median": float(np.median(v)), "max": float(np.max(v))}
+    out["rmse_ratio"] = ratios
+    out["flights"] = len(runs)
+    out["max_flagged"] = max((len(r["flagged"]) for r in runs), default=0)
+    out["abz_identified"] = all("accel_bias_z" not in r["flagged"] for r in runs) if runs else False
+    out["wall_s"] = float(np.median([r["wall_s"] for r in runs])) if runs else math.nan
+    out["cpu_s"] = float(np.median([r["cpu_s"] for r in runs])) if runs else math.nan
+    return out
+
+
+def _fmt(c: str, v: float) -> str:
+    if v is None or not math.isfinite(v):
+        return "-"
+    return f"{v * 100:.2f} %" if c.endswith("gain") else f"{v:.2e}" if c == "gyro_bias" else f"{v:.4f}"
+
+
+def _share(v):
+    return "-" if v is None or not math.isfinite(v) else f"{v * 100:.0f} %"
+
+
+def groups(rows: list[dict]) -> list[tuple[str, list[dict]]]:
+    ok = [r for r in rows if r.get("status") == "ok"]
+    out = [("TARGET: jsbsim fixed wing 3 min, tlog RAW_IMU 50 Hz, light turbulence",
+            [r for r in ok if r["target"]])]
+    keys = sorted({(r["engine"], r["vehicle"]) for r in ok})
+    out += [(f"{e} {v}", [r for r in ok if (r["engine"], r["vehicle"]) == (e, v)]) for e, v in keys]
+    hr = [r for r in ok if r["engine"] != "shared" and (r["fmt"] != "tlog" or r["imu"] == "highres")]
+    out += [("high-rate logs (HIGHRES_IMU tlog, bin, ulg; own + jsbsim)", hr),
+            ("GPS latency 0.15 s (own + jsbsim)", [r for r in ok if r["latency"] > 0]),
+            ("10-minute flights (own + jsbsim)", [r for r in ok if r["duration"] >= 600])]
+    return [(g, rs) for g, rs in out if rs]
+
+
+def target_check(s: dict) -> list[tuple[str, str, bool]]:
+    """(criterion, value, passed) for one estimator's target-group statistics."""
+    out = []
+    for c in CLASSES:
+        v = s[c]["p95"]
+        out.append((f"{c} p95 <= {_fmt(c, TARGET[c])}", _fmt(c, v), math.isfinite(v) and v <= TARGET[c]))
+    out.append((f"flagged <= {TARGET_FLAGGED} of 12 (worst flight)", str(s["max_flagged"]),
+                s["max_flagged"] <= TARGET_FLAGGED))
+    out.append(("accel_bias_z identified (every flight)", str(s["abz_identified"]), s["abz_identified"]))
+    for c in CLASSES:
+        v = s[c]["coverage"]
+        out.append((f"{c} 2-sigma coverage 90-98 %", _share(v),
+                    math.isfinite(v) and TARGET_COVERAGE[0] <= v <= TARGET_COVERAGE[1]))
+    worst = max(((o, r["max"]) for o, r in s["rmse_ratio"].items()), key=lambda t: t[1],
+                default=("-", math.nan))
+    out.append((f"every output RMSE <= {TARGET_RMSE}x noise (worst flight)",
+                f"{worst[0]} {worst[1]:.2f}x", math.isfinite(worst[1]) and worst[1] <= TARGET_RMSE))
+    return out
+
+
+def render(rows: list[dict], header: list[str]) -> str:
+    L = list(header)
+    L += ["", "## Accuracy by class", "",
+          "|error| over the parameters each estimator reports identifiable; flagged = share of the "
+          "class it reports not identifiable; cov = share of identifiable ones with "
+          "|error| <= 2 sigma. Gains in % (of 1), biases in rad/s and m/s^2.", "",
+          "| group | class | n fl. | fprlog median | fprlog p95 | fprlog flagged | fprlog cov "
+          "| baseline median | baseline p95 | baseline flagged | baseline cov |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
+    rmse_lines, time_lines, stats = [], [], {}
+    for g, rs in groups(rows):
+        sc = {e: score(rs, e) for e in ("fprlog", "baseline")}
+        stats[g] = sc
+        for c in CLASSES:
+            cells = []
+            for e in ("fprlog", "baseline"):
+                s = sc[e][c]
+                cells += [_fmt(c, s["median"]), _fmt(c, s["p95"]), _share(s["flagged"]),
+                          _share(s["coverage"])]
+            L.append(f"| {g} | {c} | {len(rs)} | " + " | ".join(cells) + " |")
+        for e in ("fprlog", "baseline"):
+            rr = sc[e]["rmse_ratio"]
+            rmse_lines.append(f"| {g} | {e} | " + " | ".join(
+                f"{rr[o]['median']:.2f}" if o in rr else "-" for o in OUTPUTS) + " |")
+            w, c = sc[e]["wall_s"], sc[e]["cpu_s"]
+            time_lines.append(f"| {g} | {e} | {sc[e]['flights']} | "
+                              + (f"{w:.0f} | {c:.0f} |" if sc[e]["flights"] else "- | - |"))
+    L += ["", "## Fit RMSE / noise per output (median over the group's flights)", "",
+          "Noise: the truth file's, white and wander together (shared flights: their README's "
+          "white noise).", "", "| group | estimator | " + " | ".join(OUTPUTS) + " |",
+          "|---|---|" + "---|" * len(OUTPUTS)] + rmse_lines
+    L += ["", "## Time per flight (median)", "",
+          "| group | estimator | flights | wall s | CPU s |", "|---|---|---|---|---|"] + time_lines
+    tg = next((g for g in stats if g.startswith("TARGET")), None)
+    L += ["", "## Issue 17 target: 3-min JSBSim fixed wing, 50 Hz RAW_IMU, light turbulence", ""]
+    if tg is None:
+        L.append("No target-group flight ran (JSBSim engine not available or its flights failed).")
+    else:
+        L += ["| criterion | fprlog | pass | baseline | pass |", "|---|---|---|---|---|"]
+        fc, bc = target_check(stats[tg]["fprlog"]), target_check(stats[tg]["baseline"])
+        for (name, fv, fp), (_, bv, bp) in zip(fc, bc):
+            L.append(f"| {name} | {fv} | {'PASS' if fp else 'FAIL'} | {bv} | "
+                     f"{'PASS' if bp else 'FAIL'} |")
+        ahead = [c for c in CLASSES if stats[tg]["fprlog"][c]["p95"] < stats[tg]["baseline"][c]["p95"]]
+        L.append(f"| fprlog p95 ahead of the baseline on every class | "
+                 f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
+    L += ["", "## Flights", "", "| flight | log | status | fprlog flagged | fprlog max |err/sigma| "
+          "| baseline flagged | baseline max |err/sigma| |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = []
+        for e in ("fprlog", "baseline"):
+            x = r.get(e)
+            if not x:
+                cells += ["-", "-"]
+            elif "errors" not in x:
+                cells += [x["status"][:80], "-"]
+            else:
+                z = [abs(x["errors"][n]) / x["sigmas"][n] for n in x["errors"]
+                     if n not in x["flagged"] and x["sigmas"].get(n)]
+                cells += [f"{len(x['flagged'])}: {', '.join(n.replace('_', '') for n in x['flagged'])}",
+                          f"{max(z):.1f}" if z else "-"]
+        L.append(f"| {r['flight']} | {r['log_kind']} | {r['status'][:90]} | " + " | ".join(cells) + " |")
+    return "\n".join(L) + "\n"
+
+
+def fprlog_commit() -> str:
+    try:
+        sha = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                             text=True, cwd=REPO).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "fprlog"], capture_output=True,
+                               text=True, cwd=REPO).stdout.strip()
+        return sha + (" + uncommitted changes under fprlog/" if dirty else "")
+    except OSError:
+        return "unknown"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--flights", type=int, default=None, help="first N of the full list")
+    ap.add_argument("--quick", action="store_true", help="two 60 s own-simulator flights (CI)")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=None, help="logs and per-flight results")
+    ap.add_argument("--only", choices=["fprlog", "baseline"], default=None)
+    ap.add_argument("--json", type=Path, default=None, help="per-flight rows, machine-readable")
+    ap.add_argument("--md", type=Path, default=None,
+                    help=f"results file [default: {RESULTS.relative_to(REPO)}; --quick: OUT/]")
+    ap.add_argument("--no-shared", action="store_true", help="leave out the shared flights")
+    args = ap.parse_args(argv)
+    sys.path.insert(0, str(REPO))
+    from fprlog.bench.machine import machine_line
+
+    tmp = None
+    if args.out is None:
+        tmp = tempfile.TemporaryDirectory(prefix="bench_accuracy_")
+        args.out = Path(tmp.name)
+    args.out.mkdir(parents=True, exist_ok=True)
+    flights = quick_flights() if args.quick else full_flights()
+    if args.flights is not None:
+        flights = flights[:args.flights]
+    if not args.quick and not args.no_shared:
+        flights += shared_flights()
+    md = args.md or (args.out / "bench_accuracy.md" if args.quick else RESULTS)
+    command = "python " + " ".join(shlex.quote(a) for a in
+                                   [os.path.relpath(__file__, REPO)] + (argv if argv is not None
+                                                                        else sys.argv[1:]))
+    header = ["# bench_accuracy: fprlog against a plain baseline on seeded flights (issue 17)", "",
+              f"- date and machine: {machine_line()}",
+              f"- command: `{command}`",
+              f"- fprlog commit: {fprlog_commit()}; `fprlog calibrate LOG --json J --no-ukf -q`",
+              f"- baseline: benchmarks/baseline_estimator.py sha {_baseline_sha()} (numba RK2 "
+              "strapdown, 30 s windows with free initial states, scipy least_squares; flagged = "
+              "sigma > 10 % of the MEMS range or |correlation| > 0.999)",
+              "- both single-threaded (OMP/OPENBLAS/MKL/NUMBA_NUM_THREADS=1), "
+              f"--jobs {args.jobs}; the machine is shared, so CPU s is the comparable time",
+              f"- flights: {len(flights)}; shared flights "
+              f"{'included' if any(f.engine == 'shared' for f in flights) else 'absent or left out'}"]
+    t0 = time.perf_counter()
+    rows: list[dict | None] = [None] * len(flights)
+    with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futs = {pool.submit(run_flight, f, args.out, args.only): i for i, f in enumerate(flights)}
+        for fut in cf.as_completed(futs):
+            i = futs[fut]
+            try:
+                rows[i] = fut.result()
+            except Exception as exc:          # a harness bug on one flight must not lose the rest
+                f = flights[i]
+                rows[i] = {"flight": f.name, **asdict(f), "log_kind": f.log_kind,
+                           "target": f.is_target, "status": f"harness error: {exc!r}"}
+            r = rows[i]
+            print(f"[{time.perf_counter() - t0:6.0f} s] {r['flight']}: {r['status']}"
+                  + "".join(f"; {e} {r[e]['status']} {r[e].get('wall_s', 0):.0f} s"
+                            for e in ("fprlog", "baseline") if e in r), flush=True)
+    header.append(f"- total wall time {time.perf_counter() - t0:.0f} s")
+    text = render(rows, header)
+    md.parent.mkdir(parents=True, exist_ok=True)
+    md.write_text(text, encoding="utf-8")
+    print(text)
+    if args.json:
+        args.json.write_text(json.dumps({"header": header, "rows": rows}, indent=1, default=str))
+    if tmp is not None:
+        tmp.cleanup()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
