@@ -39,6 +39,8 @@ __all__ = [
     "geodetic2ned",
     "ned2geodetic",
     "normal_gravity",
+    "WGS84_OMEGA_E",
+    "earth_rate_ned",
 ]
 
 #: semi-major axis a (m), TR8350.2 table 3.1
@@ -49,6 +51,9 @@ WGS84_F = 1.0 / 298.257223563
 WGS84_B = WGS84_A * (1.0 - WGS84_F)
 #: first eccentricity squared e^2 = f (2 - f) (1)
 WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
+
+#: Earth's angular velocity omega (rad/s), TR8350.2 table 3.1
+WGS84_OMEGA_E = 7.292115e-5
 
 # TR8350.2 table 3.3: normal gravity at the equator and the poles (m/s^2),
 # Somigliana's constant k = (b gamma_p) / (a gamma_e) - 1, and m = w^2 a^2 b / GM.
@@ -149,3 +154,13 @@ def normal_gravity(lat: object, h: object = 0.0) -> Array:
     scale = (1.0 - 2.0 / WGS84_A * (1.0 + WGS84_F + _M - 2.0 * WGS84_F * s2) * h
              + 3.0 * h**2 / WGS84_A**2)
     return np.asarray(gamma * scale, dtype=np.float64)
+
+
+def earth_rate_ned(lat: float) -> Array:
+    """The Earth's rotation in the local NED frame at geodetic latitude ``lat`` (deg).
+
+    ``omega_ie^n = omega_e [cos(lat), 0, -sin(lat)]`` (rad/s), what a strapdown gyro at
+    rest senses (Titterton & Weston 2004, eq. 3.36); 7.29e-5 rad/s in magnitude.
+    """
+    la = np.radians(float(lat))
+    return np.array([WGS84_OMEGA_E * np.cos(la), 0.0, -WGS84_OMEGA_E * np.sin(la)])

@@ -13,9 +13,18 @@ the ZYX Euler equations of dissertation eq. 3.4 without their singularity) and
 NED position. Equations (dissertation eqs. 3.1-3.5, Stevens & Lewis 2003
 sec. 1.7):
 
-    body form:  dv_b/dt = f + C^T [0 0 g] - omega x v_b,   dp/dt = C v_b
-    nav form:   dv_n/dt = C f + [0 0 g],                   dp/dt = v_n
-    both:       dq/dt   = 0.5 q (x) [0, omega]
+    body form:  dv_b/dt = f + C^T [0 0 g] - omega x v_b,   dp/dt = C v_b,
+                dq/dt   = 0.5 q (x) [0, omega]
+    nav form:   dv_n/dt = C f + [0 0 g] - 2 Omega x v_n,    dp/dt = v_n,
+                dq/dt   = 0.5 q (x) [0, omega - C^T Omega]
+
+The navigation form is written in an Earth-fixed local-level (tangent-plane NED)
+frame at the flight's reference point: ``Omega`` is the Earth's rotation rate in
+that frame, ``7.292115e-5 [cos(lat), 0, -sin(lat)]`` rad/s, which a strapdown gyro
+senses on top of the rotation relative to the Earth, and ``2 Omega x v_n`` the
+Coriolis acceleration (Titterton & Weston, *Strapdown Inertial Navigation
+Technology*, 2nd ed., 2004, sec. 3.4.2); the centrifugal part is inside the normal
+gravity ``g``. ``Omega = 0`` gives the study's flat, non-rotating Earth.
 
 with ``omega`` and ``f`` the corrected gyro and accelerometer signals
 ``true = (measured - bias) / gain`` (eq. 3.6). Integration: classical RK4 per
@@ -190,18 +199,25 @@ def _ol_atan2_any(y, x):
 
 
 @njit(inline="always")
-def _deriv(nav, x, wx, wy, wz, fx, fy, fz, g):
-    """State derivative (see module docstring); ``x`` is the 10-tuple state."""
+def _deriv(nav, x, wx, wy, wz, fx, fy, fz, g, on, oe, od):
+    """State derivative (see module docstring); ``x`` is the 10-tuple state, ``on oe od``
+    the Earth rate in the navigation frame (rad/s; zeros for a flat, non-rotating Earth)."""
     vx, vy, vz, qw, qx, qy, qz = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rot_raw(qw, qx, qy, qz)
+    if nav:
+        # body rate relative to the Earth-fixed frame: omega_ib - C^T omega_ie
+        wx = wx - (r00 * on + r10 * oe + r20 * od)
+        wy = wy - (r01 * on + r11 * oe + r21 * od)
+        wz = wz - (r02 * on + r12 * oe + r22 * od)
     dqw = 0.5 * (-qx * wx - qy * wy - qz * wz)
     dqx = 0.5 * (qw * wx + qy * wz - qz * wy)
     dqy = 0.5 * (qw * wy + qz * wx - qx * wz)
     dqz = 0.5 * (qw * wz + qx * wy - qy * wx)
     if nav:
-        dvx = r00 * fx + r01 * fy + r02 * fz
-        dvy = r10 * fx + r11 * fy + r12 * fz
-        dvz = r20 * fx + r21 * fy + r22 * fz + g
+        # specific force plus gravity, less the Coriolis acceleration 2 omega_ie x v
+        dvx = r00 * fx + r01 * fy + r02 * fz - 2.0 * (oe * vz - od * vy)
+        dvy = r10 * fx + r11 * fy + r12 * fz - 2.0 * (od * vx - on * vz)
+        dvz = r20 * fx + r21 * fy + r22 * fz + g - 2.0 * (on * vy - oe * vx)
         dpx = vx
         dpy = vy
         dpz = vz
@@ -370,7 +386,7 @@ def _corrected(um, row, ig, cg):
             um[row, 3] * ig[3] + cg[3], um[row, 4] * ig[4] + cg[4], um[row, 5] * ig[5] + cg[5])
 
 
-def _sweep(t, um, umid, g, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+def _sweep(t, um, umid, earth, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
            grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R):
     """Simulate ``B`` parameter sets over one segment and write weighted residuals.
 
@@ -382,8 +398,10 @@ def _sweep(t, um, umid, g, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
         Measured gyro (rad/s) and accelerometer (m/s^2) samples.
     umid : (N-1, 6) float64
         Measured signals at the interval midpoints (cubic interpolation).
-    g : float
-        Gravity (m/s^2, down).
+    earth : (4,) float64
+        Gravity (m/s^2, down) and the Earth rate in the navigation frame
+        ``omega_ie`` north, east, down (rad/s; zeros: flat, non-rotating Earth). Used
+        by the navigation form only; the body form is the study's flat-earth model.
     nav : bool
         Navigation form (NED velocity state) instead of the body form.
     imu : (B, 12)
@@ -414,19 +432,20 @@ def _sweep(t, um, umid, g, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
     """
     for b in prange(imu.shape[0]):
         if nav:
-            _trajectory(True, b, t, um, umid, g, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+            _trajectory(True, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
                         grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
         else:
-            _trajectory(False, b, t, um, umid, g, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+            _trajectory(False, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
                         grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
 
 
 @njit(inline="always")
-def _trajectory(nav, b, t, um, umid, g, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+def _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
                 grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R):
     """One parameter set ``b`` of :func:`_sweep` (``nav`` is a compile-time constant)."""
     n = t.size
     n_groups = grp_start.size - 1
+    g, on, oe, od = earth[0], earth[1], earth[2], earth[3]
     if True:
         ig = (1.0 / imu[b, 3], 1.0 / imu[b, 4], 1.0 / imu[b, 5],
               1.0 / imu[b, 9], 1.0 / imu[b, 10], 1.0 / imu[b, 11])
@@ -436,20 +455,20 @@ def _trajectory(nav, b, t, um, umid, g, imu, x0, wind, dt, grp_start, grp_shift,
         x = (x0[b, 0], x0[b, 1], x0[b, 2], x0[b, 3], x0[b, 4], x0[b, 5], x0[b, 6],
              x0[b, 7], x0[b, 8], x0[b, 9])
         u = _corrected(um, 0, ig, cg)
-        f = _deriv(nav, x, u[0], u[1], u[2], u[3], u[4], u[5], g)
+        f = _deriv(nav, x, u[0], u[1], u[2], u[3], u[4], u[5], g, on, oe, od)
         ptr = grp_start[:-1].copy()
         S = np.empty((10, ev_t.size), dtype=R.dtype)
         for i in range(n - 1):
             h = t[i + 1] - t[i]
             um_ = _corrected(umid, i, ig, cg)
             k2 = _deriv(nav, _axpy(x, 0.5 * h, f), um_[0], um_[1], um_[2], um_[3], um_[4],
-                        um_[5], g)
+                        um_[5], g, on, oe, od)
             k3 = _deriv(nav, _axpy(x, 0.5 * h, k2), um_[0], um_[1], um_[2], um_[3], um_[4],
-                        um_[5], g)
+                        um_[5], g, on, oe, od)
             u = _corrected(um, i + 1, ig, cg)
-            k4 = _deriv(nav, _axpy(x, h, k3), u[0], u[1], u[2], u[3], u[4], u[5], g)
+            k4 = _deriv(nav, _axpy(x, h, k3), u[0], u[1], u[2], u[3], u[4], u[5], g, on, oe, od)
             xn = _rk4_combine(x, h / 6.0, f, k2, k3, k4)
-            fn = _deriv(nav, xn, u[0], u[1], u[2], u[3], u[4], u[5], g)
+            fn = _deriv(nav, xn, u[0], u[1], u[2], u[3], u[4], u[5], g, on, oe, od)
             last = i == n - 2
             for grp in range(n_groups):
                 shift = dt[b] if grp_shift[grp] else 0.0 * dt[b]

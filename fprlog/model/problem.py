@@ -69,6 +69,7 @@ class _SegmentData:
         idx, w = midpoint_weights(seg.t)
         self.umid = np.ascontiguousarray(np.einsum("ij,ijk->ik", w, self.um[idx]))
         self.gravity = float(seg.gravity)
+        self.earth = np.array([self.gravity, *seg.earth_rate_ned])
         ev_t, grp_start, grp_shift, grp_chan = [], [0], [], [0]
         self.channels: list[tuple[str, np.ndarray, object]] = []  # (name, values, sigma)
         self.group_of_channel: list[str] = []
@@ -342,7 +343,7 @@ class OutputErrorProblem(BatchedMethods):
         for sd in self._segs if segs is None else segs:
             if sd.chan_code.size == 0:
                 continue
-            kernel(sd.t, sd.um, sd.umid, sd.gravity, self.nav, imu, self._initial_states(P, sd),
+            kernel(sd.t, sd.um, sd.umid, sd.earth, self.nav, imu, self._initial_states(P, sd),
                    wind, dt, sd.grp_start, sd.grp_shift, sd.ev_t, sd.grp_chan_start,
                    sd.chan_code, sd.chan_row0, np.ascontiguousarray(P[:, sd.gain_idx]),
                    np.ascontiguousarray(P[:, sd.bias_idx]), ymeas, wts, R)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fprlog.errors import InsufficientDataError, MissingStreamError
+from fprlog.geodesy import earth_rate_ned
 from fprlog.model.channels import channel_code
 
 __all__ = ["MeasurementGroup", "Segment", "segment_from_prepared", "GPS_GROUP"]
@@ -89,6 +90,10 @@ class Segment:
         Measured outputs.
     label : str
         For messages.
+    earth_rate_ned : ndarray (3,)
+        The Earth's rotation in the navigation frame (rad/s,
+        :func:`fprlog.geodesy.earth_rate_ned`); zeros (the default) model a flat,
+        non-rotating Earth, as the source study and fprlog's own simulator do.
     """
 
     t: np.ndarray
@@ -98,12 +103,14 @@ class Segment:
     initial_state: np.ndarray
     groups: list[MeasurementGroup]
     label: str = ""
+    earth_rate_ned: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self) -> None:
         self.t = np.asarray(self.t, dtype=np.float64)
         self.gyro = np.asarray(self.gyro, dtype=np.float64).reshape(-1, 3)
         self.accel = np.asarray(self.accel, dtype=np.float64).reshape(-1, 3)
         self.initial_state = np.asarray(self.initial_state, dtype=np.float64).reshape(9)
+        self.earth_rate_ned = np.asarray(self.earth_rate_ned, dtype=np.float64).reshape(3)
         n = self.t.size
         if n < 4:
             raise InsufficientDataError(f"segment {self.label}: {n} IMU samples, need >= 4")
@@ -129,7 +136,7 @@ def _interp_at(t: np.ndarray, y: np.ndarray, t0: float, angle: bool = False) -> 
 def segment_from_prepared(prep, t0: float | None = None, t1: float | None = None, *,
                           nav: bool = True, use_velocity: bool = True, use_attitude: bool = True,
                           use_airspeed: bool = True, attitude_sigma: float | None = None,
-                          label: str = "") -> Segment:
+                          label: str = "", earth_rotation: bool = True) -> Segment:
     """A navigation-form segment from a :class:`fprlog.prepare.PreparedFlight`.
 
     GPS position (and NED velocity when the log has it and ``use_velocity``) form
@@ -151,6 +158,10 @@ def segment_from_prepared(prep, t0: float | None = None, t1: float | None = None
         Attitude noise (rad); default estimated from the data.
     label : str
         For messages.
+    earth_rotation : bool
+        Model the Earth's rotation at the flight's reference latitude (what a real
+        gyro senses, and the Coriolis acceleration); False for a flat, non-rotating
+        Earth (logs from generators that leave it out).
 
     Raises
     ------
@@ -200,6 +211,7 @@ def segment_from_prepared(prep, t0: float | None = None, t1: float | None = None
         att0[2] = float(np.angle(np.exp(1j * att0[2])))
     else:
         att0 = [0.0, 0.0, float(np.arctan2(vel0[1], vel0[0]))]
+    omega = earth_rate_ned(prep.ref[0]) if earth_rotation else np.zeros(3)
     return Segment(t, w.gyro, w.accel, float(w.gravity), np.array(vel0 + att0 + pos0), groups,
-                   label=label)
+                   label=label, earth_rate_ned=omega)
 

@@ -169,7 +169,7 @@ def _restrict(seg: Segment, channels: set[str] | None) -> Segment:
             groups.append(MeasurementGroup(g.name, g.time, vals,
                                            {c: s for c, s in g.sigma.items() if c in vals}))
     return Segment(seg.t, seg.gyro, seg.accel, seg.gravity, seg.initial_state, groups or seg.groups,
-                   seg.label)
+                   seg.label, earth_rate_ned=seg.earth_rate_ned)
 
 
 def _row_times(seg: Segment) -> list[tuple[str, np.ndarray]]:
