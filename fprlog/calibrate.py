@@ -220,6 +220,12 @@ class _Clock:
             self.timing[name] = round(time.perf_counter() - t0, 4)
             _logger.info("stage %s: %.2f s", name, self.timing[name])
 
+    def note(self, text: str) -> None:
+        """How far along the running stage is, to a progress object with ``detail``."""
+        detail = getattr(self.progress, "detail", None)
+        if detail is not None:
+            detail(text)
+
 
 # ------------------------------------------------------------------ checks
 def check_imu_rate(log: FlightLog, imu: int, min_rate_hz: float, *,
@@ -545,7 +551,9 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                                 yaw_offsets=has_yaw_reset(faults))
         mopts = _method_options(method, o.method_options)
         fit = robust_fit(problem, problem.x_nominal, method=method, rng=o.seed, options=mopts,
-                         rounds=o.robust_rounds)
+                         rounds=o.robust_rounds, callback=lambda k: clock.note(
+                             f"{len(windows)} segment(s), robust round {k + 1} of at most "
+                             f"{o.robust_rounds + 1}"))
         x = fit.x
         if yaw_offset_warnings(problem, x, faults):
             # the heading kept from the last yaw realignment is off: try the one before
@@ -566,7 +574,7 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
     ukf_res = None
     with clock.stage("ukf"):
         if o.ukf:
-            ukf_res = _run_ukf(prep, used, free, o.ukf_max_s, warnings)
+            ukf_res = _run_ukf(prep, used, free, o.ukf_max_s, warnings, clock.note)
     with clock.stage("onboard"):
         from fprlog.onboard import onboard_summary
 
@@ -632,7 +640,7 @@ def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequ
 
 
 def _run_ukf(prep: PreparedFlight, used: list, params: Sequence[str], max_s: float,
-             warnings: list[str]):
+             warnings: list[str], note: Callable[[str], Any] | None = None):
     """The UKF on the best-scored used segments, at most ``max_s`` seconds of them."""
     from fprlog.errors import FprlogError
     from fprlog.ukf import run_ukf
@@ -646,7 +654,9 @@ def _run_ukf(prep: PreparedFlight, used: list, params: Sequence[str], max_s: flo
         total += s.duration
     windows = sorted((s.t_start, s.t_end) for s in chosen)
     try:
-        return run_ukf(prep, segments=windows, params=params, options={"rate_hz": 10.0})
+        return run_ukf(prep, segments=windows, params=params, options={"rate_hz": 10.0},
+                       progress=None if note is None else lambda f: note(
+                           f"{total:.0f} s of flight at 10 Hz, {100 * f:.0f} % filtered"))
     except (FprlogError, ValueError, np.linalg.LinAlgError) as exc:
         warnings.append(f"UKF baseline not run: {exc}")
         _logger.warning("UKF failed: %s", exc)

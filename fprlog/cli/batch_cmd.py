@@ -70,18 +70,28 @@ def _settings(method, params, outputs, imu, ukf, gps_offset, seed, max_segments,
 
 
 class _Progress:
-    """tqdm over the logs, with the running counts."""
+    """tqdm over the logs with the running counts on a terminal; off a terminal one plain
+    line per log done (as :mod:`fprlog.cli.progress` does for stages); nothing when quiet."""
 
     def __init__(self, total: int, enabled: bool) -> None:
         from tqdm import tqdm
 
+        self.total, self.done = total, 0
+        self.lines = enabled and not sys.stderr.isatty()
         self.bar = tqdm(total=total, desc="batch", unit="log", file=sys.stderr,
-                        disable=not enabled, dynamic_ncols=True)
+                        disable=not enabled or self.lines, dynamic_ncols=True)
         self.counts = {"ok": 0, "failed": 0, "skipped": 0, "reused": 0}
 
     def __call__(self, record) -> None:
         self.counts[record.get("status", "failed")] += 1
         self.counts["reused"] += bool(record.get("reused"))
+        self.done += 1
+        if self.lines:
+            name = record.get("log") or record.get("path") or ""
+            sys.stderr.write(f"fprlog batch: [{self.done}/{self.total}] "
+                             f"{record.get('status', 'failed')} {name}\n")
+            sys.stderr.flush()
+            return
         self.bar.set_postfix(self.counts, refresh=False)
         self.bar.update(1)
 

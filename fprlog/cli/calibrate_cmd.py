@@ -1,8 +1,10 @@
 """``fprlog calibrate LOG``: estimate the IMU's gains and biases from a flight log.
 
-Prints the parameter table (human units) on stdout, progress on stderr
-(tqdm, for stages longer than a second), writes the ``fprlog.calibration/1``
-JSON atomically with ``--json FILE`` (or ``--out DIR`` as ``<log stem>.calibration.json``).
+Prints the parameter table (human units) on stdout and progress on stderr
+(:mod:`fprlog.cli.progress`: live on a terminal, one line per stage otherwise,
+nothing with ``--quiet``), writes the ``fprlog.calibration/1`` JSON atomically
+with ``--json FILE`` (or ``--out DIR`` as ``<log stem>.calibration.json``), and
+says where each file went.
 Exit codes: 0 done; 2 bad usage or unreadable log; 3 the log cannot give a
 calibration (one line says why and what would fix it); 4 a ``--fail-on`` check
 failed (the report is still written).
@@ -10,7 +12,6 @@ failed (the report is still written).
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
@@ -19,29 +20,6 @@ import click
 from fprlog.cli._options import check_method, parse_gps_offset
 
 __all__ = ["calibrate"]
-
-
-class _Progress:
-    """A tqdm bar over the calibration stages, shown only once a stage has run 1 s."""
-
-    def __init__(self, enabled: bool) -> None:
-        from tqdm import tqdm
-
-        from fprlog.calibrate import STAGES
-
-        self.bar = tqdm(total=len(STAGES), desc="calibrate", unit="stage", file=sys.stderr,
-                        delay=1.0, disable=not enabled, leave=False,
-                        bar_format="{desc}: {n_fmt}/{total_fmt} stages [{elapsed}] {postfix}")
-        self.started = False
-
-    def __call__(self, stage: str) -> None:
-        if self.started:
-            self.bar.update(1)
-        self.started = True
-        self.bar.set_postfix_str(stage)
-
-    def close(self) -> None:
-        self.bar.close()
 
 
 def _json_path(json_file: str | None, out_dir: str | None, log: str) -> Path | None:
@@ -81,7 +59,7 @@ def _segments(text: str):
 @click.option("--out", "out_dir", default=None, metavar="DIR",
               help="Write <log>.calibration.json into DIR.")
 @click.option("--html", "html_file", default=None, metavar="FILE",
-              help="Write the self-contained HTML post-flight report here (needs the report extra).")
+              help="Write the self-contained HTML post-flight report here.")
 @click.option("--params-out", "params_out", default=None, metavar="FILE",
               help="Write the corrections as the autopilot's parameters (ArduPilot / PX4).")
 @click.option("--fail-on", "fail_on", default=None, metavar="EXPR",
@@ -120,35 +98,49 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
                          ("--params-out", params_out)):
         if path is not None and not Path(path).parent.is_dir():
             raise click.UsageError(f"{option}: folder {str(Path(path).parent)!r} does not exist")
-    progress = _Progress(not quiet)
+    from fprlog.calibrate import STAGES
+    from fprlog.cli.progress import StageProgress
+
     t0 = time.perf_counter()
-    try:
+    with StageProgress("fprlog calibrate", STAGES, quiet=quiet) as progress:
         result = run(log, opts, progress=progress)
-    finally:
-        progress.close()
-    report = result.report
-    report["timing"]["total"] = round(time.perf_counter() - t0, 4)
-    if target is not None:
-        write_report(report, target)
-    _extra_outputs(result, html_file, params_out)
+        report = result.report
+        report["timing"]["total"] = round(time.perf_counter() - t0, 4)
+        written = []
+        if target is not None:
+            write_report(report, target)
+            written.append(("result (JSON)", target))
+        if html_file or params_out:
+            progress.detail("writing the HTML report and parameter file")
+        written += _extra_outputs(result, html_file, params_out)
     if not quiet:
         click.echo(render_report(report))
-        if target is not None:
-            click.echo(f"\nreport written to {target}")
+        click.echo("")
+        for what, path in written:
+            click.echo(f"{what} written to {path}")
+        if html_file is None:
+            click.echo("(--html FILE writes the post-flight report; --json FILE the result for "
+                       "`fprlog report`)")
     if checks:
         enforce_thresholds(report["parameters"], checks, log)
     return 0
 
 
-def _extra_outputs(result, html_file: str | None, params_out: str | None) -> None:
-    """The HTML report and the autopilot parameter file of a calibration, written atomically."""
+def _extra_outputs(result, html_file: str | None,
+                   params_out: str | None) -> list[tuple[str, Path]]:
+    """The HTML report and the autopilot parameter file of a calibration, written atomically
+    (both built before either is written); returns (what, path) of each file written."""
     from fprlog.cli.report_cmd import params_text, write_text_atomic
 
+    out: list[tuple[str, Path]] = []
     if html_file:
         from fprlog.report.histories import build_histories
         from fprlog.report.html import render_html
 
         histories = build_histories(result.report, prepared=result.prepared, ukf_result=result.ukf)
-        write_text_atomic(Path(html_file), render_html(result.report, histories))
+        out.append(("HTML report", Path(html_file), render_html(result.report, histories)))
     if params_out:
-        write_text_atomic(Path(params_out), params_text(result.report, result.log))
+        out.append(("parameter file", Path(params_out), params_text(result.report, result.log)))
+    for what, path, text in out:
+        write_text_atomic(path, text)
+    return [(what, path) for what, path, _ in out]

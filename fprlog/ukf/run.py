@@ -21,7 +21,7 @@ import logging
 import time
 from functools import lru_cache
 from dataclasses import asdict, dataclass, field, fields
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -430,7 +430,8 @@ def _check_inputs(prepared, params: tuple[str, ...]) -> None:
 
 def run_ukf(prepared, *, segments: Iterable[tuple[float, float]] | None = None,
             params: Iterable[str] = DEFAULT_PARAMS,
-            options: UkfOptions | Mapping[str, Any] | None = None) -> UkfResult:
+            options: UkfOptions | Mapping[str, Any] | None = None,
+            progress: Callable[[float], Any] | None = None) -> UkfResult:
     """Estimate the IMU parameters with filterpy's UKF and RTS smoother.
 
     Parameters
@@ -445,6 +446,8 @@ def run_ukf(prepared, *, segments: Iterable[tuple[float, float]] | None = None,
         the others stay at their nominal values.
     options : UkfOptions or mapping, optional
         See :class:`UkfOptions`.
+    progress : callable, optional
+        Called now and then with the fraction (0..1) of the segments' time filtered.
 
     Returns
     -------
@@ -482,7 +485,10 @@ def run_ukf(prepared, *, segments: Iterable[tuple[float, float]] | None = None,
                  vel_psd_floor=opts.vel_psd_floor, param_psd=run.param_psd,
                  wind_psd=opts.wind_walk ** 2, att_error_sigma=run.att_error_sigma,
                  gps_error_sigma=run.gps_error_sigma)
+    span, done = max(sum(b - a for a, b in segs), 1e-9), 0.0
     for si, (t0, t1) in enumerate(segs):
+        if si:
+            done += segs[si - 1][1] - segs[si - 1][0]
         nav, Pnav = _initial_nav(prepared, t0, opts, noise)
         if si == 0:
             run.kf.x, run.kf.P = run.prior(nav, Pnav)
@@ -496,6 +502,8 @@ def run_ukf(prepared, *, segments: Iterable[tuple[float, float]] | None = None,
             prepared.t_imu, smooth[0], smooth[1], bounds)
         lo = int(np.searchsorted(meas_t, t0, side="right"))
         for k in range(bounds.size - 1):
+            if progress is not None and k % 50 == 0:
+                progress((done + bounds[k] - t0) / span)
             step = Step(bounds[k], bounds[k + 1], dth[k], dv[k], prepared.gravity,
                         dtheta_smooth=None if dth_s is None else dth_s[k],
                         dvel_smooth=None if dv_s is None else dv_s[k])
