@@ -11,10 +11,15 @@ from fprlog.sim.trajectory import PROFILE_NAMES
 
 __all__ = ["simulate"]
 
+#: aircraft of the JSBSim engine (fprlog.sim.jsbsim_engine.AIRCRAFT; kept here so that the
+#: CLI loads without importing the engine)
+JSBSIM_AIRCRAFT = ("c172p", "c172x", "J3Cub", "F450")
+TURBULENCE_LEVELS = ("none", "light", "moderate")
+
 
 def _wind(ctx, param, value: str | None):
     if value is None:
-        return (0.0, 0.0, 0.0)
+        return None
     try:
         parts = tuple(float(v) for v in value.split(","))
     except ValueError:
@@ -24,7 +29,9 @@ def _wind(ctx, param, value: str | None):
     return parts
 
 
-def _noise(ctx, param, value: str):
+def _noise(ctx, param, value: str | None):
+    if value is None:
+        return None
     if value.strip().lower() == "mems":
         return "mems"
     try:
@@ -65,14 +72,25 @@ def _positive(ctx, param, value):
 
 @click.command("simulate")
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--profile", "profile", required=True,
+@click.option("--engine", type=click.Choice(["own", "jsbsim"], case_sensitive=False),
+              default="own", show_default=True,
+              help="own: fprlog's exact kinematic profiles (--profile); jsbsim: JSBSim 6-DoF "
+                   "physics on a rotating WGS-84 Earth, flown by an autopilot (--aircraft).")
+@click.option("--profile", "profile", default=None,
               type=click.Choice(PROFILE_NAMES, case_sensitive=False),
-              help="Maneuver: the study's m1, m2, m3, or the longer plane / copter flights.")
+              help="Own engine: the study's m1, m2, m3, or the longer plane / copter flights.")
+@click.option("--aircraft", default=None,
+              type=click.Choice(JSBSIM_AIRCRAFT, case_sensitive=False),
+              help="JSBSim engine: the aircraft model [default: c172p].")
+@click.option("--turbulence", default=None,
+              type=click.Choice(TURBULENCE_LEVELS, case_sensitive=False),
+              help="JSBSim engine: Dryden turbulence (MIL-F-8785C) [default: light].")
 @click.option("--seed", type=int, required=True, help="Seeds every random draw.")
-@click.option("--noise", default="1", callback=_noise, show_default=True,
-              help="IMU white noise: K x the study's sigmas (0.07 rad/s, 0.12 m/s^2), or 'mems'.")
+@click.option("--noise", default=None, callback=_noise,
+              help="IMU white noise: K x the study's sigmas (0.07 rad/s, 0.12 m/s^2), or "
+                   "'mems' [default: 1 with the own engine, mems with jsbsim].")
 @click.option("--imu-rate", type=float, default=None, callback=_positive,
-              help="IMU rate, Hz [default: 20 for m1-m3, 50 for plane/copter].")
+              help="IMU rate, Hz [default: 20 for m1-m3, 50 for plane/copter and jsbsim].")
 @click.option("--gps-rate", type=float, default=5.0, show_default=True, callback=_positive,
               help="GPS rate, Hz.")
 @click.option("--att-rate", type=float, default=10.0, show_default=True, callback=_positive,
@@ -85,8 +103,10 @@ def _positive(ctx, param, value):
               type=click.Choice(["tlog", "bin", "ulg", "csv"], case_sensitive=False),
               default=None, help="Log format [default: from OUT's extension].")
 @click.option("--duration", type=float, default=None, callback=_positive,
-              help="Cut or extend the profile, s.")
-@click.option("--wind", default=None, callback=_wind, help="Constant wind N,E,D in m/s.")
+              help="Cut or extend the profile, s [default: the profile's; 180 with jsbsim].")
+@click.option("--wind", default=None, callback=_wind,
+              help="Constant wind N,E,D in m/s [default: none with the own engine, a seeded "
+                   "2-7 m/s (quadrotor 1-4 m/s) with jsbsim].")
 @click.option("--gps-latency", type=float, default=0.0, show_default=True,
               help="GPS fixes report the state this many seconds earlier.")
 @click.option("--bias-drift", is_flag=True, help="Add a bias random walk (MEMS intensities).")
@@ -95,14 +115,22 @@ def _positive(ctx, param, value):
 @click.option("--imu-message", type=click.Choice(["raw", "highres"], case_sensitive=False),
               default="raw", show_default=True,
               help="tlog IMU message: RAW_IMU (milli-g, mrad/s) or HIGHRES_IMU (float SI units).")
-def simulate(out: Path, profile: str, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
+def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
+             turbulence: str | None, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
              imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import GpsNoise
-    from fprlog.sim.flight import simulate_flight
     from fprlog.sim.writers import format_from_path, write_log
 
+    engine = engine.lower()
+    if engine == "own":
+        if profile is None:
+            raise click.UsageError("--profile is required with --engine own")
+        if aircraft is not None or turbulence is not None:
+            raise click.UsageError("--aircraft and --turbulence need --engine jsbsim")
+    elif profile is not None:
+        raise click.UsageError("--profile is for --engine own; use --aircraft with jsbsim")
     if fmt is None:
         try:
             fmt = format_from_path(out)
@@ -115,17 +143,38 @@ def simulate(out: Path, profile: str, seed: int, noise, imu_rate, gps_rate, att_
     if not gps_latency >= 0 or not aux_noise >= 0:
         raise click.UsageError("--gps-latency and --aux-noise must be >= 0")
     try:
-        flight = simulate_flight(profile, seed=seed, noise=noise, errors=errors,
-                                 imu_rate=imu_rate, gps_rate=gps_rate, att_rate=att_rate,
-                                 airspeed_rate=att_rate, duration_s=duration, wind_ned=wind,
-                                 error_ranges=error_ranges, bias_drift=bias_drift,
-                                 gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise)
+        if engine == "own":
+            from fprlog.sim.flight import simulate_flight
+
+            flight = simulate_flight(profile, seed=seed, noise=1.0 if noise is None else noise,
+                                     errors=errors, imu_rate=imu_rate, gps_rate=gps_rate,
+                                     att_rate=att_rate, airspeed_rate=att_rate,
+                                     duration_s=duration,
+                                     wind_ned=(0.0, 0.0, 0.0) if wind is None else wind,
+                                     error_ranges=error_ranges, bias_drift=bias_drift,
+                                     gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise)
+        else:
+            from fprlog.sim.jsbsim_engine import JsbsimUnavailable, simulate_jsbsim_flight
+
+            try:
+                flight = simulate_jsbsim_flight(
+                    aircraft or "c172p", seed=seed, duration_s=duration or 180.0,
+                    turbulence=(turbulence or "light").lower(), wind_ned=wind,
+                    imu_rate=imu_rate or 50.0, gps_rate=gps_rate, att_rate=att_rate,
+                    airspeed_rate=att_rate, noise="mems" if noise is None else noise,
+                    errors=errors, error_ranges=error_ranges, bias_drift=bias_drift,
+                    gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise)
+            except JsbsimUnavailable as exc:
+                click.echo(f"fprlog: error: {exc}", err=True)
+                raise click.exceptions.Exit(2) from None
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None
     log_path, truth_path = write_log(flight, out, fmt.lower(),
                                       imu_message=imu_message.lower())
     size = log_path.stat().st_size
-    click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): profile "
-               f"{flight.truth['profile']}, {flight.truth['duration_s']:g} s, "
-               f"{flight.truth['imu_samples']} IMU samples at {flight.truth['rates_hz']['imu']:g} Hz")
+    t = flight.truth
+    what = (f"profile {t['profile']}" if engine == "own" else
+            f"JSBSim {t['aircraft']}, {t['turbulence']['level']} turbulence")
+    click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): {what}, "
+               f"{t['duration_s']:g} s, {t['imu_samples']} IMU samples at {t['rates_hz']['imu']:g} Hz")
     click.echo(f"wrote {truth_path} (true sensor errors and noise levels)")

@@ -9,9 +9,13 @@
   (an in-memory FlightLog and its truth);
 * :mod:`fprlog.sim.writers` -- :func:`write_log`: tlog, DataFlash .bin, PX4 ULog .ulg, the
   study's CSV, each with ``<name>.truth.json``;
-* :mod:`fprlog.sim.samples` -- regenerates ``sample_logs/``.
+* :mod:`fprlog.sim.samples` -- regenerates ``sample_logs/``;
+* :mod:`fprlog.sim.jsbsim_engine` -- :func:`~fprlog.sim.jsbsim_engine.simulate_jsbsim_flight`:
+  the independent engine, JSBSim 6-DoF physics on a rotating WGS-84 Earth flown by the PID
+  autopilot and seeded manoeuvre schedules of :mod:`fprlog.sim.autopilot` (optional
+  dependency ``jsbsim``, imported lazily; not imported here).
 
-The simulator is flat-earth with constant gravity (the source study's model).
+The own simulator is flat-earth with constant gravity (the source study's model).
 """
 
 from fprlog.sim.flight import SimulatedFlight, simulate_flight
