@@ -101,6 +101,7 @@ class StageProgress:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._ticker: threading.Thread | None = None
+        self._redirect = None
         if self.live:
             from tqdm import tqdm
 
@@ -109,6 +110,11 @@ class StageProgress:
                              bar_format="{desc}", desc=command)
             self._t_stage = time.perf_counter()
             self._detail = ""
+            # log records (warnings on stderr) go above the live line, not into it
+            from tqdm.contrib.logging import logging_redirect_tqdm
+
+            self._redirect = logging_redirect_tqdm()
+            self._redirect.__enter__()
             self._ticker = threading.Thread(target=self._tick, daemon=True,
                                             name="fprlog-progress")
             self._ticker.start()
@@ -149,6 +155,9 @@ class StageProgress:
         if self._ticker is not None:
             self._ticker.join(timeout=2.0)
             self._ticker = None
+        if self._redirect is not None:
+            self._redirect.__exit__(None, None, None)
+            self._redirect = None
         if self._bar is not None:
             with self._lock:
                 self._bar.close()

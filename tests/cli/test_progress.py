@@ -155,3 +155,25 @@ def test_error_after_a_live_bar_starts_on_a_clean_line(tmp_path, monkeypatch):
     bar, _, error = text.rpartition("\r\x1b[K")
     assert "fprlog calibrate [" in bar                       # the live line was there
     assert error.startswith("fprlog: error: ") and error.count("\n") == 1
+
+
+def test_log_messages_go_above_the_live_line(monkeypatch):
+    import logging
+
+    out = _Tty()
+    monkeypatch.setattr(sys, "stderr", out)
+    handler = logging.StreamHandler(sys.stderr)        # as the CLI's logging.basicConfig
+    root = logging.getLogger()
+    root.addHandler(handler)
+    try:
+        p = StageProgress("fprlog calibrate", STAGES, stream=out)
+        p("ukf")
+        logging.getLogger("fprlog.ukf").warning("UKF failed: test")
+        p.close()
+    finally:
+        root.removeHandler(handler)
+    text = out.getvalue()
+    assert "UKF failed: test\n" in text
+    before = text.split("UKF failed: test")[0]
+    assert "fprlog calibrate [6/8] ukf" in before
+    assert before.endswith("\r")                      # the live line was cleared first
