@@ -176,5 +176,6 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
     what = (f"profile {t['profile']}" if engine == "own" else
             f"JSBSim {t['aircraft']}, {t['turbulence']['level']} turbulence")
     click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): {what}, "
-               f"{t['duration_s']:g} s, {t['imu_samples']} IMU samples at {t['rates_hz']['imu']:g} Hz")
+               f"{t['duration_s']:g} s, {t['imu_samples']} IMU samples at "
+               f"{t['rates_hz']['imu']:g} Hz")
     click.echo(f"wrote {truth_path} (true sensor errors and noise levels)")

@@ -20,8 +20,11 @@ JSBSim's ``fcs/*-cmd-norm``):
 
 * heading -> bank command (P, limited to 25 deg outside the turns);
 * bank -> aileron (PID with a roll-rate damper);
-* altitude -> climb rate command (P, limited) -> pitch command (PI, plus the
-  pitch needed in a banked turn) -> elevator (PID with a pitch-rate damper);
+* height (after a climb or descent, the planned height: the start plus the
+  scheduled rate x duration of every climb and descent so far) -> climb rate
+  command (P, limited; lowered when the airspeed falls below ``v_min``: stall
+  protection) -> pitch command (PI, plus the pitch needed in a banked turn) ->
+  elevator (PID with a pitch-rate damper);
 * true airspeed -> throttle (PI about the trimmed throttle);
 * sideslip -> rudder (PI: turn coordination and yaw damping).
 
@@ -163,7 +166,8 @@ def make_schedule(rng: np.random.Generator, duration_s: float, *, vehicle: str =
     while t < duration_s:
         kind = str(order.pop(0)) if order else str(rng.choice(classes))
         if kind in opposite:
-            if kind == "climb" and alt > alt_limit / 2 or kind == "descent" and alt < -alt_limit / 2:
+            if (kind == "climb" and alt > alt_limit / 2
+                    or kind == "descent" and alt < -alt_limit / 2):
                 flip = True          # keep the altitude inside +- alt_limit of the start
             elif vehicle == "fixed_wing":
                 flip = (kind == "speed_up" and speed > speed_range[1] - 4.0
@@ -192,7 +196,7 @@ def make_schedule(rng: np.random.Generator, duration_s: float, *, vehicle: str =
         t = m.t_end
         if t >= duration_s:
             break
-        rec = float(rng.uniform(4.0, 7.0)) if vehicle == "fixed_wing" else float(rng.uniform(2.0, 4.0))
+        rec = float(rng.uniform(4.0, 7.0) if vehicle == "fixed_wing" else rng.uniform(2.0, 4.0))
         sched.append(Manoeuvre("level", t, min(t + rec, duration_s)))
         t = sched[-1].t_end
     return sched
@@ -300,6 +304,11 @@ class FixedWingAutopilot:
         Trimmed commands at the start (the loops act about them).
     alt0, psi0, tas0, theta0 : float
         Initial height (m), heading (rad), airspeed (m/s) and pitch (rad).
+    v_min : float
+        Stall protection (m/s): below this airspeed the climb-rate command is lowered by
+        ``k_stall`` (m/s per m/s) times the deficit, trading height for speed (0 = off).
+    gains : dict
+        Overrides of the loop gains (names as in ``__post_init__``).
     """
 
     schedule: list[Manoeuvre]
@@ -308,16 +317,18 @@ class FixedWingAutopilot:
     psi0: float
     tas0: float
     theta0: float
+    v_min: float = 0.0
     gains: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         g = {"k_psi": 1.2, "bank_max": math.radians(25.0), "kp_phi": 1.2, "ki_phi": 0.1,
              "kd_p": 0.25, "k_h": 0.25, "climb_max": 4.0, "kp_hd": 0.03, "ki_hd": 0.02,
              "kp_th": 2.5, "ki_th": 0.8, "kd_q": 0.6, "kp_v": 0.08, "ki_v": 0.02,
-             "kp_b": 1.5, "ki_b": 0.3, **self.gains}
+             "kp_b": 1.5, "ki_b": 0.3, "k_stall": 1.5, **self.gains}
         self.g = g
         self._cur = _ScheduleCursor(self.schedule)
         self.h_ref, self.psi_ref, self.v_ref = self.alt0, self.psi0, self.tas0
+        self._plan = 0.0
         self._ail = Pid(g["kp_phi"], g["ki_phi"], g["kd_p"], -1.0, 1.0)
         self._theta = Pid(g["kp_hd"], g["ki_hd"], 0.0, -math.radians(15), math.radians(20))
         self._theta.integral = self.theta0 / g["ki_hd"]
@@ -334,20 +345,25 @@ class FixedWingAutopilot:
             if prev.kind in ("turn_left", "turn_right"):
                 self.psi_ref = s.psi
             elif prev.kind in ("climb", "descent"):
-                self.h_ref = s.alt
+                # back to the planned height: a climb that fell short is made up level
+                self._plan += prev.value * (prev.t_end - prev.t_start)
+                self.h_ref = self.alt0 + self._plan
             if m.kind in ("speed_up", "speed_down"):
                 self.v_ref += m.value
         # lateral
         if m.kind in ("turn_left", "turn_right"):
             phi_cmd = m.value
         else:
-            phi_cmd = max(-g["bank_max"], min(g["bank_max"], g["k_psi"] * wrap_pi(self.psi_ref - s.psi)))
+            phi_cmd = g["k_psi"] * wrap_pi(self.psi_ref - s.psi)
+            phi_cmd = max(-g["bank_max"], min(g["bank_max"], phi_cmd))
         ail = self._ail(phi_cmd - s.phi, s.p, dt, self.trim.aileron)
         # vertical
         if m.kind in ("climb", "descent"):
             climb_cmd = m.value
         else:
             climb_cmd = max(-g["climb_max"], min(g["climb_max"], g["k_h"] * (self.h_ref - s.alt)))
+        if s.tas < self.v_min:
+            climb_cmd -= g["k_stall"] * (self.v_min - s.tas)
         turn_pitch = 0.12 * (1.0 / max(math.cos(s.phi), 0.5) - 1.0)
         theta_cmd = self._theta(climb_cmd - s.climb, 0.0, dt, turn_pitch)
         ele = -self._ele(theta_cmd - s.theta, s.q, dt, -self.trim.elevator)
@@ -393,6 +409,7 @@ class MultirotorAutopilot:
         self.g = g
         self._cur = _ScheduleCursor(self.schedule)
         self.h_ref, self.psi_ref = self.alt0, self.psi0
+        self._plan = 0.0
         self.speed = 0.0
         self._vz = Pid(g["kp_vz"], g["ki_vz"], 0.0, 0.05, 0.95)
         self._vn = Pid(g["k_vel"], g["ki_vel"], 0.0, -g["tilt_max"], g["tilt_max"])
@@ -407,7 +424,9 @@ class MultirotorAutopilot:
             if prev.kind in ("turn_left", "turn_right"):
                 self.psi_ref = s.psi
             elif prev.kind in ("climb", "descent"):
-                self.h_ref = s.alt
+                # back to the planned height: a climb that fell short is made up level
+                self._plan += prev.value * (prev.t_end - prev.t_start)
+                self.h_ref = self.alt0 + self._plan
             if m.kind in ("speed_up", "speed_down"):
                 self.speed = max(self.speed + m.value, 0.0)
         # horizontal velocity set point along the heading

@@ -429,7 +429,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         trim = _start_fixed_wing(fdm, spec, home, psi0, wind)
         s0 = fdm.air_state()
         pilot = FixedWingAutopilot(schedule, trim, alt0=s0.alt, psi0=psi0, tas0=spec.cruise,
-                                   theta0=s0.theta)
+                                   theta0=s0.theta, v_min=spec.speed_range[0] - 1.0)
         setter = _set_controls_fixed_wing
     else:
         hover = _start_copter(fdm, spec, home, psi0, wind)
@@ -528,8 +528,10 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         vane = aux_noise * airspeed_noise.vane_sigma
         log.extra["flow_angles"] = Stream(
             "flow_angles", t_as + b,
-            {"alpha": _interp(t_as, t_rec, cols["alpha"]) + vane * r_arsp.standard_normal(len(t_as)),
-             "beta": _interp(t_as, t_rec, cols["beta"]) + vane * r_arsp.standard_normal(len(t_as))},
+            {"alpha": (_interp(t_as, t_rec, cols["alpha"])
+                       + vane * r_arsp.standard_normal(len(t_as))),
+             "beta": (_interp(t_as, t_rec, cols["beta"])
+                      + vane * r_arsp.standard_normal(len(t_as)))},
             source="sim", notes={"what": "air-data vanes: angle of attack and sideslip (rad)"})
     log.params = {**calibration_params(), "AHRS_EKF_TYPE": 3.0,
                   "ARSPD_TYPE": 2.0 if log.airspeed is not None else 0.0}

@@ -76,7 +76,7 @@ def _gravity_ned(lat, lon, h):
 
 
 def _nav_rates(lat, h, v):
-    """Earth rate and transport rate (rad/s, NED) at latitude lat (rad), height h, NED velocity v."""
+    """Earth rate and transport rate (rad/s, NED) at latitude lat (rad), height h, velocity v."""
     s, c = math.sin(lat), math.cos(lat)
     rn = A_E / math.sqrt(1.0 - E2 * s * s)
     rm = A_E * (1.0 - E2) / (1.0 - E2 * s * s) ** 1.5
@@ -219,7 +219,8 @@ def test_schedule_covers_every_manoeuvre_class(vehicle, classes):
         if vehicle == "fixed_wing":
             assert all(30.0 <= b <= 40.0 for b in turns)
     other = make_schedule(np.random.default_rng(99), 180.0)
-    assert [m.kind for m in other] != [m.kind for m in make_schedule(np.random.default_rng(0), 180.0)]
+    first = make_schedule(np.random.default_rng(0), 180.0)
+    assert [m.kind for m in other] != [m.kind for m in first]
 
 
 def test_every_manoeuvre_class_is_flown():
