@@ -152,22 +152,27 @@ def _rot(q, f):
 
 @numba.njit(cache=True)
 def _predict(theta, x0, t, wm, fm, bounds, g, oi, ofr, ow):
-    """States at output k: IMU step oi[k] + fraction ofr[k], window ow[k]; returns (n, 9)."""
+    """States at output k: IMU step oi[k] + fraction ofr[k], window ow[k]; returns (n, 9).
+
+    Window j integrates IMU samples bounds[j, 0]..bounds[j, 1] into storage rows i + j, so
+    neighbouring windows, which share their edge sample, keep their own states there.
+    """
     w = (wm - theta[0:3]) / theta[3:6]
     f = (fm - theta[6:9]) / theta[9:12]
     nw = bounds.shape[0]
-    pos = np.empty((t.shape[0], 3))
-    vel = np.empty((t.shape[0], 3))
-    qs = np.empty((t.shape[0], 4))
+    pos = np.empty((t.shape[0] + nw, 3))
+    vel = np.empty((t.shape[0] + nw, 3))
+    qs = np.empty((t.shape[0] + nw, 4))
     gv = np.array([0.0, 0.0, g])
     for j in range(nw):
         i0, i1 = bounds[j, 0], bounds[j, 1]
-        pos[i0] = x0[j, 0:3]
-        vel[i0] = x0[j, 3:6]
-        qs[i0] = _euler2q(x0[j, 6], x0[j, 7], x0[j, 8])
+        pos[i0 + j] = x0[j, 0:3]
+        vel[i0 + j] = x0[j, 3:6]
+        qs[i0 + j] = _euler2q(x0[j, 6], x0[j, 7], x0[j, 8])
         for i in range(i0, i1):
             dt = t[i + 1] - t[i]
-            q = qs[i]
+            m = i + j
+            q = qs[m]
             a1 = _rot(q, f[i]) + gv
             h = 0.25 * (w[i] + w[i + 1]) * dt           # half the rotation vector
             n = math.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2)
@@ -180,12 +185,12 @@ def _predict(theta, x0, t, wm, fm, bounds, g, oi, ofr, ow):
                            q[0] * d[3] + q[1] * d[2] - q[2] * d[1] + q[3] * d[0]])
             qn /= math.sqrt(qn[0] ** 2 + qn[1] ** 2 + qn[2] ** 2 + qn[3] ** 2)
             a2 = _rot(qn, f[i + 1]) + gv
-            vel[i + 1] = vel[i] + 0.5 * dt * (a1 + a2)
-            pos[i + 1] = pos[i] + 0.5 * dt * (vel[i] + vel[i + 1])
-            qs[i + 1] = qn
+            vel[m + 1] = vel[m] + 0.5 * dt * (a1 + a2)
+            pos[m + 1] = pos[m] + 0.5 * dt * (vel[m] + vel[m + 1])
+            qs[m + 1] = qn
     out = np.empty((oi.shape[0], 9))
     for k in range(oi.shape[0]):
-        i, a = oi[k], ofr[k]
+        i, a = oi[k] + ow[k], ofr[k]
         q = (1 - a) * qs[i] + a * qs[i + 1] if a > 0 else qs[i]
         q = q / math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
         out[k, 0] = math.atan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] ** 2 + q[2] ** 2))

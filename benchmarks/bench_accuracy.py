@@ -38,6 +38,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import shlex
 import subprocess
 import sys
@@ -260,21 +261,33 @@ def truth_of(f: Flight, log: Path) -> tuple[dict, dict]:
     return vals, {o: s * k for o, s in noise.items() if s > 0}
 
 
-def run_fprlog(f: Flight, log: Path, out: Path) -> dict:
+def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run") -> dict:
+    """``mode``: run (always), reuse (a previous result in OUT if there is one), cached (only that)."""
     js = out / f"{f.name}.fprlog.json"
-    js.unlink(missing_ok=True)
-    code, wall, cpu, err = _run([_exe(), "calibrate", str(log), "--json", str(js), "--no-ukf", "-q"],
-                                out / f"{f.name}.fprlog.txt", CAL_TIMEOUT_S)
-    if not js.is_file():
-        return {"status": f"failed (exit {code}): {err[-300:]}", "wall_s": wall, "cpu_s": cpu}
+    meta = out / f"{f.name}.fprlog.meta.json"
+    if mode != "run" and js.is_file() and meta.is_file():
+        m = json.loads(meta.read_text())
+        code, wall, cpu, commit, cached = m["exit"], m["wall_s"], m["cpu_s"], m["commit"], True
+    elif mode == "cached":
+        return {"status": "not run (no cached fprlog result)"}
+    else:
+        js.unlink(missing_ok=True)
+        commit = fprlog_commit()
+        code, wall, cpu, err = _run([_exe(), "calibrate", str(log), "--json", str(js), "--no-ukf",
+                                     "-q"], out / f"{f.name}.fprlog.txt", CAL_TIMEOUT_S)
+        if not js.is_file():
+            return {"status": f"failed (exit {code}): {err[-300:]}", "wall_s": wall, "cpu_s": cpu}
+        meta.write_text(json.dumps({"exit": code, "wall_s": wall, "cpu_s": cpu, "commit": commit}))
+        cached = False
     rep = json.loads(js.read_text())
     params = rep["parameters"]
     est = {n: params[n]["value"] for n in NAMES if n in params}
     sig = {n: params[n]["sigma"] for n in NAMES if n in params}
     flagged = [n for n in NAMES if n in params and not params[n]["identifiable"]]
     rmse = {ch: v["rmse"] for ch, v in (rep.get("fit") or {}).items() if v.get("rmse") is not None}
-    return {"status": "ok" if code == 0 else f"ok (exit {code})", "estimates": est, "sigmas": sig,
-            "flagged": flagged, "rmse": rmse, "wall_s": wall, "cpu_s": cpu,
+    return {"status": ("ok" if code == 0 else f"ok (exit {code})") + (" (cached)" if cached else ""),
+            "estimates": est, "sigmas": sig, "flagged": flagged, "rmse": rmse, "wall_s": wall,
+            "cpu_s": cpu, "commit": commit,
             "reasons": {n: params[n].get("reason", "") for n in flagged}}
 
 
@@ -309,7 +322,7 @@ def run_baseline(f: Flight, log: Path, out: Path) -> dict:
     return row
 
 
-def run_flight(f: Flight, out: Path, only: str | None) -> dict:
+def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run") -> dict:
     row = {"flight": f.name, **asdict(f), "log_kind": f.log_kind, "target": f.is_target}
     log, how = ensure_log(f, out)
     row["log"] = how
@@ -319,7 +332,8 @@ def run_flight(f: Flight, out: Path, only: str | None) -> dict:
     row["status"] = "ok"
     truth, noise = truth_of(f, log)
     row["truth"], row["noise"] = truth, noise
-    for est, fn in (("fprlog", run_fprlog), ("baseline", run_baseline)):
+    for est, fn in (("fprlog", lambda *a: run_fprlog(*a, mode=fprlog_mode)),
+                    ("baseline", run_baseline)):
         if only in (None, est):
             r = fn(f, log, out)
             if "estimates" in r:
@@ -461,6 +475,16 @@ def render(rows: list[dict], header: list[str]) -> str:
         ahead = [c for c in CLASSES if stats[tg]["fprlog"][c]["p95"] < stats[tg]["baseline"][c]["p95"]]
         L.append(f"| fprlog p95 ahead of the baseline on every class | "
                  f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
+    used = {}
+    for r in rows:
+        u = (r.get("baseline") or {}).get("used")
+        if u:
+            used.setdefault(json.dumps(u, sort_keys=True), set()).add(
+                r["log_kind"].split(" ")[0] + (" (shared)" if r["engine"] == "shared" else ""))
+    if used:
+        L += ["", "## Streams the baseline used", ""]
+        L += [f"- {', '.join(sorted(kinds))}: " + "; ".join(f"{k} {v}" for k, v in json.loads(u).items())
+              for u, kinds in used.items()]
     L += ["", "## Flights", "", "| flight | log | status | fprlog flagged | fprlog max |err/sigma| "
           "| baseline flagged | baseline max |err/sigma| |", "|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -502,6 +526,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--md", type=Path, default=None,
                     help=f"results file [default: {RESULTS.relative_to(REPO)}; --quick: OUT/]")
     ap.add_argument("--no-shared", action="store_true", help="leave out the shared flights")
+    ap.add_argument("--select", default=None, metavar="REGEX",
+                    help="only the flights whose name matches (e.g. 'jsbsim-c172x|shared')")
+    ap.add_argument("--fprlog", dest="fprlog_mode", choices=["run", "reuse", "cached"],
+                    default="run", help="run fprlog calibrate always; reuse a result in OUT "
+                    "when there is one; or only report cached ones (their commit is listed)")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(REPO))
     from fprlog.bench.machine import machine_line
@@ -516,6 +545,8 @@ def main(argv: list[str] | None = None) -> int:
         flights = flights[:args.flights]
     if not args.quick and not args.no_shared:
         flights += shared_flights()
+    if args.select:
+        flights = [f for f in flights if re.search(args.select, f.name)]
     md = args.md or (args.out / "bench_accuracy.md" if args.quick else RESULTS)
     command = "python " + " ".join(shlex.quote(a) for a in
                                    [os.path.relpath(__file__, REPO)] + (argv if argv is not None
@@ -523,7 +554,7 @@ def main(argv: list[str] | None = None) -> int:
     header = ["# bench_accuracy: fprlog against a plain baseline on seeded flights (issue 17)", "",
               f"- date and machine: {machine_line()}",
               f"- command: `{command}`",
-              f"- fprlog commit: {fprlog_commit()}; `fprlog calibrate LOG --json J --no-ukf -q`",
+              f"- fprlog at run time: {fprlog_commit()}; `fprlog calibrate LOG --json J --no-ukf -q`",
               f"- baseline: benchmarks/baseline_estimator.py sha {_baseline_sha()} (numba RK2 "
               "strapdown, 30 s windows with free initial states, scipy least_squares; flagged = "
               "sigma > 10 % of the MEMS range or |correlation| > 0.999)",
@@ -534,7 +565,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     rows: list[dict | None] = [None] * len(flights)
     with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futs = {pool.submit(run_flight, f, args.out, args.only): i for i, f in enumerate(flights)}
+        futs = {pool.submit(run_flight, f, args.out, args.only, args.fprlog_mode): i
+                for i, f in enumerate(flights)}
         for fut in cf.as_completed(futs):
             i = futs[fut]
             try:
@@ -548,6 +580,9 @@ def main(argv: list[str] | None = None) -> int:
                   + "".join(f"; {e} {r[e]['status']} {r[e].get('wall_s', 0):.0f} s"
                             for e in ("fprlog", "baseline") if e in r), flush=True)
     header.append(f"- total wall time {time.perf_counter() - t0:.0f} s")
+    commits = sorted({r["fprlog"]["commit"] for r in rows if r.get("fprlog", {}).get("commit")})
+    if commits:
+        header.append(f"- fprlog results from: {'; '.join(commits)}")
     text = render(rows, header)
     md.parent.mkdir(parents=True, exist_ok=True)
     md.write_text(text, encoding="utf-8")
