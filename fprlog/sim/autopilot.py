@@ -359,9 +359,13 @@ class FixedWingAutopilot:
         ail = self._ail(phi_cmd - s.phi, s.p, dt, self.trim.aileron)
         # vertical
         if m.kind in ("climb", "descent"):
-            climb_cmd = m.value
+            # the scheduled rate, corrected towards the planned height profile (an aircraft that
+            # fell far below its plan climbs instead of descending further)
+            h_plan = self.alt0 + self._plan + m.value * (t - m.t_start)
+            climb_cmd = m.value + g["k_h"] * (h_plan - s.alt)
         else:
-            climb_cmd = max(-g["climb_max"], min(g["climb_max"], g["k_h"] * (self.h_ref - s.alt)))
+            climb_cmd = g["k_h"] * (self.h_ref - s.alt)
+        climb_cmd = max(-g["climb_max"], min(g["climb_max"], climb_cmd))
         if s.tas < self.v_min:
             climb_cmd -= g["k_stall"] * (self.v_min - s.tas)
         turn_pitch = 0.12 * (1.0 / max(math.cos(s.phi), 0.5) - 1.0)

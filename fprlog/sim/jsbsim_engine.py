@@ -72,13 +72,14 @@ class _Aircraft:
     speed_range: tuple[float, float]
     agl: float               # flying height above the home, m
     doublet_scale: float = 1.0
+    climb_scale: float = 1.0  # multiplies the scheduled climb and descent rates
 
 
 #: aircraft the engine can fly, with their vehicle class
 AIRCRAFT: dict[str, _Aircraft] = {
     "c172p": _Aircraft("fixed_wing", 50.0, (40.0, 57.0), 400.0),
     "c172x": _Aircraft("fixed_wing", 50.0, (40.0, 57.0), 400.0),
-    "J3Cub": _Aircraft("fixed_wing", 32.0, (27.0, 38.0), 300.0, 1.3),
+    "J3Cub": _Aircraft("fixed_wing", 32.0, (27.0, 38.0), 500.0, 1.3, 0.6),
     "F450": _Aircraft("quadrotor", 0.0, (0.0, 8.0), 60.0),
 }
 
@@ -407,10 +408,11 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     if schedule is None:
         schedule = make_schedule(r_sched, float(duration_s), vehicle=spec.vehicle,
                                  cruise_speed=spec.cruise, speed_range=spec.speed_range)
-        if spec.doublet_scale != 1.0:
-            for m in schedule:
-                if m.kind.endswith("_doublet") and fixed_wing:
-                    m.value *= spec.doublet_scale
+        for m in schedule:
+            if m.kind.endswith("_doublet") and fixed_wing:
+                m.value *= spec.doublet_scale
+            elif m.kind in ("climb", "descent"):
+                m.value *= spec.climb_scale
 
     imu_rate = float(imu_rate)
     k_sub = max(1, int(math.ceil(sim_rate_min / imu_rate - 1e-9)))
