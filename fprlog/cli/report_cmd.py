@@ -45,19 +45,14 @@ def write_text_atomic(path: Path, text: str) -> None:
     write_params(path, text)
 
 
-def _calibrate(log: Path) -> dict[str, Any]:
-    """Run the calibration on a log and return its JSON report (needs :mod:`fprlog.calibrate`)."""
-    try:
-        from fprlog import calibrate as cal
-    except ImportError:
-        raise FprlogError("this fprlog cannot calibrate a log here yet: run 'fprlog calibrate "
-                          "--json RESULT.json LOG' and give RESULT.json", log) from None
-    run = getattr(cal, "calibrate", None) or getattr(cal, "run_calibration")
-    out = run(log)
-    for attr in ("as_json", "to_json", "as_dict"):
-        if hasattr(out, attr):
-            return getattr(out, attr)()
-    return out
+def _calibrate(log: Path, *, quiet: bool = False):
+    """Run ``fprlog calibrate``'s default calibration on a log (progress on stderr) and
+    return the :class:`fprlog.calibrate.Calibration` (its ``report`` is the JSON dict)."""
+    from fprlog.calibrate import STAGES, calibrate
+    from fprlog.cli.progress import StageProgress
+
+    with StageProgress("fprlog report", STAGES, quiet=quiet) as progress:
+        return calibrate(str(log), progress=progress)
 
 
 def _flight_info(result: dict[str, Any], flog) -> dict[str, Any]:
@@ -105,8 +100,10 @@ def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
               "(default: the one the result was computed on).")
 @click.option("--ukf/--no-ukf", "rerun_ukf", default=True, show_default=True,
               help="Re-run the UKF for its parameter histories (HTML, when the result has one).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress and no 'written to' lines.")
 def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
-           params_out: Path | None, autopilot: str, imu: int | None, rerun_ukf: bool) -> int:
+           params_out: Path | None, autopilot: str, imu: int | None, rerun_ukf: bool,
+           quiet: bool) -> int:
     """Write the post-flight report of SOURCE (a calibration RESULT.json, or a LOG to calibrate).
 
     Exit codes: 0 done; 1 internal error; 2 unreadable input or a parameter file
@@ -117,15 +114,17 @@ def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
 
     if not source.is_file():
         raise LogFormatError("no such file", source)
+    run = None
     if source.suffix.lower() == ".json":
         result = load_result(source)
     else:
-        result = _calibrate(source)
+        run = _calibrate(source, quiet=quiet)
+        result = run.report
         log_path = log_path or source
     log_file = log_path or Path((result.get("log") or {}).get("path") or "")
     need_log = fmt == "html" or params_out is not None
-    flog = None
-    if need_log:
+    flog = run.log if run is not None else None
+    if need_log and flog is None:
         if not str(log_file) or not log_file.is_file():
             raise LogFormatError(f"the flight log {str(log_file) or '(none named)'} is not there: "
                                  "give it with --log", source)
@@ -138,16 +137,24 @@ def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
         from fprlog.report.histories import build_histories
         from fprlog.report.html import render_html
 
-        hist = build_histories(result, flog, rerun_ukf=rerun_ukf)
+        if run is not None:
+            hist = build_histories(result, flog, prepared=run.prepared, ukf_result=run.ukf)
+        else:
+            hist = build_histories(result, flog, rerun_ukf=rerun_ukf)
         text = render_html(result, hist)
     if output is None and fmt == "html":
         output = source.with_suffix(".html")
+    files = [(p, t) for p, t in ((None if output is None or str(output) == "-" else output, text),
+                                 (params_out, param_file)) if p is not None and t is not None]
+    if files:
+        from fprlog.atomic import atomic_write_many
+
+        atomic_write_many([(Path(p), lambda fh, t=t: fh.write(t.encode("utf-8")))
+                           for p, t in files])
     if output is None or str(output) == "-":
         click.echo(text, nl=False)
-    else:
-        write_text_atomic(output, text)
+    elif not quiet:
         click.echo(f"report written to {output}", err=True)
-    if param_file is not None:
-        write_text_atomic(params_out, param_file)
+    if param_file is not None and not quiet:
         click.echo(f"parameters written to {params_out}", err=True)
     return 0

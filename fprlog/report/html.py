@@ -5,9 +5,11 @@ with a ``fprlog.calibration/1`` result, its rebuilt time histories
 (:func:`fprlog.report.histories.build_histories`) and the figures of
 :mod:`fprlog.report.plots`, inlined as ``data:`` URIs: one file, no network,
 no scripts. Sections (their ``id`` attributes, :data:`SECTION_IDS`): summary
-and warnings, the NED track coloured by segment, the segments with maneuver
-and excitation, the parameter table (output-error, UKF, onboard EKF, sigmas,
-identifiability), measured vs reconstructed outputs with residuals, the UKF's
+(the key numbers and the warnings), the parameter table (output-error estimate,
+1-sigma, identifiability with the reasons, UKF, onboard EKF) with a figure of
+the estimates beside their references, the segments with maneuver and the
+excitation of every parameter, the NED track coloured by segment, measured vs
+reconstructed outputs with residuals, the UKF's
 parameter histories with 1-sigma bands, the onboard estimator's bias
 histories, the log's health (streams, rates, gaps, repairs) and the versions
 and options used.
@@ -22,13 +24,14 @@ from typing import Any, Mapping
 
 from fprlog.report import plots
 from fprlog.report.histories import Histories
-from fprlog.report.markdown import (fit_rows, log_info, parameter_rows, segment_rows,
-                                    template_environment)
+from fprlog.report.markdown import (PARAM_ORDER, fit_rows, log_info, nuisance_rows,
+                                    parameter_rows, segment_rows, template_environment)
+from fprlog.report.text import LEGEND, is_held, split_warnings
 
 __all__ = ["SECTION_IDS", "render_html", "library_versions"]
 
 #: the ``id`` of every section of the HTML report, in page order
-SECTION_IDS = ("summary", "track", "segments", "parameters", "outputs", "ukf", "onboard",
+SECTION_IDS = ("summary", "parameters", "segments", "track", "outputs", "ukf", "onboard",
                "health", "versions")
 _BIAS = [f"{k}_{a}" for k in ("gyro_bias", "accel_bias") for a in "xyz"]
 _GAINS = [f"{k}_{a}" for k in ("gyro_gain", "accel_gain") for a in "xyz"]
@@ -65,6 +68,46 @@ def _figures(h: Histories) -> dict[str, Any]:
                else None}
     onboard = [{"uri": plots.bias_figure(t), "source": t.source} for t in h.onboard]
     return {"track": plots.track_figure(h), "outputs": outputs, "ukf": ukf, "onboard": onboard}
+
+
+def _excitation(result: Mapping[str, Any]) -> dict[str, Any]:
+    """Segment x parameter excitation scores (0..1) with a cell shade for each."""
+    segs = segment_rows(result)
+    names = [n for n in PARAM_ORDER if any(n in s["excitation_all"] for s in segs)]
+    rows = []
+    for s in segs:
+        cells = []
+        for n in names:
+            v = s["excitation_all"].get(n)
+            x = min(max(float(v), 0.0), 1.0) if v is not None else None
+            cells.append({"text": v if v is not None else "–",
+                          "style": "" if x is None else
+                          f"background: rgba(33, 102, 172, {0.08 + 0.8 * x:.2f});"
+                          f"color: {'#fff' if x > 0.55 else '#222'}"})
+        rows.append({**s, "cells": cells})
+    short = [n.replace("gyro_", "g.").replace("accel_", "a.").replace("bias_", "b").replace(
+        "gain_", "k") for n in names]
+    return {"names": names, "short": short, "rows": rows}
+
+
+def _verdict(result: Mapping[str, Any], warnings: list[str]) -> dict[str, Any]:
+    """The few numbers a reader wants first."""
+    params = {n: p for n, p in (result.get("parameters") or {}).items() if n in PARAM_ORDER}
+    ident = [n for n, p in params.items() if p.get("identifiable")]
+    held = [n for n, p in params.items() if is_held(n, p)]
+    segs = result.get("segments") or []
+    used = [s for s in segs if s.get("used")]
+    log = result.get("log") or {}
+    method = result.get("method") or {}
+    ukf = result.get("ukf") or {}
+    return {"identified": len(ident), "requested": len(params), "held": held,
+            "used": len(used), "segments": len(segs),
+            "used_s": sum(float(s["t_end"]) - float(s["t_start"]) for s in used),
+            "imu_rate": float(log.get("imu_rate_hz") or 0.0),
+            "nfev": method.get("nfev") if isinstance(method, Mapping) else None,
+            "success": method.get("success") if isinstance(method, Mapping) else None,
+            "warnings": len(warnings), "ukf": bool(ukf),
+            "onboard": (result.get("onboard") or {}).get("source")}
 
 
 def _health(summary: Mapping[str, Any]) -> dict[str, Any]:
@@ -111,14 +154,18 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
     """
     log = log_info(result)
     method = result.get("method") or {}
+    reasons, warnings = split_warnings(result)
     ctx = {
         "title": title or f"fprlog report: {log['path'].rsplit('/', 1)[-1]}",
         "log": log, "version": str(result.get("fprlog_version", "?")),
         "schema": str(result.get("schema", "?")),
         "method_name": str(method.get("name", "?")) if isinstance(method, Mapping) else str(method),
         "method_json": _json(method), "timing": result.get("timing") or {},
-        "warnings": list(result.get("warnings") or []), "notes": list(histories.notes),
-        "params": parameter_rows(result), "segments": segment_rows(result),
+        "warnings": warnings, "reasons": reasons, "notes": list(histories.notes),
+        "verdict": _verdict(result, warnings), "legend": LEGEND,
+        "params": parameter_rows(result), "nuisance": nuisance_rows(result),
+        "comparison": plots.comparison_figure(result), "excitation": _excitation(result),
+        "segments": segment_rows(result),
         "fit": fit_rows(result), "figures": _figures(histories),
         "health": _health(histories.summary), "versions": library_versions(),
         "ukf_json": _json({k: v for k, v in (result.get("ukf") or {}).items()

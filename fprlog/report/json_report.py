@@ -111,9 +111,25 @@ def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]
         out[n] = entry
     for n in _NUISANCE:
         if n in sig:
-            out[n] = {"value": float(values[n]), "sigma": float(sig[n]["sigma"]),
-                      "unit": unit_of(n), "identifiable": True}
+            out[n] = _nuisance(n, float(values[n]), float(sig[n]["sigma"]), problem)
     return out
+
+
+def _nuisance(name: str, value: float, sigma: float, problem) -> dict[str, Any]:
+    """A free nuisance parameter's entry: identifiable by the sensor parameters' rule (its
+    1-sigma at most ``REL_SIGMA_MAX`` x its range), else no sigma and the reason. It is
+    estimated either way (never held); its uncertainty is in the sensor parameters' sigmas."""
+    from fprlog.calibrate import REL_SIGMA_MAX
+
+    entry = {"value": value, "sigma": sigma, "unit": unit_of(name), "identifiable": True}
+    scale = dict(zip(problem.param_names, problem.scale)).get(name)
+    if scale and not sigma <= REL_SIGMA_MAX * float(scale):
+        f, u = (1000.0, "ms") if name == "gps_time_offset" else (1.0, unit_of(name))
+        entry.update(sigma=None, identifiable=False, reason=(
+            f"1-sigma {sigma * f:.3g} {u} is {sigma / float(scale):.2g} x its range "
+            f"(+-{float(scale) * f:.3g} {u}; limit {REL_SIGMA_MAX:g}): estimated, not "
+            f"determined by this flight"))
+    return entry
 
 
 def _fit(problem, x, fit) -> dict[str, Any]:
@@ -170,8 +186,10 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
                                                                rejected.items()))
     for n, p in parameters.items():
         if not p["identifiable"]:
-            warns.append(f"{n} not identifiable from this flight, held at {p['value']:g}: "
+            how = "estimated" if n in _NUISANCE else "held"
+            warns.append(f"{n} not identifiable from this flight, {how} at {p['value']:g}: "
                          f"{p.get('reason', '')}")
+    warns += [f"log: {note}" for note in log_damage_notes(log)]
     if ukf is not None:
         warns += [w for w in ukf.warnings if w not in warns]
     warns += comparison_warnings(parameters, onboard, ukf.parameters if ukf else None)
@@ -194,6 +212,14 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "timing": {**{k: float(v) for k, v in timing.items()}},
     }
     return to_jsonable(report)
+
+
+def log_damage_notes(log) -> list[str]:
+    """The reader's notes on damage to the file itself (a truncated log, bad bytes, records
+    that could not be decoded), which the calibration should not pass over in silence."""
+    words = ("truncat", "ends inside", "index ends", "bad bytes", "could not be unpacked",
+             "not a record", "corrupt")
+    return [n for n in getattr(log, "notes", []) or [] if any(w in n.lower() for w in words)]
 
 
 def _reject() -> float:

@@ -15,10 +15,11 @@ from typing import Any, Mapping
 
 import jinja2
 
-from fprlog.report.text import human_unit
+from fprlog.report.text import (fit_in_display_units, fly_hint, human_unit, is_held,
+                                split_warnings)
 
 __all__ = ["PARAM_ORDER", "display", "parameter_rows", "segment_rows", "estimator_parameters",
-           "fit_rows", "log_info",
+           "fit_rows", "nuisance_rows", "log_info",
            "render_markdown", "template_environment"]
 
 #: sensor parameters in report order
@@ -73,9 +74,16 @@ def parameter_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
         p = oe.get(n, {})
         ident = p.get("identifiable")
         u, o = ukf.get(n, {}), onb.get(n, {})
+        held = bool(p) and is_held(n, p)
+        s = _num(p.get("sigma")) if ident else None
         rows.append({
             "name": n, "unit": unit,
-            "estimate": _fmt(p.get("value"), p.get("sigma") if ident else None, f, off),
+            "estimate": ("held" if held else
+                         _fmt(p.get("value"), p.get("sigma") if ident else None, f, off)),
+            "value": "held" if held else _fmt(p.get("value"), None, f, off),
+            "sigma": f"{s * f:.2g}" if s is not None else "–",
+            "held": held, "reason": str(p.get("reason") or "") if not ident else "",
+            "fly": fly_hint(n) if not ident else "",
             "identifiable": "yes" if ident else ("no" if ident is not None else "–"),
             "ukf": _fmt(u.get("value"), u.get("sigma") if u.get("identifiable", True) else None,
                         f, off) + ("" if u.get("identifiable", True) else " (n.i.)") if u else "–",
@@ -116,11 +124,26 @@ def template_environment(autoescape: bool) -> jinja2.Environment:
 
 
 def fit_rows(result: Mapping[str, Any]) -> list[tuple[str, str]]:
-    out = []
-    for k, v in (result.get("fit") or {}).items():
-        n = _num(v if not isinstance(v, Mapping) else v.get("rmse"))
-        out.append((k, f"{n:.4g}" if n is not None else str(v)))
-    return out
+    """(output, "RMSE unit") per fitted output, in the table's units (attitude in deg)."""
+    return [(ch, f"{v:.4g} {u}" if v is not None else "–")
+            for ch, v, u in fit_in_display_units(result.get("fit") or {})]
+
+
+def nuisance_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
+    """The nuisance parameters fitted alongside (GPS time offset, wind), table units."""
+    rows = []
+    for n, p in (result.get("parameters") or {}).items():
+        if n in PARAM_ORDER or not isinstance(p, Mapping) or "." in n:
+            continue
+        unit, f, off = display(n)
+        ident = bool(p.get("identifiable"))
+        s = _num(p.get("sigma")) if ident else None
+        rows.append({"name": n, "unit": unit, "value": _fmt(p.get("value"), None, f, off),
+                     "sigma": f"{s * f:.2g}" if s is not None else "–",
+                     "identifiable": "yes" if ident else "no",
+                     "reason": "" if ident else str(p.get("reason") or ""),
+                     "fly": "" if ident else fly_hint(n)})
+    return rows
 
 
 def log_info(result: Mapping[str, Any]) -> dict[str, str]:
@@ -143,8 +166,10 @@ def render_markdown(result: Mapping[str, Any], *, html_link: str | None = None) 
         Where the full HTML report is (a link line is added).
     """
     method = result.get("method") or {}
-    return template_environment(False).get_template("report.md.j2").render(
+    reasons, warnings = split_warnings(result)
+    fly = {n: fly_hint(n) for n in reasons}
+    return template_environment(False).get_template("report.md.j2").render(fly=fly,
         log=log_info(result), params=parameter_rows(result), segments=segment_rows(result),
-        fit=fit_rows(result), warnings=list(result.get("warnings") or []),
+        fit=fit_rows(result), warnings=warnings, reasons=reasons,
         method=str(method.get("name", method) if isinstance(method, Mapping) else method),
         version=str(result.get("fprlog_version", "?")), html_link=html_link)

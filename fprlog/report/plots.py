@@ -17,12 +17,13 @@ import numpy as np
 
 from fprlog.report.histories import BiasTrace, Histories
 
-__all__ = ["to_data_uri", "track_figure", "output_figure", "bias_figure", "DISPLAY"]
+__all__ = ["to_data_uri", "track_figure", "output_figure", "bias_figure", "comparison_figure",
+           "DISPLAY"]
 
 #: SI unit -> (display unit, factor)
 DISPLAY = {"rad": ("deg", 180.0 / np.pi), "rad/s": ("deg/s", 180.0 / np.pi),
            "m": ("m", 1.0), "m/s": ("m/s", 1.0), "m/s^2": ("m/s²", 1.0), "1": ("1", 1.0)}
-_DPI = 80
+_DPI = 110
 
 
 def _figure(w: float, h: float, rows: int = 1, cols: int = 1, **kw):
@@ -118,4 +119,72 @@ def bias_figure(trace: BiasTrace, names: list[str] | None = None) -> str:
     for a in ax[-1]:
         a.set_xlabel("time (s)")
     fig.suptitle(trace.source, fontsize=10)
+    return to_data_uri(fig)
+
+
+def comparison_figure(result) -> str | None:
+    """The references against fprlog's estimates, one row per sensor parameter: the UKF's
+    value (with its 2-sigma bar) and the onboard estimator's, minus fprlog's estimate, about
+    fprlog's own 2-sigma band, in the table's units; one panel per group (gyro biases deg/s,
+    accelerometer biases mg, gain errors %). Where the bars overlap zero the methods agree.
+    Held parameters are marked ``held``. None when the result has no sensor parameter."""
+    from fprlog.report.markdown import PARAM_ORDER, estimator_parameters
+    from fprlog.report.text import human_unit
+
+    oe = result.get("parameters") or {}
+    ukf = estimator_parameters(result.get("ukf"))
+    onb = estimator_parameters(result.get("onboard"))
+    groups = [(title, [n for n in PARAM_ORDER if n.startswith(prefix) and n in oe])
+              for title, prefix in (("gyro biases", "gyro_bias"), ("accelerometer biases",
+                                    "accel_bias"), ("gain errors", ("gyro_gain", "accel_gain")))]
+    groups = [(t, names) for t, names in groups if names]
+    if not groups:
+        return None
+    fig, ax = _figure(10, 0.42 * sum(len(n) for _, n in groups) + 1.1 * len(groups),
+                      len(groups), 1, height_ratios=[len(n) + 1 for _, n in groups])
+    labelled: set[str] = set()
+
+    def label(name: str) -> str | None:
+        if name in labelled:
+            return None
+        labelled.add(name)
+        return name
+
+    for a, (title, names) in zip(ax[:, 0], groups):
+        unit = human_unit(names[0])[0]
+        ys = np.arange(len(names))[::-1].astype(float)
+        for y, n in zip(ys, names):
+            _, f, off = human_unit(n)
+            p = oe[n]
+            ref = float(p.get("value", off))
+            if p.get("identifiable") and p.get("sigma") is not None:
+                s2 = 2 * float(p["sigma"]) * f
+                a.barh(y, 2 * s2, left=-s2, height=0.7, color="C0", alpha=0.22, lw=0,
+                       label=label("fprlog ±2σ"))
+            else:
+                a.annotate("held", (0.0, y), xytext=(4, 0), textcoords="offset points",
+                           color="0.4", fontsize=8, va="center")
+            u = ukf.get(n)
+            if u and u.get("value") is not None:
+                s = u.get("sigma")
+                a.errorbar((float(u["value"]) - ref) * f, y + 0.12,
+                           xerr=None if s is None else 2 * float(s) * f, fmt="s", color="C1",
+                           ms=4, capsize=3, label=label("UKF ±2σ"))
+            o = onb.get(n)
+            if o and o.get("value") is not None:
+                a.plot((float(o["value"]) - ref) * f, y - 0.15, "D", color="C2", ms=5,
+                       label=label("onboard EKF"))
+        a.axvline(0.0, color="C0", lw=1.0)
+        a.set_yticks(ys, names, fontsize=8)
+        a.set_ylim(-0.8, len(names) - 0.2)
+        a.set_xlabel(f"{title}: reference - fprlog ({unit})", fontsize=9)
+        a.grid(alpha=0.3, axis="x")
+    handles, labels = [], []
+    for a in ax[:, 0]:
+        h, lab = a.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    if handles:
+        fig.legend(handles, labels, loc="outside upper right", ncols=len(handles), fontsize=8)
+    fig.suptitle("references minus fprlog's estimate (0 = agreement)", fontsize=10, x=0.3)
     return to_data_uri(fig)

@@ -3,8 +3,10 @@
 Units for people: gyro biases in deg/s, accelerometer biases in mg (1 mg =
 9.80665e-3 m/s^2), gains as the error ``gain - 1`` in %; the JSON report stays
 SI. Columns: estimate, 1-sigma, identifiable, the UKF's value, the onboard
-estimator's value. Non-identifiable parameters show their nominal value and
-``no`` with the reason below the table.
+estimator's value. A sensor parameter the flight cannot determine shows
+``held`` (it stays at its nominal value) and ``no``, with the reason once, below
+the table (not again among the warnings). Fit RMSEs are in the table's units
+(attitude in deg). docs/reading-the-table.md explains every column.
 """
 
 from __future__ import annotations
@@ -12,7 +14,41 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-__all__ = ["human_unit", "to_human", "render_table", "render_report"]
+__all__ = ["human_unit", "to_human", "render_table", "render_report", "split_warnings",
+           "is_held", "fit_in_display_units", "fly_hint", "LEGEND", "FLY"]
+
+#: nuisance parameters: estimated even when the flight does not determine them (never held)
+NUISANCE = ("gps_time_offset", "wind_n", "wind_e", "wind_d")
+#: what the units and columns mean, printed under the table
+LEGEND = ("units: gyro bias deg/s; accel bias mg (1 mg = 0.001 g = 9.81e-3 m/s^2);\n"
+          "gain rows are the gain error, gain - 1, in % (+1.0 = reads 1 % high); "
+          "held = not identifiable, kept at nominal")
+#: what to fly when a parameter is not identifiable (docs/reading-the-table.md)
+FLY = {
+    "gyro_bias": "any flight with attitude and GPS gives it: check the attitude stream and "
+                 "the flight's length",
+    "gyro_gain_x": "roll sequences, 30-45 deg bank left and right",
+    "gyro_gain_y": "pitch doublets, nose up and down a few times",
+    "gyro_gain_z": "full turns both ways",
+    "accel_bias_x": "turns both ways (heading changes)",
+    "accel_bias_y": "turns both ways (heading changes)",
+    "accel_bias_z": "load-factor changes: 30-35 deg banked turns, pull-ups and push-overs "
+                    "(multirotor: vertical throttle pumps)",
+    "accel_gain_z": "load-factor changes: 30-35 deg banked turns, pull-ups and push-overs "
+                    "(multirotor: vertical throttle pumps)",
+    "accel_gain_x": "throttle steps, climbs and dives (a multirotor cannot give it)",
+    "accel_gain_y": "sustained sideslips (seldom identifiable; a multirotor cannot give it)",
+    "gps_time_offset": "speed and heading changes, or fix it with --gps-time-offset SECONDS",
+}
+
+
+def fly_hint(name: str) -> str:
+    """The manoeuvre that would make ``name`` identifiable ('' when none is known)."""
+    return FLY.get(name) or FLY.get(name[:-2], "")
+
+
+#: SI channel unit -> (display unit, factor), as the HTML plots show them
+_CHANNEL_DISPLAY = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / math.pi)}
 
 _G0 = 9.80665
 
@@ -52,6 +88,41 @@ def _section(block: Mapping[str, Any] | None) -> Mapping[str, Mapping[str, Any]]
     return block.get("parameters", block)
 
 
+def is_held(name: str, p: Mapping[str, Any]) -> bool:
+    """A sensor parameter the flight could not determine: held at its nominal value."""
+    return not p.get("identifiable") and name not in NUISANCE
+
+
+def split_warnings(report: Mapping[str, Any]) -> tuple[dict[str, str], list[str]]:
+    """(name -> reason of each parameter not identifiable, the other warnings).
+
+    The JSON's warnings repeat each not-identifiable reason for machines; a report
+    for people prints those once, beside the table, and the rest as warnings.
+    """
+    params = report.get("parameters") or {}
+    reasons = {n: str(p.get("reason") or "not identifiable") for n, p in params.items()
+               if not p.get("identifiable")}
+    rest = [w for w in report.get("warnings") or []
+            if not any(w.startswith(f"{n} not identifiable") for n in reasons)]
+    return reasons, rest
+
+
+def fit_in_display_units(fit: Mapping[str, Any]) -> list[tuple[str, float | None, str]]:
+    """(channel, RMSE, unit) of the report's ``fit`` block, angles in deg."""
+    out = []
+    for ch, f in (fit or {}).items():
+        if not isinstance(f, Mapping):          # a bare RMSE, unit unknown
+            f = {"rmse": f, "unit": ""}
+        try:
+            f = {**f, "rmse": None if f.get("rmse") is None else float(f["rmse"])}
+        except (TypeError, ValueError):
+            continue
+        unit, factor = _CHANNEL_DISPLAY.get(f.get("unit", ""), (f.get("unit", ""), 1.0))
+        rmse = f.get("rmse")
+        out.append((ch, None if rmse is None else float(rmse) * factor, unit))
+    return out
+
+
 def render_table(report: Mapping[str, Any]) -> str:
     """The parameter table of a ``fprlog.calibration/1`` report, as text."""
     params = report.get("parameters") or {}
@@ -65,10 +136,16 @@ def render_table(report: Mapping[str, Any]) -> str:
         u, o = ukf.get(name) or {}, onb.get(name) or {}
         ident = "yes" if p.get("identifiable") else "no"
         uv = to_human(name, u.get("value")) if u.get("identifiable", True) else None
-        lines.append(f"{name:<16} {unit:<6} {_cell(to_human(name, p.get('value')))} "
+        est = "held".rjust(9) if is_held(name, p) else _cell(to_human(name, p.get("value")))
+        lines.append(f"{name:<16} {unit:<6} {est} "
                      f"{_cell(to_human(name, p.get('sigma'), sigma=True))} {ident:>6} "
                      f"{_cell(uv)} {_cell(to_human(name, o.get('value')))}")
     return "\n".join(lines)
+
+
+def _rate(hz: Any) -> str:
+    hz = float(hz or 0.0)
+    return f"{hz:.0f}" if hz >= 20 else f"{hz:.1f}"
 
 
 def render_report(report: Mapping[str, Any]) -> str:
@@ -80,23 +157,30 @@ def render_report(report: Mapping[str, Any]) -> str:
     onb = report.get("onboard") or {}
     out = [f"fprlog calibration of {lg.get('path')} ({lg.get('format')}, "
            f"{lg.get('vehicle') or 'vehicle ?'}, {lg.get('firmware') or 'firmware ?'})",
-           f"IMU {lg.get('imu')} at {lg.get('imu_rate_hz', 0):.0f} Hz; {len(used)} of "
+           f"IMU {lg.get('imu')} at {_rate(lg.get('imu_rate_hz'))} Hz; {len(used)} of "
            f"{len(segs)} segments used ({sum(s['t_end'] - s['t_start'] for s in used):.0f} s); "
            f"method {m.get('name')} ({m.get('nfev')} simulations)",
            ""]
     out.append(render_table(report))
-    notes = [f"  {n}: {p.get('reason')}" for n, p in (report.get("parameters") or {}).items()
-             if not p.get("identifiable")]
-    if notes:
-        out += ["", "not identifiable (held at nominal):", *notes]
+    out.append(LEGEND)
+    reasons, warns = split_warnings(report)
+    params = report.get("parameters") or {}
+    def note(n: str, r: str) -> str:
+        hint = fly_hint(n)
+        return f"  {n}: {r}" + (f"\n      to identify it, fly: {hint}" if hint else "")
+
+    held = [note(n, r) for n, r in reasons.items() if is_held(n, params.get(n, {}))]
+    free = [note(n, r) for n, r in reasons.items() if not is_held(n, params.get(n, {}))]
+    if held:
+        out += ["", "not identifiable (held at nominal):", *held]
+    if free:
+        out += ["", "not identifiable (estimated, no sigma):", *free]
     if onb:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
-    fit = report.get("fit") or {}
+    fit = fit_in_display_units(report.get("fit") or {})
     if fit:
-        out += ["", "fit RMSE: " + ", ".join(
-            f"{ch} {f['rmse']:.3g} {f['unit']}" for ch, f in fit.items()
-            if f.get("rmse") is not None)]
-    warns = report.get("warnings") or []
+        out += ["", "fit RMSE: " + ", ".join(f"{ch} {v:.3g} {u}" for ch, v, u in fit
+                                             if v is not None)]
     if warns:
         out += ["", "warnings:", *[f"  - {w}" for w in warns]]
     timing = report.get("timing") or {}

@@ -77,3 +77,52 @@ def test_missing_log_exit_2(result_json, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "gone.bin" in err and "--log" in err
     assert not (tmp_path / "x.html").exists()
+
+
+SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "m3_plane.tlog"
+
+
+@pytest.fixture(scope="module")
+def sample_result(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report_sample") / "m3.json"
+    assert main(["calibrate", str(SAMPLE), "--json", str(out), "-q"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("fmt", ["html", "md"])
+def test_report_of_a_log_calibrates_it_first(tmp_path, capsys, fmt):
+    """Issue 19: `fprlog report LOG` failed with AttributeError 'Calibration' ... 'get'."""
+    out, params = tmp_path / f"m3.{fmt}", tmp_path / "m3.param"
+    code = main(["report", str(SAMPLE), "--format", fmt, "-o", str(out),
+                 "--params-out", str(params)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    text = out.read_text(encoding="utf-8")
+    if fmt == "html":
+        doc = html5lib.HTMLParser(strict=True).parse(text)
+        ids = [s.get("id") for s in doc.iter("{http://www.w3.org/1999/xhtml}section")]
+        assert ids == list(SECTION_IDS)
+        assert text.count("data:image/png") >= 4
+    else:
+        assert text.startswith("## fprlog IMU calibration") and "| gyro_bias_x |" in text
+    assert "INS_GYROFFS_X" in params.read_text()
+    assert "fprlog report: [1/8] read" in captured.err       # progress, one line per stage
+    assert f"report written to {out}" in captured.err
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("fmt", ["html", "md"])
+def test_report_of_the_calibrate_result(sample_result, tmp_path, capsys, fmt):
+    out, params = tmp_path / f"r.{fmt}", tmp_path / "r.param"
+    assert main(["report", str(sample_result), "--format", fmt, "-o", str(out),
+                 "--params-out", str(params), "--no-ukf"]) == 0
+    assert out.stat().st_size > 1000 and "INS_GYROFFS_X" in params.read_text()
+    result = json.loads(sample_result.read_text())
+    assert result["log"]["sha256"] in out.read_text(encoding="utf-8")
+
+
+def test_report_default_output_beside_the_source(sample_result, capsys):
+    assert main(["report", str(sample_result), "--no-ukf", "-q"]) == 0
+    html = sample_result.with_suffix(".html")
+    assert html.is_file()
+    assert capsys.readouterr().err == ""

@@ -54,8 +54,9 @@ def test_simulated_flight_report_has_every_section_and_image(sim_report):
     images = _images(doc)
     channels = hist.channels()
     assert {"pos_n", "pos_e", "pos_d", "roll", "pitch", "yaw", "airspeed"} <= set(channels)
-    # track + one per output channel + UKF biases + UKF gains; the simulator logs no onboard EKF
-    assert len(images) == 1 + len(channels) + 2
+    # track + the references-vs-estimates comparison + one per output channel + UKF biases
+    # + UKF gains; the simulator logs no onboard EKF
+    assert len(images) == 2 + len(channels) + 2
     assert "The log holds no onboard IMU bias estimates" in page
     assert "http://" not in page.replace("http://www.w3.org", "") and "<script" not in page
 
@@ -85,7 +86,7 @@ def test_parameter_table_and_escaping(sim_report):
     # the fixture's warning holds markup characters: they must arrive as text
     assert "test fixture &lt;not from fprlog calibrate&gt; &amp; escaped" in page
     sigma = result["parameters"]["gyro_bias_x"]["sigma"]
-    assert f"± {np.degrees(sigma):.2g}" in page
+    assert f"<td class=\"num\">{np.degrees(sigma):.2g}</td>" in page         # the 1σ column
 
 
 def test_real_log_report(real_log):
@@ -96,9 +97,9 @@ def test_real_log_report(real_log):
     doc = _parse(page)
     assert _section_ids(doc) == list(SECTION_IDS)
     images = _images(doc)
-    # track + outputs + one per EKF3 core (XKF1/XKF2 bias histories); no UKF in this result
+    # track + comparison + outputs + one per EKF3 core (XKF1/XKF2 bias histories); no UKF
     assert len(hist.onboard) == 3
-    assert len(images) == 1 + len(hist.channels()) + 3
+    assert len(images) == 2 + len(hist.channels()) + 3
     health = next(s for s in doc.iter(f"{NS}section") if s.get("id") == "health")
     assert len(list(health.iter(f"{NS}tr"))) - 1 == len(hist.summary["streams"])
 

@@ -94,3 +94,31 @@ def test_to_jsonable_cleans_numpy_and_nan():
     out = to_jsonable({"a": np.float32(1.5), "b": np.array([1, 2]), "c": float("inf"),
                        "d": (np.int64(3), np.bool_(True))})
     assert out == {"a": 1.5, "b": [1, 2], "c": None, "d": [3, True]}
+
+
+class _Problem:
+    param_names = ["gyro_bias_x", "gps_time_offset", "wind_n"]
+    scale = [0.1, 0.5, 30.0]
+
+
+def test_gps_time_offset_with_a_wide_sigma_is_not_identifiable():
+    """Issue 19: 136 +- 698 ms was called identifiable."""
+    from fprlog.report.json_report import _nuisance
+
+    wide = _nuisance("gps_time_offset", 0.136, 0.698, _Problem())
+    assert wide["identifiable"] is False and wide["sigma"] is None
+    assert "698 ms" in wide["reason"] and wide["value"] == 0.136
+    tight = _nuisance("gps_time_offset", 0.136, 0.012, _Problem())
+    assert tight["identifiable"] is True and tight["sigma"] == 0.012
+    assert _nuisance("wind_n", 3.0, 0.4, _Problem())["identifiable"] is True
+    report = copy.deepcopy(simulated_calibration("plane").report)
+    report["parameters"]["gps_time_offset"] = wide
+    assert validate_report(report) == []
+
+
+def test_reported_nuisance_follow_the_rule(report):
+    from fprlog.calibrate import REL_SIGMA_MAX
+
+    p = report["parameters"].get("gps_time_offset")
+    if p is not None and p["identifiable"]:
+        assert p["sigma"] <= REL_SIGMA_MAX * 0.5

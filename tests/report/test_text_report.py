@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+from pathlib import Path
 
 import pytest
 
@@ -30,11 +31,14 @@ def test_table_rows_match_the_json():
     for name, p in report["parameters"].items():
         row = _row(text, name)
         assert row[1] == human_unit(name)[0]
-        assert float(row[2]) == pytest.approx(to_human(name, p["value"]), abs=6e-5)
+        if row[2] != "held":
+            assert float(row[2]) == pytest.approx(to_human(name, p["value"]), abs=6e-5)
         if p["identifiable"]:
             assert row[4] == "yes"
             assert float(row[3]) == pytest.approx(to_human(name, p["sigma"], sigma=True),
                                                   abs=6e-5)
+        elif name.startswith(("gyro_", "accel_")):
+            assert row[2] == "held" and row[3] == "-" and row[4] == "no"
         else:
             assert row[3] == "-" and row[4] == "no"
     ukf = report["ukf"]["parameters"]["gyro_bias_x"]["value"]
@@ -56,3 +60,46 @@ def test_onboard_column_and_report_sections():
     for n, p in report["parameters"].items():
         if not p["identifiable"]:
             assert f"  {n}: {p['reason']}" in text
+
+
+def _with_held(report):
+    report = copy.deepcopy(report)
+    p = report["parameters"]["accel_gain_z"]
+    p.update(value=1.0, sigma=None, identifiable=False, reason="correlated 0.9998 with "
+             "accel_bias_z")
+    report["warnings"] = [f"accel_gain_z not identifiable from this flight, held at 1: "
+                          f"{p['reason']}", "something else"]
+    return report
+
+
+def test_held_parameters_show_held_not_a_zero():
+    text = render_table(_with_held(simulated_calibration("plane").report))
+    row = _row(text, "accel_gain_z")
+    assert row[2:5] == ["held", "-", "no"]
+    assert "0.0000" not in " ".join(row[2:4])
+
+
+def test_not_identifiable_reason_printed_once():
+    text = render_report(_with_held(simulated_calibration("plane").report))
+    assert text.count("correlated 0.9998 with accel_bias_z") == 1
+    assert "  accel_gain_z: correlated 0.9998" in text
+    assert "  - something else" in text
+
+
+def test_attitude_rmse_in_degrees_like_the_table():
+    report = copy.deepcopy(simulated_calibration("plane").report)
+    fit = report["fit"]
+    att = [ch for ch, f in fit.items() if f["unit"] == "rad"]
+    assert att
+    text = render_report(report)
+    line = next(ln for ln in text.splitlines() if ln.startswith("fit RMSE:"))
+    for ch in att:
+        assert f"{ch} {math.degrees(fit[ch]['rmse']):.3g} deg" in line
+    assert " rad" not in line
+
+
+def test_gain_percent_column_is_explained():
+    text = render_report(simulated_calibration("plane").report)
+    assert "gain - 1, in %" in text
+    assert "docs/reading-the-table.md" in (Path(__file__).resolve().parents[2]
+                                            / "README.md").read_text()

@@ -1,0 +1,64 @@
+"""The HTML report in a real browser (headless Chromium, issue 19): the sample log's report
+loads with no console error, every plot is drawn and on screen, the page is not blank.
+
+``.ci/run`` installs Chromium when it is absent; elsewhere the test skips without it.
+``FPRLOG_SCREENSHOTS=DIR`` keeps the screenshots (full page, and the first screen) to look at.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from browser import Browser, blankness, chromium_path
+from fprlog.cli import main
+from fprlog.report.html import SECTION_IDS
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLE = REPO / "sample_logs" / "m3_plane.tlog"
+
+pytestmark = pytest.mark.skipif(chromium_path() is None,
+                                reason="chromium not installed (.ci/run installs it)")
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    out = tmp_path_factory.mktemp("browser")
+    html = out / "m3_plane.html"
+    assert main(["calibrate", str(SAMPLE), "--html", str(html), "-q"]) == 0
+    with Browser(width=1280, height=900) as b:
+        seen = b.load(html)
+    keep = os.environ.get("FPRLOG_SCREENSHOTS")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        (Path(keep) / "m3_plane_full.png").write_bytes(seen.screenshot)
+        shutil.copy(html, Path(keep) / "m3_plane.html")
+    return seen
+
+
+def test_no_console_errors(page):
+    assert page.errors == []
+    assert [m for m in page.console if m["level"] == "warning"] == []
+
+
+def test_every_plot_drawn_and_visible(page):
+    assert len(page.images) >= 6          # track, one per output channel, UKF, comparison
+    for img in page.images:
+        assert img["complete"] and img["natural_width"] > 100, img
+        assert img["visible"] and img["width"] > 300 and img["height"] > 100, img
+
+
+def test_every_section_on_the_page(page):
+    ids = [s["id"] for s in page.sections]
+    assert ids == list(SECTION_IDS)
+    assert all(s["height"] > 20 for s in page.sections), page.sections
+
+
+def test_screenshot_is_not_blank(page):
+    stats = blankness(page.screenshot)
+    assert stats["width"] >= 1000 and stats["height"] > 3000      # the whole page
+    assert stats["ink"] > 0.05, stats                              # text, tables and plots
+    assert stats["colours"] > 50, stats                            # coloured plots, not text only
