@@ -17,13 +17,21 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    common nuisance parameters ``gps_time_offset`` (s) and
                    ``wind_n|e`` (m/s) when estimated; a parameter the flight cannot
                    determine has identifiable = false, its nominal value and sigma
-                   null
+                   null; a nuisance parameter whose 1-sigma exceeds
+                   ``REL_SIGMA_MAX`` x its range (the sensor parameters' rule) has
+                   identifiable = false, its estimate and sigma null (it is fitted,
+                   never held)
 ``ukf``            :meth:`fprlog.ukf.UkfResult.as_json` (``parameters`` of the same
                    shape, consistency, noise, segments), or null when not run
 ``onboard``        :func:`fprlog.onboard.onboard_summary` (``source``, ``parameters``
                    name -> {value, std, unit}, ``cores``), or null
 ``fit``            per observed output channel: rmse (channel unit, over every
                    used segment), unit, samples, rejected (outliers given weight 0)
+``measurements``   which logged streams were fitted (``used``: gps, attitude,
+                   airspeed with their source messages and channels) and which were
+                   not and why (``not_used``: the autopilot's fused estimates)
+``error_model``    per slow output error (attitude and GPS channels): its level found
+                   in the residuals as a factor of the prior sigma
 ``warnings``       list of one-line strings
 ``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
 =================  ==============================================================
@@ -49,7 +57,7 @@ from fprlog.atomic import atomic_write_text
 from fprlog.model.channels import CHANNEL_UNITS
 
 __all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "build_report", "validate_report", "write_report",
-           "sha256_of", "to_jsonable"]
+           "sha256_of", "to_jsonable", "measurement_sources"]
 
 SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
@@ -208,10 +216,51 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "ukf": ukf.as_json() if ukf is not None else None,
         "onboard": onboard,
         "fit": fit_block,
+        "measurements": measurement_sources(log, outputs),
+        "error_model": [{"channel": lv.name, "scale_of_prior": lv.scale,
+                         "variance_factor": lv.estimate, "variance_factor_sd": lv.sd}
+                        for lv in getattr(assessment, "error_levels", [])],
         "warnings": warns,
         "timing": {**{k: float(v) for k, v in timing.items()}},
     }
     return to_jsonable(report)
+
+
+#: streams that autopilots log as their own filter's output, never fitted as measurements
+_ESTIMATES = {"global_position": "the autopilot's fused position / velocity estimate (EKF "
+                                 "output in ArduPilot's GLOBAL_POSITION_INT, PX4's "
+                                 "vehicle_global_position): an estimate, not a measurement"}
+
+
+def measurement_sources(log, outputs: Sequence[str]) -> dict[str, Any]:
+    """Which logged streams the fit used as measurements, and what it left out and why.
+
+    The GPS receiver's own solution (position, and velocity where the message carries
+    it: DataFlash ``GPS.VZ``, ULog ``vel_d_m_s``; MAVLink ``GPS_RAW_INT`` has no
+    vertical velocity), the logged attitude (itself an estimate: fitted with per-segment
+    roll and pitch offsets and a slow error) and the airspeed sensor. The autopilot's
+    fused position and velocity are never used: they already hold the IMU being
+    calibrated.
+    """
+    gps = log.gps[0] if log.gps else None
+    used: dict[str, Any] = {}
+    if gps is not None:
+        vd = "vel_d" in gps and bool(np.any(np.isfinite(np.asarray(gps["vel_d"], float))))
+        chans = ["position"] + (["horizontal velocity"] if "velocity" in outputs else [])
+        if vd and "velocity" in outputs:
+            chans.append("vertical velocity")
+        used["gps"] = {"source": gps.source, "channels": chans,
+                       "vertical": "GPS height and vertical velocity" if vd and
+                       "velocity" in outputs else "GPS height only (the message has no "
+                       "vertical velocity)"}
+    if "attitude" in outputs and log.attitude is not None:
+        used["attitude"] = {"source": log.attitude.source,
+                            "note": "the autopilot's attitude estimate, fitted with per-segment "
+                                    "roll / pitch offsets and a slow error"}
+    if "airspeed" in outputs and log.airspeed is not None:
+        used["airspeed"] = {"source": log.airspeed.source}
+    not_used = {name: _ESTIMATES[name] for name in log.extra if name in _ESTIMATES}
+    return {"used": used, "not_used": not_used}
 
 
 def log_damage_notes(log) -> list[str]:
