@@ -215,13 +215,24 @@ def engine_problem(engine: str) -> str | None:
         return _engine_ok[engine]
 
 
+def sim_code_sha() -> str:
+    """Hash of the simulator's code (fprlog/sim and the simulate command): the cache key's version."""
+    h = hashlib.sha256()
+    for p in sorted((REPO / "fprlog" / "sim").rglob("*.py")) + [REPO / "fprlog" / "cli" / "simulate_cmd.py"]:
+        h.update(p.relative_to(REPO).as_posix().encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def ensure_log(f: Flight, out: Path) -> tuple[Path | None, str]:
-    """The flight's log (simulated now or reused), or None and why not."""
+    """The flight's log (simulated now or reused when the simulator code is unchanged), or None
+    and why not."""
     if f.engine == "shared":
         return SHARED / f"{f.model}.tlog", "shared"
     log = out / f"{f.name}.{f.fmt}"
     truth = out / f"{f.name}.truth.json"
-    if log.is_file() and truth.is_file():
+    stamp = out / f"{f.name}.sim.sha"
+    sha = sim_code_sha()
+    if log.is_file() and truth.is_file() and stamp.is_file() and stamp.read_text() == sha:
         return log, "cached"
     why = engine_problem(f.engine)
     if why:
@@ -234,6 +245,7 @@ def ensure_log(f: Flight, out: Path) -> tuple[Path | None, str]:
                                                            or "not installed" in low)):
             return None, f"engine not available ({err[-200:]})"
         return None, f"simulate failed (exit {code}): {err[-300:]}"
+    stamp.write_text(sha)
     return log, f"simulated in {wall:.0f} s"
 
 
@@ -265,8 +277,9 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run") -> dict:
     """``mode``: run (always), reuse (a previous result in OUT if there is one), cached (only that)."""
     js = out / f"{f.name}.fprlog.json"
     meta = out / f"{f.name}.fprlog.meta.json"
-    if mode != "run" and js.is_file() and meta.is_file():
-        m = json.loads(meta.read_text())
+    log_sha = hashlib.sha256(log.read_bytes()).hexdigest()[:12]
+    m = json.loads(meta.read_text()) if meta.is_file() else {}
+    if mode != "run" and js.is_file() and m.get("log_sha") == log_sha:
         code, wall, cpu, commit, cached = m["exit"], m["wall_s"], m["cpu_s"], m["commit"], True
     elif mode == "cached":
         return {"status": "not run (no cached fprlog result)"}
@@ -277,7 +290,8 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run") -> dict:
                                      "-q"], out / f"{f.name}.fprlog.txt", CAL_TIMEOUT_S)
         if not js.is_file():
             return {"status": f"failed (exit {code}): {err[-300:]}", "wall_s": wall, "cpu_s": cpu}
-        meta.write_text(json.dumps({"exit": code, "wall_s": wall, "cpu_s": cpu, "commit": commit}))
+        meta.write_text(json.dumps({"exit": code, "wall_s": wall, "cpu_s": cpu, "commit": commit,
+                                    "log_sha": log_sha}))
         cached = False
     rep = json.loads(js.read_text())
     params = rep["parameters"]
@@ -297,7 +311,7 @@ def _baseline_sha() -> str:
 
 def run_baseline(f: Flight, log: Path, out: Path) -> dict:
     js = out / f"{f.name}.baseline.json"
-    sha = _baseline_sha()
+    sha = _baseline_sha() + "/" + hashlib.sha256(log.read_bytes()).hexdigest()[:12]
     if js.is_file():
         try:
             old = json.loads(js.read_text())
@@ -410,8 +424,10 @@ def groups(rows: list[dict]) -> list[tuple[str, list[dict]]]:
 
 
 def target_check(s: dict) -> list[tuple[str, str, bool]]:
-    """(criterion, value, passed) for one estimator's target-group statistics."""
+    """(criterion, value, passed) for one estimator's target-group statistics (passed None: no data)."""
     out = []
+    if not s["flights"]:
+        return [(name, "-", None) for name, _, _ in target_check({**s, "flights": 1})]
     for c in CLASSES:
         v = s[c]["p95"]
         out.append((f"{c} p95 <= {_fmt(c, TARGET[c])}", _fmt(c, v), math.isfinite(v) and v <= TARGET[c]))
@@ -425,7 +441,8 @@ def target_check(s: dict) -> list[tuple[str, str, bool]]:
     worst = max(((o, r["max"]) for o, r in s["rmse_ratio"].items()), key=lambda t: t[1],
                 default=("-", math.nan))
     out.append((f"every output RMSE <= {TARGET_RMSE}x noise (worst flight)",
-                f"{worst[0]} {worst[1]:.2f}x", math.isfinite(worst[1]) and worst[1] <= TARGET_RMSE))
+                f"{worst[0]} {worst[1]:.2f}x" if math.isfinite(worst[1]) else "-",
+                math.isfinite(worst[1]) and worst[1] <= TARGET_RMSE))
     return out
 
 
@@ -469,12 +486,14 @@ def render(rows: list[dict], header: list[str]) -> str:
     else:
         L += ["| criterion | fprlog | pass | baseline | pass |", "|---|---|---|---|---|"]
         fc, bc = target_check(stats[tg]["fprlog"]), target_check(stats[tg]["baseline"])
+        word = {True: "PASS", False: "FAIL", None: "-"}
         for (name, fv, fp), (_, bv, bp) in zip(fc, bc):
-            L.append(f"| {name} | {fv} | {'PASS' if fp else 'FAIL'} | {bv} | "
-                     f"{'PASS' if bp else 'FAIL'} |")
-        ahead = [c for c in CLASSES if stats[tg]["fprlog"][c]["p95"] < stats[tg]["baseline"][c]["p95"]]
-        L.append(f"| fprlog p95 ahead of the baseline on every class | "
-                 f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
+            L.append(f"| {name} | {fv} | {word[fp]} | {bv} | {word[bp]} |")
+        if stats[tg]["fprlog"]["flights"] and stats[tg]["baseline"]["flights"]:
+            ahead = [c for c in CLASSES
+                     if stats[tg]["fprlog"][c]["p95"] < stats[tg]["baseline"][c]["p95"]]
+            L.append(f"| fprlog p95 ahead of the baseline on every class | "
+                     f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
     used = {}
     for r in rows:
         u = (r.get("baseline") or {}).get("used")
@@ -558,6 +577,8 @@ def main(argv: list[str] | None = None) -> int:
               f"- baseline: benchmarks/baseline_estimator.py sha {_baseline_sha()} (numba RK2 "
               "strapdown, 30 s windows with free initial states, scipy least_squares; flagged = "
               "sigma > 10 % of the MEMS range or |correlation| > 0.999)",
+              f"- simulator code sha {sim_code_sha()} (fprlog/sim, simulate_cmd.py; logs are "
+              "regenerated when it changes)",
               "- both single-threaded (OMP/OPENBLAS/MKL/NUMBA_NUM_THREADS=1), "
               f"--jobs {args.jobs}; the machine is shared, so CPU s is the comparable time",
               f"- flights: {len(flights)}; shared flights "
