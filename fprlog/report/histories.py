@@ -234,7 +234,10 @@ def _rerun_ukf(prep, result: Mapping[str, Any], windows) -> BiasTrace:
     ukf = result.get("ukf") or {}
     names = [n for n, p in (ukf.get("parameters") or {}).items() if n in IMU_PARAMS] or None
     opts = ukf.get("options")
-    kwargs = {"segments": windows or None, "options": opts}
+    # the windows the calibration's UKF ran on (its best segments), so that the histories
+    # end at the values in the parameter table
+    ran = [(float(a), float(b)) for a, b in ukf.get("segments") or []]
+    kwargs = {"segments": ran or windows or None, "options": opts}
     if names:
         kwargs["params"] = names
     return _ukf_trace(run_ukf(prep, **kwargs))

@@ -97,7 +97,10 @@ def output_figure(h: Histories, channel: str) -> str:
 
 def bias_figure(trace: BiasTrace, names: list[str] | None = None) -> str:
     """Parameter histories of one estimator, one panel per parameter, 1-sigma bands where
-    known. Biases in deg/s and m/s^2, gains dimensionless."""
+    known, in the table's units: gyro biases deg/s, accelerometer biases mg, gains as the
+    gain error (gain - 1) in %."""
+    from fprlog.report.text import human_unit
+
     names = [n for n in (names or list(trace.values)) if n in trace.values]
     cols = 3
     rows = max(1, -(-len(names) // cols))
@@ -105,16 +108,14 @@ def bias_figure(trace: BiasTrace, names: list[str] | None = None) -> str:
     for a in ax.flat[len(names):]:
         a.set_visible(False)
     for a, name in zip(ax.flat, names):
-        unit = "rad/s" if name.startswith("gyro_bias") else "m/s^2" if name.startswith(
-            "accel_bias") else "1"
-        du, f = DISPLAY[unit]
-        v = trace.values[name] * f
+        du, f, off = human_unit(name)
+        v = (np.asarray(trace.values[name], float) - off) * f
         a.plot(trace.time, v, lw=1.1, color="C0")
         s = trace.sigma.get(name)
         if s is not None:
             a.fill_between(trace.time, v - s * f, v + s * f, color="C0", alpha=0.25, lw=0,
                            label="±1σ")
-        a.set_title(f"{name} ({du})", fontsize=9)
+        a.set_title(f"{name} ({du}{' error' if du == '%' else ''})", fontsize=9)
         a.grid(alpha=0.3)
     for a in ax[-1]:
         a.set_xlabel("time (s)")

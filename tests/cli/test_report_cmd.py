@@ -126,3 +126,15 @@ def test_report_default_output_beside_the_source(sample_result, capsys):
     html = sample_result.with_suffix(".html")
     assert html.is_file()
     assert capsys.readouterr().err == ""
+
+
+def test_rerun_ukf_histories_end_at_the_tables_values(sample_result):
+    """The report's re-run UKF uses the windows the calibration's UKF ran on."""
+    from fprlog.report.histories import build_histories
+
+    result = json.loads(sample_result.read_text())
+    hist = build_histories(result, SAMPLE, rerun_ukf=True)
+    for name, p in result["ukf"]["parameters"].items():
+        if name in hist.ukf.values and p.get("value") is not None:
+            # within half its sigma (over all the used segments accel_bias_z was 1.7 sigma off)
+            assert abs(hist.ukf.values[name][-1] - p["value"]) < 0.5 * p["sigma"], name
