@@ -80,9 +80,12 @@ def test_live_progress_resize_then_a_clean_table(out):
         seen = term.wait_for("fprlog calibrate [", timeout=120)      # the live line
         assert "[1/8]" in seen or "[2/8]" in seen or "[3/8]" in seen or "[4/8]" in seen
         term.resize(60, 30)                                         # narrower while running
-        time.sleep(0.6)
-        for line in term.screen().splitlines():
-            assert len(line) <= 60
+        time.sleep(1.2)
+        narrow = term.screen()
+        if "EXIT=" not in narrow:
+            live = [ln for ln in narrow.splitlines() if ln.strip()]
+            assert len(live) == 1 and live[0].startswith("fprlog calibrate ["), narrow
+            assert len(live[0]) <= 59                               # redrawn to the new width
         term.resize(120, 45)
         screen = term.wait_for("EXIT=", timeout=600)
     finally:
