@@ -65,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return (and, as a console script, exit with) the exit code.
 
     Exit codes: 0 done; 1 internal error; 2 bad usage or unreadable input;
-    3 calibration not possible from this log; 4 a ``--fail-on`` threshold exceeded.
+    3 calibration not possible from this log; 4 a ``--fail-on`` threshold exceeded;
+    130 interrupted (Ctrl-C: the progress line is erased first, no partial file is left).
     """
     try:
         rv = cli.main(args=argv, prog_name="fprlog", standalone_mode=False)
