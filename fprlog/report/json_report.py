@@ -62,6 +62,8 @@ __all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "build_report", "validate_report", "write
 SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
                   "onboard", "fit", "warnings", "timing")
+#: keys a report may have beyond TOP_LEVEL_KEYS (added in version 0.1: older reports lack them)
+OPTIONAL_KEYS = ("measurements", "error_model")
 _UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1"}
 _NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
 
@@ -322,7 +324,7 @@ def validate_report(report: Mapping[str, Any]) -> list[str]:
     for k in TOP_LEVEL_KEYS:
         if k not in report:
             errors.append(f"missing top-level key {k!r}")
-    extra = set(report) - set(TOP_LEVEL_KEYS)
+    extra = set(report) - set(TOP_LEVEL_KEYS) - set(OPTIONAL_KEYS)
     if extra:
         errors.append(f"unknown top-level keys {sorted(extra)}")
     if report.get("schema") != SCHEMA:
