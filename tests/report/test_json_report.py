@@ -8,8 +8,8 @@ import json
 import pytest
 
 from calibrate_cases import simulated_calibration, simulated_log
-from fprlog.report.json_report import (SCHEMA, TOP_LEVEL_KEYS, sha256_of, to_jsonable,
-                                       validate_report, write_report)
+from fprlog.report.json_report import (OPTIONAL_KEYS, SCHEMA, TOP_LEVEL_KEYS, sha256_of,
+                                       to_jsonable, validate_report, write_report)
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +18,8 @@ def report():
 
 
 def test_every_key_of_the_schema(report):
-    assert tuple(report) == TOP_LEVEL_KEYS
+    assert tuple(k for k in report if k not in OPTIONAL_KEYS) == TOP_LEVEL_KEYS
+    assert set(report) <= set(TOP_LEVEL_KEYS) | set(OPTIONAL_KEYS)
     assert report["schema"] == SCHEMA
     path, _ = simulated_log("plane")
     assert report["log"]["sha256"] == sha256_of(path) and len(report["log"]["sha256"]) == 64
