@@ -112,7 +112,10 @@ class CalibrationOptions:
     segment_length, min_segment_length : float
         Target and shortest segment length (s).
     max_segments : int or None
-        Use at most this many segments (the best-scored).
+        Use at most this many segments (the best-scored); None (the default) uses every
+        segment that passes the excitation and fault checks: the climbs and speed
+        changes that rank last by excitation are what separates the z accelerometer's
+        bias from its gain. A cap drops the rest with a warning.
     min_imu_rate_hz : float
         Slowest IMU that can be integrated (Hz; a median rate up to
         :data:`IMU_RATE_TOLERANCE` below it passes, see :func:`check_imu_rate`).
@@ -128,6 +131,10 @@ class CalibrationOptions:
         Find GPS glitches and dropouts, attitude resets, IMU clipping and a dead IMU
         (:mod:`fprlog.faults`), report them in ``warnings`` and keep them out of the fit
         (on by default; CLI ``--no-fault-detection`` turns it off).
+    earth_rotation : bool
+        Model the Earth's rotation (the 7.3e-5 rad/s every real gyro senses, and the
+        Coriolis acceleration) at the flight's latitude; False for logs made by a
+        generator with a flat, non-rotating Earth (CLI ``--no-earth-rotation``).
     """
 
     method: str | None = None
@@ -141,13 +148,14 @@ class CalibrationOptions:
     gps_time_offset: float | None = None
     segment_length: float = 30.0
     min_segment_length: float = 10.0
-    max_segments: int | None = 6
+    max_segments: int | None = None
     min_imu_rate_hz: float = 20.0
     max_imu_rate_hz: float = 50.0
     min_flight_s: float = 20.0
     ukf_max_s: float = 60.0
     robust_rounds: int = 1
     detect_faults: bool = True
+    earth_rotation: bool = True
 
 
 @dataclass
@@ -319,22 +327,29 @@ def _used_outputs(prep: PreparedFlight, outputs: str | Sequence[str]) -> tuple[s
 
 def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
                   params: Sequence[str], outputs: Sequence[str],
-                  gps_time_offset: float | None, *, yaw_offsets: bool = False) -> JointProblem:
+                  gps_time_offset: float | None, *, yaw_reset: bool = False,
+                  earth_rotation: bool = True) -> JointProblem:
     """The joint problem over ``windows``: common sensor parameters, per-segment states.
 
     Common: ``params``, ``gps_time_offset`` (unless given) and, with airspeed,
     ``wind_n``, ``wind_e``. Per segment: the nine initial states and, with
-    attitude, the roll and pitch offsets of the logged attitude
-    (``out.roll.bias``, ``out.pitch.bias``: an EKF's tilt error is slowly
-    varying, so a constant per segment absorbs it and leaves the attitude to
-    inform the rotations). ``yaw_offsets`` (after a detected yaw reset, which
-    :func:`fprlog.faults.realign_attitude` has taken out of the logged yaw) adds one
-    yaw offset of the logged attitude common to all segments (``out.yaw.bias``):
-    the realigned heading is right only if the realignment was.
+    attitude, the roll, pitch and yaw offsets of the logged attitude
+    (``out.roll.bias``, ``out.pitch.bias``, ``out.yaw.bias``): an EKF's attitude
+    error is slowly varying (its heading error, from the magnetometer or from GPS
+    course alignment, a degree or more), so a constant per segment absorbs it and
+    leaves the attitude to inform the rotations, while the GPS velocity gives the
+    heading. Without the yaw offsets the slow heading error of a JSBSim flight
+    (1 deg, 30 s) left 1.3 m of north position misfit and 0.3 m/s of velocity
+    misfit, three times the GPS noise. After a detected yaw reset (``yaw_reset``),
+    which :func:`fprlog.faults.realign_attitude` has taken out of the logged yaw, the
+    yaw offset is one for all segments instead (``out.yaw.bias`` common): the realigned
+    heading is right only if the realignment was, and a common offset at its bound
+    says when it was not (:func:`fprlog.faults.yaw_offset_warnings`).
     """
     segs = [_with_climb_rate(segment_from_prepared(
                 prep, a, b, use_velocity="velocity" in outputs, use_attitude="attitude" in outputs,
-                use_airspeed="airspeed" in outputs, label=f"seg{k}"))
+                use_airspeed="airspeed" in outputs, label=f"seg{k}",
+                earth_rotation=earth_rotation))
             for k, (a, b) in enumerate(windows)]
     common = list(params)
     fixed: dict[str, float] = {}
@@ -345,8 +360,10 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
     if "airspeed" in outputs:
         common += ["wind_n", "wind_e"]
     local = ["out.roll.bias", "out.pitch.bias"] if "attitude" in outputs else []
-    if yaw_offsets and local:
+    if local and yaw_reset:
         common.append("out.yaw.bias")
+    elif local:
+        local.append("out.yaw.bias")
     return JointProblem(segs, common, local=local, fixed=fixed)
 
 
@@ -415,7 +432,7 @@ def screen(problem: JointProblem, x: np.ndarray, params: Sequence[str], *,
 
 def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarray, np.ndarray],
                 *, held: Sequence[str] = (), replays: int = IMU_REPLAYS,
-                seed: int = 0) -> dict[str, dict[str, float]]:
+                seed: int = 0) -> tuple[dict[str, dict[str, float]], list]:
     """1-sigma of every free common parameter: output errors, IMU noise and held parameters.
 
     :func:`fprlog.joint.joint_covariance` with the error model of
@@ -423,7 +440,9 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
     :mod:`fprlog.model.uncertainty`), whose parts are reported apart:
 
     * output errors: the Gauss-Markov attitude and GPS errors (correlated across
-      segments) and the white measurement noise left in the residuals;
+      segments), each at the level the residuals show
+      (:func:`fprlog.model.uncertainty.markov_levels`), and the white measurement
+      noise left in the residuals;
     * IMU noise, which output error leaves out: ``replays`` Monte-Carlo replays of
       the IMU's white noise at the measured per-axis level ``imu_sigma``;
     * held parameters: each sensor parameter held at its nominal value is a
@@ -435,10 +454,11 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
 
     Returns
     -------
-    dict
+    (dict, list of MarkovLevel)
         name -> {"sigma", "sigma_output_noise", "sigma_imu_noise", "sigma_held",
         "sigma_held_same_axis"} (SI); the last is the part of ``sigma_held`` due to held
-        parameters of the parameter's own sensor axis (a z gain for a z bias).
+        parameters of the parameter's own sensor axis (a z gain for a z bias). Then the
+        level found for each slow output error.
     """
     from fprlog.joint import joint_covariance
 
@@ -455,11 +475,12 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
                     dtype=bool).reshape(len(names), len(held))
     c_same = (parts_held * same).sum(axis=1)
     total = np.sqrt(np.clip(c_out + c_imu + c_held, 0.0, None))
-    return {n: {"sigma": float(t), "sigma_output_noise": float(np.sqrt(max(so, 0.0))),
-                "sigma_imu_noise": float(np.sqrt(max(si, 0.0))),
-                "sigma_held": float(np.sqrt(max(sh, 0.0))),
-                "sigma_held_same_axis": float(np.sqrt(max(ss, 0.0)))}
-            for n, t, so, si, sh, ss in zip(names, total, c_out, c_imu, c_held, c_same)}
+    return ({n: {"sigma": float(t), "sigma_output_noise": float(np.sqrt(max(so, 0.0))),
+                 "sigma_imu_noise": float(np.sqrt(max(si, 0.0))),
+                 "sigma_held": float(np.sqrt(max(sh, 0.0))),
+                 "sigma_held_same_axis": float(np.sqrt(max(ss, 0.0)))}
+             for n, t, so, si, sh, ss in zip(names, total, c_out, c_imu, c_held, c_same)},
+            cov.markov_levels)
 
 
 def _consider_parts(problem: JointProblem, x: np.ndarray, names: list[str],
@@ -503,12 +524,20 @@ class Assessment:
         :func:`uncertainty` of the free common parameters.
     condition_number : float
         Of the scaled information of the identifiable sensor parameters.
+    error_levels : list of MarkovLevel
+        The level of each slow output error found in the residuals, as a factor of its
+        prior (:func:`fprlog.model.uncertainty.markov_levels`).
+    effective : list of str
+        Biases that are not identifiable but stay free in the fit as effective biases,
+        their gain held (:func:`_effective_biases`).
     """
 
     identifiable: dict[str, bool]
     reasons: dict[str, str]
     sigma: dict[str, dict[str, float]]
     condition_number: float
+    error_levels: list = field(default_factory=list)
+    effective: list[str] = field(default_factory=list)
 
 
 # ------------------------------------------------------------------ the run
@@ -546,9 +575,15 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                              exclude=excluded_spans(faults))
         used = require_usable(segs, log.path)
         windows = [(s.t_start, s.t_end) for s in used]
+        capped = [s for s in segs if not s.used and "max_segments" in (s.reason or "")]
+        if capped:
+            warnings.append(f"{len(capped)} usable segment(s) dropped by max_segments="
+                            f"{o.max_segments} ({sum(s.duration for s in capped):.0f} s of "
+                            f"flight): the estimate uses {len(used)}")
     with clock.stage("fit"):
         problem = build_problem(prep, windows, params, outputs, o.gps_time_offset,
-                                yaw_offsets=has_yaw_reset(faults))
+                                yaw_reset=has_yaw_reset(faults),
+                                earth_rotation=o.earth_rotation)
         mopts = _method_options(method, o.method_options)
         fit = robust_fit(problem, problem.x_nominal, method=method, rng=o.seed, options=mopts,
                          rounds=o.robust_rounds, callback=lambda k: clock.note(
@@ -560,7 +595,7 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
             alt = dataclasses.replace(prep, euler=realign_attitude(unaligned, faults,
                                                                    "first").euler)
             alt_problem = build_problem(alt, windows, params, outputs, o.gps_time_offset,
-                                        yaw_offsets=True)
+                                        yaw_reset=True, earth_rotation=o.earth_rotation)
             alt_fit = robust_fit(alt_problem, alt_problem.x_nominal, method=method, rng=o.seed,
                                  options=mopts, rounds=o.robust_rounds)
             if not yaw_offset_warnings(alt_problem, alt_fit.x, faults):
@@ -574,7 +609,8 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
     ukf_res = None
     with clock.stage("ukf"):
         if o.ukf:
-            ukf_res = _run_ukf(prep, used, free, o.ukf_max_s, warnings, clock.note)
+            ukf_res = _run_ukf(prep, used, free, o.ukf_max_s, warnings, clock.note,
+                               earth_rotation=o.earth_rotation)
     with clock.stage("onboard"):
         from fprlog.onboard import onboard_summary
 
@@ -597,6 +633,36 @@ def _held_for_sigma(s: dict[str, float]) -> float:
                          + s["sigma_held_same_axis"] ** 2))
 
 
+#: added to the reason of a bias fitted as an effective bias (:func:`_effective_biases`)
+EFFECTIVE_NOTE = ("; its gain is held too, so it is fitted as the effective bias at the "
+                  "flight's mean specific force (gain error included), which keeps the fit "
+                  "right, and reported apart (effective_value)")
+
+
+def _effective_biases(held: dict[str, float], ok: dict[str, bool],
+                      mean_force: dict[str, float], gravity: float) -> list[str]:
+    """Biases to keep free although not identifiable: those whose gain is held as well on
+    an axis whose mean specific force ``mean_force`` (m/s^2, per accelerometer axis) is
+    at least half of ``gravity``, where the gain error acts as a bias.
+
+    For ``measured = gain * true + bias`` a flight whose specific force on an axis hardly
+    varies (a z accelerometer near -g) determines ``bias + (gain - 1) * mean(f)`` well and
+    neither term alone. Holding both at nominal then leaves that whole error in the model
+    (metres of altitude misfit on a 3-minute flight, which the other parameters absorb);
+    holding only the gain and fitting the bias as the effective bias at the flight's mean
+    specific force keeps the fit, and the consider covariance of the held gain keeps its
+    sigma honest. The bias is still reported not identifiable.
+    """
+    out = []
+    for n in held:
+        if "_bias_" not in n or abs(mean_force.get(n, 0.0)) < 0.5 * gravity:
+            continue
+        gain = n.replace("_bias_", "_gain_", 1)
+        if gain in held or not ok.get(gain, True):
+            out.append(n)
+    return out
+
+
 def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequence[str],
               prep: PreparedFlight, method: str, mopts: dict, o: CalibrationOptions,
               path: str) -> tuple[JointProblem, np.ndarray, Assessment]:
@@ -605,10 +671,12 @@ def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequ
     scale = dict(zip(problem.param_names, problem.scale))
     ok = {n: True for n in params}
     reasons: dict[str, str] = {}
+    effective: set[str] = set()
+    mean_force = {f"accel_bias_{a}": float(np.mean(prep.accel[:, i])) for i, a in enumerate("xyz")}
     for _ in range(4):
         good, why, cond = screen(problem, x, params)
-        sig = uncertainty(problem, x, imu_sigma, seed=o.seed,
-                          held=[n for n in params if not ok[n]])
+        sig, levels = uncertainty(problem, x, imu_sigma, seed=o.seed,
+                          held=[n for n in params if not ok[n] and n not in effective])
         for n in good:
             if good[n] and _held_for_sigma(sig[n]) > REL_SIGMA_MAX * scale[n]:
                 good[n] = False
@@ -618,11 +686,16 @@ def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequ
                 why[n] = (f"1-sigma (mostly {_SIGMA_PARTS[part]}) is "
                           f"{_held_for_sigma(sig[n]) / scale[n]:.2g} x its range "
                           f"(limit {REL_SIGMA_MAX:g})")
-        held = {n: (1.0 if "_gain_" in n else 0.0) for n, v in good.items() if not v}
+        held = {n: (1.0 if "_gain_" in n else 0.0) for n, v in good.items()
+                if not v and n not in effective}
         for n in held:
             ok[n], reasons[n] = False, why.get(n, "not identifiable")
+        for n in _effective_biases(held, ok, mean_force, prep.gravity):
+            del held[n]
+            effective.add(n)
+            reasons[n] += EFFECTIVE_NOTE
         if not held:
-            return problem, x, Assessment(ok, reasons, sig, cond)
+            return problem, x, Assessment(ok, reasons, sig, cond, levels, sorted(effective))
         if not any(ok.values()):
             raise InsufficientDataError(
                 "no excitation for the requested parameters (" + "; ".join(
@@ -640,7 +713,8 @@ def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequ
 
 
 def _run_ukf(prep: PreparedFlight, used: list, params: Sequence[str], max_s: float,
-             warnings: list[str], note: Callable[[str], Any] | None = None):
+             warnings: list[str], note: Callable[[str], Any] | None = None, *,
+             earth_rotation: bool = True):
     """The UKF on the best-scored used segments, at most ``max_s`` seconds of them."""
     from fprlog.errors import FprlogError
     from fprlog.ukf import run_ukf
@@ -654,7 +728,8 @@ def _run_ukf(prep: PreparedFlight, used: list, params: Sequence[str], max_s: flo
         total += s.duration
     windows = sorted((s.t_start, s.t_end) for s in chosen)
     try:
-        return run_ukf(prep, segments=windows, params=params, options={"rate_hz": 10.0},
+        return run_ukf(prep, segments=windows, params=params,
+                       options={"rate_hz": 10.0, "earth_rotation": earth_rotation},
                        progress=None if note is None else lambda f: note(
                            f"{total:.0f} s of flight at 10 Hz, {100 * f:.0f} % filtered"))
     except (FprlogError, ValueError, np.linalg.LinAlgError) as exc:

@@ -460,17 +460,24 @@ def drop_faulty_gps(flight: PreparedFlight, faults: Sequence[Fault]) -> Prepared
 
 
 def yaw_offset_warnings(problem, x: np.ndarray, faults: Sequence[Fault]) -> list[str]:
-    """A warning when the fitted yaw offset of the realigned logged heading (``out.yaw.bias``
-    of ``problem`` at ``x``) sits at its bound: a yaw reset then moved the heading by more
-    than the offset can absorb (an EKF that realigned onto a wrong heading)."""
+    """A warning when a fitted yaw offset of the realigned logged heading (the per-segment
+    ``seg<k>.out.yaw.bias`` of ``problem`` at ``x``) sits at its bound: a yaw reset then
+    moved the heading by more than the offset can absorb (an EKF that realigned onto a
+    wrong heading)."""
+    if not has_yaw_reset(faults):
+        return []
     names = list(problem.param_names)
-    if "out.yaw.bias" not in names or not has_yaw_reset(faults):
+    at_bound = []
+    for k, name in enumerate(names):
+        if not name.endswith("out.yaw.bias"):
+            continue
+        lo, hi = problem.bounds[0][k], problem.bounds[1][k]
+        value = float(x[k])
+        if min(value - lo, hi - value) <= 0.02 * (hi - lo):
+            at_bound.append((lo, hi))
+    if not at_bound:
         return []
-    k = names.index("out.yaw.bias")
-    lo, hi = problem.bounds[0][k], problem.bounds[1][k]
-    value = float(x[k])
-    if min(value - lo, hi - value) > 0.02 * (hi - lo):
-        return []
+    lo, hi = at_bound[0]
     at = ", ".join(f"{f.t_start:.1f} s" for f in faults
                    if f.kind == "attitude_reset" and f.stream == "attitude.yaw")
     return [f"fault: the logged heading needs a yaw offset beyond {np.degrees(hi - lo) / 2:.1f} "

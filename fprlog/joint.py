@@ -330,7 +330,8 @@ def joint_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[s
     norms = np.linalg.norm(J, axis=0)
     norms[norms == 0] = 1.0
     full = parameter_covariance(J / norms, r, slices,
-                                errors=errors if isinstance(errors, ErrorModel) else None)
+                                errors=errors if isinstance(errors, ErrorModel) else None,
+                                seed=seed)
     keep = np.flatnonzero([n in set(names) for n in problem.param_names])
     inv = 1.0 / norms[keep]
     outer = np.outer(inv, inv)
@@ -342,7 +343,8 @@ def joint_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[s
                       full.fisher[np.ix_(keep, keep)] / outer, full.sigma[keep] * inv,
                       full.sigma_white[keep] * inv, full.correlation[np.ix_(keep, keep)],
                       full.lags, full.residual_var,
-                      {k: sub(v) for k, v in full.components.items()}, full.white_var)
+                      {k: sub(v) for k, v in full.components.items()}, full.white_var,
+                      full.markov_levels)
 
 
 @dataclass

@@ -226,10 +226,16 @@ def test_dkla_ekf1_gyro_biases_and_the_named_cause(real_log):
     assert rep["onboard"]["source"].startswith("EKF1")
     diff = _gyro_vs_onboard(cal)
     assert abs(diff["gyro_bias_z"]) <= 0.3
-    # ArduCopter 3.3's u-blox fixes are ~0.2-0.25 s late (its GPS_DELAY default is 220 ms):
-    # the fit finds that delay
+    # the log's EKF takes its GPS fixes as 200 ms late (EKF_POS_DELAY, EKF_VEL_DELAY): the
+    # fit finds that delay within 3 of its sigmas
     dt = rep["parameters"]["gps_time_offset"]
-    assert 0.15 < dt["value"] < 0.35 and dt["sigma"] < 0.1
+    delay = cal.log.params["EKF_POS_DELAY"] * 1e-3
+    assert dt["sigma"] < 0.1 and abs(dt["value"] - delay) <= 3 * dt["sigma"], dt
+    # a hovering copter cannot separate its z accelerometer bias from its gain; the bias
+    # at the mean specific force, fitted with the gain held, is the onboard EKF's own
+    z = rep["parameters"]["accel_bias_z"]
+    assert not z["identifiable"]
+    assert abs(z["effective_value"] - rep["onboard"]["parameters"]["accel_bias_z"]["value"]) < 0.05
     for n in ("gyro_bias_x", "gyro_bias_y"):
         if abs(diff[n]) > 0.1:          # the disagreement is reported, with its cause
             assert any(w.startswith(n) and "vs onboard" in w for w in rep["warnings"])

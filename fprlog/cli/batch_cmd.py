@@ -125,8 +125,9 @@ class _Progress:
               metavar="auto|SECONDS", help="GPS time offset: estimate it, or fix it (s).")
 @click.option("--seed", default=0, show_default=True, type=int,
               help="Seed of stochastic optimizers.")
-@click.option("--max-segments", default=6, show_default=True, type=click.IntRange(min=1),
-              help="Use at most this many segments per log (the best-scored).")
+@click.option("--max-segments", default=None, type=click.IntRange(min=1),
+              help="Use at most this many segments per log (the best-scored) "
+                   "[default: every usable segment].")
 @click.option("--robust-rounds", default=1, show_default=True, type=click.IntRange(min=0),
               help="Huber reweighting rounds after the first fit.")
 @click.option("--fault-detection/--no-fault-detection", "fault_detection", default=True,

@@ -72,11 +72,16 @@ def _segments(text: str):
               show_default=True,
               help="Find GPS glitches and dropouts, attitude resets, IMU clipping and a dead "
                    "IMU, report them as 'fault:' warnings and keep them out of the fit.")
+@click.option("--earth-rotation/--no-earth-rotation", "earth_rotation", default=True,
+              show_default=True,
+              help="Model the Earth's rotation (7.3e-5 rad/s, which every real gyro senses) "
+                   "and the Coriolis acceleration; off only for logs from a generator "
+                   "with a flat, non-rotating Earth.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress and no table.")
 def calibrate(log: str, method: str | None, params: str, outputs: str, segments: str, imu: int,
               ukf: bool, json_file: str | None, out_dir: str | None, html_file: str | None,
               params_out: str | None, fail_on: str | None, gps_offset: str, seed: int,
-              fault_detection: bool, quiet: bool) -> int:
+              fault_detection: bool, earth_rotation: bool, quiet: bool) -> int:
     """Estimate the IMU's gains and biases of LOG by output-error flight path reconstruction."""
     from fprlog.calibrate import CalibrationOptions, calibrate as run, parse_outputs, parse_params
     from fprlog.report.json_report import write_report
@@ -88,7 +93,8 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
                                   outputs=parse_outputs(outputs), segments=_segments(segments),
                                   imu=imu, ukf=ukf, seed=seed,
                                   gps_time_offset=parse_gps_offset(gps_offset),
-                                  detect_faults=fault_detection)
+                                  detect_faults=fault_detection,
+                                  earth_rotation=earth_rotation)
         checks = parse_fail_on(fail_on) if fail_on is not None else None
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None

@@ -585,7 +585,7 @@ class OutputErrorProblem(BatchedMethods):
         return ErrorModel(process, markov)
 
     def covariance(self, theta: np.ndarray, *, colored: bool = True,
-                   errors: ErrorModel | bool = True) -> Covariance:
+                   errors: ErrorModel | bool = True, adapt_levels: bool = True) -> Covariance:
         """Parameter covariance at ``theta`` (see :mod:`fprlog.model.uncertainty`).
 
         Uses the exact Jacobian (n simulations). With ``errors`` (default: the
@@ -593,6 +593,8 @@ class OutputErrorProblem(BatchedMethods):
         noise, of the slow attitude and GPS errors and of the white noise left in
         the residuals; with ``errors=False``, the residual colour of each output
         slice only (Morelli & Klein 1997). ``colored=False`` gives the white one.
+        ``adapt_levels`` scales the slow errors to the level the residuals show
+        (:func:`fprlog.model.uncertainty.markov_levels`).
         """
         r, J = self.residuals_and_jacobian(theta)
         v = self.valid
@@ -600,7 +602,8 @@ class OutputErrorProblem(BatchedMethods):
         if errors is True and colored:
             errors = self.error_model(theta)
         return parameter_covariance(J[v], r[v], slices, colored=colored,
-                                    errors=errors if isinstance(errors, ErrorModel) else None)
+                                    errors=errors if isinstance(errors, ErrorModel) else None,
+                                    adapt_levels=adapt_levels)
 
 
 def _segment_of(name: str) -> int:

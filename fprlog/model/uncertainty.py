@@ -69,6 +69,8 @@ __all__ = [
     "correlation_length",
     "ar1_coefficient",
     "exp_correlation_apply",
+    "MarkovLevel",
+    "markov_levels",
 ]
 
 
@@ -98,6 +100,9 @@ class Covariance:
     white_var : ndarray (n_slices,) or None
         With an :class:`ErrorModel`: the white measurement-noise variance left per
         slice (weighted-residual units, 1 = the residual's own weight).
+    markov_levels : list of MarkovLevel
+        With an :class:`ErrorModel`: the level of each slow error found in the
+        residuals (:func:`markov_levels`).
     """
 
     cov: np.ndarray
@@ -110,6 +115,7 @@ class Covariance:
     residual_var: np.ndarray
     components: dict[str, np.ndarray] = field(default_factory=dict)
     white_var: np.ndarray | None = None
+    markov_levels: list["MarkovLevel"] = field(default_factory=list)
 
 
 @dataclass
@@ -298,6 +304,163 @@ def exp_correlation_apply(G: np.ndarray, time: np.ndarray, tau: float) -> np.nda
     return f + b - G
 
 
+#: moving-average window (s) of the low band in which :func:`markov_levels` compares
+#: the residuals with what each slow error would leave in them
+LOW_BAND_S = 2.0
+#: Monte-Carlo draws per slow error in :func:`markov_levels`
+LEVEL_DRAWS = 24
+
+
+def _low_band(x: np.ndarray, time: np.ndarray, window_s: float) -> np.ndarray:
+    """Moving average of ``x`` over ``window_s`` seconds, restarted at every time gap
+    longer than the window (a new segment), so nothing is averaged across segments."""
+    out = np.empty_like(x)
+    cuts = np.flatnonzero(np.diff(time) > window_s) + 1
+    for a, b in zip(np.r_[0, cuts], np.r_[cuts, x.shape[-1]]):
+        seg = x[..., a:b]
+        if b - a < 2:
+            out[..., a:b] = seg
+            continue
+        dt = float(np.median(np.diff(time[a:b])))
+        w = int(min(max(round(window_s / dt), 1), b - a))
+        c = np.cumsum(np.concatenate([np.zeros(seg.shape[:-1] + (1,)), seg], axis=-1), axis=-1)
+        mean = (c[..., w:] - c[..., :-w]) / w
+        out[..., a:b] = np.concatenate(
+            [np.repeat(mean[..., :1], w // 2, axis=-1), mean,
+             np.repeat(mean[..., -1:], b - a - mean.shape[-1] - w // 2, axis=-1)], axis=-1)
+    return out
+
+
+def _gauss_markov_draws(time: np.ndarray, tau: float, k: int, rng: np.random.Generator
+                        ) -> np.ndarray:
+    """``k`` unit-variance first-order Gauss-Markov paths at increasing ``time`` (s)."""
+    a = np.exp(-np.diff(time) / tau)
+    w = rng.standard_normal((k, time.size))
+    w[:, 1:] *= np.sqrt(1.0 - a * a)
+    for i in range(1, time.size):
+        w[:, i] += a[i - 1] * w[:, i - 1]
+    return w
+
+
+@dataclass
+class MarkovLevel:
+    """The level of one slow error measured from the residuals (:func:`markov_levels`).
+
+    Attributes
+    ----------
+    name : str
+        The channel.
+    scale : float
+        Factor applied to the prior sigma (1: the prior was right).
+    estimate, sd : float
+        Method-of-moments estimate of the variance factor and its standard deviation.
+    """
+
+    name: str
+    scale: float
+    estimate: float
+    sd: float
+
+
+def markov_levels(J: np.ndarray, r: np.ndarray, errors: ErrorModel, *,
+                  window_s: float = LOW_BAND_S, draws: int = LEVEL_DRAWS, seed: int = 0
+                  ) -> tuple[ErrorModel, list[MarkovLevel]]:
+    """Scale each slow error of ``errors`` to the level the residuals show.
+
+    The Gauss-Markov attitude and GPS errors of an :class:`ErrorModel` come with
+    prior levels (an EKF's attitude error, a receiver's wander). A flight whose
+    residuals are quieter than that prior, or noisier, says so in its low band:
+    after the fit, an error ``e`` of channel ``c`` leaves ``(I - H) e`` in the
+    residuals (``H`` the hat matrix), and its moving average over ``window_s``
+    keeps the slow part while averaging the white noise down. Per channel the
+    method of moments (Rao's MINQUE idea, in the two-band form of Allan-variance
+    noise identification: IEEE Std 952-1997, annex C) solves
+
+        ||L r||^2 - E||L (I - H) p||^2 = lambda E||L (I - H) e||^2 + omega E||L (I - H) n||^2
+        ||r||^2   - E||(I - H) p||^2   = lambda E||(I - H) e||^2   + omega E||(I - H) n||^2
+
+    for the variance factor ``lambda`` of the slow error and ``omega`` of the white
+    noise, with the expectations from ``draws`` Monte-Carlo paths of the prior
+    error ``e``, of unit white noise ``n`` and of the IMU process-noise replays
+    ``p`` (already in ``errors``). The error is then scaled by
+    ``sqrt(lambda + sd(lambda))``: one standard deviation of the moment estimate
+    above it, so that a flight too short to show its slow errors keeps a margin
+    for them instead of being declared free of them.
+
+    Parameters
+    ----------
+    J : ndarray (m, n)
+        Weighted Jacobian of every free parameter (any column scaling).
+    r : ndarray (m,)
+        Weighted residuals at the estimate.
+    errors : ErrorModel
+        With the prior Markov errors.
+    window_s : float
+        Low-band moving-average window (s).
+    draws : int
+        Monte-Carlo paths per error.
+    seed : int
+
+    Returns
+    -------
+    (ErrorModel, list of MarkovLevel)
+        The model with each Markov error's sigma scaled, and the levels found.
+    """
+    if not errors.markov:
+        return errors, []
+    rng = np.random.default_rng(seed)
+    norms = np.linalg.norm(J, axis=0)
+    norms[norms == 0] = 1.0
+    Jn = J / norms
+    Ainv = np.linalg.pinv(Jn.T @ Jn, rcond=1e-12, hermitian=True)
+
+    def residual_of(V: np.ndarray) -> np.ndarray:
+        """(I - H) applied to the rows of V (k, m)."""
+        return V - (V @ Jn) @ Ainv @ Jn.T
+
+    proc = None
+    if errors.process is not None and errors.process.size:
+        proc = residual_of(np.asarray(errors.process, float))
+    scaled, levels = [], []
+    m = J.shape[0]
+    for mk in errors.markov:
+        order = np.argsort(mk.time, kind="stable")
+        rows = np.asarray(mk.rows)[order]
+        t = np.asarray(mk.time, float)[order]
+        sig = np.asarray(mk.sigma, float)[order]
+        if rows.size < 8 or not np.any(sig > 0):
+            scaled.append(mk)
+            continue
+        E = np.zeros((draws, m))
+        E[:, rows] = _gauss_markov_draws(t, mk.tau, draws, rng) * sig
+        N = np.zeros((draws, m))
+        N[:, rows] = rng.standard_normal((draws, rows.size))
+        pe, pn = residual_of(E)[:, rows], residual_of(N)[:, rows]
+
+        def bands(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return (np.sum(_low_band(x, t, window_s) ** 2, axis=-1), np.sum(x * x, axis=-1))
+
+        (le, ae), (ln, an) = bands(pe), bands(pn)
+        lo, al = bands(r[rows])
+        if proc is not None:
+            lp, ap = bands(proc[:, rows])
+            lo, al = lo - float(np.mean(lp)), al - float(np.mean(ap))
+        A = np.array([[np.mean(le), np.mean(ln)], [np.mean(ae), np.mean(an)]])
+        try:
+            lam, omega = np.linalg.solve(A, [float(lo), float(al)])
+        except np.linalg.LinAlgError:
+            scaled.append(mk)
+            continue
+        # spread of the low-band statistic under the model at the estimated levels
+        spread = np.std(max(lam, 0.0) * le + max(omega, 0.0) * ln) if draws > 1 else 0.0
+        sd = float(spread / A[0, 0]) if A[0, 0] > 0 else 0.0
+        factor = max(lam, 0.0) + sd
+        levels.append(MarkovLevel(mk.name, float(np.sqrt(factor)), float(lam), sd))
+        scaled.append(MarkovError(mk.rows, mk.time, np.asarray(mk.sigma, float) * np.sqrt(factor),
+                                  mk.tau, mk.name))
+    return ErrorModel(errors.process, scaled), levels
+
+
 def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.ndarray,
                    errors: ErrorModel) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The process, Markov and white-remainder covariances of an :class:`ErrorModel`.
@@ -346,8 +509,8 @@ def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.n
 
 def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice] | None = None,
                          *, colored: bool = True, lag: int | None = None,
-                         threshold: float = 0.05, errors: ErrorModel | None = None
-                         ) -> Covariance:
+                         threshold: float = 0.05, errors: ErrorModel | None = None,
+                         adapt_levels: bool = True, seed: int = 0) -> Covariance:
     """Covariance of an output-error estimate from its Jacobian and residuals.
 
     Parameters
@@ -369,6 +532,11 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
         Process noise and slow measurement errors (module docstring). With it and
         ``colored``, ``cov`` is their covariance plus that of the white noise left in
         the residuals, instead of the residual-autocorrelation correction.
+    adapt_levels : bool
+        Scale the slow errors of ``errors`` to the level the residuals show
+        (:func:`markov_levels`) instead of taking their priors as they are.
+    seed : int
+        Of the Monte-Carlo draws of :func:`markov_levels`.
 
     Returns
     -------
@@ -403,12 +571,14 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
     # degrees-of-freedom factor, on the effective sample count when residuals are coloured
     dof = n_eff / max(n_eff - n, 1.0) if n_eff > n else float(n)
     cov_white = (Ainv @ mid_white @ Ainv) * (m / max(m - n, 1))
-    parts, white_var = {}, None
+    parts, white_var, levels = {}, None, []
     if not colored:
         cov = cov_white
     elif errors is None:
         cov = (Ainv @ mid_col @ Ainv) * dof
     else:
+        if adapt_levels:
+            errors, levels = markov_levels(J, r, errors, seed=seed)
         parts, white_var = _modeled_parts(J, r, groups, Ainv, errors)
         cov = parts["process"] + parts["markov"] + parts["white"]
     cov = 0.5 * (cov + cov.T)
@@ -419,7 +589,7 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
     corr = np.nan_to_num(corr)
     np.fill_diagonal(corr, 1.0)
     return Covariance(cov, cov_white, fisher, sigma, sigma_white, corr, lags, np.array(variances),
-                      parts, white_var)
+                      parts, white_var, levels)
 
 
 def bias_gain_pairs(names: list[str]) -> list[tuple[int, int]]:
@@ -487,7 +657,8 @@ def _condition_number(J: np.ndarray) -> float:
 def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.ndarray,
                     output_slices: list[slice] | None = None, *, rel_sigma_max: float = 0.25,
                     corr_max: float = 0.999, cond_max: float = 1e10, colored: bool = True,
-                    errors: ErrorModel | None = None) -> Identifiability:
+                    errors: ErrorModel | None = None,
+                    adapt_levels: bool = True) -> Identifiability:
     """Decide which parameters the data determine, removing the worst one at a time.
 
     A parameter is not identifiable when (in this order)
@@ -538,23 +709,30 @@ def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.nd
     errors : ErrorModel, optional
         Passed to :func:`parameter_covariance` (the replays do not depend on which
         parameters are free, so one model serves every subset).
+    adapt_levels : bool
+        Scale the slow errors of ``errors`` once, with every parameter free, to the
+        level the residuals show (:func:`markov_levels`), for every subset.
 
     Returns
     -------
     Identifiability
     """
     J = np.asarray(J, float)
+    if errors is not None and adapt_levels:
+        errors, _ = markov_levels(J, r, errors)
     scale = np.asarray(scale, float)
     n = J.shape[1]
     free = np.ones(n, bool)
     reasons: dict[str, str] = {}
-    first = parameter_covariance(J, r, output_slices, colored=colored, errors=errors)
+    first = parameter_covariance(J, r, output_slices, colored=colored, errors=errors,
+                                 adapt_levels=False)
     rel0 = first.sigma / scale
     corr0 = np.abs(centred_correlation(first.cov, J, names) - np.eye(n))
     while free.any():
         idx = np.flatnonzero(free)
         sub = [names[i] for i in idx]
-        cov = parameter_covariance(J[:, idx], r, output_slices, colored=colored, errors=errors)
+        cov = parameter_covariance(J[:, idx], r, output_slices, colored=colored, errors=errors,
+                                   adapt_levels=False)
         rel = cov.sigma / scale[idx]
         col_norm = np.linalg.norm(J[:, idx] * scale[idx], axis=0)
         corr = np.abs(centred_correlation(cov.cov, J[:, idx], sub) - np.eye(idx.size))

@@ -118,6 +118,10 @@ def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]
             entry["sigma_held_parameters"] = float(sig[n]["sigma_held"])
         else:
             entry["reason"] = assessment.reasons.get(n, "held at nominal")
+            if n in getattr(assessment, "effective", ()) and n in sig:
+                entry["value"] = 0.0
+                entry["effective_value"] = float(values[n])
+                entry["effective_sigma"] = float(sig[n]["sigma"])
         out[n] = entry
     for n in _NUISANCE:
         if n in sig:
@@ -258,7 +262,7 @@ def measurement_sources(log, outputs: Sequence[str]) -> dict[str, Any]:
     if "attitude" in outputs and log.attitude is not None:
         used["attitude"] = {"source": log.attitude.source,
                             "note": "the autopilot's attitude estimate, fitted with per-segment "
-                                    "roll / pitch offsets and a slow error"}
+                                    "roll, pitch and yaw offsets and a slow error"}
     if "airspeed" in outputs and log.airspeed is not None:
         used["airspeed"] = {"source": log.airspeed.source}
     not_used = {name: _ESTIMATES[name] for name in log.extra if name in _ESTIMATES}

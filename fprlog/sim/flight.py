@@ -18,10 +18,10 @@ import numpy as np
 
 from fprlog import __version__
 from fprlog.flightlog import FlightLog, Stream
-from fprlog.geodesy import ned2geodetic
+from fprlog.geodesy import earth_rate_ned, ned2geodetic
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
-from fprlog.sim.trajectory import Trajectory, make_profile
+from fprlog.sim.trajectory import Trajectory, dcm_from_euler, make_profile
 
 __all__ = ["SimulatedFlight", "simulate_flight", "WALL_EPOCH", "TRUTH_SCHEMA", "firmware_for"]
 
@@ -111,7 +111,7 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                     error_scale: float = 1.0, bias_drift: bool = False,
                     gps: GpsNoise | None = None, attitude_noise: AttitudeNoise | None = None,
                     airspeed_noise: AirspeedNoise | None = None, aux_noise: float = 1.0,
-                    boot_time_s: float = 10.0) -> SimulatedFlight:
+                    boot_time_s: float = 10.0, earth_rotation: bool = True) -> SimulatedFlight:
     """Simulate a flight of ``profile`` with known sensor errors.
 
     Parameters
@@ -146,6 +146,13 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
         Multiplies every aiding-sensor sigma (0 = perfect GPS, attitude, airspeed).
     boot_time_s : float
         Autopilot boot-clock time (s) at the start of the profile.
+    earth_rotation : bool
+        The IMU senses the Earth's rotation, as a real one does: the gyro adds
+        ``C_nb^T Omega`` and the accelerometer the Coriolis term
+        ``C_nb^T (2 Omega x v_ned)``, ``Omega`` the Earth rate at the reference
+        latitude in the Earth-fixed tangent frame in which the profile's motion is
+        defined (:func:`fprlog.geodesy.earth_rate_ned`). False: the study's flat,
+        non-rotating Earth (the IMU senses the profile's motion alone).
 
     Returns
     -------
@@ -172,7 +179,10 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
 
     t_imu = _uniform_times(dur, imu_rate)
     traj = prof.evaluate(t_imu)
-    gyro, accel, gdrift, adrift = corrupt_imu(err, imu_noise, t_imu, traj.gyro, traj.accel, r_imu)
+    gyro_true, accel_true = traj.gyro, traj.accel
+    if earth_rotation:
+        gyro_true, accel_true = _rotating_earth_imu(traj, prof.ref[0])
+    gyro, accel, gdrift, adrift = corrupt_imu(err, imu_noise, t_imu, gyro_true, accel_true, r_imu)
 
     t_gps = _uniform_times(dur, gps_rate)
     tr_gps = prof.evaluate(t_gps - gps.latency)
@@ -223,6 +233,7 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                   {"lat": glat, "lon": glon, "height": gh, "vel_n": tr_att.vel_ned[:, 0],
                    "vel_e": tr_att.vel_ned[:, 1], "vel_d": tr_att.vel_ned[:, 2]}, source="sim")
     truth = _truth(prof, seed, err, imu_noise, noise_label, bias_drift, gdrift, adrift,
+                   earth_rotation,
                    {"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
                     "airspeed": float(airspeed_rate) if log.airspeed is not None else None},
                    gps, attitude_noise, airspeed_noise, aux_noise, b, len(t_imu))
@@ -244,7 +255,22 @@ def calibration_params() -> dict[str, float]:
     return p
 
 
-def _truth(prof, seed, err, imu_noise, noise_label, bias_drift, gdrift, adrift, rates, gps,
+def _rotating_earth_imu(traj: Trajectory, lat_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    """The IMU signals (rad/s, m/s^2) of ``traj`` on the rotating Earth at ``lat_deg``.
+
+    ``omega_ib = omega_eb + C_nb^T Omega`` and ``f = C_nb^T (a - g + 2 Omega x v)``
+    for motion ``v, a`` given in the Earth-fixed tangent frame (Titterton & Weston
+    2004, sec. 3.4.2); the centrifugal part is left inside the (normal) gravity.
+    """
+    omega = earth_rate_ned(lat_deg)
+    c_nb = dcm_from_euler(traj.euler)
+    gyro = traj.gyro + np.einsum("nji,j->ni", c_nb, omega)
+    accel = traj.accel + np.einsum("nji,nj->ni", c_nb, 2.0 * np.cross(omega, traj.vel_ned))
+    return gyro, accel
+
+
+def _truth(prof, seed, err, imu_noise, noise_label, bias_drift, gdrift, adrift, earth_rotation,
+           rates, gps,
            att_noise, as_noise, aux_noise, boot, n_imu) -> dict[str, Any]:
     params = {k: {"value": v, "unit": PARAM_UNITS[k]} for k, v in err.as_params().items()}
     truth: dict[str, Any] = {
@@ -271,7 +297,11 @@ def _truth(prof, seed, err, imu_noise, noise_label, bias_drift, gdrift, adrift, 
         "gravity_mps2": prof.gravity,
         "wind_ned_mps": [float(v) for v in prof.wind_ned],
         "frames": "NED navigation frame, body forward-right-down, ZYX Euler angles",
-        "earth_model": "flat earth, constant gravity; GPS via exact WGS-84 NED->geodetic about the reference",
+        "earth_model": ("rotating Earth (the IMU senses the Earth rate and Coriolis at the "
+                        "reference latitude), constant gravity in the tangent frame"
+                        if earth_rotation else "flat, non-rotating earth, constant gravity")
+                       + "; GPS via exact WGS-84 NED->geodetic about the reference",
+        "earth_rotation": bool(earth_rotation),
     }
     if bias_drift:
         truth["bias_drift_final"] = {

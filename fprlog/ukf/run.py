@@ -28,6 +28,7 @@ from scipy.signal import savgol_filter
 from scipy.stats import chi2
 
 from fprlog.errors import InsufficientDataError, MissingStreamError
+from fprlog.geodesy import earth_rate_ned
 
 from .consistency import NisRecorder, NisStats
 from .engine import BatchUKF, merwe_points
@@ -101,6 +102,9 @@ class UkfOptions:
         Length (s) of the cubic Savitzky-Golay smoother whose IMU increments multiply
         the gain terms (0: the raw increments); see
         :func:`~fprlog.ukf.strapdown.strapdown_fx`.
+    earth_rotation : bool
+        Integrate on the rotating Earth (Earth rate and Coriolis at the flight's
+        latitude), as the output-error model does; False: flat, non-rotating.
     """
 
     rate_hz: float = 10.0
@@ -138,6 +142,7 @@ class UkfOptions:
     max_consecutive_rejections: int = 25
     identifiable_ratio: float = 0.5
     gain_regressor_window_s: float = 4.0
+    earth_rotation: bool = True
 
     @classmethod
     def from_mapping(cls, options: "UkfOptions | Mapping[str, Any] | None") -> "UkfOptions":
@@ -469,6 +474,7 @@ def run_ukf(prepared, *, segments: Iterable[tuple[float, float]] | None = None,
     use = tuple(k for k in opts.measurements if k in MEASUREMENT_KINDS)
     warnings: list[str] = []
     segs = _clip_segments(prepared, segments, warnings)
+    omega = earth_rate_ned(prepared.ref[0]) if opts.earth_rotation else np.zeros(3)
     meas, noise = build_measurements(prepared, use, opts, t_range=(segs[0][0], segs[-1][1]))
     layout = StateLayout(params, att_error=opts.attitude_error and "attitude" in noise,
                          gps_error=opts.gps_wander and "wander_m" in noise.get("gps_pos", {}),
@@ -506,7 +512,7 @@ def run_ukf(prepared, *, segments: Iterable[tuple[float, float]] | None = None,
                 progress((done + bounds[k] - t0) / span)
             step = Step(bounds[k], bounds[k + 1], dth[k], dv[k], prepared.gravity,
                         dtheta_smooth=None if dth_s is None else dth_s[k],
-                        dvel_smooth=None if dv_s is None else dv_s[k])
+                        dvel_smooth=None if dv_s is None else dv_s[k], earth_rate=omega)
             run.predict(step, step_process_noise(layout, run.kf.x, step.dt, **qargs))
             hi = int(np.searchsorted(meas_t, bounds[k + 1], side="right"))
             for m in meas[lo:hi]:

@@ -32,7 +32,7 @@ outside aerobatics stays far from it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -196,6 +196,8 @@ class Step:
     dtheta_smooth, dvel_smooth : ndarray (3,) or None
         The same increments of a smoothed copy of the IMU signals, used as the
         regressor of the gain terms (see :func:`strapdown_fx`); None: the raw ones.
+    earth_rate : ndarray (3,)
+        The Earth's rotation in the NED frame (rad/s); zeros: a non-rotating Earth.
     reset : ndarray (9,) or None
         When set, the step starts a new segment: the navigation states are
         replaced by these values (attitude, velocity, position); the sensor
@@ -210,6 +212,7 @@ class Step:
     reset: np.ndarray | None = None
     dtheta_smooth: np.ndarray | None = None
     dvel_smooth: np.ndarray | None = None
+    earth_rate: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def dt(self) -> float:
@@ -268,11 +271,13 @@ def strapdown_fx(layout: StateLayout):
     integrates with its own innovations and bias the gains away from 1, the
     errors-in-variables effect (Söderström, "Errors-in-variables methods in
     system identification", Automatica 43, 2007). The result is
-    integrated in a flat, non-rotating NED frame with local gravity:
-    ``C(t1) = C(t0) Exp(dtheta)``, ``v(t1) = v(t0) + C(t0) Exp(dtheta / 2) dv + g T``,
+    integrated in the Earth-fixed tangent NED frame with local gravity:
+    ``C(t1) = C(t0) Exp(dtheta - C(t0)^T Omega T)``,
+    ``v(t1) = v(t0) + C(t0) Exp(dtheta / 2) dv + g T - 2 Omega x v(t0) T``,
     ``p(t1) = p(t0) + T (v(t0) + v(t1)) / 2``, where C is the body-to-NED
-    rotation and ``g = (0, 0, g)``. This is the source study's kinematic model
-    (eqs. 3.1-3.8) written in the navigation frame. Gauss-Markov states decay
+    rotation, ``g = (0, 0, g)`` and ``Omega`` the step's Earth rate (zero: the
+    source study's flat, non-rotating model, eqs. 3.1-3.8, in the navigation frame;
+    the Earth-rate terms to first order in the step, 1e-9 rad at 10 Hz). Gauss-Markov states decay
     by ``exp(-T / tau)``; parameters and wind are held.
 
     Parameters
@@ -299,10 +304,12 @@ def strapdown_fx(layout: StateLayout):
             dth = (step.dtheta - bg * T) - (1.0 - 1.0 / kg) * (ds - bg * T)
             dv = (step.dvel - ba * T) - (1.0 - 1.0 / ka) * (vs - ba * T)
             C0 = dcm_from_euler(X[:, layout.ATT])
+            omega = step.earth_rate
+            dth = dth - np.einsum("nji,j->ni", C0, omega) * T
             C1 = C0 @ dcm_from_rotvec(dth)
             Cm = C0 @ dcm_from_rotvec(0.5 * dth)
             v0 = X[:, layout.VEL]
-            v1 = v0 + np.einsum("nij,nj->ni", Cm, dv)
+            v1 = v0 + np.einsum("nij,nj->ni", Cm, dv) - 2.0 * T * np.cross(omega, v0)
             v1[:, 2] += step.gravity * T
             out[:, layout.ATT] = euler_from_dcm(C1)
             out[:, layout.VEL] = v1

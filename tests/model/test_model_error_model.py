@@ -73,7 +73,8 @@ def test_markov_errors_span_the_segments_with_the_documented_defaults(m3_problem
 def test_covariance_adds_what_the_residuals_cannot_show(m3_problem):
     _, prob, theta = m3_problem
     model = prob.error_model(theta, replays=30)
-    full = prob.covariance(theta, errors=model)
+    # the parts of the prior error model (the simulator's own noise levels)
+    full = prob.covariance(theta, errors=model, adapt_levels=False)
     resid = prob.covariance(theta, errors=False)
     white = prob.covariance(theta, colored=False)
     np.testing.assert_allclose(full.cov, sum(full.components.values()), rtol=1e-9,

@@ -77,8 +77,9 @@ def test_nav_form_true_parameters_fit_noise_free_flight(which, request):
 
 
 def test_body_form_true_parameters_fit_noise_free_flight():
+    # the study's body form is a flat, non-rotating Earth model
     flight = simulate_flight("m3", seed=5, noise=0.0, aux_noise=0.0, imu_rate=RATE,
-                             errors="random")
+                             errors="random", earth_rotation=False)
     seg = body_segment(flight, outputs=("pos_n", "pos_e", "pos_d", "airspeed", "alpha", "beta",
                                         "roll", "pitch", "yaw", "vel_u", "vel_v", "vel_w"))
     prob = OutputErrorProblem(seg, form="body", ranges="study", sigma={

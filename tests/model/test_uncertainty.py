@@ -149,7 +149,7 @@ def _slow_error_trials(trials=200, seed=9):
     z_model, z_hac, wv = [], [], []
     for y in Y.T:
         est, *_ = np.linalg.lstsq(X, y, rcond=None)
-        with_model = parameter_covariance(X, X @ est - y, errors=errors)
+        with_model = parameter_covariance(X, X @ est - y, errors=errors, adapt_levels=False)
         without = parameter_covariance(X, X @ est - y)
         z_model.append((est[1] - 0.2) / with_model.sigma[1])
         z_hac.append((est[1] - 0.2) / without.sigma[1])
@@ -197,8 +197,41 @@ def test_error_model_passes_through_identifiability():
     big = ErrorModel(markov=[MarkovError(np.arange(n), t, np.full(n, 10.0), 100.0)])
     assert identifiability(X, r, ["a", "b"], np.ones(2)).identifiable.all()
     # a slow error of 10 units leaves the offset undetermined at a scale of 1
-    ident = identifiability(X, r, ["a", "b"], np.ones(2), errors=big)
+    ident = identifiability(X, r, ["a", "b"], np.ones(2), errors=big, adapt_levels=False)
     assert not ident.identifiable[0]
+    # residuals of 0.01 show no such error: measured from them, it no longer holds the offset
+    assert identifiability(X, r, ["a", "b"], np.ones(2), errors=big).identifiable.all()
+
+
+# ---------------------------------------------------------------- slow-error levels from residuals
+from fprlog.model.uncertainty import markov_levels  # noqa: E402
+
+
+@pytest.mark.parametrize("true_scale", [0.0, 0.3, 1.0, 2.0])
+def test_markov_levels_measure_the_slow_error_the_residuals_hold(true_scale):
+    """Two segments of 30 s at 5 Hz, each fitting an offset and a slope, with white noise
+    (sigma 1) and a Gauss-Markov error of ``true_scale`` x the prior (3, tau 60 s): the level
+    found is within its own 2 sd + 30 % of the truth, and never below it by more than that."""
+    rng = np.random.default_rng(int(true_scale * 10) + 3)
+    t = np.concatenate([np.arange(0, 30, 0.2), 40 + np.arange(0, 30, 0.2)])
+    n = t.size
+    seg = (t >= 40).astype(float)
+    X = np.column_stack([1 - seg, seg, (1 - seg) * t, seg * (t - 40)])
+    prior = 3.0
+    found = []
+    for _ in range(40):
+        e = _gm(rng, t, prior * true_scale, 60.0, 1)[:, 0] if true_scale else np.zeros(n)
+        y = e + rng.normal(0, 1.0, n)
+        r = y - X @ np.linalg.lstsq(X, y, rcond=None)[0]
+        model = ErrorModel(markov=[MarkovError(np.arange(n), t, np.full(n, prior), 60.0, "x")])
+        _, (lv,) = markov_levels(X, -r, model, seed=1)
+        found.append((lv.estimate, lv.sd, lv.scale))
+    est, sd, scale = np.array(found).T
+    # the moment estimate of the variance factor is unbiased: its mean over 40 flights
+    assert np.mean(est) == pytest.approx(true_scale**2, abs=0.3 * true_scale**2 + 3 * np.mean(sd)
+                                         / np.sqrt(40))
+    # the scale used is the estimate plus one sd: at least the truth in most flights
+    assert np.mean(scale >= 0.8 * true_scale) >= 0.8
 
 
 # ---------------------------------------------------------------- structural bias / gain correlation

@@ -13,7 +13,8 @@ from fprlog.sim.sensors import ERROR_RANGES, PARAM_NAMES, SensorErrors, apply_er
 
 
 def test_noise_free_flight_is_the_truth():
-    f = simulate_flight("m3", seed=4, noise=0.0, errors="none", aux_noise=0.0)
+    f = simulate_flight("m3", seed=4, noise=0.0, errors="none", aux_noise=0.0,
+                        earth_rotation=False)
     assert isinstance(f.log, FlightLog)
     tr, imu = f.trajectory, f.log.imu[0]
     assert np.array_equal(imu.time, tr.time) and tr.time[0] == pytest.approx(10.0)
@@ -34,21 +35,23 @@ def test_noise_free_flight_is_the_truth():
 
 
 def test_errors_and_noise_are_applied_as_stated():
-    f0 = simulate_flight("plane", seed=9, noise=0.0, duration_s=30.0, error_ranges="study")
+    f0 = simulate_flight("plane", seed=9, noise=0.0, duration_s=30.0, error_ranges="study",
+                         earth_rotation=False)
     g0, a0 = apply_errors(f0.errors, f0.trajectory.gyro, f0.trajectory.accel)
     assert np.array_equal(f0.log.imu[0].stack(("gyro_x", "gyro_y", "gyro_z")), g0)
     assert np.array_equal(f0.log.imu[0].stack(("accel_x", "accel_y", "accel_z")), a0)
     p = {k: v["value"] for k, v in f0.truth["parameters"].items()}
     assert tuple(p) == PARAM_NAMES and p == f0.errors.as_params()
     assert abs(p["accel_bias_x"]) <= ERROR_RANGES["study"]["accel_bias"]
-    f2 = simulate_flight("plane", seed=9, noise=2.0, duration_s=30.0, error_ranges="study")
+    f2 = simulate_flight("plane", seed=9, noise=2.0, duration_s=30.0, error_ranges="study",
+                         earth_rotation=False)
     # the noise level does not change the error draw, only the noise
     assert f2.errors.as_params() == f0.errors.as_params()
     res = f2.log.imu[0].stack(("gyro_x", "gyro_y", "gyro_z")) - g0
     assert np.std(res, axis=0) == pytest.approx([0.14] * 3, rel=0.05)
     assert f2.truth["imu_noise"]["factor"] == 2.0 and f2.truth["imu_noise"]["accel_sigma"] == 0.24
     mine = SensorErrors(gyro_bias=[0.01, 0.0, 0.0])
-    f3 = simulate_flight("m1", seed=1, noise=0.0, errors=mine)
+    f3 = simulate_flight("m1", seed=1, noise=0.0, errors=mine, earth_rotation=False)
     assert np.allclose(f3.log.imu[0]["gyro_x"] - f3.trajectory.gyro[:, 0], 0.01)
     with pytest.raises(ValueError):
         simulate_flight("m1", seed=1, errors="some")
@@ -86,3 +89,24 @@ def test_bias_drift_is_recorded_and_seeds_reproduce():
     assert 0 < abs(drift["gyro_bias_x"]) < 0.01
     assert a.truth["imu_noise"]["gyro_bias_walk"] > 0
     assert a.truth["seed"] == 5 and a.truth["profile"] == "m2"
+
+
+@pytest.mark.parametrize("profile", ["plane", "copter"])
+def test_the_imu_senses_the_earth_rotation(profile):
+    """The logged IMU minus the Earth-relative motion is C^T Omega on the gyro (rad/s) and
+    the Coriolis term C^T (2 Omega x v) on the accelerometer (m/s^2), to rounding."""
+    from fprlog.geodesy import earth_rate_ned
+    from fprlog.sim.trajectory import dcm_from_euler
+
+    f = simulate_flight(profile, seed=2, noise=0.0, errors="none", aux_noise=0.0,
+                        duration_s=40.0)
+    assert f.truth["earth_rotation"] is True
+    tr, imu = f.trajectory, f.log.imu[0]
+    omega = earth_rate_ned(f.truth["reference"]["lat_deg"])
+    c_nb = dcm_from_euler(tr.euler)
+    d_gyro = imu.stack(("gyro_x", "gyro_y", "gyro_z")) - tr.gyro
+    d_acc = imu.stack(("accel_x", "accel_y", "accel_z")) - tr.accel
+    np.testing.assert_allclose(d_gyro, np.einsum("nji,j->ni", c_nb, omega), atol=1e-15)
+    coriolis = np.einsum("nji,nj->ni", c_nb, 2.0 * np.cross(omega, tr.vel_ned))
+    np.testing.assert_allclose(d_acc, coriolis, atol=1e-12)
+    assert np.abs(d_gyro).max() > 5e-5

@@ -184,7 +184,7 @@ def test_truth_file_holds_the_errors_and_writes_are_atomic(plane, tmp_path, monk
 
     import fprlog.sim.writers.tlog as tlog_mod
 
-    def broken(flight):
+    def broken(flight, **kwargs):
         raise RuntimeError("encoder failed")
 
     monkeypatch.setattr(tlog_mod, "tlog_bytes", broken)
