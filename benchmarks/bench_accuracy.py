@@ -273,6 +273,26 @@ def truth_of(f: Flight, log: Path) -> tuple[dict, dict]:
     return vals, {o: s * k for o, s in noise.items() if s > 0}
 
 
+_cal_help: list[str] = []
+
+
+def flat_earth_args(f: Flight, log: Path) -> list[str]:
+    """``--no-earth-rotation`` for a log from a flat, non-rotating-Earth generator (the shared
+    flights, by their README; a truth file saying ``earth_rotation: false``), when fprlog has it."""
+    if f.engine == "shared":
+        flat = True
+    else:
+        flat = json.loads(log.with_name(log.stem + ".truth.json").read_text()).get(
+            "earth_rotation", True) is False
+    if not flat:
+        return []
+    with _engine_lock:
+        if not _cal_help:
+            _cal_help.append(subprocess.run([_exe(), "calibrate", "--help"], capture_output=True,
+                                            text=True, cwd=REPO).stdout)
+    return ["--no-earth-rotation"] if "--no-earth-rotation" in _cal_help[0] else []
+
+
 def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run") -> dict:
     """``mode``: run (always), reuse (a previous result in OUT if there is one), cached (only that)."""
     js = out / f"{f.name}.fprlog.json"
@@ -286,12 +306,13 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run") -> dict:
     else:
         js.unlink(missing_ok=True)
         commit = fprlog_commit()
+        extra = flat_earth_args(f, log)
         code, wall, cpu, err = _run([_exe(), "calibrate", str(log), "--json", str(js), "--no-ukf",
-                                     "-q"], out / f"{f.name}.fprlog.txt", CAL_TIMEOUT_S)
+                                     "-q", *extra], out / f"{f.name}.fprlog.txt", CAL_TIMEOUT_S)
         if not js.is_file():
             return {"status": f"failed (exit {code}): {err[-300:]}", "wall_s": wall, "cpu_s": cpu}
         meta.write_text(json.dumps({"exit": code, "wall_s": wall, "cpu_s": cpu, "commit": commit,
-                                    "log_sha": log_sha}))
+                                    "log_sha": log_sha, "args": extra}))
         cached = False
     rep = json.loads(js.read_text())
     params = rep["parameters"]
@@ -412,8 +433,10 @@ def _share(v):
 
 def groups(rows: list[dict]) -> list[tuple[str, list[dict]]]:
     ok = [r for r in rows if r.get("status") == "ok"]
-    out = [("TARGET: jsbsim fixed wing 3 min, tlog RAW_IMU 50 Hz, light turbulence",
-            [r for r in ok if r["target"]])]
+    tg = [r for r in ok if r["target"]]
+    lat = sum(r["latency"] > 0 for r in tg)
+    out = [("TARGET: jsbsim fixed wing 3 min, tlog RAW_IMU 50 Hz, light turbulence"
+            + (f" ({lat} of them with GPS latency)" if lat else ""), tg)]
     keys = sorted({(r["engine"], r["vehicle"]) for r in ok})
     out += [(f"{e} {v}", [r for r in ok if (r["engine"], r["vehicle"]) == (e, v)]) for e, v in keys]
     hr = [r for r in ok if r["engine"] != "shared" and (r["fmt"] != "tlog" or r["imu"] == "highres")]
@@ -573,7 +596,9 @@ def main(argv: list[str] | None = None) -> int:
     header = ["# bench_accuracy: fprlog against a plain baseline on seeded flights (issue 17)", "",
               f"- date and machine: {machine_line()}",
               f"- command: `{command}`",
-              f"- fprlog at run time: {fprlog_commit()}; `fprlog calibrate LOG --json J --no-ukf -q`",
+              f"- fprlog at run time: {fprlog_commit()}; `fprlog calibrate LOG --json J --no-ukf -q` "
+              "(plus `--no-earth-rotation` on the shared flights, whose README says their generator "
+              "has a flat, non-rotating Earth)",
               f"- baseline: benchmarks/baseline_estimator.py sha {_baseline_sha()} (numba RK2 "
               "strapdown, 30 s windows with free initial states, scipy least_squares; flagged = "
               "sigma > 10 % of the MEMS range or |correlation| > 0.999)",
