@@ -23,7 +23,8 @@ from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
 from fprlog.sim.trajectory import Trajectory, dcm_from_euler, make_profile
 
-__all__ = ["SimulatedFlight", "simulate_flight", "WALL_EPOCH", "TRUTH_SCHEMA", "firmware_for"]
+__all__ = ["SimulatedFlight", "simulate_flight", "sensor_log", "WALL_EPOCH", "TRUTH_SCHEMA",
+           "firmware_for"]
 
 #: Unix time (s) of the autopilot's boot in every simulated log: 2024-01-01T00:00:00Z
 WALL_EPOCH = 1704067200.0
@@ -189,8 +190,6 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     pos_g, vel_g = gps.sample(r_gps, t_gps, tr_gps.pos_ned, tr_gps.vel_ned, aux_noise)
     lat0, lon0, h0 = prof.ref
     lat, lon, h = ned2geodetic(pos_g[:, 0], pos_g[:, 1], pos_g[:, 2], lat0, lon0, h0)
-    h_acc, v_acc, s_acc = gps.accuracy(aux_noise)
-    ng = t_gps.shape[0]
 
     t_att = _uniform_times(dur, att_rate)
     tr_att = prof.evaluate(t_att)
@@ -200,18 +199,8 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                                   lat0, lon0, h0)
 
     b = float(boot_time_s)
-    imu_cols = {"gyro_x": gyro[:, 0], "gyro_y": gyro[:, 1], "gyro_z": gyro[:, 2],
-                "accel_x": accel[:, 0], "accel_y": accel[:, 1], "accel_z": accel[:, 2]}
-    gps_cols = {"lat": lat, "lon": lon, "height": h, "vel_n": vel_g[:, 0], "vel_e": vel_g[:, 1],
-                "vel_d": vel_g[:, 2], "fix_type": np.full(ng, 3), "satellites": np.full(ng, 14),
-                "h_acc": np.full(ng, h_acc), "v_acc": np.full(ng, v_acc),
-                "s_acc": np.full(ng, s_acc)}
-    log = FlightLog(path="<simulated>", format="sim")
-    log.imu.append(Stream("imu", t_imu + b, imu_cols, source="sim", notes={"rate_hz": imu_rate}))
-    log.gps.append(Stream("gps", t_gps + b, gps_cols, source="sim",
-                          notes={"height_datum": "ellipsoid"}))
-    log.attitude = Stream("attitude", t_att + b, {"roll": euler[:, 0], "pitch": euler[:, 1],
-                                                   "yaw": euler[:, 2]}, source="sim")
+    log = sensor_log(t_imu + b, gyro, accel, imu_rate, t_gps + b, (lat, lon, h), vel_g,
+                     gps.accuracy(aux_noise), t_att + b, euler)
     if prof.vehicle == "fixed_wing":
         t_as = _uniform_times(dur, airspeed_rate)
         tr_as = prof.evaluate(t_as)
@@ -239,6 +228,47 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                    gps, attitude_noise, airspeed_noise, aux_noise, b, len(t_imu))
     return SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
                            extras={"att_rates": att_rates, "global_position": gpos})
+
+
+def sensor_log(t_imu: np.ndarray, gyro: np.ndarray, accel: np.ndarray, imu_rate: float,
+               t_gps: np.ndarray, lat_lon_height: tuple[np.ndarray, np.ndarray, np.ndarray],
+               vel_gps: np.ndarray, accuracy: tuple[float, float, float], t_att: np.ndarray,
+               euler: np.ndarray) -> FlightLog:
+    """The FlightLog of a simulated flight's sensors, as a reader returns it (SI units).
+
+    Parameters
+    ----------
+    t_imu, t_gps, t_att : ndarray
+        Boot-clock times (s) of the IMU, GPS and attitude samples.
+    gyro, accel : ndarray (n, 3)
+        Measured body rates (rad/s) and specific force (m/s^2).
+    imu_rate : float
+        Hz, noted on the IMU stream.
+    lat_lon_height : (ndarray, ndarray, ndarray)
+        GPS latitude, longitude (deg) and ellipsoid height (m).
+    vel_gps : ndarray (m, 3)
+        GPS NED velocity (m/s).
+    accuracy : (float, float, float)
+        The receiver's horizontal, vertical (m) and speed (m/s) accuracy.
+    euler : ndarray (k, 3)
+        Logged roll, pitch, yaw (rad).
+    """
+    lat, lon, h = lat_lon_height
+    ng = t_gps.shape[0]
+    h_acc, v_acc, s_acc = accuracy
+    imu_cols = {"gyro_x": gyro[:, 0], "gyro_y": gyro[:, 1], "gyro_z": gyro[:, 2],
+                "accel_x": accel[:, 0], "accel_y": accel[:, 1], "accel_z": accel[:, 2]}
+    gps_cols = {"lat": lat, "lon": lon, "height": h, "vel_n": vel_gps[:, 0],
+                "vel_e": vel_gps[:, 1], "vel_d": vel_gps[:, 2], "fix_type": np.full(ng, 3),
+                "satellites": np.full(ng, 14), "h_acc": np.full(ng, h_acc),
+                "v_acc": np.full(ng, v_acc), "s_acc": np.full(ng, s_acc)}
+    log = FlightLog(path="<simulated>", format="sim")
+    log.imu.append(Stream("imu", t_imu, imu_cols, source="sim", notes={"rate_hz": imu_rate}))
+    log.gps.append(Stream("gps", t_gps, gps_cols, source="sim",
+                          notes={"height_datum": "ellipsoid"}))
+    log.attitude = Stream("attitude", t_att, {"roll": euler[:, 0], "pitch": euler[:, 1],
+                                              "yaw": euler[:, 2]}, source="sim")
+    return log
 
 
 def calibration_params() -> dict[str, float]:

@@ -43,13 +43,14 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from fprlog.flightlog import FlightLog, Stream
+from fprlog.flightlog import Stream
 from fprlog.geodesy import geodetic2ned, ned2geodetic, normal_gravity
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
 from fprlog.sim.autopilot import (AirState, Controls, FixedWingAutopilot, Manoeuvre,
                                   MultirotorAutopilot, make_schedule)
 from fprlog.sim.flight import (TRUTH_SCHEMA, WALL_EPOCH, SimulatedFlight, _resolve_errors,
-                               _resolve_noise, _uniform_times, calibration_params, firmware_for)
+                               _resolve_noise, _uniform_times, calibration_params, firmware_for,
+                               sensor_log)
 from fprlog.sim.profiles import SITL_REF
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
 from fprlog.sim.trajectory import Trajectory, dcm_from_euler
@@ -496,8 +497,6 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     vel_true = _interp(t_gps - gps.latency, t_rec, vel_rec)
     pos_g, vel_g = gps.sample(r_gps, t_gps, pos_true, vel_true, aux_noise)
     lat, lon, h = ned2geodetic(pos_g[:, 0], pos_g[:, 1], pos_g[:, 2], lat0, lon0, h0)
-    h_acc, v_acc, s_acc = gps.accuracy(aux_noise)
-    ng = t_gps.shape[0]
 
     t_att = _uniform_times(duration_s, att_rate)
     euler_att = _euler_interp(t_att, t_rec, euler_rec)
@@ -509,18 +508,8 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     glat, glon, gh = ned2geodetic(pos_att[:, 0], pos_att[:, 1], pos_att[:, 2], lat0, lon0, h0)
 
     b = float(boot_time_s)
-    imu_cols = {"gyro_x": gyro[:, 0], "gyro_y": gyro[:, 1], "gyro_z": gyro[:, 2],
-                "accel_x": accel[:, 0], "accel_y": accel[:, 1], "accel_z": accel[:, 2]}
-    gps_cols = {"lat": lat, "lon": lon, "height": h, "vel_n": vel_g[:, 0], "vel_e": vel_g[:, 1],
-                "vel_d": vel_g[:, 2], "fix_type": np.full(ng, 3), "satellites": np.full(ng, 14),
-                "h_acc": np.full(ng, h_acc), "v_acc": np.full(ng, v_acc),
-                "s_acc": np.full(ng, s_acc)}
-    log = FlightLog(path="<simulated>", format="sim")
-    log.imu.append(Stream("imu", t_imu + b, imu_cols, source="sim", notes={"rate_hz": imu_rate}))
-    log.gps.append(Stream("gps", t_gps + b, gps_cols, source="sim",
-                          notes={"height_datum": "ellipsoid"}))
-    log.attitude = Stream("attitude", t_att + b, {"roll": euler[:, 0], "pitch": euler[:, 1],
-                                                   "yaw": euler[:, 2]}, source="sim")
+    log = sensor_log(t_imu + b, gyro, accel, imu_rate, t_gps + b, (lat, lon, h), vel_g,
+                     gps.accuracy(aux_noise), t_att + b, euler)
     if fixed_wing:
         t_as = _uniform_times(duration_s, airspeed_rate)
         tas = _interp(t_as, t_rec, cols["tas"])
