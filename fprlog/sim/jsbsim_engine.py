@@ -36,6 +36,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import tempfile
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -186,8 +187,13 @@ class _Fdm:
         with _quiet_fds():
             self.fdm = jsbsim.FGFDMExec(None)
             self.fdm.set_debug_level(0)
+            # some aircraft files (c172x) carry an <output> directive whose CSV JSBSim
+            # opens at load time: keep it out of the user's folder, and switch it off
+            self._output_dir = tempfile.TemporaryDirectory(prefix="fprlog_jsbsim_")
+            self.fdm.set_output_path(self._output_dir.name)
             if not self.fdm.load_model(aircraft):
                 raise ValueError(f"JSBSim could not load aircraft {aircraft!r}")
+            self.fdm.disable_output()
         self.fdm.set_dt(dt)
         self.fdm["simulation/randomseed"] = int(seed)
         for _p, _v in _INTEGRATORS.items():
