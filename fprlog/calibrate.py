@@ -634,9 +634,8 @@ def _held_for_sigma(s: dict[str, float]) -> float:
 
 
 #: added to the reason of a bias fitted as an effective bias (:func:`_effective_biases`)
-EFFECTIVE_NOTE = ("; its gain is held too, so it is fitted as the effective bias at the "
-                  "flight's mean specific force (gain error included), which keeps the fit "
-                  "right, and reported apart (effective_value)")
+EFFECTIVE_NOTE = ("; its gain is held too: fitted as the effective bias at the flight's mean "
+                  "specific force (effective_value), which keeps the fit right")
 
 
 def _effective_biases(held: dict[str, float], ok: dict[str, bool],

@@ -93,6 +93,9 @@ def test_independent_flight_scored_against_its_truth(name):
         k = tv["accel_gain_z"]
         expected = f_mean * (1.0 - 1.0 / k) + tv["accel_bias_z"] / k
         assert abs(z["effective_value"] - expected) <= 0.05, (z, expected)
+        from fprlog.report.text import render_report
+        assert "effective bias at the mean specific force (gain held)" in render_report(
+            cal.report)
 
 
 def test_independent_report_says_which_streams_were_measurements():

@@ -167,7 +167,14 @@ def render_report(report: Mapping[str, Any]) -> str:
     params = report.get("parameters") or {}
     def note(n: str, r: str) -> str:
         hint = fly_hint(n)
-        return f"  {n}: {r}" + (f"\n      to identify it, fly: {hint}" if hint else "")
+        p = params.get(n, {})
+        eff = ""
+        if p.get("effective_value") is not None:
+            unit = human_unit(n)[0]
+            eff = (f"\n      effective bias at the mean specific force (gain held): "
+                   f"{to_human(n, p['effective_value']):.4g} +- "
+                   f"{to_human(n, p['effective_sigma'], sigma=True):.2g} {unit}")
+        return f"  {n}: {r}" + eff + (f"\n      to identify it, fly: {hint}" if hint else "")
 
     held = [note(n, r) for n, r in reasons.items() if is_held(n, params.get(n, {}))]
     free = [note(n, r) for n, r in reasons.items() if not is_held(n, params.get(n, {}))]
