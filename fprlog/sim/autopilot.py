@@ -293,8 +293,21 @@ def _doublet(m: Manoeuvre, t: float) -> float:
     return m.value if dt < m.pulse_s else -m.value
 
 
+class _PlanFollower:
+    """What both autopilots do when a manoeuvre ends: hold the heading a turn reached, and
+    go back to the planned height after a climb or descent (a climb that fell short is made
+    up level). Needs ``psi_ref``, ``h_ref``, ``alt0`` and ``_plan`` (m above ``alt0``)."""
+
+    def _after(self, prev: Manoeuvre, s: AirState) -> None:
+        if prev.kind in ("turn_left", "turn_right"):
+            self.psi_ref = s.psi
+        elif prev.kind in ("climb", "descent"):
+            self._plan += prev.value * (prev.t_end - prev.t_start)
+            self.h_ref = self.alt0 + self._plan
+
+
 @dataclass
-class FixedWingAutopilot:
+class FixedWingAutopilot(_PlanFollower):
     """PID autopilot of a light fixed wing (gains tuned on JSBSim's c172p / c172x).
 
     Parameters
@@ -341,13 +354,7 @@ class FixedWingAutopilot:
         m, started = self._cur.at(t)
         g = self.g
         if started:
-            prev = self.schedule[self._cur.i - 1]
-            if prev.kind in ("turn_left", "turn_right"):
-                self.psi_ref = s.psi
-            elif prev.kind in ("climb", "descent"):
-                # back to the planned height: a climb that fell short is made up level
-                self._plan += prev.value * (prev.t_end - prev.t_start)
-                self.h_ref = self.alt0 + self._plan
+            self._after(self.schedule[self._cur.i - 1], s)
             if m.kind in ("speed_up", "speed_down"):
                 self.v_ref += m.value
         # lateral
@@ -384,7 +391,7 @@ class FixedWingAutopilot:
 
 
 @dataclass
-class MultirotorAutopilot:
+class MultirotorAutopilot(_PlanFollower):
     """Cascaded P/PI autopilot of a quadrotor that takes body-rate commands.
 
     Outputs are the rate commands (rad/s) and the collective (0..1) of
@@ -424,13 +431,7 @@ class MultirotorAutopilot:
         m, started = self._cur.at(t)
         g = self.g
         if started:
-            prev = self.schedule[self._cur.i - 1]
-            if prev.kind in ("turn_left", "turn_right"):
-                self.psi_ref = s.psi
-            elif prev.kind in ("climb", "descent"):
-                # back to the planned height: a climb that fell short is made up level
-                self._plan += prev.value * (prev.t_end - prev.t_start)
-                self.h_ref = self.alt0 + self._plan
+            self._after(self.schedule[self._cur.i - 1], s)
             if m.kind in ("speed_up", "speed_down"):
                 self.speed = max(self.speed + m.value, 0.0)
         # horizontal velocity set point along the heading

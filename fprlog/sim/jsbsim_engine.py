@@ -241,14 +241,20 @@ def _set_controls_copter(fdm: _Fdm, c: Controls) -> None:
     fdm["fcs/throttle-cmd-norm"] = c.throttle
 
 
-def _start_fixed_wing(fdm: _Fdm, spec: _Aircraft, home, psi0: float, wind) -> Controls:
+def _initial_conditions(fdm: _Fdm, spec: _Aircraft, home, psi0: float, speed: float) -> None:
+    """Start ``spec.agl`` above ``home`` (lat deg, lon deg, height m), heading ``psi0`` (rad),
+    true airspeed ``speed`` (m/s)."""
     lat, lon, h_home = home
     fdm["ic/lat-geod-deg"] = lat
     fdm["ic/long-gc-deg"] = lon
     fdm["ic/terrain-elevation-ft"] = h_home / FT
     fdm["ic/h-sl-ft"] = (h_home + spec.agl) / FT
     fdm["ic/psi-true-deg"] = math.degrees(psi0)
-    fdm["ic/vt-kts"] = spec.cruise / KT
+    fdm["ic/vt-kts"] = speed / KT
+
+
+def _start_fixed_wing(fdm: _Fdm, spec: _Aircraft, home, psi0: float, wind) -> Controls:
+    _initial_conditions(fdm, spec, home, psi0, spec.cruise)
     fdm["ic/gamma-deg"] = 0.0
     fdm["propulsion/set-running"] = -1
     with _quiet_fds():
@@ -270,13 +276,7 @@ def _start_fixed_wing(fdm: _Fdm, spec: _Aircraft, home, psi0: float, wind) -> Co
 
 
 def _start_copter(fdm: _Fdm, spec: _Aircraft, home, psi0: float, wind) -> float:
-    lat, lon, h_home = home
-    fdm["ic/lat-geod-deg"] = lat
-    fdm["ic/long-gc-deg"] = lon
-    fdm["ic/terrain-elevation-ft"] = h_home / FT
-    fdm["ic/h-sl-ft"] = (h_home + spec.agl) / FT
-    fdm["ic/psi-true-deg"] = math.degrees(psi0)
-    fdm["ic/vt-kts"] = 0.0
+    _initial_conditions(fdm, spec, home, psi0, 0.0)
     fdm["propulsion/set-running"] = -1
     with _quiet_fds():
         fdm.fdm.run_ic()
