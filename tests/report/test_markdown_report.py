@@ -65,3 +65,16 @@ def test_markdown_escapes_pipes():
     assert "a \\| b" in text and "x \\| y" in text
     for t in _tables(text):
         assert {_cells(line) for line in t} == {_cells(t[0])}
+
+
+def test_each_not_identifiable_reason_is_its_own_list_item():
+    """The 'Not identifiable' list: one line per held parameter (the template's trim_blocks
+    once glued every item onto the line before)."""
+    result = copy.deepcopy(_result())
+    held = ["accel_gain_x", "accel_gain_y", "accel_gain_z"]
+    for n in held:
+        p = result["parameters"][n]
+        p.update(identifiable=False, sigma=None, reason="1-sigma is 0.3 x its range (limit 0.1)")
+    text = render_markdown(result)
+    items = [line for line in text.splitlines() if line.startswith("- `accel_gain_")]
+    assert len(items) == len(held) and all(line.count("- `") == 1 for line in items), items
