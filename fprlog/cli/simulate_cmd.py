@@ -29,6 +29,32 @@ def _wind(ctx, param, value: str | None):
     return parts
 
 
+def _floats(value: str | None, n: tuple[int, ...], what: str):
+    if value is None:
+        return None
+    try:
+        parts = tuple(float(v) for v in value.split(","))
+    except ValueError:
+        parts = ()
+    if len(parts) not in n:
+        raise click.BadParameter(f"expected {what}, got {value!r}")
+    return parts
+
+
+def _rest(ctx, param, value: str | None):
+    parts = _floats(value, (2,), "PRE,POST in seconds >= 0")
+    if parts is not None and not all(v >= 0 for v in parts):
+        raise click.BadParameter(f"expected PRE,POST in seconds >= 0, got {value!r}")
+    return parts
+
+
+def _ramp(ctx, param, value: str | None):
+    parts = _floats(value, (1, 3), "X,Y,Z (or one value) in rad/s per s")
+    if parts is not None and not all(abs(v) < float("inf") for v in parts):
+        raise click.BadParameter(f"expected finite values, got {value!r}")
+    return parts
+
+
 def _noise(ctx, param, value: str | None):
     if value is None:
         return None
@@ -112,13 +138,20 @@ def _positive(ctx, param, value):
 @click.option("--bias-drift", is_flag=True, help="Add a bias random walk (MEMS intensities).")
 @click.option("--aux-noise", type=float, default=1.0, show_default=True,
               help="Multiplies GPS, attitude and airspeed noise (0 = perfect).")
+@click.option("--rest-s", "rest_s", default=None, callback=_rest, metavar="PRE,POST",
+              help="Seconds at rest on the ground before and after the flight, each "
+                   "separated from it by a 30 s logging gap (taxi and take-off not logged) "
+                   "[default: 0,0].")
+@click.option("--gyro-bias-ramp", default=None, callback=_ramp, metavar="X,Y,Z",
+              help="Linear gyro-bias change over the log, rad/s per s per axis (zero at "
+                   "the flight's start) [default: 0].")
 @click.option("--imu-message", type=click.Choice(["raw", "highres"], case_sensitive=False),
               default="raw", show_default=True,
               help="tlog IMU message: RAW_IMU (milli-g, mrad/s) or HIGHRES_IMU (float SI units).")
 def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              turbulence: str | None, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
-             imu_message) -> None:
+             rest_s, gyro_bias_ramp, imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import GpsNoise
     from fprlog.sim.writers import format_from_path, write_log
@@ -142,6 +175,11 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
         raise click.UsageError("--imu-message is for tlog output only")
     if not gps_latency >= 0 or not aux_noise >= 0:
         raise click.UsageError("--gps-latency and --aux-noise must be >= 0")
+    extra = {}
+    if rest_s is not None:
+        extra["rest_s"] = rest_s
+    if gyro_bias_ramp is not None:
+        extra["gyro_bias_ramp"] = gyro_bias_ramp
     try:
         if engine == "own":
             from fprlog.sim.flight import simulate_flight
@@ -152,7 +190,8 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
                                      duration_s=duration,
                                      wind_ned=(0.0, 0.0, 0.0) if wind is None else wind,
                                      error_ranges=error_ranges, bias_drift=bias_drift,
-                                     gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise)
+                                     gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise,
+                                     **extra)
         else:
             from fprlog.sim.jsbsim_engine import JsbsimUnavailable, simulate_jsbsim_flight
 
@@ -163,7 +202,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
                     imu_rate=imu_rate or 50.0, gps_rate=gps_rate, att_rate=att_rate,
                     airspeed_rate=att_rate, noise="mems" if noise is None else noise,
                     errors=errors, error_ranges=error_ranges, bias_drift=bias_drift,
-                    gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise)
+                    gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise, **extra)
             except JsbsimUnavailable as exc:
                 click.echo(f"fprlog: error: {exc}", err=True)
                 raise click.exceptions.Exit(2) from None
@@ -178,4 +217,8 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
     click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): {what}, "
                f"{t['duration_s']:g} s, {t['imu_samples']} IMU samples at "
                f"{t['rates_hz']['imu']:g} Hz")
+    if t.get("rest_windows"):
+        spans = ", ".join(f"{a:g}-{b:g} s" for a, b in t["rest_windows"])
+        click.echo(f"rest on the ground at {spans} (log clock), {t['rest']['gap_s']:g} s "
+                   "logging gap to the flight")
     click.echo(f"wrote {truth_path} (true sensor errors and noise levels)")

@@ -6,7 +6,8 @@ rates, corrupts each signal with the models of :mod:`fprlog.sim.sensors` and
 a reader would return for it (SI units, boot-clock seconds) together with the
 truth. Randomness: one ``numpy.random.SeedSequence(seed)`` spawns independent
 streams for the profile details, sensor errors, IMU noise, GPS, attitude and
-airspeed, so changing one noise level leaves the others' draws unchanged.
+airspeed, so changing one noise level leaves the others' draws unchanged; a
+seventh child draws the rest periods (``rest_s``, :mod:`fprlog.sim.rest`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from fprlog import __version__
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.geodesy import earth_rate_ned, ned2geodetic
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.rest import (GroundSite, extend_flight, flight_start_offset, resolve_ramp,
+                             resolve_rest)
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
 from fprlog.sim.trajectory import Trajectory, dcm_from_euler, make_profile
 
@@ -112,7 +115,9 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                     error_scale: float = 1.0, bias_drift: bool = False,
                     gps: GpsNoise | None = None, attitude_noise: AttitudeNoise | None = None,
                     airspeed_noise: AirspeedNoise | None = None, aux_noise: float = 1.0,
-                    boot_time_s: float = 10.0, earth_rotation: bool = True) -> SimulatedFlight:
+                    boot_time_s: float = 10.0, earth_rotation: bool = True,
+                    rest_s: tuple[float, float] = (0.0, 0.0),
+                    gyro_bias_ramp: float | tuple[float, float, float] = 0.0) -> SimulatedFlight:
     """Simulate a flight of ``profile`` with known sensor errors.
 
     Parameters
@@ -146,7 +151,8 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     aux_noise : float
         Multiplies every aiding-sensor sigma (0 = perfect GPS, attitude, airspeed).
     boot_time_s : float
-        Autopilot boot-clock time (s) at the start of the profile.
+        Autopilot boot-clock time (s) at the log's first sample: the profile's start, or
+        the start of the pre-flight rest.
     earth_rotation : bool
         The IMU senses the Earth's rotation, as a real one does: the gyro adds
         ``C_nb^T Omega`` and the accelerometer the Coriolis term
@@ -154,6 +160,17 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
         latitude in the Earth-fixed tangent frame in which the profile's motion is
         defined (:func:`fprlog.geodesy.earth_rate_ned`). False: the study's flat,
         non-rotating Earth (the IMU senses the profile's motion alone).
+    rest_s : (float, float)
+        Seconds of rest on the ground before and after the flight (default none): the
+        vehicle stands still below the flight's first / last point at a fixed ground
+        attitude, and a logging gap of :data:`fprlog.sim.rest.REST_GAP_S` (30 s, taxi and
+        take-off not logged) separates each rest from the flight, whose samples are those
+        of the same seed without rest (see :mod:`fprlog.sim.rest`). The truth gives
+        ``rest_windows`` ([t_start, t_end] on the log clock) and ``rest_gyro_bias``.
+    gyro_bias_ramp : float or (3,) float
+        Linear gyro-bias change (rad/s per s, per axis) over the whole log, zero at the
+        flight's first sample (where ``parameters`` hold); the truth gives
+        ``gyro_bias_ramp``.
 
     Returns
     -------
@@ -162,8 +179,11 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     Raises
     ------
     ValueError
-        Unknown profile, errors or noise; non-positive rates.
+        Unknown profile, errors or noise; non-positive rates; bad ``rest_s`` or
+        ``gyro_bias_ramp``.
     """
+    rest = resolve_rest(rest_s)
+    ramp = resolve_ramp(gyro_bias_ramp)
     ss = np.random.SeedSequence(int(seed))
     r_prof, r_err, r_imu, r_gps, r_att, r_arsp = (np.random.default_rng(s) for s in ss.spawn(6))
     prof_seed = int(r_prof.integers(0, 2**31 - 1))
@@ -198,7 +218,7 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     glat, glon, gh = ned2geodetic(tr_att.pos_ned[:, 0], tr_att.pos_ned[:, 1], tr_att.pos_ned[:, 2],
                                   lat0, lon0, h0)
 
-    b = float(boot_time_s)
+    b = flight_start_offset(boot_time_s, rest)
     log = sensor_log(t_imu + b, gyro, accel, imu_rate, t_gps + b, (lat, lon, h), vel_g,
                      gps.accuracy(aux_noise), t_att + b, euler)
     if prof.vehicle == "fixed_wing":
@@ -226,8 +246,24 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                    {"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
                     "airspeed": float(airspeed_rate) if log.airspeed is not None else None},
                    gps, attitude_noise, airspeed_noise, aux_noise, b, len(t_imu))
-    return SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
-                           extras={"att_rates": att_rates, "global_position": gpos})
+    flight = SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
+                             extras={"att_rates": att_rates, "global_position": gpos})
+    if any(rest) or np.any(ramp != 0.0):
+        down = prof.ref[2] - prof.home_height
+        sites = tuple(GroundSite(pos_ned=np.array([traj.pos_ned[k, 0], traj.pos_ned[k, 1], down]),
+                                 lat_deg=prof.ref[0], gravity=prof.gravity,
+                                 heading=float(traj.euler[k, 2])) for k in (0, -1))
+        extend_flight(flight, rest=rest, ramp=ramp, seed_seq=ss.spawn(1)[0], sites=sites,
+                      boot_time_s=float(boot_time_s), err=err, imu_noise=imu_noise,
+                      gdrift_end=gdrift[-1], adrift_end=adrift[-1], gps=gps,
+                      attitude_noise=attitude_noise, airspeed_noise=airspeed_noise,
+                      aux_noise=aux_noise,
+                      rates={"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
+                             "airspeed": float(airspeed_rate) if log.airspeed is not None
+                             else None},
+                      ref=prof.ref, wind=np.asarray(prof.wind_ned, dtype=np.float64),
+                      earth_rotation=earth_rotation, inertial_traj_gyro=False)
+    return flight
 
 
 def sensor_log(t_imu: np.ndarray, gyro: np.ndarray, accel: np.ndarray, imu_rate: float,

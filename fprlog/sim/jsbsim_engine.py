@@ -26,8 +26,9 @@ nothing in the estimation path imports this module.
 Randomness: ``numpy.random.SeedSequence(seed)`` spawns the streams, children 0-5
 in the roles of :func:`~fprlog.sim.flight.simulate_flight` (schedule, sensor
 errors, IMU noise, GPS, attitude, airspeed: the same seed draws the same sensor
-errors in both engines), child 6 draws the wind and child 7 seeds JSBSim's own
-generator (``simulation/randomseed``, used by its turbulence). Same seed and
+errors in both engines), child 6 draws the wind, child 7 seeds JSBSim's own
+generator (``simulation/randomseed``, used by its turbulence) and child 8 the rest
+periods (``rest_s``, :mod:`fprlog.sim.rest`). Same seed and
 arguments -> the same flight, bit for bit.
 """
 
@@ -53,6 +54,8 @@ from fprlog.sim.flight import (TRUTH_SCHEMA, WALL_EPOCH, SimulatedFlight, _resol
                                _resolve_noise, _uniform_times, calibration_params, firmware_for,
                                sensor_log)
 from fprlog.sim.profiles import SITL_REF
+from fprlog.sim.rest import (GroundSite, extend_flight, flight_start_offset, resolve_ramp,
+                             resolve_rest)
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
 from fprlog.sim.trajectory import Trajectory, dcm_from_euler
 
@@ -321,7 +324,10 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                            airspeed_noise: AirspeedNoise | None = None, aux_noise: float = 1.0,
                            boot_time_s: float = 10.0, sim_rate_min: float = 500.0,
                            home: tuple[float, float, float] = SITL_REF,
-                           schedule: list[Manoeuvre] | None = None) -> SimulatedFlight:
+                           schedule: list[Manoeuvre] | None = None,
+                           rest_s: tuple[float, float] = (0.0, 0.0),
+                           gyro_bias_ramp: float | tuple[float, float, float] = 0.0
+                           ) -> SimulatedFlight:
     """Fly ``aircraft`` in JSBSim through a seeded manoeuvre schedule; return the logged flight.
 
     Parameters
@@ -358,7 +364,8 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     aux_noise : float
         Multiplies every aiding-sensor sigma.
     boot_time_s : float
-        Boot-clock time (s) at the start of the log.
+        Boot-clock time (s) at the start of the log (of the pre-flight rest when there is
+        one; the truth's ``boot_time_s`` is the flight's start).
     sim_rate_min : float
         Lowest JSBSim integration rate (Hz).
     home : (lat deg, lon deg, height m)
@@ -366,6 +373,15 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         JSBSim); the flight starts ``agl`` m above it.
     schedule : list of Manoeuvre, optional
         Fly this schedule instead of a seeded one.
+    rest_s : (float, float)
+        Seconds of rest on the ground before and after the flight (default none), as in
+        :func:`~fprlog.sim.flight.simulate_flight` (:mod:`fprlog.sim.rest`): a synthetic
+        rest at the home height below the flight's first / last point, WGS-84 normal
+        gravity and the Earth rate there, separated from the flown part by a 30 s logging
+        gap; JSBSim flies only the airborne part, whose samples are unchanged.
+    gyro_bias_ramp : float or (3,) float
+        Linear gyro-bias change (rad/s per s) over the whole log, zero at the flight's
+        first sample.
 
     Returns
     -------
@@ -378,9 +394,12 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     JsbsimUnavailable
         ``jsbsim`` is not installed.
     ValueError
-        Unknown aircraft or turbulence, bad rates or latency, or the aircraft left
-        controlled flight (height below 30 m above the home or non-finite state).
+        Unknown aircraft or turbulence, bad rates, latency, ``rest_s`` or
+        ``gyro_bias_ramp``, or the aircraft left controlled flight (height below 30 m
+        above the home or non-finite state).
     """
+    rest = resolve_rest(rest_s)
+    ramp = resolve_ramp(gyro_bias_ramp)
     if aircraft not in AIRCRAFT:
         match = {k.lower(): k for k in AIRCRAFT}.get(str(aircraft).lower())
         if match is None:
@@ -513,7 +532,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     vel_att = _interp(t_att, t_rec, vel_rec)
     glat, glon, gh = ned2geodetic(pos_att[:, 0], pos_att[:, 1], pos_att[:, 2], lat0, lon0, h0)
 
-    b = float(boot_time_s)
+    b = flight_start_offset(boot_time_s, rest)
     log = sensor_log(t_imu + b, gyro, accel, imu_rate, t_gps + b, (lat, lon, h), vel_g,
                      gps.accuracy(aux_noise), t_att + b, euler)
     if fixed_wing:
@@ -593,5 +612,24 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
               "earth_relative_rates": np.column_stack([cols["p"], cols["q"], cols["r"]])[sl],
               "wind_total_ned": np.column_stack([cols["wn"], cols["we"], cols["wd"]])[sl],
               "jsbsim_wall_s": wall}
-    return SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
-                           extras=extras)
+    flight = SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
+                             extras=extras)
+    if any(rest) or np.any(ramp != 0.0):
+        sites = []
+        for k in (n_pre_rec, n_rec - 1):
+            lat_k, lon_k = float(cols["lat"][k]), float(cols["lon"][k])
+            ground = np.array(geodetic2ned(lat_k, lon_k, float(home[2]), lat0, lon0, h0),
+                              dtype=np.float64).reshape(3)
+            sites.append(GroundSite(pos_ned=ground, lat_deg=lat_k,
+                                    gravity=float(normal_gravity(lat_k, float(home[2]))),
+                                    heading=float(euler_rec[k, 2])))
+        extend_flight(flight, rest=rest, ramp=ramp, seed_seq=ss.spawn(1)[0], sites=tuple(sites),
+                      boot_time_s=float(boot_time_s), err=err, imu_noise=imu_noise,
+                      gdrift_end=gdrift[-1], adrift_end=adrift[-1], gps=gps,
+                      attitude_noise=attitude_noise, airspeed_noise=airspeed_noise,
+                      aux_noise=aux_noise,
+                      rates={"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
+                             "airspeed": float(airspeed_rate) if fixed_wing else None},
+                      ref=(lat0, lon0, h0), wind=wind, earth_rotation=True,
+                      inertial_traj_gyro=True)
+    return flight

@@ -12,6 +12,7 @@ Messages (as ArduPilot 4.x streams them; units of the packed fields):
 message              rate         content
 ==================== ============ ==========================================
 HEARTBEAT            1 Hz         MAV_TYPE_FIXED_WING / QUADROTOR, ArduPilot, armed, AUTO
+                                  (disarmed, STANDBY in rest periods; none in logging gaps)
 SYSTEM_TIME          1 Hz         Unix us and boot ms
 STATUSTEXT           once         firmware string, frame, simulator note
 PARAM_VALUE          once         INS_GYROFFS_* (rad/s), INS_ACCOFFS_* (m/s^2), INS_ACCSCAL_*
@@ -38,6 +39,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from fprlog.sim.flight import WALL_EPOCH
+from fprlog.sim.rest import housekeeping_times
 
 __all__ = ["tlog_bytes", "GRAVITY_MSS", "EARTH_FIELD_NED_MGAUSS"]
 
@@ -147,11 +149,14 @@ def _housekeeping(flight) -> list:
     t0 = float(flight.log.imu[0].time[0])
     t1 = float(flight.log.duration + t0)
     recs = []
-    for s in np.arange(np.floor(t0), t1 + 1e-9, 1.0):
+    beats, on_ground = housekeeping_times(flight.truth, np.arange(np.floor(t0), t1 + 1e-9, 1.0))
+    for s, ground in zip(beats, on_ground):
         us = int(round(s * 1e6))
-        recs.append((us, 0, lambda mv: mv.heartbeat_encode(
-            _MAV_TYPE[vehicle], mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, _BASE_MODE,
-            _AUTO_MODE[vehicle], mavlink.MAV_STATE_ACTIVE)))
+        mode = _BASE_MODE & ~mavlink.MAV_MODE_FLAG_SAFETY_ARMED if ground else _BASE_MODE
+        state = mavlink.MAV_STATE_STANDBY if ground else mavlink.MAV_STATE_ACTIVE
+        recs.append((us, 0, lambda mv, mode=mode, state=state: mv.heartbeat_encode(
+            _MAV_TYPE[vehicle], mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mode,
+            _AUTO_MODE[vehicle], state)))
         recs.append((us, 1, lambda mv, us=us: mv.system_time_encode(
             int(round(WALL_EPOCH * 1e6)) + us, us // 1000)))
     us0 = int(round(np.floor(t0) * 1e6))

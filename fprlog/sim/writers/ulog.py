@@ -40,7 +40,8 @@ topic                     rate          content
 ``airspeed_validated``    airspeed      the same speeds, sensor 1 selected
 (fixed wing only)         rate
 ``vehicle_status``        1 Hz          vehicle_type (1 rotary wing, 2 fixed wing),
-                                        system_type = MAV_TYPE, armed, AUTO_MISSION
+                                        system_type = MAV_TYPE, armed (standby in
+                                        rest periods), AUTO_MISSION
 ========================  ============  ===========================================
 
 Parameters: CAL_GYRO0_[XYZ]OFF = 0, CAL_ACC0_[XYZ]OFF = 0, CAL_ACC0_[XYZ]SCALE
@@ -58,6 +59,7 @@ from typing import Any
 import numpy as np
 
 from fprlog.sim.flight import WALL_EPOCH
+from fprlog.sim.rest import housekeeping_times
 
 __all__ = ["ulog_bytes", "TOPICS", "VER_SW_RELEASE", "px4_params"]
 
@@ -128,6 +130,7 @@ _MAV_TYPE = {"fixed_wing": 1, "quadrotor": 2}
 _AUTOSTART = {"fixed_wing": 2100, "quadrotor": 4001}
 _NAV_STATE_AUTO_MISSION = 3
 _ARMING_STATE_ARMED = 2
+_ARMING_STATE_STANDBY = 1                     # disarmed, ready (rest periods on the ground)
 _SENSOR_DEVICE_ID = 1310988          # a simulated IMU's PX4 device id
 _RHO0 = 1.225                        # ISA sea-level density, kg/m^3
 
@@ -313,12 +316,12 @@ def _airspeed(flight, msg_ids: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]
 def _status(flight, msg_id: int, t0: float, t1: float) -> np.ndarray:
     vehicle = flight.truth["vehicle"]
     times = np.arange(np.ceil(t0), np.floor(t1) + 1.0)
-    times = times[times >= t0]
+    times, on_ground = housekeeping_times(flight.truth, times[times >= t0])
     arr = _table("vehicle_status", msg_id, len(times))
     arr["timestamp"] = _us(times)
     arr["nav_state_timestamp"] = _us(t0)
     arr["nav_state"] = _NAV_STATE_AUTO_MISSION
-    arr["arming_state"] = _ARMING_STATE_ARMED
+    arr["arming_state"] = np.where(on_ground, _ARMING_STATE_STANDBY, _ARMING_STATE_ARMED)
     arr["system_type"] = _MAV_TYPE[vehicle]
     arr["system_id"] = arr["component_id"] = 1
     arr["vehicle_type"] = _PX4_VEHICLE_TYPE[vehicle]
