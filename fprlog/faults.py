@@ -8,7 +8,9 @@
   between a jump away and the jump back are a glitch, and are removed from the
   fit (:func:`drop_faulty_gps`); a jump that does not come back within
   ``max_glitch_s`` is a position step, and segments are cut at it;
-* **GPS dropouts**: gaps in the fixes (segments never straddle them);
+* **GPS dropouts**: gaps in the fixes (segments never straddle them); a gap of the
+  whole log (no IMU samples either, e.g. logging paused between a rest on the ground
+  and the flight) is not a GPS fault;
 * **attitude resets**: steps of the logged roll, pitch or yaw that the gyro does
   not explain (the logged angle's increment minus the integral of the Euler
   rates from the measured body rates, Etkin's kinematic equations). A yaw
@@ -166,6 +168,8 @@ def gps_glitches(flight: PreparedFlight, config: FaultConfig = FaultConfig()) ->
     ``|e_k| > max(gps_jump_m, gps_jump_sigmas x robust sigma)``; the fixes whose
     accumulated jump is above half the threshold are glitched. Without GPS
     velocity nothing is detected here (the robust fit still rejects outliers).
+    Increments across a GPS gap (:func:`gps_dropouts`' threshold) are not checked:
+    the velocity at its two ends says nothing of the motion in between.
     """
     t, p, v = flight.t_gps, flight.pos_ned, flight.vel_ned
     if v is None or t.size < 3:
@@ -173,6 +177,7 @@ def gps_glitches(flight: PreparedFlight, config: FaultConfig = FaultConfig()) ->
     dt = np.diff(t)
     e = np.diff(p, axis=0) - 0.5 * (v[1:] + v[:-1]) * dt[:, None]
     e = np.where(np.isfinite(e), e, 0.0)
+    e[dt > gap_threshold(t, 3.0, config.gps_gap_s)] = 0.0
     mag = np.linalg.norm(e, axis=1)
     thr = max(config.gps_jump_m, config.gps_jump_sigmas * _robust_sigma(mag))
     jumps = np.flatnonzero(mag > thr)
@@ -210,12 +215,24 @@ def _gps_step(t, k, jump, src) -> Fault:
 
 
 def gps_dropouts(flight: PreparedFlight, config: FaultConfig = FaultConfig()) -> list[Fault]:
-    """Gaps in the GPS fixes longer than 3 median intervals and ``gps_gap_s``."""
-    t = flight.t_gps
-    return [Fault("gps_dropout", a, b, "gps[0]",
-                  f"fault: GPS dropout of {b - a:.1f} s at {a:.1f} s: segments do not "
-                  "straddle it", exclude=True)
-            for a, b in data_gaps(t, gap_threshold(t, 3.0, config.gps_gap_s))]
+    """Gaps in the GPS fixes longer than 3 median intervals and ``gps_gap_s``.
+
+    A gap in which the IMU has no sample either (more than a second in from both
+    ends) is a gap of the log, not of the GPS (e.g. logging paused between a rest
+    on the ground and the flight): it is no fault, and segments avoid it anyway
+    (:func:`fprlog.segments.selection.find_segments` never straddles a data gap).
+    """
+    t, ti = flight.t_gps, flight.t_imu
+    out = []
+    for a, b in data_gaps(t, gap_threshold(t, 3.0, config.gps_gap_s)):
+        m = min(1.0, 0.25 * (b - a))
+        if ti is not None and ti.size and not np.any((ti > a + m) & (ti < b - m)):
+            _logger.info("log gap of %.1f s at %.1f s (no GPS and no IMU samples)", b - a, a)
+            continue
+        out.append(Fault("gps_dropout", a, b, "gps[0]",
+                         f"fault: GPS dropout of {b - a:.1f} s at {a:.1f} s: segments do not "
+                         "straddle it", exclude=True))
+    return out
 
 
 # ------------------------------------------------------------------ attitude

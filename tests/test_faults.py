@@ -133,3 +133,14 @@ def test_dead_imu_names_the_live_one(flight):
     log.imu.append(flight.log.imu[0])
     f = next(f for f in _faults(log) if f.kind == "imu_frozen")
     assert "--imu 1" in f.message
+
+
+def test_a_gap_of_the_whole_log_is_no_gps_fault():
+    # rest periods with 30 s logging gaps (fprlog.sim.rest): no sample of any stream there,
+    # and a 100 m climb plus 750 m of flight the GPS velocity cannot explain across each gap
+    f = simulate_flight("plane", seed=31, noise="mems", duration_s=60.0, rest_s=(40.0, 40.0))
+    assert _faults(f.log) == []
+    t0 = f.truth["rest"]["flight_window"][0]
+    faults = _faults(inj.gps_dropout(f.log, t0 + 20.0, 4.0))      # a real dropout still is one
+    assert [x.kind for x in faults] == ["gps_dropout"]
+    assert abs(faults[0].t_start - (t0 + 20.0)) < 0.3
