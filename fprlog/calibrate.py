@@ -50,6 +50,8 @@ from fprlog.model.problem import IMU_REPLAYS
 from fprlog.model.segment import GPS_GROUP, Segment, segment_from_prepared
 from fprlog.model.uncertainty import identifiability
 from fprlog.prepare import PreparedFlight, prepare
+from fprlog.rest import RestOptions, RestReference, rest_reference
+from fprlog.rest_fusion import RestFusion, fuse_rest, stability_sigma
 from fprlog.ukf.noise import white_noise_sigma
 
 __all__ = ["CalibrationOptions", "Calibration", "calibrate", "calibrate_log", "parse_params",
@@ -71,7 +73,8 @@ PARAM_PRESETS: dict[str, tuple[str, ...]] = {
 #: ``--outputs`` names (as :mod:`fprlog.segments.excitation` calls them)
 OUTPUTS = ("position", "velocity", "attitude", "airspeed")
 #: the stages, in order (the keys of the report's ``timing``)
-STAGES = ("read", "prepare", "segments", "fit", "identifiability", "ukf", "onboard", "report")
+STAGES = ("read", "prepare", "segments", "fit", "identifiability", "rest", "ukf", "onboard",
+          "report")
 #: a sensor parameter is identifiable when its 1-sigma is at most this fraction of its range
 REL_SIGMA_MAX = 0.1
 #: an IMU passes the rate check when its median rate is at most this fraction below the
@@ -135,6 +138,22 @@ class CalibrationOptions:
         Model the Earth's rotation (the 7.3e-5 rad/s every real gyro senses, and the
         Coriolis acceleration) at the flight's latitude; False for logs made by a
         generator with a flat, non-rotating Earth (CLI ``--no-earth-rotation``).
+    rest : bool
+        Find the rest windows (vehicle still on the ground, :mod:`fprlog.rest`) and
+        report their gyro-bias reading beside the UKF and onboard ones (CLI ``--no-rest``
+        turns it off).
+    rest_fit : bool
+        Add the rest windows to the estimate as zero-motion measurements of the gyro
+        biases (:mod:`fprlog.rest_fusion`; CLI ``--rest-fit/--no-rest-fit``).
+    rest_stability : float or None
+        1-sigma (rad/s) of the gyro bias's difference between ground and flight that the
+        rest windows cannot show; None: from the IMU temperature's change where logged
+        (:func:`fprlog.rest_fusion.stability_sigma`).
+    bias_drift : bool
+        Estimate a linear gyro-bias drift from rest windows before and after the flight
+        (CLI ``--bias-drift``); identifiability decides whether it is reported.
+    rest_options : RestOptions
+        Thresholds of rest detection.
     """
 
     method: str | None = None
@@ -156,6 +175,11 @@ class CalibrationOptions:
     robust_rounds: int = 1
     detect_faults: bool = True
     earth_rotation: bool = True
+    rest: bool = True
+    rest_fit: bool = True
+    rest_stability: float | None = None
+    bias_drift: bool = False
+    rest_options: RestOptions = field(default_factory=RestOptions)
 
 
 @dataclass
@@ -172,6 +196,8 @@ class Calibration:
     assessment: Any
     ukf: Any
     timing: dict[str, float]
+    rest: RestReference | None = None
+    fusion: RestFusion | None = None
 
 
 def parse_params(text: str | Sequence[str]) -> tuple[str, ...]:
@@ -431,8 +457,9 @@ def screen(problem: JointProblem, x: np.ndarray, params: Sequence[str], *,
 
 
 def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarray, np.ndarray],
-                *, held: Sequence[str] = (), replays: int = IMU_REPLAYS,
-                seed: int = 0) -> tuple[dict[str, dict[str, float]], list]:
+                *, held: Sequence[str] = (), held_sigma: dict[str, float] | None = None,
+                replays: int = IMU_REPLAYS,
+                seed: int = 0) -> tuple[dict[str, dict[str, float]], list, np.ndarray]:
     """1-sigma of every free common parameter: output errors, IMU noise and held parameters.
 
     :func:`fprlog.joint.joint_covariance` with the error model of
@@ -452,40 +479,49 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
       An accelerometer bias whose gain the flight cannot give is then as
       uncertain as the gain's range times the specific force allows.
 
+      A held parameter known better than its range (a gyro bias held at its rest-window
+      value) has its own 1-sigma in ``held_sigma``.
+
     Returns
     -------
-    (dict, list of MarkovLevel)
+    (dict, list of MarkovLevel, ndarray)
         name -> {"sigma", "sigma_output_noise", "sigma_imu_noise", "sigma_held",
         "sigma_held_same_axis"} (SI); the last is the part of ``sigma_held`` due to held
         parameters of the parameter's own sensor axis (a z gain for a z bias). Then the
-        level found for each slow output error.
+        level found for each slow output error. Then the covariance of every parameter
+        of ``problem`` (``param_names`` order: output errors and IMU noise, plus the held
+        parameters' variance on the common parameters' diagonal).
     """
     from fprlog.joint import joint_covariance
 
     names = list(problem.common)
-    cov = joint_covariance(problem, x, names, imu_sigma=np.concatenate(imu_sigma),
+    cov = joint_covariance(problem, x, problem.param_names, imu_sigma=np.concatenate(imu_sigma),
                            replays=replays, seed=seed)
+    nc = len(names)
     parts = cov.components
-    c_out = np.diag(parts["white"] + parts["markov"])
-    c_imu = np.diag(parts["process"])
+    c_out = np.diag(parts["white"] + parts["markov"])[:nc]
+    c_imu = np.diag(parts["process"])[:nc]
     held = list(held)
-    parts_held = _consider_parts(problem, x, names, held)
+    parts_held = _consider_parts(problem, x, names, held, held_sigma or {})
     c_held = parts_held.sum(axis=1)
     same = np.array([[_sensor_axis(h) == _sensor_axis(n) for h in held] for n in names],
                     dtype=bool).reshape(len(names), len(held))
     c_same = (parts_held * same).sum(axis=1)
     total = np.sqrt(np.clip(c_out + c_imu + c_held, 0.0, None))
+    full = parts["white"] + parts["markov"] + parts["process"]
+    full[np.arange(nc), np.arange(nc)] += c_held
     return ({n: {"sigma": float(t), "sigma_output_noise": float(np.sqrt(max(so, 0.0))),
                  "sigma_imu_noise": float(np.sqrt(max(si, 0.0))),
                  "sigma_held": float(np.sqrt(max(sh, 0.0))),
                  "sigma_held_same_axis": float(np.sqrt(max(ss, 0.0)))}
              for n, t, so, si, sh, ss in zip(names, total, c_out, c_imu, c_held, c_same)},
-            cov.markov_levels)
+            cov.markov_levels, full)
 
 
 def _consider_parts(problem: JointProblem, x: np.ndarray, names: list[str],
-                    held: list[str]) -> np.ndarray:
-    """Variance of each of ``names`` (rows) due to each held parameter (columns)."""
+                    held: list[str], held_sigma: dict[str, float]) -> np.ndarray:
+    """Variance of each of ``names`` (rows) due to each held parameter (columns): prior
+    sigma range / sqrt(3), or ``held_sigma``."""
     if not held:
         return np.zeros((len(names), 0))
     wide = problem.with_common(list(problem.common) + held, {})
@@ -501,7 +537,9 @@ def _consider_parts(problem: JointProblem, x: np.ndarray, names: list[str],
     K = -(np.linalg.pinv(Jn.T @ Jn, rcond=1e-12, hermitian=True) @ (Jn.T @ Jh)) / norms[:, None]
     free_names = [n for n in wide.param_names if n not in set(held)]
     rows = [free_names.index(n) for n in names]
-    prior = (wide.scale[h] / np.sqrt(3.0)) ** 2
+    held_names = [n for n in wide.param_names if n in set(held)]
+    prior = np.array([held_sigma.get(n, sc / np.sqrt(3.0))
+                      for n, sc in zip(held_names, wide.scale[h])]) ** 2
     return K[rows] ** 2 * prior[None, :]
 
 
@@ -530,6 +568,11 @@ class Assessment:
     effective : list of str
         Biases that are not identifiable but stay free in the fit as effective biases,
         their gain held (:func:`_effective_biases`).
+    covariance : ndarray (n, n) or None
+        Of every parameter of the final problem (:func:`uncertainty`).
+    sources : dict of str -> str
+        What determined each sensor parameter whose estimate is not the flight's alone:
+        ``"flight and rest windows"`` or ``"rest windows"`` (:func:`_use_rest`).
     """
 
     identifiable: dict[str, bool]
@@ -538,6 +581,8 @@ class Assessment:
     condition_number: float
     error_levels: list = field(default_factory=list)
     effective: list[str] = field(default_factory=list)
+    covariance: np.ndarray | None = None
+    sources: dict[str, str] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------ the run
@@ -606,6 +651,17 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
         problem, x, a = _identify(problem, x, fit, params, prep, method, mopts, o, log.path)
         free = [n for n in params if a.identifiable[n]]
         warnings += yaw_offset_warnings(problem, x, faults)
+    rest, fusion = None, None
+    with clock.stage("rest"):
+        flight = (min(w[0] for w in windows), max(w[1] for w in windows))
+        if o.rest:
+            rest = rest_reference(log, o.imu, flight=flight, options=o.rest_options)
+        if rest is not None and o.rest_fit:
+            problem, x, a, fusion = _use_rest(problem, x, a, rest, flight, fit, prep, method,
+                                              mopts, o)
+        elif o.bias_drift:
+            warnings.append("--bias-drift: " + ("no rest window found" if rest is None else
+                                                "needs --rest-fit") + ", no drift estimated")
     ukf_res = None
     with clock.stage("ukf"):
         if o.ukf:
@@ -620,8 +676,10 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                               fit=fit, assessment=a, params=params,
                               method=method, method_options=mopts, ukf=ukf_res,
                               onboard=onboard, warnings=warnings, timing=clock.timing,
-                              options=o, outputs=outputs, imu_decimation=factor)
-    return Calibration(report, log, prep, segs, problem, x, fit, a, ukf_res, clock.timing)
+                              options=o, outputs=outputs, imu_decimation=factor,
+                              rest=rest, fusion=fusion)
+    return Calibration(report, log, prep, segs, problem, x, fit, a, ukf_res, clock.timing,
+                       rest, fusion)
 
 
 def _held_for_sigma(s: dict[str, float]) -> float:
@@ -674,8 +732,9 @@ def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequ
     mean_force = {f"accel_bias_{a}": float(np.mean(prep.accel[:, i])) for i, a in enumerate("xyz")}
     for _ in range(4):
         good, why, cond = screen(problem, x, params)
-        sig, levels = uncertainty(problem, x, imu_sigma, seed=o.seed,
-                          held=[n for n in params if not ok[n] and n not in effective])
+        sig, levels, cov = uncertainty(problem, x, imu_sigma, seed=o.seed,
+                                       held=[n for n in params if not ok[n]
+                                             and n not in effective])
         for n in good:
             if good[n] and _held_for_sigma(sig[n]) > REL_SIGMA_MAX * scale[n]:
                 good[n] = False
@@ -694,7 +753,8 @@ def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequ
             effective.add(n)
             reasons[n] += EFFECTIVE_NOTE
         if not held:
-            return problem, x, Assessment(ok, reasons, sig, cond, levels, sorted(effective))
+            return problem, x, Assessment(ok, reasons, sig, cond, levels, sorted(effective),
+                                          cov)
         if not any(ok.values()):
             raise InsufficientDataError(
                 "no excitation for the requested parameters (" + "; ".join(
@@ -709,6 +769,70 @@ def _identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequ
         x = refit.x
     raise InsufficientDataError("the identifiable parameter set did not settle in 4 rounds",
                                 path)
+
+
+def _use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestReference,
+              flight: tuple[float, float], fit: RobustFit, prep: PreparedFlight, method: str,
+              mopts: dict, o: CalibrationOptions
+              ) -> tuple[JointProblem, np.ndarray, Assessment, RestFusion]:
+    """The rest windows in the estimate (:mod:`fprlog.rest_fusion`).
+
+    A gyro bias the flight alone could not identify is held at the rest windows' value
+    instead of nominal, with their 1-sigma (and the ground-to-flight stability), and the
+    fit is repeated; the free gyro biases, and everything correlated with them, are then
+    updated with the windows' readings.
+    """
+    stab = o.rest_stability if o.rest_stability is not None else stability_sigma(rest)
+    from_rest = {n: rest.parameters[n] for n in rest.parameters
+                 if n in a.identifiable and not a.identifiable[n] and n not in a.effective
+                 and n.startswith("gyro_bias")}
+    if from_rest:
+        fixed = {n: float(v["value"]) for n, v in from_rest.items()}
+        problem = problem.with_common(problem.common, fixed)
+        refit = robust_fit(problem, x, method=method, rng=o.seed, options=mopts, rounds=0)
+        fit.results += refit.results
+        fit.nfev += refit.nfev
+        x = refit.x
+        held_sigma = {n: float(np.hypot(v["sigma"], stab)) for n, v in from_rest.items()}
+        imu_sigma = (white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel))
+        held = [n for n, ok in a.identifiable.items() if not ok and n not in a.effective]
+        sig, levels, cov = uncertainty(problem, x, imu_sigma, seed=o.seed, held=held,
+                                       held_sigma=held_sigma)
+        for n, s in held_sigma.items():
+            sig[n] = {"sigma": s, "sigma_output_noise": 0.0, "sigma_imu_noise": 0.0,
+                      "sigma_held": 0.0, "sigma_held_same_axis": 0.0, "sigma_rest": s}
+            a.identifiable[n] = True
+            a.sources[n] = "rest windows"
+            a.reasons[n] = ("from the rest windows alone; the flight could not give it: "
+                            + a.reasons.get(n, ""))
+        a.sigma, a.error_levels, a.covariance = sig, levels, cov
+    scale = dict(zip(problem.param_names, problem.scale))
+    fusion = fuse_rest(problem.param_names, x, a.covariance, rest, flight=flight,
+                       stability=stab, drift=o.bias_drift,
+                       bias_scale=float(scale.get("gyro_bias_x", 0.0)) or 0.05,
+                       rel_sigma_max=REL_SIGMA_MAX)
+    sd = np.sqrt(np.clip(np.diag(fusion.cov), 0.0, None))
+    for n, s_new in zip(problem.param_names[:problem.n_common], sd):
+        if n in a.sigma:
+            a.sigma[n] = {**a.sigma[n], "sigma_flight_only": a.sigma[n]["sigma"],
+                          "sigma": float(s_new)}
+    for n in fusion.used:
+        a.sources[n] = "flight and rest windows"
+    if not fusion.used:
+        return problem, x, a, fusion
+    # The update's other parameters move along the covariance's correlations, which for
+    # coloured errors are not the data's: hold the updated biases and refit the rest so
+    # that the reported trajectory, residuals and nuisance values fit the data.
+    names = problem.param_names
+    fixed = {n: float(fusion.x[names.index(n)]) for n in fusion.used}
+    keep = [i for i, n in enumerate(names) if n not in fixed]
+    held_problem = problem.with_common([c for c in problem.common if c not in fixed], fixed)
+    refit = robust_fit(held_problem, x[keep], method=method, rng=o.seed, options=mopts,
+                       rounds=0)
+    fit.results += refit.results
+    fit.nfev += refit.nfev
+    a.covariance = fusion.cov[np.ix_(keep, keep)]
+    return held_problem, refit.x, a, fusion
 
 
 def _run_ukf(prep: PreparedFlight, used: list, params: Sequence[str], max_s: float,

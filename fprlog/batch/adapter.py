@@ -40,6 +40,10 @@ def calibration_options(settings: Mapping[str, Any] | None):
         raise ValueError(f"unknown calibration options {unknown}; known: {sorted(known)}")
     if isinstance(settings.get("segments"), list):
         settings["segments"] = [tuple(w) for w in settings["segments"]]
+    if isinstance(settings.get("rest_options"), dict):
+        from fprlog.rest import RestOptions
+
+        settings["rest_options"] = RestOptions(**settings["rest_options"])
     return CalibrationOptions(**settings)
 
 

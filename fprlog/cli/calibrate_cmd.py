@@ -77,11 +77,21 @@ def _segments(text: str):
               help="Model the Earth's rotation (7.3e-5 rad/s, which every real gyro senses) "
                    "and the Coriolis acceleration; off only for logs from a generator "
                    "with a flat, non-rotating Earth.")
+@click.option("--rest/--no-rest", "rest", default=True, show_default=True,
+              help="Find the rest windows (vehicle still on the ground) and report their "
+                   "gyro-bias reading as a reference beside the UKF and onboard ones.")
+@click.option("--rest-fit/--no-rest-fit", "rest_fit", default=True, show_default=True,
+              help="Add the rest windows to the estimate as zero-motion measurements of the "
+                   "gyro biases.")
+@click.option("--bias-drift", "bias_drift", is_flag=True,
+              help="Estimate a linear gyro-bias drift from rest windows before and after the "
+                   "flight (reported only where identifiable).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress and no table.")
 def calibrate(log: str, method: str | None, params: str, outputs: str, segments: str, imu: int,
               ukf: bool, json_file: str | None, out_dir: str | None, html_file: str | None,
               params_out: str | None, fail_on: str | None, gps_offset: str, seed: int,
-              fault_detection: bool, earth_rotation: bool, quiet: bool) -> int:
+              fault_detection: bool, earth_rotation: bool, rest: bool, rest_fit: bool,
+              bias_drift: bool, quiet: bool) -> int:
     """Estimate the IMU's gains and biases of LOG by output-error flight path reconstruction."""
     from fprlog.calibrate import CalibrationOptions, calibrate as run, parse_outputs, parse_params
     from fprlog.report.json_report import write_report
@@ -94,7 +104,8 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
                                   imu=imu, ukf=ukf, seed=seed,
                                   gps_time_offset=parse_gps_offset(gps_offset),
                                   detect_faults=fault_detection,
-                                  earth_rotation=earth_rotation)
+                                  earth_rotation=earth_rotation, rest=rest,
+                                  rest_fit=rest_fit, bias_drift=bias_drift)
         checks = parse_fail_on(fail_on) if fail_on is not None else None
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None

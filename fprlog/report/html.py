@@ -25,7 +25,8 @@ from typing import Any, Mapping
 from fprlog.report import plots
 from fprlog.report.histories import Histories
 from fprlog.report.markdown import (PARAM_ORDER, fit_rows, log_info, nuisance_rows,
-                                    parameter_rows, segment_rows, template_environment)
+                                    parameter_rows, rest_lines, segment_rows,
+                                    template_environment)
 from fprlog.report.text import LEGEND, is_held, split_warnings
 
 __all__ = ["SECTION_IDS", "render_html", "library_versions"]
@@ -171,6 +172,6 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
         "ukf_json": _json({k: v for k, v in (result.get("ukf") or {}).items()
                            if k not in ("parameters",)}) if result.get("ukf") else None,
         "onboard_source": (result.get("onboard") or {}).get("source"),
-        "section_ids": SECTION_IDS,
+        "section_ids": SECTION_IDS, "rest": rest_lines(result),
     }
     return template_environment(True).get_template("report.html.j2").render(**ctx)

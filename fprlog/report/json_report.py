@@ -32,6 +32,9 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    not and why (``not_used``: the autopilot's fused estimates)
 ``error_model``    per slow output error (attitude and GPS channels): its level found
                    in the residuals as a factor of the prior sigma
+``references``     references that come from no filter: ``rest`` (:func:`rest_block`),
+                   the rest windows' gyro-bias reading with the window times, or null
+                   when the log has no rest window
 ``warnings``       list of one-line strings
 ``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
 =================  ==============================================================
@@ -63,8 +66,9 @@ SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
                   "onboard", "fit", "warnings", "timing")
 #: keys a report may have beyond TOP_LEVEL_KEYS (added in version 0.1: older reports lack them)
-OPTIONAL_KEYS = ("measurements", "error_model")
-_UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1"}
+OPTIONAL_KEYS = ("measurements", "error_model", "references")
+_UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1",
+          "gyro_drift": "rad/s/s"}
 _NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
 
 
@@ -116,6 +120,11 @@ def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]
             entry["sigma_output_noise"] = float(sig[n]["sigma_output_noise"])
             entry["sigma_imu_noise"] = float(sig[n]["sigma_imu_noise"])
             entry["sigma_held_parameters"] = float(sig[n]["sigma_held"])
+            source = getattr(assessment, "sources", {}).get(n)
+            if source:
+                entry["from"] = source
+                if source == "rest windows":
+                    entry["note"] = assessment.reasons.get(n, "")
         else:
             entry["reason"] = assessment.reasons.get(n, "held at nominal")
             if n in getattr(assessment, "effective", ()) and n in sig:
@@ -178,9 +187,11 @@ def _method(method: str, options: Mapping[str, Any], fit, outputs, problem) -> d
             "residuals": int(np.count_nonzero(problem.valid))}
 
 
-def build_report(*, log, prepared, segments, problem, x, fit, assessment, params: Sequence[str], method: str, method_options: Mapping[str, Any], ukf,
+def build_report(*, log, prepared, segments, problem, x, fit, assessment, params: Sequence[str],
+                 method: str, method_options: Mapping[str, Any], ukf,
                  onboard, warnings: list[str], timing: Mapping[str, float], options,
-                 outputs: Sequence[str], imu_decimation: int = 1) -> dict[str, Any]:
+                 outputs: Sequence[str], imu_decimation: int = 1, rest=None,
+                 fusion=None) -> dict[str, Any]:
     """Assemble the ``fprlog.calibration/1`` dictionary from a calibration's pieces.
 
     Adds the warnings that follow from the pieces: outliers rejected,
@@ -191,6 +202,8 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
     from fprlog.report.compare import comparison_warnings
 
     parameters = _parameters(problem, x, assessment, params)
+    if fusion is not None:
+        parameters.update(fusion.drift)
     fit_block = _fit(problem, x, fit)
     warns = list(warnings)
     rejected = {ch: f["rejected"] for ch, f in fit_block.items() if f["rejected"]}
@@ -206,7 +219,13 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
     warns += [f"log: {note}" for note in log_damage_notes(log)]
     if ukf is not None:
         warns += [w for w in ukf.warnings if w not in warns]
-    warns += comparison_warnings(parameters, onboard, ukf.parameters if ukf else None)
+    # the UKF runs on the flight alone: compare it with the flight's own estimate
+    alone = {n: {**parameters[n], **v} for n, v in (fusion.flight_only if fusion else {}).items()}
+    warns += comparison_warnings(parameters, onboard, None)
+    warns += comparison_warnings({**parameters, **alone}, None,
+                                 ukf.parameters if ukf else None)
+    rest_json = rest_block(rest, fusion, parameters, options)
+    warns += rest_warnings(rest_json)
     dt_imu = float(np.median(np.diff(prepared.t_imu)))
     report = {
         "schema": SCHEMA,
@@ -223,6 +242,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "onboard": onboard,
         "fit": fit_block,
         "measurements": measurement_sources(log, outputs),
+        "references": {"rest": rest_json},
         "error_model": [{"channel": lv.name, "scale_of_prior": lv.scale,
                          "variance_factor": lv.estimate, "variance_factor_sd": lv.sd}
                         for lv in getattr(assessment, "error_levels", [])],
@@ -230,6 +250,85 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "timing": {**{k: float(v) for k, v in timing.items()}},
     }
     return to_jsonable(report)
+
+
+def _effective_z(parameters: Mapping[str, Any]) -> tuple[float, float] | None:
+    """fprlog's z accelerometer effective bias at -g, ``bias + (gain - 1)(-g)``, and sigma."""
+    b, k = parameters.get("accel_bias_z") or {}, parameters.get("accel_gain_z") or {}
+    if b.get("effective_value") is not None:
+        return float(b["effective_value"]), float(b["effective_sigma"])
+    if not b.get("identifiable") or b.get("sigma") is None:
+        return None
+    g = 9.80665
+    gain = float(k.get("value", 1.0)) if k.get("identifiable") else 1.0
+    sk = float(k.get("sigma") or 0.0) if k.get("identifiable") else 0.0
+    return float(b["value"]) - (gain - 1.0) * g, math.hypot(float(b["sigma"]), g * sk)
+
+
+def rest_block(rest, fusion, parameters: Mapping[str, Any], options) -> dict[str, Any] | None:
+    """The report's ``references.rest``: :meth:`fprlog.rest.RestReference.as_json` plus
+
+    ``used_in_fit`` (the windows entered the estimate, :mod:`fprlog.rest_fusion`),
+    ``stability_sigma`` (rad/s), ``flight_only`` (the flight fit's own gyro biases,
+    before the windows' update) and ``comparison``: per gyro axis the flight-only
+    estimate minus the rest reading, their combined 1-sigma (flight, rest, stability)
+    and whether they agree within 3 of them; for the z accelerometer, fprlog's effective
+    bias at -g against the rest windows' (``accel_bias_z_effective``).
+    """
+    if rest is None:
+        return None
+    from fprlog.rest_fusion import stability_sigma
+
+    out = rest.as_json()
+    stab = getattr(options, "rest_stability", None)
+    stab = float(stab) if stab is not None else stability_sigma(rest)
+    flight = dict(fusion.flight_only) if fusion is not None else {
+        n: {"value": p["value"], "sigma": p["sigma"]} for n, p in parameters.items()
+        if n.startswith("gyro_bias") and p.get("identifiable") and p.get("sigma") is not None}
+    comparison: dict[str, Any] = {}
+    for n, ref in rest.parameters.items():
+        if n.startswith("gyro_bias") and n in flight:
+            f = flight[n]
+            comb = math.sqrt(f["sigma"] ** 2 + ref["sigma"] ** 2 + stab ** 2)
+            d = f["value"] - ref["value"]
+            comparison[n] = {"difference": d, "combined_sigma": comb,
+                             "agree": bool(abs(d) <= 3.0 * comb)}
+    eff = _effective_z(parameters)
+    ref = rest.parameters.get("accel_bias_z_effective")
+    if eff is not None and ref is not None:
+        comb = math.hypot(eff[1], ref["sigma"])
+        comparison["accel_bias_z_effective"] = {
+            "fprlog": eff[0], "difference": eff[0] - ref["value"], "combined_sigma": comb,
+            "agree": bool(abs(eff[0] - ref["value"]) <= 3.0 * comb)}
+    out.update(used_in_fit=fusion is not None and bool(fusion.used), stability_sigma=stab,
+               flight_only=flight, comparison=comparison)
+    return out
+
+
+def rest_warnings(block: Mapping[str, Any] | None) -> list[str]:
+    """One warning per reference the flight's estimate disagrees with beyond 3 sigmas."""
+    if not block:
+        return []
+    out = []
+    for n, c in (block.get("comparison") or {}).items():
+        if c["agree"]:
+            continue
+        if n.startswith("gyro_bias"):
+            d, s = math.degrees(c["difference"]), math.degrees(c["combined_sigma"])
+            out.append(f"{n}: the flight alone gives {d:+.4f} deg/s from the rest windows' "
+                       f"reading, beyond 3 combined sigmas ({3 * s:.4f} deg/s): the bias "
+                       "changed between ground and flight, or the flight's estimate is off")
+        else:
+            out.append(f"{n}: fprlog's effective z bias at -g is {c['difference']:+.4f} m/s^2 "
+                       f"from the rest windows' |accel| - g reading, beyond 3 combined sigmas "
+                       f"({3 * c['combined_sigma']:.4f} m/s^2)")
+    drift = block.get("drift") or {}
+    for axis, sig, rate in zip("xyz", drift.get("significant") or [], drift.get("rate") or []):
+        if sig:
+            out.append(f"gyro_bias_{axis} drifted {math.degrees(rate) * 60:+.4f} deg/s per "
+                       f"minute between the first and last rest window "
+                       f"({drift['span_s']:.0f} s apart)")
+    return out
 
 
 #: streams that autopilots log as their own filter's output, never fitted as measurements

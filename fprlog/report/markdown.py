@@ -20,7 +20,7 @@ from fprlog.report.text import (fit_in_display_units, fly_hint, human_unit, is_h
 
 __all__ = ["PARAM_ORDER", "display", "parameter_rows", "segment_rows", "estimator_parameters",
            "fit_rows", "nuisance_rows", "log_info",
-           "render_markdown", "template_environment"]
+           "render_markdown", "template_environment", "rest_lines"]
 
 #: sensor parameters in report order
 PARAM_ORDER = tuple(f"{k}_{a}" for k in ("gyro_bias", "accel_bias", "gyro_gain", "accel_gain")
@@ -63,10 +63,12 @@ def estimator_parameters(section: Mapping[str, Any] | None) -> dict[str, dict[st
 
 
 def parameter_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
-    """One row per sensor parameter: name, unit, estimate ± 1-sigma, identifiable, UKF, onboard."""
+    """One row per sensor parameter: name, unit, estimate ± 1-sigma, identifiable, UKF, onboard,
+    rest windows (``references.rest``) and what determined the estimate (``from``)."""
     oe = result.get("parameters") or {}
     ukf = estimator_parameters(result.get("ukf"))
     onb = estimator_parameters(result.get("onboard"))
+    rest = estimator_parameters((result.get("references") or {}).get("rest"))
     names = [n for n in PARAM_ORDER if n in oe or n in ukf or n in onb]
     rows = []
     for n in names:
@@ -88,6 +90,9 @@ def parameter_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
             "ukf": _fmt(u.get("value"), u.get("sigma") if u.get("identifiable", True) else None,
                         f, off) + ("" if u.get("identifiable", True) else " (n.i.)") if u else "–",
             "onboard": _fmt(o.get("value"), o.get("sigma"), f, off) if o else "–",
+            "rest": (_fmt(rest[n].get("value"), rest[n].get("sigma"), f, off)
+                     if n in rest else "–"),
+            "from": str(p.get("from") or "flight"),
         })
     return rows
 
@@ -172,4 +177,13 @@ def render_markdown(result: Mapping[str, Any], *, html_link: str | None = None) 
         log=log_info(result), params=parameter_rows(result), segments=segment_rows(result),
         fit=fit_rows(result), warnings=warnings, reasons=reasons,
         method=str(method.get("name", method) if isinstance(method, Mapping) else method),
-        version=str(result.get("fprlog_version", "?")), html_link=html_link)
+        version=str(result.get("fprlog_version", "?")), html_link=html_link,
+        rest=rest_lines(result))
+
+
+def rest_lines(result: Mapping[str, Any]) -> list[str]:
+    """What the rest windows say (:func:`fprlog.report.text.render_rest`), a line each."""
+    from fprlog.report.text import render_rest
+
+    return [ln.strip() for ln in render_rest((result.get("references") or {}).get("rest"))
+            if ln.strip()]

@@ -125,7 +125,8 @@ def bias_figure(trace: BiasTrace, names: list[str] | None = None) -> str:
 
 def comparison_figure(result) -> str | None:
     """The references against fprlog's estimates, one row per sensor parameter: the UKF's
-    value (with its 2-sigma bar) and the onboard estimator's, minus fprlog's estimate, about
+    value (with its 2-sigma bar), the onboard estimator's and the rest windows' (with its
+    2-sigma bar, :mod:`fprlog.rest`), minus fprlog's estimate, about
     fprlog's own 2-sigma band, in the table's units; one panel per group (gyro biases deg/s,
     accelerometer biases mg, gain errors %). Where the bars overlap zero the methods agree.
     Held parameters are marked ``held``. None when the result has no sensor parameter."""
@@ -135,6 +136,7 @@ def comparison_figure(result) -> str | None:
     oe = result.get("parameters") or {}
     ukf = estimator_parameters(result.get("ukf"))
     onb = estimator_parameters(result.get("onboard"))
+    rest = estimator_parameters((result.get("references") or {}).get("rest"))
     groups = [(title, [n for n in PARAM_ORDER if n.startswith(prefix) and n in oe])
               for title, prefix in (("gyro biases", "gyro_bias"), ("accelerometer biases",
                                     "accel_bias"), ("gain errors", ("gyro_gain", "accel_gain")))]
@@ -175,6 +177,12 @@ def comparison_figure(result) -> str | None:
             if o and o.get("value") is not None:
                 a.plot((float(o["value"]) - ref) * f, y - 0.15, "D", color="C2", ms=5,
                        label=label("onboard EKF"))
+            r = rest.get(n)
+            if r and r.get("value") is not None:
+                s = r.get("sigma")
+                a.errorbar((float(r["value"]) - ref) * f, y - 0.32,
+                           xerr=None if s is None else 2 * float(s) * f, fmt="^", color="C3",
+                           ms=5, capsize=3, label=label("rest windows ±2σ"))
         a.axvline(0.0, color="C0", lw=1.0)
         a.set_yticks(ys, names, fontsize=8)
         a.set_ylim(-0.8, len(names) - 0.2)

@@ -3,7 +3,7 @@
 Units for people: gyro biases in deg/s, accelerometer biases in mg (1 mg =
 9.80665e-3 m/s^2), gains as the error ``gain - 1`` in %; the JSON report stays
 SI. Columns: estimate, 1-sigma, identifiable, the UKF's value, the onboard
-estimator's value. A sensor parameter the flight cannot determine shows
+estimator's value and, where the log has rest windows, their reading (``rest``). A sensor parameter the flight cannot determine shows
 ``held`` (it stays at its nominal value) and ``no``, with the reason once, below
 the table (not again among the warnings). Fit RMSEs are in the table's units
 (attitude in deg). docs/reading-the-table.md explains every column.
@@ -14,7 +14,8 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-__all__ = ["human_unit", "to_human", "render_table", "render_report", "split_warnings",
+__all__ = ["human_unit", "to_human", "render_table", "render_report", "render_rest",
+           "split_warnings",
            "is_held", "fit_in_display_units", "fly_hint", "LEGEND", "FLY"]
 
 #: nuisance parameters: estimated even when the flight does not determine them (never held)
@@ -57,6 +58,8 @@ def human_unit(name: str) -> tuple[str, float, float]:
     """(unit, factor, offset) of a parameter: shown = (SI - offset) * factor."""
     if name.startswith("gyro_bias"):
         return "deg/s", 180.0 / math.pi, 0.0
+    if name.startswith("gyro_drift"):
+        return "deg/s/min", 60.0 * 180.0 / math.pi, 0.0
     if name.startswith("accel_bias"):
         return "mg", 1000.0 / _G0, 0.0
     if "_gain_" in name:
@@ -128,8 +131,9 @@ def render_table(report: Mapping[str, Any]) -> str:
     params = report.get("parameters") or {}
     ukf = _section(report.get("ukf"))
     onb = _section(report.get("onboard"))
+    rest = _section((report.get("references") or {}).get("rest"))
     head = (f"{'parameter':<16} {'unit':<6} {'estimate':>9} {'1-sigma':>9} {'ident.':>6} "
-            f"{'UKF':>9} {'onboard':>9}")
+            f"{'UKF':>9} {'onboard':>9}" + (f" {'rest':>9}" if rest else ""))
     lines = [head, "-" * len(head)]
     for name, p in params.items():
         unit = human_unit(name)[0]
@@ -137,10 +141,43 @@ def render_table(report: Mapping[str, Any]) -> str:
         ident = "yes" if p.get("identifiable") else "no"
         uv = to_human(name, u.get("value")) if u.get("identifiable", True) else None
         est = "held".rjust(9) if is_held(name, p) else _cell(to_human(name, p.get("value")))
+        rv = f" {_cell(to_human(name, (rest.get(name) or {}).get('value')))}" if rest else ""
         lines.append(f"{name:<16} {unit:<6} {est} "
                      f"{_cell(to_human(name, p.get('sigma'), sigma=True))} {ident:>6} "
-                     f"{_cell(uv)} {_cell(to_human(name, o.get('value')))}")
+                     f"{_cell(uv)} {_cell(to_human(name, o.get('value')))}{rv}")
     return "\n".join(lines)
+
+
+def render_rest(block: Mapping[str, Any] | None) -> list[str]:
+    """The lines under the table about the rest windows (none without a rest window)."""
+    if not block:
+        return []
+    wins = ", ".join(f"{w['t_start']:.0f}-{w['t_end']:.0f} s ({w['kind']}, "
+                     f"{w['duration_s']:.0f} s)" for w in block.get("windows") or [])
+    how = ("in the estimate as zero-motion measurements" if block.get("used_in_fit")
+           else "a reference only (--no-rest-fit)")
+    out = ["", f"rest windows: {wins}; {how}"]
+    flight = block.get("flight_only") or {}
+    cmp_ = block.get("comparison") or {}
+    cells = []
+    for n in ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z"):
+        if n in cmp_:
+            c = cmp_[n]
+            cells.append(f"{n[-1]} {math.degrees(c['difference']):+.4f} +- "
+                         f"{math.degrees(c['combined_sigma']):.4f}")
+    if cells and block.get("used_in_fit") and flight:
+        out.append("  flight alone minus rest (deg/s, combined 1-sigma): " + ", ".join(cells))
+    elif cells:
+        out.append("  estimate minus rest (deg/s, combined 1-sigma): " + ", ".join(cells))
+    eff = cmp_.get("accel_bias_z_effective")
+    if eff:
+        out.append(f"  z accel effective bias at -g: fprlog {eff['fprlog'] * 1000 / _G0:.1f} mg, "
+                   f"rest {(eff['fprlog'] - eff['difference']) * 1000 / _G0:.1f} mg")
+    temp = block.get("temperature")
+    if temp:
+        out.append(f"  IMU temperature: {temp['rest_c']:.1f} C at rest, {temp['flight_c']:.1f} C "
+                   f"in flight ({temp['change_c']:+.1f} C)")
+    return out
 
 
 def _rate(hz: Any) -> str:
@@ -184,6 +221,7 @@ def render_report(report: Mapping[str, Any]) -> str:
         out += ["", "not identifiable (estimated, no sigma):", *free]
     if onb:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
+    out += render_rest((report.get("references") or {}).get("rest"))
     fit = fit_in_display_units(report.get("fit") or {})
     if fit:
         out += ["", "fit RMSE: " + ", ".join(f"{ch} {v:.3g} {u}" for ch, v, u in fit

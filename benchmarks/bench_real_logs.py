@@ -1,0 +1,237 @@
+"""The real-log scoreboard: fprlog's gyro biases beside the UKF, the onboard EKF and the rest windows.
+
+Run: ``python benchmarks/bench_real_logs.py [DIR] [--out FILE.md] [--json FILE]``
+
+For every log in DIR (default ``../shared/real_logs``: ``*.tlog``, ``*.bin``, ``*.log``,
+``*.ulg``) this runs ``python -m fprlog calibrate LOG --json TMP -q`` in a fresh process
+(what a user runs) and prints, per log and gyro axis (deg/s):
+
+* ``fprlog``: the reported estimate (with the rest windows in the fit, the default);
+* ``flight``: the flight's own estimate before the rest windows' update
+  (``references.rest.flight_only``), the independent check of the rest reading;
+* ``UKF``, ``onboard`` (the autopilot's EKF over the used segments) and ``rest`` (the
+  windows' mean gyro minus the Earth rate, :mod:`fprlog.rest`);
+* the differences from ``rest``.
+
+A log the tool refuses (exit 3: too slow an IMU, no GPS fix, too short) gets its one-line
+reason; an unreadable one (exit 2) too.
+
+Target (issue 18), for every log with a rest window of at least 15 s and at least 30 s
+of flight used: on every gyro axis ``|fprlog - rest| <= max(0.05 deg/s, 2 sigma)``, with
+sigma the combined 1-sigma of fprlog's estimate and the rest reading, and
+``|fprlog - rest| <= |onboard - rest|``. The same is printed for ``flight`` (which holds no
+rest information), where the second part is not asked.
+
+The results file records date, machine and load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from fprlog.bench.machine import machine_line  # noqa: E402
+
+REAL_LOGS = Path(os.environ.get("FPRLOG_REAL_LOGS", REPO.parent / "shared" / "real_logs"))
+SUFFIXES = (".tlog", ".bin", ".log", ".ulg")
+AXES = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
+#: the issue's limits: a rest window this long (s) and this much flight (s) make a log count
+MIN_REST_S = 15.0
+MIN_FLIGHT_S = 30.0
+#: |fprlog - rest| passes below this (deg/s) whatever the sigmas
+ABS_LIMIT_DEG_S = 0.05
+
+
+def calibrate(log: Path, extra: list[str]) -> dict:
+    """One ``fprlog calibrate`` process: exit code, wall time, the JSON or the error line."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "result.json"
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "fprlog", "calibrate", str(log), "--json",
+                               str(out), "-q", *extra], capture_output=True, text=True,
+                              cwd=str(REPO), stdin=subprocess.DEVNULL)
+        wall = time.perf_counter() - t0
+        report = json.loads(out.read_text()) if proc.returncode in (0, 4) and out.exists() \
+            else None
+    err = (proc.stderr.strip().splitlines() or [""])[-1]
+    return {"log": log.name, "path": str(log), "exit": proc.returncode, "wall_s": wall,
+            "report": report, "error": err if report is None else ""}
+
+
+def rest_only(path: str) -> str:
+    """The rest windows of a log the calibration refused (the reference needs no fast IMU)."""
+    from fprlog.errors import FprlogError
+    from fprlog.io import read_log
+    from fprlog.rest import rest_reference
+
+    try:
+        ref = rest_reference(read_log(path))
+    except FprlogError as exc:
+        return f"unreadable ({exc})"
+    if ref is None:
+        return "none found"
+    return ", ".join(f"{w.t_start:.0f}-{w.t_end:.0f} s (gyro bias " + "/".join(
+        f"{math.degrees(v):+.3f}" for v in w.gyro_bias) + " deg/s)" for w in ref.windows)
+
+
+def _deg(v) -> float | None:
+    return None if v is None else math.degrees(float(v))
+
+
+def score(run: dict) -> dict:
+    """Per axis values, differences from rest and the target's verdict for one log."""
+    r = run["report"]
+    out = {"log": run["log"], "exit": run["exit"], "wall_s": run["wall_s"],
+           "error": run["error"], "axes": {}, "counts": False, "rest_s": 0.0, "flight_s": 0.0}
+    if r is None:
+        out["rest_only"] = rest_only(run["path"])
+        return out
+    rest = (r.get("references") or {}).get("rest")
+    used = [s for s in r.get("segments") or [] if s.get("used")]
+    out["flight_s"] = sum(s["t_end"] - s["t_start"] for s in used)
+    if rest:
+        out["rest_s"] = max(w["duration_s"] for w in rest["windows"])
+        out["windows"] = [(w["t_start"], w["t_end"], w["kind"]) for w in rest["windows"]]
+        out["temperature"] = rest.get("temperature")
+        out["drift"] = rest.get("drift")
+    out["counts"] = bool(rest) and out["rest_s"] >= MIN_REST_S and \
+        out["flight_s"] >= MIN_FLIGHT_S
+    onb = (r.get("onboard") or {}).get("parameters") or {}
+    ukf = (r.get("ukf") or {}).get("parameters") or {}
+    for n in AXES:
+        p = r["parameters"].get(n) or {}
+        a = {"fprlog": _deg(p.get("value")) if p.get("identifiable") else None,
+             "sigma": _deg(p.get("sigma")), "from": p.get("from", "flight"),
+             "ukf": _deg((ukf.get(n) or {}).get("value")),
+             "onboard": _deg((onb.get(n) or {}).get("value"))}
+        if rest and n in rest["parameters"]:
+            ref = rest["parameters"][n]
+            a["rest"], a["rest_sigma"] = _deg(ref["value"]), _deg(ref["sigma"])
+            fo = (rest.get("flight_only") or {}).get(n)
+            if fo:
+                a["flight"], a["flight_sigma"] = _deg(fo["value"]), _deg(fo["sigma"])
+            for k in ("fprlog", "flight", "onboard", "ukf"):
+                if a.get(k) is not None:
+                    a[f"{k}-rest"] = a[k] - a["rest"]
+            if a.get("fprlog") is not None:
+                comb = math.hypot(a["sigma"] or 0.0, a["rest_sigma"])
+                a["limit"] = max(ABS_LIMIT_DEG_S, 2.0 * comb)
+                a["within"] = abs(a["fprlog-rest"]) <= a["limit"]
+                a["not_worse_than_onboard"] = (a.get("onboard-rest") is None
+                                               or abs(a["fprlog-rest"])
+                                               <= abs(a["onboard-rest"]))
+            if a.get("flight") is not None:
+                comb = math.hypot(a["flight_sigma"], a["rest_sigma"])
+                a["flight_limit"] = max(ABS_LIMIT_DEG_S, 2.0 * comb)
+                a["flight_within"] = abs(a["flight-rest"]) <= a["flight_limit"]
+        out["axes"][n] = a
+    return out
+
+
+def _f(v, w: int = 8, d: int = 4) -> str:
+    return "-".rjust(w) if v is None else f"{v:{w}.{d}f}"
+
+
+def table(scores: list[dict]) -> list[str]:
+    """The Markdown scoreboard, one row per log and axis."""
+    lines = ["| log | axis | fprlog | 1σ | flight | UKF | onboard | rest ± 1σ | fprlog−rest "
+             "| flight−rest | onboard−rest | target |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s in scores:
+        if s["error"]:
+            lines.append(f"| {s['log']} | – | refused (exit {s['exit']}): {s['error']} "
+                         "| | | | | | | | | |")
+            continue
+        for n, a in s["axes"].items():
+            verdict = "–"
+            if s["counts"] and "within" in a:
+                ok = a["within"] and a["not_worse_than_onboard"]
+                verdict = ("pass" if ok else "**miss**: " + ", ".join(
+                    w for w, c in ((f"> {a['limit']:.3f}", not a["within"]),
+                                   ("further than onboard", not a["not_worse_than_onboard"]))
+                    if c))
+            elif "rest" in a:
+                verdict = (f"n/a (rest {s['rest_s']:.0f} s, flight {s['flight_s']:.0f} s)")
+            rest = f"{a['rest']:.4f} ± {a['rest_sigma']:.4f}" if "rest" in a else "–"
+            lines.append(f"| {s['log']} | {n[-1]} | {_f(a['fprlog'])} | {_f(a['sigma'])} | "
+                         f"{_f(a.get('flight'))} | {_f(a['ukf'])} | {_f(a['onboard'])} | {rest} | "
+                         f"{_f(a.get('fprlog-rest'))} | {_f(a.get('flight-rest'))} | "
+                         f"{_f(a.get('onboard-rest'))} | {verdict} |")
+    return lines
+
+
+def notes(scores: list[dict]) -> list[str]:
+    """Per log: its rest windows, temperature change and drift, run time."""
+    out = []
+    for s in scores:
+        if s["error"]:
+            out.append(f"- {s['log']}: refused; rest windows {s.get('rest_only')}")
+            continue
+        wins = ", ".join(f"{a:.0f}-{b:.0f} s ({k})" for a, b, k in s.get("windows", [])) \
+            or "none found"
+        extra = ""
+        t = s.get("temperature")
+        if t:
+            extra += f"; IMU {t['rest_c']:.1f} C at rest, {t['flight_c']:.1f} C in flight"
+        d = s.get("drift")
+        if d:
+            extra += "; drift " + "/".join(f"{math.degrees(v) * 60:+.4f}" for v in d["rate"]) \
+                     + " deg/s per min"
+        out.append(f"- {s['log']}: rest windows {wins}; flight used {s['flight_s']:.0f} s; "
+                   f"calibrate {s['wall_s']:.1f} s{extra}")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("dir", nargs="?", default=str(REAL_LOGS), help="folder of logs")
+    ap.add_argument("--out", help="write the Markdown results here")
+    ap.add_argument("--json", dest="json_out", help="write the scores as JSON here")
+    ap.add_argument("--calibrate-args", default="",
+                    help="extra arguments for fprlog calibrate, e.g. '--no-ukf'")
+    args = ap.parse_args(argv)
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        print(f"bench_real_logs: {folder} is not a folder", file=sys.stderr)
+        return 2
+    logs = sorted(p for p in folder.iterdir() if p.suffix.lower() in SUFFIXES)
+    if not logs:
+        print(f"bench_real_logs: no logs ({', '.join(SUFFIXES)}) in {folder}", file=sys.stderr)
+        return 2
+    scores = []
+    for log in logs:
+        print(f"calibrating {log.name} ...", file=sys.stderr, flush=True)
+        scores.append(score(calibrate(log, args.calibrate_args.split())))
+    counted = [s for s in scores if s["counts"]]
+    met = [s for s in counted if all(a.get("within") and a.get("not_worse_than_onboard")
+                                     for a in s["axes"].values() if "within" in a)]
+    lines = [f"# Real-log scoreboard (`python benchmarks/bench_real_logs.py {args.dir}`)", "",
+             machine_line(), "",
+             "Gyro biases in deg/s. fprlog = the reported estimate (rest windows in the fit); "
+             "flight = the flight's own estimate before the rest update (no rest information); "
+             "rest = mean gyro over the rest windows minus the Earth rate. Target (logs with a "
+             f"rest window >= {MIN_REST_S:g} s and >= {MIN_FLIGHT_S:g} s of flight): |fprlog - "
+             f"rest| <= max({ABS_LIMIT_DEG_S} deg/s, 2 combined sigmas) and no further from "
+             "rest than the onboard EKF.", "", *table(scores), "", *notes(scores), "",
+             f"Target met on {len(met)} of {len(counted)} logs that count."]
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    if args.json_out:
+        Path(args.json_out).write_text(json.dumps(scores, indent=1, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

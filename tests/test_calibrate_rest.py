@@ -1,0 +1,96 @@
+"""The rest windows in a calibration: the reference column, the update, the warnings."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from fprlog.calibrate import CalibrationOptions, calibrate
+from fprlog.report.json_report import rest_warnings, validate_report
+from fprlog.report.markdown import render_markdown
+from fprlog.report.text import render_report
+
+AXES = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
+
+
+@pytest.fixture(scope="module")
+def uob(request):
+    from tests.conftest import real_log_path
+
+    path = real_log_path("uob_2023-07-06_10-12-18.bin")
+    return (calibrate(str(path), CalibrationOptions(ukf=False)).report,
+            calibrate(str(path), CalibrationOptions(ukf=False, rest_fit=False)).report)
+
+
+def test_rest_reference_in_the_report(uob):
+    fused, alone = uob
+    assert validate_report(fused) == [] and validate_report(alone) == []
+    rest = fused["references"]["rest"]
+    assert [w["kind"] for w in rest["windows"]] == ["after flight"]
+    assert rest["used_in_fit"] is True and alone["references"]["rest"]["used_in_fit"] is False
+    for n in AXES:
+        assert fused["parameters"][n]["from"] == "flight and rest windows"
+        # the flight's own estimate is what --no-rest-fit reports
+        assert rest["flight_only"][n]["value"] == pytest.approx(alone["parameters"][n]["value"],
+                                                                abs=1e-9)
+        assert rest["flight_only"][n]["sigma"] == pytest.approx(alone["parameters"][n]["sigma"],
+                                                                rel=1e-6)
+
+
+def test_issue_18_limits_on_uob(uob):
+    """|fprlog - rest| <= max(0.05 deg/s, 2 combined sigmas) on every axis; the flight alone
+    agrees with rest within 3 combined sigmas (no warning). Not asserted: 'never further from
+    rest than the onboard EKF', missed on z (README, real-log scoreboard)."""
+    fused, _ = uob
+    rest = fused["references"]["rest"]
+    for n in AXES:
+        d = fused["parameters"][n]["value"] - rest["parameters"][n]["value"]
+        comb = math.hypot(fused["parameters"][n]["sigma"], rest["parameters"][n]["sigma"])
+        assert abs(d) <= max(math.radians(0.05), 2 * comb), (n, math.degrees(d))
+        # the update shrinks the sigma below the flight's own
+        assert fused["parameters"][n]["sigma"] < rest["flight_only"][n]["sigma"]
+        assert rest["comparison"][n]["agree"]
+    assert not [w for w in fused["warnings"] if "rest windows' reading" in w]
+
+
+def test_fit_stays_consistent_after_the_update(uob):
+    """The update holds the biases and refits the rest: residuals stay near the flight-only
+    fit's (a covariance-only update of the initial states left 8.6 m of east misfit)."""
+    fused, alone = uob
+    for ch in ("pos_n", "pos_e", "pos_d", "vel_n", "vel_e"):
+        assert fused["fit"][ch]["rmse"] < 1.5 * alone["fit"][ch]["rmse"] + 0.1, ch
+
+
+def test_rest_column_and_lines_in_the_reports(uob):
+    fused, _ = uob
+    text = render_report(fused)
+    header = next(ln for ln in text.splitlines() if ln.startswith("parameter"))
+    assert header.split()[-1] == "rest"
+    assert "rest windows: 1128-1143 s (after flight" in text
+    assert "flight alone minus rest" in text
+    md = render_markdown(fused)
+    assert "| rest windows |" in md and "Rest windows (the vehicle still" in md
+
+
+def test_no_rest_option(real_log):
+    rep = calibrate(str(real_log("uob_2023-07-06_10-12-18.bin")),
+                    CalibrationOptions(ukf=False, rest=False)).report
+    assert rep["references"]["rest"] is None
+    assert "from" not in rep["parameters"]["gyro_bias_x"]
+    header = next(ln for ln in render_report(rep).splitlines() if ln.startswith("parameter"))
+    assert header.split()[-1] == "onboard"
+
+
+def test_disagreement_warns():
+    block = {"comparison": {"gyro_bias_z": {"difference": math.radians(0.2),
+                                            "combined_sigma": math.radians(0.01),
+                                            "agree": False},
+                            "gyro_bias_x": {"difference": 0.0, "combined_sigma": 1.0,
+                                            "agree": True}},
+             "drift": {"rate": [0.0, 0.0, math.radians(0.01) / 60], "sigma": [1, 1, 1e-9],
+                       "span_s": 300.0, "significant": [False, False, True]}}
+    w = rest_warnings(block)
+    assert len(w) == 2
+    assert w[0].startswith("gyro_bias_z: the flight alone gives +0.2000 deg/s")
+    assert "gyro_bias_z drifted +0.0100 deg/s per minute" in w[1]
