@@ -6,7 +6,9 @@ Units are SI throughout and stated once here; readers convert on the way in.
 stream kind        columns (unit)
 =================  ==========================================================
 ``imu``            gyro_x, gyro_y, gyro_z (rad/s, body FRD);
-                   accel_x, accel_y, accel_z (specific force, m/s^2, body FRD)
+                   accel_x, accel_y, accel_z (specific force, m/s^2, body FRD);
+                   temperature (degC, the IMU's own sensor; only where the
+                   log holds it, NaN where a message did not send it)
 ``gps``            lat (deg), lon (deg), height (m above the WGS-84
                    ellipsoid where the log gives it, else above mean sea
                    level: see ``Stream.notes``), vel_n, vel_e, vel_d (m/s,
@@ -17,6 +19,10 @@ stream kind        columns (unit)
 ``onboard_bias``   gyro_bias_x|y|z (rad/s), accel_bias_x|y|z (m/s^2), in
                    fprlog's convention measured = gain * true + bias (NaN
                    where the estimator does not give that axis)
+``extra["vehicle_  armed (1.0 / 0.0), landed (1.0 on the ground, 0.0 in the
+state"]``          air, NaN where the log does not say): one row per change,
+                   the state holding until the next row; see
+                   :mod:`fprlog.io._vehicle_state` for the sources per format
 =================  ==========================================================
 
 Time: every stream's ``time`` is float64 seconds on one common base, the
@@ -62,6 +68,8 @@ UNITS = {
     **{c: "rad/s" for c in BIAS_COLUMNS[:3]},
     **{c: "m/s^2" for c in BIAS_COLUMNS[3:]},
     "wall_time": "s",
+    "temperature": "degC",
+    "armed": "1", "landed": "1",
 }
 
 
@@ -233,6 +241,8 @@ class FlightLog:
         ``system_id``, ``start_wall_time`` (Unix s) and reader-specific facts.
     extra : dict of str -> Stream
         Other streams a reader chose to keep (e.g. ``global_position``, ``wind``).
+        ``extra["vehicle_state"]``, where the log says, holds the armed and landed
+        state (columns ``armed``, ``landed``; one row per change, sample and hold).
     corrupt_packets : int
         Records the reader could not decode, whatever their stream.
     notes : list of str

@@ -15,8 +15,9 @@ Fields kept and their source units (pymavlink applies the format's scaling, so
 ===================  ========================================================
 message              FlightLog use (conversion)
 ===================  ========================================================
-IMU (I field), or    imu instances: GyrX..Z rad/s, AccX..Z m/s^2 (no change)
-IMU, IMU2, IMU3
+IMU (I field), or    imu instances: GyrX..Z rad/s, AccX..Z m/s^2 (no change);
+IMU, IMU2, IMU3      T (Copter >= 3.4, FMTU "degC") or Temp (older) ->
+                     temperature (degC), where the format has it
 GPS (I field), or    gps instances: Lat/Lng deg, Alt m MSL; Spd m/s and GCrs
 GPS, GPS2            deg -> vel_n, vel_e; VZ m/s (down positive) -> vel_d;
                      Status (AP_GPS fix status, same numbers as MAVLink
@@ -27,6 +28,14 @@ ATT                  attitude: Roll, Pitch, Yaw deg -> rad (yaw wrapped to
                      [-pi, pi))
 ARSP (I field), or   airspeed: Airspeed m/s (instance 0; others in extra)
 ARSP, ASP2
+EV, ARM              extra["vehicle_state"] (:mod:`fprlog.io._vehicle_state`):
+                     EV Id (ArduPilot LogEvent, AP_Logger.h) ARMED 10,
+                     AUTO_ARMED 15 -> armed 1; DISARMED 11 -> armed 0;
+                     LAND_COMPLETE 18 -> landed 1; NOT_LANDED 28 -> landed 0
+                     (LAND_COMPLETE_MAYBE 17 is not "landed"); ARM ArmState
+                     (0/1) -> armed. Old EV records have no time field: they
+                     take the time of the last timed record before them
+                     (IMU, ATT, EKF...: within one IMU interval)
 PARM                 params (last value)
 MSG, VER             meta firmware ("ArduCopter V4.3.6 (0c5e999c)"), frame
 EKF1 + EKF2          onboard_bias[0] (NavEKF, Copter <= 3.3): gyro_bias from
@@ -78,6 +87,7 @@ from fprlog.io._mavlink_common import (
     bias_columns, captured_output, decoder_choice, make_stream, ned_velocity, nearest_match,
     wrap_pi,
 )
+from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import (
     family_from_params, parse_ardupilot_firmware, type_from_ardupilot, vehicle_class,
 )
@@ -100,14 +110,21 @@ _EKF_NAMES = {
 }
 #: the DataFlash message types read
 MESSAGE_TYPES = tuple(_IMU_NAMES) + tuple(_GPS_NAMES) + tuple(_GPA_NAMES) + tuple(_ARSP_NAMES) \
-    + ("ATT", "PARM", "MSG", "VER") + tuple(_EKF_NAMES)
+    + ("ATT", "PARM", "MSG", "VER") + tuple(_EKF_NAMES) + ("EV", "ARM")
 _FMT_LENGTH = 89  # DFReader's length of FMT records until one says otherwise
 _IMU_F = ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ")
 # every field read from any of the types (others are not fetched)
 _FIELDS = frozenset(("TimeUS", "TimeMS", "T", "I", "Instance", "C") + _IMU_F + (
     "Status", "NSats", "HDop", "Lat", "Lng", "Alt", "Spd", "GCrs", "VZ",
     "HAcc", "VAcc", "SAcc", "VDop", "Roll", "Pitch", "Yaw", "Airspeed",
-    "GX", "GY", "GZ", "AX", "AY", "AZ", "AZbias", "AZ1bias"))
+    "GX", "GY", "GZ", "AX", "AY", "AZ", "AZbias", "AZ1bias", "Temp", "Id", "ArmState"))
+#: ArduPilot LogEvent ids (libraries/AP_Logger/AP_Logger.h) -> (armed, landed) they set
+_EV_STATE = {10: (1.0, np.nan), 11: (0.0, np.nan), 15: (1.0, np.nan),
+             18: (np.nan, 1.0), 28: (np.nan, 0.0)}
+#: types whose old formats have no time field, dated by the record before them
+_UNTIMED = ("EV",)
+#: a record's own time stamp dates the untimed ones (not GPS: its TimeMS may be GPS time)
+_PREV_TIME = "_prev_time"
 
 
 class DataFlashReader:
@@ -212,12 +229,43 @@ def _decode_fast(path: pathlib.Path):
         a = res.messages.get(name)
         return res.text(name, col) if a is not None and col in a.dtype.names else []
 
+    for name in _UNTIMED:
+        if name in tables and _time(name, tables[name]) is None:
+            tables[name][_PREV_TIME] = _fast_prev_time(res, res.messages[name]["_offset"])
     parm = res.messages.get("PARM")
     values = parm["Value"] if parm is not None and "Value" in parm.dtype.names else []
     params, bad_params = _params(text("PARM", "Name"), values)
     damage = _fast_damage(res, path)
     texts = _texts(text("VER", "FWS"), text("MSG", "Message"))
     return tables, fmt, texts, params, bad_params, damage, 0, "", "fast", skipped
+
+
+def _own_time(name: str, columns) -> tuple[str, float] | None:
+    """(field, s per unit) of a record's own boot-clock stamp, for dating untimed records."""
+    if name in ("PARM", "MSG", "VER") or name in _GPS_NAMES or name in _UNTIMED:
+        return None
+    if "TimeUS" in columns:
+        return "TimeUS", 1e-6
+    if "TimeMS" in columns:
+        return "TimeMS", 1e-3
+    return None
+
+
+def _fast_prev_time(res, offsets: np.ndarray) -> np.ndarray:
+    """Time (s) of the last timed record before each of ``offsets`` (NaN before the first)."""
+    offs, times = [], []
+    for name, a in res.messages.items():
+        own = _own_time(name, a.dtype.names)
+        if own is not None and len(a):
+            offs.append(a["_offset"])
+            times.append(a[own[0]].astype(float) * own[1])
+    if not offs:
+        return np.full(len(offsets), np.nan)
+    o = np.concatenate(offs)
+    order = np.argsort(o, kind="stable")
+    o, t = o[order], np.concatenate(times)[order]
+    j = np.searchsorted(o, offsets) - 1
+    return np.where(j >= 0, t[np.clip(j, 0, None)], np.nan)
 
 
 def _fast_damage(res, path: pathlib.Path) -> _Damage:
@@ -254,6 +302,9 @@ def _decode_dfreader(path: pathlib.Path, binary: bool):
     pnames: list[str] = []
     pvalues: list[float] = []
     wanted: dict[str, list[str]] = {}
+    stamp: dict[str, tuple[str, float] | None] = {}
+    untimed: dict[str, bool] = {}
+    last_t = math.nan
     with captured_output() as out, tolerant_dfreader():
         cls = DFReader.DFReader_binary if binary else DFReader.DFReader_text
         reader = cls(str(path), zero_time_base=False)
@@ -280,13 +331,22 @@ def _decode_dfreader(path: pathlib.Path, binary: bool):
                     f = m.fmt
                     fmt[name] = (list(f.columns), f.format, list(getattr(f, "units", None) or []))
                     wanted[name] = [c for c in f.columns if c in _FIELDS]
-                rows[name].append([getattr(m, c) for c in wanted[name]])
+                    stamp[name] = _own_time(name, f.columns)
+                    untimed[name] = name in _UNTIMED and not ("TimeUS" in f.columns
+                                                              or "TimeMS" in f.columns)
+                row = [getattr(m, c) for c in wanted[name]]
+                if untimed[name]:
+                    row.append(last_t)
+                rows[name].append(row)
+                if stamp[name] is not None:
+                    last_t = getattr(m, stamp[name][0]) * stamp[name][1]
             damage = _index_damage(reader) if binary else _Damage()
             skipped = _skipped_types(reader, binary)
         finally:
             _close(reader)
     printed = out.getvalue()
-    tables = {name: _table(wanted[name], r) for name, r in rows.items()}
+    tables = {name: _table(wanted[name] + ([_PREV_TIME] if untimed[name] else []), r)
+              for name, r in rows.items()}
     params, bad_params = _params(pnames, pvalues)
     failed = printed.count("Failed to parse")
     return (tables, fmt, _texts(ver, msg), params, bad_params, damage, failed, printed,
@@ -385,6 +445,8 @@ def _time(name: str, t: dict[str, np.ndarray]) -> np.ndarray | None:
         return t["T"] * 1e-3
     if "TimeMS" in t:
         return t["TimeMS"] * 1e-3
+    if _PREV_TIME in t:
+        return t[_PREV_TIME]
     return None
 
 
@@ -408,6 +470,9 @@ def _imu(tables) -> list[Stream]:
         for inst, m in _instances(name, t, _IMU_NAMES):
             cols = {"gyro_x": t["GyrX"][m], "gyro_y": t["GyrY"][m], "gyro_z": t["GyrZ"][m],
                     "accel_x": t["AccX"][m], "accel_y": t["AccY"][m], "accel_z": t["AccZ"][m]}
+            temp = "T" if "T" in t else "Temp" if "Temp" in t else None
+            if temp is not None:
+                cols["temperature"] = t[temp][m]
             src = f"{name}[{inst}]"
             out.setdefault(inst, make_stream("imu", time[m], cols, source=src, instance=inst))
     return [out[i] for i in sorted(out)]
@@ -556,6 +621,31 @@ def _bias(tables, fmt, params) -> list[Stream]:
     return out
 
 
+def _vehicle_state(tables) -> Stream | None:
+    """extra["vehicle_state"] from EV and ARM records (see the module docstring)."""
+    times, armed, landed, used = [], [], [], []
+    ev = tables.get("EV")
+    if ev and "Id" in ev:
+        ids = ev["Id"].astype(int)
+        times.append(_time("EV", ev))
+        armed.append(np.array([_EV_STATE.get(i, (np.nan, np.nan))[0] for i in ids]))
+        landed.append(np.array([_EV_STATE.get(i, (np.nan, np.nan))[1] for i in ids]))
+        used.append("EV")
+    arm = tables.get("ARM")
+    if arm and "ArmState" in arm:
+        times.append(_time("ARM", arm))
+        armed.append(np.where(arm["ArmState"] != 0, 1.0, 0.0))
+        landed.append(np.full(len(arm["ArmState"]), np.nan))
+        used.append("ARM")
+    if not times:
+        return None
+    notes = {"events": "ArduPilot LogEvent ids (AP_Logger.h), ARM.ArmState"}
+    if ev and "TimeUS" not in ev and "TimeMS" not in ev:
+        notes["time_source"] = "EV has no time field: the time of the last timed record before it"
+    return state_stream(np.concatenate(times), np.concatenate(armed), np.concatenate(landed),
+                        source="+".join(used), notes=notes)
+
+
 _NEEDED = {"GPS": ("Lat", "Lng", "Alt", "Spd", "GCrs", "Status", "NSats"),
            "ATT": ("Roll", "Pitch", "Yaw"), "ARSP": ("Airspeed",)}
 
@@ -591,6 +681,9 @@ def _build(path, tables, fmt, texts, params, bad_params, damage, failed, printed
     for s in bias:
         if s.notes["estimator"] != primary:
             flog.extra[f"onboard_bias:{s.source}"] = s
+    state = _vehicle_state(tables)
+    if state is not None:
+        flog.extra[VEHICLE_STATE] = state
     flog.params = params
     fw = next((p for p in map(parse_ardupilot_firmware, texts) if p), None)
     firmware = next((tx for tx in texts if parse_ardupilot_firmware(tx)), None)

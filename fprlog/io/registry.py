@@ -35,6 +35,7 @@ __all__ = [
     "choose_reader",
     "read_log",
     "clean_log",
+    "EVENT_KINDS",
 ]
 
 log = logging.getLogger(__name__)
@@ -177,8 +178,14 @@ def choose_reader(path: pathlib.Path, head: bytes) -> Reader:
     return min(accepting, key=rank)
 
 
+#: stream kinds that are event series, built with strictly increasing time stamps: the
+#: timestamp cleaning (whose outlier and gap tests assume a sampled signal) leaves them alone
+EVENT_KINDS = ("vehicle_state",)
+
+
 def clean_log(flog: FlightLog) -> FlightLog:
-    """Apply the timestamp cleaning to every stream of ``flog`` (in place; returned)."""
+    """Apply the timestamp cleaning to every stream of ``flog`` (in place; returned), except
+    the event series (:data:`EVENT_KINDS`)."""
     from fprlog.prepare import clean_timestamps as _clean
 
     flog.imu = [_clean(s) for s in flog.imu]
@@ -186,7 +193,7 @@ def clean_log(flog: FlightLog) -> FlightLog:
     flog.attitude = _clean(flog.attitude) if flog.attitude is not None else None
     flog.airspeed = _clean(flog.airspeed) if flog.airspeed is not None else None
     flog.onboard_bias = [_clean(s) for s in flog.onboard_bias]
-    flog.extra = {k: _clean(s) for k, s in flog.extra.items()}
+    flog.extra = {k: s if s.kind in EVENT_KINDS else _clean(s) for k, s in flog.extra.items()}
     return flog
 
 

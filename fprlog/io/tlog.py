@@ -12,7 +12,11 @@ RAW_IMU                 imu (ArduPilot only: xacc.. milli-g * g0/1000 -> m/s^2,
                         xgyro.. mrad/s / 1000 -> rad/s, g0 = 9.80665; other
                         autopilots send raw ADC counts there, which are skipped)
 SCALED_IMU, _2, _3      imu instances (mG and mrad/s as above)
-HIGHRES_IMU             imu (m/s^2, rad/s)
+  temperature           (RAW_IMU, SCALED_IMU*: a MAVLink 2 extension, cdegC)
+                        -> column temperature (degC); 0 means "not sent"
+                        (MAVLink spec: an IMU at 0 degC sends 1) -> NaN; the
+                        column exists only when some message sent one
+HIGHRES_IMU             imu (m/s^2, rad/s); temperature (degC) likewise
 GPS_RAW_INT, GPS2_RAW   gps[0], gps[1]: lat/lon 1e-7 deg; alt mm MSL, or
                         alt_ellipsoid mm when given; vel cm/s and cog cdeg ->
                         vel_n, vel_e (vel_d NaN: not sent); eph/epv /100 ->
@@ -26,7 +30,14 @@ VFR_HUD                 airspeed (m/s, the autopilot's indicated airspeed);
                         kept in extra["vfr_hud_airspeed"] instead when the
                         vehicle has no airspeed sensor (a multirotor without
                         ARSPD_TYPE > 0), since it is then an estimate
-HEARTBEAT               meta vehicle_type (MAV_TYPE), autopilot (MAV_AUTOPILOT)
+HEARTBEAT               meta vehicle_type (MAV_TYPE), autopilot (MAV_AUTOPILOT);
+                        base_mode & 128 (MAV_MODE_FLAG_SAFETY_ARMED) ->
+                        extra["vehicle_state"] armed (the main vehicle's
+                        HEARTBEATs only: never a GCS's, MAV_TYPE_GCS = 6)
+EXTENDED_SYS_STATE      landed_state -> extra["vehicle_state"] landed (1 on
+                        ground -> 1; 2 in air, 3 takeoff, 4 landing -> 0;
+                        0 undefined -> no information); see
+                        :mod:`fprlog.io._vehicle_state`
 STATUSTEXT              meta firmware (e.g. "ArduPlane V3.10.0-dev (f2b4e06a)")
 PARAM_VALUE             params (last value received)
 AHRS                    onboard_bias[0]: gyro_bias = -omegaI (see below)
@@ -45,7 +56,8 @@ so in fprlog's measured = gain * true + bias (gain 1) the bias is ``-omegaI``.
 Time: each message's own clock (``time_boot_ms`` or boot ``time_usec``) on the
 autopilot's boot clock, in seconds. ``time_usec`` given as Unix time (PX4 and
 newer ArduPilot GPS_RAW_INT) is mapped to boot time through SYSTEM_TIME; zero
-(no fix yet) or clockless messages (VFR_HUD, AHRS, SENSOR_OFFSETS) take the
+(no fix yet) or clockless messages (VFR_HUD, AHRS, SENSOR_OFFSETS, HEARTBEAT,
+EXTENDED_SYS_STATE) take the
 latest boot stamp plus the receive-time difference. A reboot (the boot clock
 jumping back by more than 1 s) is bridged: later sessions are shifted so that
 time keeps running with the receive clock, and each reboot is listed in
@@ -87,6 +99,7 @@ from fprlog.io._mavlink_common import (
     G0, RowBuffer, bias_columns, captured_output, decoder_choice, make_stream, ned_velocity,
     quaternion_to_euler,
 )
+from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import (
     family_from_params, parse_ardupilot_firmware, type_from_ardupilot, type_from_mav_type, vehicle_class,
 )
@@ -110,18 +123,19 @@ _GPS_FIELDS = ("time_usec", "fix_type", "lat", "lon", "alt", "eph", "epv", "vel"
 
 #: message type -> the numeric fields read from it (in order)
 MESSAGE_FIELDS: dict[str, tuple[str, ...]] = {
-    "RAW_IMU": ("time_usec",) + _IMU_FIELDS,
-    "SCALED_IMU": ("time_boot_ms",) + _IMU_FIELDS,
-    "SCALED_IMU2": ("time_boot_ms",) + _IMU_FIELDS,
-    "SCALED_IMU3": ("time_boot_ms",) + _IMU_FIELDS,
-    "HIGHRES_IMU": ("time_usec",) + _IMU_FIELDS + ("id",),
+    "RAW_IMU": ("time_usec",) + _IMU_FIELDS + ("temperature",),
+    "SCALED_IMU": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",),
+    "SCALED_IMU2": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",),
+    "SCALED_IMU3": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",),
+    "HIGHRES_IMU": ("time_usec",) + _IMU_FIELDS + ("id", "temperature"),
     "GPS_RAW_INT": _GPS_FIELDS,
     "GPS2_RAW": _GPS_FIELDS,
     "GLOBAL_POSITION_INT": ("time_boot_ms", "lat", "lon", "alt", "relative_alt", "vx", "vy", "vz"),
     "ATTITUDE": ("time_boot_ms", "roll", "pitch", "yaw"),
     "ATTITUDE_QUATERNION": ("time_boot_ms", "q1", "q2", "q3", "q4"),
     "VFR_HUD": ("airspeed",),
-    "HEARTBEAT": ("type", "autopilot"),
+    "HEARTBEAT": ("type", "autopilot", "base_mode"),
+    "EXTENDED_SYS_STATE": ("landed_state",),
     "SYSTEM_TIME": ("time_unix_usec", "time_boot_ms"),
     "SENSOR_OFFSETS": ("gyro_cal_x", "gyro_cal_y", "gyro_cal_z",
                        "accel_cal_x", "accel_cal_y", "accel_cal_z"),
@@ -130,11 +144,15 @@ MESSAGE_FIELDS: dict[str, tuple[str, ...]] = {
 _MSG_IDS = {"RAW_IMU": 27, "SCALED_IMU": 26, "SCALED_IMU2": 116, "SCALED_IMU3": 129,
             "HIGHRES_IMU": 105, "GPS_RAW_INT": 24, "GPS2_RAW": 124, "GLOBAL_POSITION_INT": 33,
             "ATTITUDE": 30, "ATTITUDE_QUATERNION": 31, "VFR_HUD": 74, "AHRS": 163,
-            "SENSOR_OFFSETS": 150}
+            "SENSOR_OFFSETS": 150, "EXTENDED_SYS_STATE": 245}
 _BOOT_MS_TYPES = ("SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3", "GLOBAL_POSITION_INT",
                   "ATTITUDE", "ATTITUDE_QUATERNION", "SYSTEM_TIME")
 _BAD_ID_RE = re.compile(r"msgID (\d+)")
 _HEAD = ("idx", "wall", "sys", "comp")
+_MAV_TYPE_GCS = 6
+_MAV_MODE_FLAG_SAFETY_ARMED = 128
+#: EXTENDED_SYS_STATE.landed_state (MAV_LANDED_STATE) -> landed
+_LANDED = {1: 1.0, 2: 0.0, 3: 0.0, 4: 0.0}
 
 
 class TlogReader:
@@ -533,6 +551,40 @@ def _repairs(raw: _Raw, mtype: str) -> Repairs:
     return r
 
 
+def _add_temperature(cols: dict[str, np.ndarray], raw: np.ndarray, scale: float,
+                     zero_unsent: bool) -> None:
+    """``cols["temperature"]`` (degC) from ``raw`` * ``scale`` when any message sent one;
+    0 is "not sent" in the centi-degree fields (NaN)."""
+    t = np.asarray(raw, dtype=np.float64) * scale
+    if zero_unsent:
+        t = np.where(raw == 0, np.nan, t)
+    if np.isfinite(t).any():
+        cols["temperature"] = t
+
+
+def _vehicle_state(d, clock: _Clock) -> Stream | None:
+    """extra["vehicle_state"] from the main vehicle's HEARTBEAT and EXTENDED_SYS_STATE."""
+    hb, ess = d["HEARTBEAT"], d["EXTENDED_SYS_STATE"]
+    ok = (hb["type"] != _MAV_TYPE_GCS) & (hb["autopilot"] != _MAV_AUTOPILOT_INVALID) \
+        & np.isfinite(hb["base_mode"])
+    mode = np.nan_to_num(hb["base_mode"][ok]).astype(np.int64)
+    armed = np.where(mode & _MAV_MODE_FLAG_SAFETY_ARMED, 1.0, 0.0)
+    state = np.nan_to_num(ess["landed_state"], nan=0.0).astype(np.int64)
+    landed = np.array([_LANDED.get(int(v), np.nan) for v in state])
+    idx = np.concatenate([hb["idx"][ok], ess["idx"]])
+    if not len(idx):
+        return None
+    wall = np.concatenate([hb["wall"][ok], ess["wall"]])
+    order = np.argsort(idx, kind="stable")
+    idx, wall = idx[order], wall[order]
+    a = np.concatenate([armed, np.full(len(state), np.nan)])[order]
+    g = np.concatenate([np.full(len(armed), np.nan), landed])[order]
+    used = "+".join(n for n, k in (("HEARTBEAT", len(armed)), ("EXTENDED_SYS_STATE", len(state))) if k)
+    return state_stream(clock.from_wall(idx, wall), a, g, source=used, carry={"wall_time": wall},
+                        notes={"time_source": "receive",
+                               "armed": "HEARTBEAT.base_mode & MAV_MODE_FLAG_SAFETY_ARMED"})
+
+
 def _imu_streams(d, clock: _Clock, raw: _Raw, ardupilot: bool,
                  notes: list[str]) -> tuple[list[Stream], list[Stream]]:
     """(one stream per instance, the other candidates) from RAW/SCALED/HIGHRES_IMU."""
@@ -555,6 +607,7 @@ def _imu_streams(d, clock: _Clock, raw: _Raw, ardupilot: bool,
         cols = {"gyro_x": a["xgyro"] * gyr_k, "gyro_y": a["ygyro"] * gyr_k, "gyro_z": a["zgyro"] * gyr_k,
                 "accel_x": a["xacc"] * acc_k, "accel_y": a["yacc"] * acc_k, "accel_z": a["zacc"] * acc_k,
                 "wall_time": a["wall"]}
+        _add_temperature(cols, a["temperature"], 1e-2, zero_unsent=True)
         unit = "milli-g and mrad/s"
         candidates.append((inst, pref, make_stream("imu", t, cols, source=mtype, instance=inst,
                                                    repairs=_repairs(raw, mtype),
@@ -568,6 +621,7 @@ def _imu_streams(d, clock: _Clock, raw: _Raw, ardupilot: bool,
             cols = {"gyro_x": a["xgyro"][m], "gyro_y": a["ygyro"][m], "gyro_z": a["zgyro"][m],
                     "accel_x": a["xacc"][m], "accel_y": a["yacc"][m], "accel_z": a["zacc"][m],
                     "wall_time": a["wall"][m]}
+            _add_temperature(cols, a["temperature"][m], 1.0, zero_unsent=False)
             candidates.append((int(inst), 0, make_stream(
                 "imu", t, cols, source="HIGHRES_IMU", instance=int(inst),
                 repairs=_repairs(raw, "HIGHRES_IMU"), notes={"source_units": "m/s^2 and rad/s"})))
@@ -651,6 +705,9 @@ def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
         if len(d[mtype]["idx"]):
             flog.gps.append(_gps_stream(d[mtype], clock, raw, mtype, inst))
     flog.attitude = _attitude(d, clock, raw)
+    state = _vehicle_state(d, clock)
+    if state is not None:
+        flog.extra[VEHICLE_STATE] = state
 
     texts = [tx for s, c, _, tx in raw.text if (s, c) == (sysid, comp)]
     fw = next((p for p in map(parse_ardupilot_firmware, texts) if p), None)

@@ -30,7 +30,25 @@ validated``)
 ``estimator_sensor_bias``  gyro_bias[0..2] (rad/s), accel_bias[0..2] (m/s^2),
                            one stream per EKF2 instance, NaN where the
                            ``*_bias_valid`` flag is false
+``sensor_gyro``,           temperature (degC) -> imu column temperature,
+``sensor_accel``,          interpolated onto the sensor_combined time stamps
+``sensor_selection``       (see below)
+``vehicle_status``,        arming_state (2 = ARMED), landed ->
+``vehicle_land_detected``  extra["vehicle_state"] armed, landed (see
+                           :mod:`fprlog.io._vehicle_state`); without them the
+                           logged messages "Armed by...", "Disarmed...",
+                           "Takeoff detected", "Landing detected"
 =========================  ==================================================
+
+IMU temperature: sensor_combined carries none, so it is taken from the sensor behind it:
+the ``sensor_gyro`` instance whose device_id is ``sensor_selection.gyro_device_id``
+(the gyro sensor_combined uses; instance ``multi_id`` when the log has no
+sensor_selection), or, when that gyro reports no temperature (NaN: some gyro chips
+have no sensor), the selected ``sensor_accel``. Its ~1 Hz samples are interpolated
+linearly onto the IMU time stamps and held for up to ``_TEMP_HOLD_S`` (5 s) beyond
+the first and last one, NaN further out; ``notes["temperature_source"]`` names the
+topic instance and device id used. A single column keeps the rest-window code simple:
+temperature changes over tens of seconds, so nothing is lost by the interpolation.
 
 Bias sign: PX4 subtracts the estimated bias from the (calibrated) sensor
 value, ``angular_velocity_raw = _corrections.Correct(val) - _bias``
@@ -60,6 +78,7 @@ from fprlog.errors import LogFormatError
 from fprlog.flightlog import ATTITUDE_COLUMNS as _ATT_COLUMNS
 from fprlog.flightlog import IMU_COLUMNS as _IMU_COLUMNS
 from fprlog.flightlog import FlightLog, Stream
+from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import type_from_mav_type, vehicle_class
 
 __all__ = ["ULogReader", "ULOG_MAGIC", "quaternion_to_euler", "scan_records",
@@ -75,12 +94,20 @@ _RECORD_TYPES = frozenset(b"BFIMPQARDLCSO")
 #: accelerometer_timestamp_relative value meaning "no accelerometer sample"
 _RELATIVE_TIMESTAMP_INVALID = 0x7FFFFFFF
 _TOPICS = ["sensor_combined", "vehicle_gps_position", "sensor_gps", "vehicle_attitude",
-           "airspeed", "airspeed_validated", "estimator_sensor_bias", "vehicle_status"]
+           "airspeed", "airspeed_validated", "estimator_sensor_bias", "vehicle_status",
+           "vehicle_land_detected", "sensor_selection", "sensor_gyro", "sensor_accel"]
 _US = 1e-6
 #: ver_sw_release type byte TT: >= 0 development, >= 64 alpha, >= 128 beta, >= 192 RC, 255 release
 _RELEASE_TYPES = ((255, ""), (192, "rc"), (128, "beta"), (64, "alpha"), (0, "dev"))
 #: PX4 vehicle_status.vehicle_type values (VehicleStatus.msg) in fprlog.io.vehicle's words
 _PX4_VEHICLE_TYPES = {1: "multirotor", 2: "fixed_wing", 3: "rover", 4: "airship"}
+#: vehicle_status.arming_state of an armed vehicle (VehicleStatus.msg ARMING_STATE_ARMED)
+_ARMING_STATE_ARMED = 2
+#: IMU temperature held this long (s) beyond its first and last sample
+_TEMP_HOLD_S = 5.0
+#: logged-message starts (after the "[module] " prefix) -> (armed, landed)
+_STATE_TEXTS = (("Armed by", (1.0, np.nan)), ("Disarmed", (0.0, np.nan)),
+                ("Takeoff detected", (np.nan, 0.0)), ("Landing detected", (np.nan, 1.0)))
 
 
 @dataclass
@@ -248,6 +275,83 @@ def _imu_stream(d: Any) -> Stream:
             "accel_x": acc[:, 0], "accel_y": acc[:, 1], "accel_z": acc[:, 2]}
     return Stream("imu", t, cols, source=f"sensor_combined[{d.multi_id}]", instance=d.multi_id,
                   notes=notes)
+
+
+def _temperature_topic(ulog: Any, multi_id: int) -> tuple[Any, str] | None:
+    """(dataset, field) of the temperature of sensor_combined[multi_id]'s sensor."""
+    sel = _datasets(ulog, "sensor_selection")
+    for topic, key in (("sensor_gyro", "gyro_device_id"), ("sensor_accel", "accel_device_id")):
+        found = [d for d in _datasets(ulog, topic) if "temperature" in d.data]
+        if sel and key in sel[0].data and "device_id" in (found[0].data if found else {}):
+            want = int(sel[0].data[key][-1])
+            found = [d for d in found if int(d.data["device_id"][-1]) == want]
+        else:
+            found = [d for d in found if d.multi_id == multi_id]
+        for d in found:
+            if np.any(np.isfinite(d.data["temperature"].astype(np.float64))):
+                return d, "temperature"
+    return None
+
+
+def _add_temperature(stream: Stream, ulog: Any) -> None:
+    """The IMU temperature column (degC), where the log holds it (see the module docstring)."""
+    got = _temperature_topic(ulog, stream.instance)
+    if got is None:
+        return
+    d, field = got
+    tt = d.data["timestamp"].astype(np.float64) * _US
+    tv = d.data[field].astype(np.float64)
+    ok = np.isfinite(tt) & np.isfinite(tv)
+    tt, tv = tt[ok], tv[ok]
+    order = np.argsort(tt, kind="stable")
+    tt, tv = tt[order], tv[order]
+    t = stream.time
+    temp = np.interp(t, tt, tv)
+    temp[(t < tt[0] - _TEMP_HOLD_S) | (t > tt[-1] + _TEMP_HOLD_S)] = np.nan
+    stream.columns["temperature"] = temp
+    dev = int(d.data["device_id"][-1]) if "device_id" in d.data else None
+    stream.notes["temperature_source"] = f"{d.name}[{d.multi_id}].{field} (device_id {dev})"
+
+
+def _text_state(ulog: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(time s, armed, landed) from the logged messages (:data:`_STATE_TEXTS`)."""
+    t, armed, landed = [], [], []
+    for m in ulog.logged_messages:
+        text = m.message.strip()
+        if text.startswith("[") and "] " in text:
+            text = text.split("] ", 1)[1]
+        for start, (a, g) in _STATE_TEXTS:
+            if text.startswith(start):
+                t.append(m.timestamp * _US), armed.append(a), landed.append(g)
+                break
+    return np.array(t, float), np.array(armed, float), np.array(landed, float)
+
+
+def _vehicle_state(ulog: Any) -> Stream | None:
+    """extra["vehicle_state"] from vehicle_status and vehicle_land_detected, else the texts."""
+    parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    used = []
+    status = [d for d in _datasets(ulog, "vehicle_status") if "arming_state" in d.data][:1]
+    land = [d for d in _datasets(ulog, "vehicle_land_detected") if "landed" in d.data][:1]
+    for d in status:
+        a = np.where(d.data["arming_state"] == _ARMING_STATE_ARMED, 1.0, 0.0)
+        parts.append((_time(d), a, np.full(len(a), np.nan)))
+        used.append("vehicle_status.arming_state")
+    for d in land:
+        g = np.where(d.data["landed"] != 0, 1.0, 0.0)
+        parts.append((_time(d), np.full(len(g), np.nan), g))
+        used.append("vehicle_land_detected.landed")
+    if not status or not land:
+        tt, a, g = _text_state(ulog)
+        a = a if not status else np.full(len(tt), np.nan)
+        g = g if not land else np.full(len(tt), np.nan)
+        if np.isfinite(a).any() or np.isfinite(g).any():
+            parts.append((tt, a, g))
+            used.append("logged messages")
+    if not parts:
+        return None
+    t, a, g = (np.concatenate([p[i] for p in parts]) for i in range(3))
+    return state_stream(t, a, g, source=" + ".join(used))
 
 
 def _gps_position(d: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -518,6 +622,11 @@ def _build(path: pathlib.Path, ulog: Any, scan: RecordScan, notes: list[str]) ->
         flight.extra[s.source] = s
     for s in _convert(_airspeed_stream, airspeed_other, skipped):
         flight.extra[s.source] = s
+    for s in flight.imu:
+        _add_temperature(s, ulog)
+    state = _vehicle_state(ulog)
+    if state is not None:
+        flight.extra[VEHICLE_STATE] = state
     flight.notes.extend(skipped)
     _logger.debug("read %s: %d streams, %d damaged records", path, len(list(flight.streams())),
                   scan.damaged)
