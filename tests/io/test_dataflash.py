@@ -302,3 +302,22 @@ def test_damaged_msg_and_parm_column_names(sim_bin, tmp_path, decoder):
     assert good.params and good.meta["firmware"]
     assert flog.params == {} and flog.meta["firmware"] is None
     assert len(flog.imu[0]) == len(good.imu[0])
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name, field, ranges", [
+    (UOB, "T", [(44.9, 45.2), (45.9, 46.2), (40.4, 41.2)]),     # IMU[I].T, FMTU degC
+    (DKLA, "Temp", [(25.4, 30.5), (27.3, 32.4), (25.5, 42.0)]),  # IMU, IMU2, IMU3 .Temp
+])
+def test_imu_temperature_equals_dfreader(real_log, name, field, ranges):
+    path = real_log(name)
+    flog = _read(path)
+    log = DFReader.DFReader_binary(str(path))
+    rows: dict[int, list[float]] = {}
+    while (m := log.recv_match(type=["IMU", "IMU2", "IMU3"])) is not None:
+        inst = int(getattr(m, "I", {"IMU": 0, "IMU2": 1, "IMU3": 2}[m.get_type()]))
+        rows.setdefault(inst, []).append(getattr(m, field))
+    assert len(flog.imu) == 3
+    for imu, (lo, hi) in zip(flog.imu, ranges):
+        np.testing.assert_array_equal(imu["temperature"], np.array(rows[imu.instance]))
+        assert lo <= imu["temperature"].min() and imu["temperature"].max() <= hi

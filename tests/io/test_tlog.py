@@ -217,3 +217,12 @@ def test_truncated_tlog_keeps_what_was_whole(tmp_path):
     assert math.isfinite(half.duration)
     assert full.corrupt_packets == 1 and half.corrupt_packets == 2    # + the cut last packet
     assert any("truncated" in n for n in half.notes)
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name", [REPLAY, VTOL])
+def test_mavlink1_imu_has_no_temperature_column(real_log, name):
+    """Both logs are MAVLink 1: the temperature extension of RAW_IMU / SCALED_IMU2 is not sent."""
+    flog = _read(real_log(name))
+    assert [s.source for s in flog.imu] == ["RAW_IMU", "SCALED_IMU2"]
+    assert all("temperature" not in s for s in flog.imu)

@@ -300,3 +300,22 @@ def test_gps_height_falls_back_to_msl_when_ellipsoid_unfilled():
     np.testing.assert_allclose(s["height"], [488.0, 489.0])
     np.testing.assert_allclose(s["lat"], [47.397742, 47.397743])
     assert s.notes["height_datum"] == "msl"
+
+
+@pytest.mark.parametrize("name, topic, lo, hi", [
+    (CORRUPT, "sensor_gyro", 19.5, 21.4),     # no sensor_selection: instance 0
+    (LOCAL, "sensor_accel", 23.5, 25.0),      # the selected gyro reports NaN: its accel
+    (SMALL, "sensor_gyro", 40.0, 40.4),       # sensor_selection gyro_device_id
+])
+def test_imu_temperature_from_the_selected_sensor(real_log, name, topic, lo, hi):
+    """sensor_combined has no temperature: the selected sensor's (~1 Hz) is interpolated onto
+    the IMU time stamps."""
+    path = real_log(name)
+    imu = _read(path).imu[0]
+    src = _ds(_pyulog(path), topic, 0)
+    assert imu.notes["temperature_source"].startswith(f"{topic}[0].temperature")
+    assert int(src["device_id"][-1]) == int(imu.notes["temperature_source"].split()[-1][:-1])
+    want = np.interp(imu.time, _us(src["timestamp"]), src["temperature"].astype(float))
+    np.testing.assert_allclose(imu["temperature"], want)
+    assert not np.isnan(imu["temperature"]).any()
+    assert lo <= imu["temperature"].min() and imu["temperature"].max() <= hi
