@@ -77,6 +77,9 @@ class Flight:
     latency: float = 0.0
     duration: float = 180.0
     turbulence: str = "-"       # none | light | moderate (jsbsim)
+    rest: str = ""              # "PRE,POST" s on the ground (fprlog simulate --rest-s)
+    ramp: str = ""              # "X,Y,Z" rad/s per s gyro-bias ramp (--gyro-bias-ramp)
+    cal_args: str = ""          # extra fprlog calibrate arguments (e.g. --bias-drift)
 
     @property
     def name(self) -> str:
@@ -84,8 +87,10 @@ class Flight:
             return f"shared-{self.model}"
         turb = f"-{self.turbulence}" if self.engine == "jsbsim" else ""
         imu = "-hr" if self.fmt == "tlog" and self.imu == "highres" else ""
+        rest = f"-rest{self.rest.replace(',', '-')}" if self.rest else ""
+        ramp = "-ramp" if self.ramp else ""
         return (f"{self.engine}-{self.model}-s{self.seed}-{self.fmt}{imu}-{self.rate:g}hz"
-                f"-lat{self.latency:g}-{self.duration:g}s{turb}")
+                f"-lat{self.latency:g}-{self.duration:g}s{turb}{rest}{ramp}")
 
     @property
     def log_kind(self) -> str:
@@ -97,7 +102,7 @@ class Flight:
     def is_target(self) -> bool:
         return (self.engine == "jsbsim" and self.vehicle == "fixed_wing" and self.fmt == "tlog"
                 and self.imu == "raw" and self.rate == 50 and self.duration == 180
-                and self.turbulence == "light")
+                and self.turbulence == "light" and not self.rest)
 
     def simulate_args(self, out: Path) -> list[str]:
         a = ["simulate", str(out), "--seed", str(self.seed), "--noise", "mems",
@@ -109,6 +114,10 @@ class Flight:
             a += ["--engine", "jsbsim", "--aircraft", self.model, "--turbulence", self.turbulence]
         if self.fmt == "tlog" and self.imu == "highres":
             a += ["--imu-message", "highres"]
+        if self.rest:
+            a += ["--rest-s", self.rest]
+        if self.ramp:
+            a += ["--gyro-bias-ramp", self.ramp]
         return a
 
 
@@ -143,11 +152,29 @@ def full_flights() -> list[Flight]:
          Flight(**own_c, seed=42, fmt="bin", rate=100, duration=600),
          Flight(**f450, seed=42, duration=600)],
         [Flight(engine="jsbsim", model="J3Cub", vehicle="fixed_wing", turbulence="light", seed=51)],
+        rest_flights(),
     ]
     out = []
     for i in range(max(map(len, kinds))):
         out += [k[i] for k in kinds if i < len(k)]
     return out
+
+
+def rest_flights() -> list[Flight]:
+    """Issue 18: flights with 60 s on the ground before and after (and one with a gyro-bias
+    ramp, calibrated with --bias-drift), each calibrated with and without the rest windows
+    in the fit."""
+    own_p = dict(engine="own", model="plane", vehicle="fixed_wing", rest="60,60")
+    own_c = dict(engine="own", model="copter", vehicle="quadrotor", rest="60,60")
+    c172 = dict(engine="jsbsim", model="c172x", vehicle="fixed_wing", turbulence="light",
+                rest="60,60")
+    f450 = dict(engine="jsbsim", model="F450", vehicle="quadrotor", turbulence="light",
+                rest="60,60")
+    return [Flight(**c172, seed=61), Flight(**own_p, seed=61), Flight(**f450, seed=62),
+            Flight(**own_c, seed=62), Flight(**c172, seed=63), Flight(**own_p, seed=63),
+            Flight(**f450, seed=64), Flight(**own_c, seed=64),
+            Flight(**own_p, seed=65, ramp="2e-6,-1.5e-6,1e-6", cal_args="--bias-drift"),
+            Flight(**c172, seed=65, ramp="2e-6,-1.5e-6,1e-6", cal_args="--bias-drift")]
 
 
 def quick_flights() -> list[Flight]:
@@ -293,10 +320,12 @@ def flat_earth_args(f: Flight, log: Path) -> list[str]:
     return ["--no-earth-rotation"] if "--no-earth-rotation" in _cal_help[0] else []
 
 
-def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run") -> dict:
-    """``mode``: run (always), reuse (a previous result in OUT if there is one), cached (only that)."""
-    js = out / f"{f.name}.fprlog.json"
-    meta = out / f"{f.name}.fprlog.meta.json"
+def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run", *, tag: str = "fprlog",
+               extra_args: tuple[str, ...] = ()) -> dict:
+    """``mode``: run (always), reuse (a previous result in OUT if there is one), cached (only that).
+    ``tag`` names the result files; ``extra_args`` go to ``fprlog calibrate``."""
+    js = out / f"{f.name}.{tag}.json"
+    meta = out / f"{f.name}.{tag}.meta.json"
     log_sha = hashlib.sha256(log.read_bytes()).hexdigest()[:12]
     m = json.loads(meta.read_text()) if meta.is_file() else {}
     if mode != "run" and js.is_file() and m.get("log_sha") == log_sha:
@@ -306,9 +335,9 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run") -> dict:
     else:
         js.unlink(missing_ok=True)
         commit = fprlog_commit()
-        extra = flat_earth_args(f, log)
+        extra = flat_earth_args(f, log) + f.cal_args.split() + list(extra_args)
         code, wall, cpu, err = _run([_exe(), "calibrate", str(log), "--json", str(js), "--no-ukf",
-                                     "-q", *extra], out / f"{f.name}.fprlog.txt", CAL_TIMEOUT_S)
+                                     "-q", *extra], out / f"{f.name}.{tag}.txt", CAL_TIMEOUT_S)
         if not js.is_file():
             return {"status": f"failed (exit {code}): {err[-300:]}", "wall_s": wall, "cpu_s": cpu}
         meta.write_text(json.dumps({"exit": code, "wall_s": wall, "cpu_s": cpu, "commit": commit,
@@ -320,10 +349,14 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run") -> dict:
     sig = {n: params[n]["sigma"] for n in NAMES if n in params}
     flagged = [n for n in NAMES if n in params and not params[n]["identifiable"]]
     rmse = {ch: v["rmse"] for ch, v in (rep.get("fit") or {}).items() if v.get("rmse") is not None}
+    rest = (rep.get("references") or {}).get("rest") or {}
+    drift = {n: params[n] for n in ("gyro_drift_x", "gyro_drift_y", "gyro_drift_z") if n in params}
     return {"status": ("ok" if code == 0 else f"ok (exit {code})") + (" (cached)" if cached else ""),
             "estimates": est, "sigmas": sig, "flagged": flagged, "rmse": rmse, "wall_s": wall,
             "cpu_s": cpu, "commit": commit,
-            "reasons": {n: params[n].get("reason", "") for n in flagged}}
+            "reasons": {n: params[n].get("reason", "") for n in flagged},
+            "rest_s": sum(w["duration_s"] for w in rest.get("windows") or []),
+            "drift": drift}
 
 
 def _baseline_sha() -> str:
@@ -366,10 +399,15 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
         return row
     row["status"] = "ok"
     truth, noise = truth_of(f, log)
+    if f.ramp:
+        truth = truth_with_ramp(f, log, truth)
     row["truth"], row["noise"] = truth, noise
-    for est, fn in (("fprlog", lambda *a: run_fprlog(*a, mode=fprlog_mode)),
-                    ("baseline", run_baseline)):
-        if only in (None, est):
+    runs = [("fprlog", lambda *a: run_fprlog(*a, mode=fprlog_mode)), ("baseline", run_baseline)]
+    if f.rest:
+        runs.insert(1, ("fprlog_norest", lambda *a: run_fprlog(
+            *a, mode=fprlog_mode, tag="fprlog_norest", extra_args=("--no-rest-fit",))))
+    for est, fn in runs:
+        if only in (None, est.split("_")[0]):
             r = fn(f, log, out)
             if "estimates" in r:
                 r["errors"] = {n: r["estimates"][n] - truth[n] for n in NAMES
@@ -432,7 +470,9 @@ def _share(v):
 
 
 def groups(rows: list[dict]) -> list[tuple[str, list[dict]]]:
-    ok = [r for r in rows if r.get("status") == "ok"]
+    """The issue 17 groups, over the flights without rest periods (those are issue 18's,
+    :func:`rest_groups`)."""
+    ok = [r for r in rows if r.get("status") == "ok" and not r.get("rest")]
     tg = [r for r in ok if r["target"]]
     lat = sum(r["latency"] > 0 for r in tg)
     out = [("TARGET: jsbsim fixed wing 3 min, tlog RAW_IMU 50 Hz, light turbulence"
@@ -444,6 +484,73 @@ def groups(rows: list[dict]) -> list[tuple[str, list[dict]]]:
             ("GPS latency 0.15 s (own + jsbsim)", [r for r in ok if r["latency"] > 0]),
             ("10-minute flights (own + jsbsim)", [r for r in ok if r["duration"] >= 600])]
     return [(g, rs) for g, rs in out if rs]
+
+
+def rest_groups(rows: list[dict]) -> list[tuple[str, list[dict]]]:
+    """The rest-period flights: all of them, then per engine and vehicle."""
+    ok = [r for r in rows if r.get("status") == "ok" and r.get("rest")]
+    out = [("all rest flights (60 s before and after)", ok)]
+    keys = sorted({(r["engine"], r["vehicle"]) for r in ok})
+    out += [(f"{e} {v}", [r for r in ok if (r["engine"], r["vehicle"]) == (e, v)]) for e, v in keys]
+    return [(g, rs) for g, rs in out if rs]
+
+
+def truth_with_ramp(f: Flight, log: Path, truth: dict) -> dict:
+    """With a gyro-bias ramp, the true gyro bias at the middle of the flight (what a constant-bias
+    fit and the rest update at the flight's middle estimate), not at its start."""
+    t = json.loads(log.with_name(log.stem + ".truth.json").read_text())
+    ramp = t.get("gyro_bias_ramp") or {}
+    rate = ramp.get("rate")
+    if not rate:
+        return truth
+    rest = t.get("rest") or {}
+    span = rest.get("flight_window") or [t.get("boot_time_s", 0.0),
+                                         t.get("boot_time_s", 0.0) + f.duration]
+    t_ref = float(ramp.get("t_ref_s", span[0]))
+    mid = 0.5 * (float(span[0]) + float(span[1]))
+    out = dict(truth)
+    for i, a in enumerate("xyz"):
+        out[f"gyro_bias_{a}"] = truth[f"gyro_bias_{a}"] + float(rate[i]) * (mid - t_ref)
+    return out
+
+
+def render_rest(rows: list[dict]) -> list[str]:
+    """Issue 18's section: rest windows in the fit against the flight alone, per class."""
+    gs = rest_groups(rows)
+    if not gs:
+        return []
+    est = ("fprlog", "fprlog_norest", "baseline")
+    L = ["", "## Rest windows in the fit (issue 18)", "",
+         "Flights with 60 s standing on the ground before and after (`fprlog simulate --rest-s "
+         "60,60`, a 30 s unlogged gap between), calibrated by default (rest windows as zero-motion "
+         "measurements of the gyro biases) and with `--no-rest-fit` (the flight alone). |error| "
+         "median / p95 and 2-sigma coverage of the parameters reported identifiable.", "",
+         "| group | class | n fl. | " + " | ".join(f"{e} median | {e} p95 | {e} cov" for e in est)
+         + " |", "|---|---|---|" + "---|" * (3 * len(est))]
+    for g, rs in gs:
+        sc = {e: score(rs, e) for e in est}
+        for c in CLASSES:
+            cells = []
+            for e in est:
+                s = sc[e][c]
+                cells += [_fmt(c, s["median"]), _fmt(c, s["p95"]), _share(s["coverage"])]
+            L.append(f"| {g} | {c} | {len(rs)} | " + " | ".join(cells) + " |")
+    found = [(r["flight"], r["fprlog"].get("rest_s", 0.0)) for r in gs[0][1] if "fprlog" in r]
+    L += ["", "Rest time found per flight (s, of 120 simulated): "
+          + ", ".join(f"{n.split('-rest')[0]} {s:.0f}" for n, s in found)]
+    drift_rows = [r for r in gs[0][1] if (r.get("fprlog") or {}).get("drift")]
+    if drift_rows:
+        L += ["", "Gyro-bias drift with `--bias-drift` (rad/s per s; truth from the simulated ramp):",
+              "", "| flight | axis | true | estimate | 1-sigma | identifiable |", "|---|---|---|---|---|---|"]
+        for r in drift_rows:
+            ramp = [float(v) for v in r["ramp"].split(",")]
+            for i, a in enumerate("xyz"):
+                d = r["fprlog"]["drift"].get(f"gyro_drift_{a}", {})
+                sig = d.get("sigma")
+                L.append(f"| {r['flight'].split('-rest')[0]} | {a} | {ramp[i]:.2e} | "
+                         f"{d.get('value', math.nan):.2e} | "
+                         f"{'-' if sig is None else f'{sig:.1e}'} | {d.get('identifiable')} |")
+    return L
 
 
 def target_check(s: dict) -> list[tuple[str, str, bool]]:
@@ -517,6 +624,7 @@ def render(rows: list[dict], header: list[str]) -> str:
                      if stats[tg]["fprlog"][c]["p95"] < stats[tg]["baseline"][c]["p95"]]
             L.append(f"| fprlog p95 ahead of the baseline on every class | "
                      f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
+    L += render_rest(rows)
     used = {}
     for r in rows:
         u = (r.get("baseline") or {}).get("used")

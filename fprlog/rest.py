@@ -24,7 +24,8 @@ anomaly and the second-order effect of unknown x / y biases.
 Detection (:func:`find_rest_windows`) works on blocks of ``block_s`` seconds: a block is
 at rest when every gyro axis varies by less than ``gyro_std_max``, the accelerometer's
 norm by less than ``accel_std_max`` and stays within ``accel_norm_tolerance`` of local
-gravity, the logged attitude moves by less than ``attitude_change_max_deg``, the GPS
+gravity, the logged attitude's block mean moves by less than ``attitude_change_max_deg``
+(roll, pitch) and ``yaw_change_max_deg`` from the block before, the GPS
 (where it has a fix) shows less than ``speed_max`` and the vehicle is disarmed or landed
 where the log says so (``extra["vehicle_state"]``). Runs of rest blocks lose ``edge_s`` at
 each end (arming and take-off transients) and must keep at least ``min_s``.
@@ -79,8 +80,10 @@ class RestOptions:
         Largest standard deviation of the accelerometer norm within a block (m/s^2).
     accel_norm_tolerance : float
         Largest |mean accelerometer norm - local gravity| of a block (m/s^2).
-    attitude_change_max_deg : float
-        Largest change of logged roll, pitch or yaw within a block (deg).
+    attitude_change_max_deg, yaw_change_max_deg : float
+        Largest change of the logged roll or pitch, and of the yaw, between the means of
+        consecutive blocks (deg); the yaw's is wider because an estimator's heading
+        wanders at rest (a magnetometer-aided one by a degree over tens of seconds).
     speed_max : float
         Largest GPS ground speed within a block, where the GPS has a fix (m/s).
     max_tilt_deg : float
@@ -94,6 +97,7 @@ class RestOptions:
     accel_std_max: float = 0.06
     accel_norm_tolerance: float = 0.6
     attitude_change_max_deg: float = 0.5
+    yaw_change_max_deg: float = 2.0
     speed_max: float = 0.5
     max_tilt_deg: float = 10.0
 
@@ -275,18 +279,29 @@ def _block_ids(t: np.ndarray, block_s: float) -> np.ndarray:
     return np.floor((t - t[0]) / block_s).astype(np.int64)
 
 
-def _attitude_steady(log: FlightLog, edges: np.ndarray, limit_rad: float) -> np.ndarray:
+def _attitude_steady(log: FlightLog, edges: np.ndarray, limits_rad: np.ndarray) -> np.ndarray:
+    """Blocks whose mean roll, pitch and yaw differ from the previous block's by at most
+    ``limits_rad`` (block means, so that an estimate's white noise does not count)."""
     att = log.attitude
-    out = np.ones(edges.size - 1, bool)
+    nb = edges.size - 1
+    out = np.ones(nb, bool)
     if att is None or len(att) < 2:
         return out
-    ta = att.time
     e = np.column_stack([np.unwrap(np.asarray(att[c], float)) for c in ("roll", "pitch", "yaw")])
-    for j in range(edges.size - 1):
-        a, b = np.searchsorted(ta, [edges[j], edges[j + 1]])
-        if b - a >= 2:
-            seg = e[a:b]
-            out[j] = bool(np.all(np.nanmax(seg, 0) - np.nanmin(seg, 0) <= limit_rad))
+    ids = np.searchsorted(edges, att.time, side="right") - 1
+    ok = (ids >= 0) & (ids < nb) & np.all(np.isfinite(e), axis=1)
+    ids, e = ids[ok], e[ok]
+    count = np.bincount(ids, minlength=nb)
+    mean = np.column_stack([np.bincount(ids, e[:, i], nb) for i in range(3)]) \
+        / np.maximum(count, 1)[:, None]
+    have = count > 0
+    step = np.zeros((nb, 3))
+    step[1:] = np.abs(np.diff(mean, axis=0))
+    bad = np.any(step > limits_rad, axis=1)
+    bad[1:] &= have[1:] & have[:-1]
+    bad[0] = False
+    out[bad] = False
+    out[np.flatnonzero(bad) - 1] = False
     return out
 
 
@@ -356,7 +371,8 @@ def find_rest_windows(log: FlightLog, imu: int = 0,
     nmean = np.bincount(ids, norm, nb) / np.maximum(count, 1)
     still = (enough & (gstd <= o.gyro_std_max) & (block_std(norm) <= o.accel_std_max)
              & (np.abs(nmean - g_local) <= o.accel_norm_tolerance))
-    still &= _attitude_steady(log, edges, math.radians(o.attitude_change_max_deg))
+    still &= _attitude_steady(log, edges, np.radians([o.attitude_change_max_deg] * 2
+                                                     + [o.yaw_change_max_deg]))
     still &= _gps_still(log, edges, o.speed_max)
     state_ok = _vehicle_state_mask(log, t)
     still &= np.bincount(ids, state_ok.astype(float), nb) >= count

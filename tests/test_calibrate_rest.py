@@ -94,3 +94,58 @@ def test_disagreement_warns():
     assert len(w) == 2
     assert w[0].startswith("gyro_bias_z: the flight alone gives +0.2000 deg/s")
     assert "gyro_bias_z drifted +0.0100 deg/s per minute" in w[1]
+
+
+# ------------------------------------------------------------ simulated flights with rest
+def _sim_rest_log(tmp_path_factory, name: str, **kw):
+    import json
+
+    from fprlog.sim import simulate_flight
+    from fprlog.sim.writers import write_log
+
+    flight = simulate_flight("plane", seed=kw.pop("seed", 5), noise="mems", errors="random",
+                             imu_rate=50.0, duration_s=120.0, rest_s=(40.0, 40.0), **kw)
+    path, tpath = write_log(flight, tmp_path_factory.mktemp("rest") / name)
+    return path, json.loads(tpath.read_text())
+
+
+def test_bias_the_flight_cannot_give_comes_from_rest(tmp_path_factory, monkeypatch):
+    """A gyro bias the flight leaves unidentified is held at the rest reading, not nominal."""
+    import fprlog.calibrate as cal
+
+    path, truth = _sim_rest_log(tmp_path_factory, "held.tlog")
+    screen = cal.screen
+
+    def blind_z(problem, x, params, **kw):
+        good, why, cond = screen(problem, x, params, **kw)
+        if "gyro_bias_z" in good:
+            good["gyro_bias_z"], why["gyro_bias_z"] = False, "made blind by the test"
+        return good, why, cond
+
+    monkeypatch.setattr(cal, "screen", blind_z)
+    rep = calibrate(str(path), CalibrationOptions(ukf=False)).report
+    p = rep["parameters"]["gyro_bias_z"]
+    rest = rep["references"]["rest"]
+    assert p["identifiable"] and p["from"] == "rest windows"
+    assert p["note"].startswith("from the rest windows alone") and "blind" in p["note"]
+    assert p["value"] == pytest.approx(rest["parameters"]["gyro_bias_z"]["value"], abs=1e-12)
+    assert p["sigma"] == pytest.approx(math.hypot(rest["parameters"]["gyro_bias_z"]["sigma"],
+                                                  rest["stability_sigma"]), rel=1e-9)
+    true = truth["parameters"]["gyro_bias_z"]["value"]
+    assert abs(p["value"] - true) < 4 * p["sigma"]
+
+
+def test_bias_drift_from_rest_before_and_after(tmp_path_factory):
+    """--bias-drift on a flight whose gyro bias ramps: the drift is identifiable and right."""
+    ramp = (3e-6, -2e-6, 2e-6)                        # rad/s per s
+    path, truth = _sim_rest_log(tmp_path_factory, "ramp.tlog", seed=6, gyro_bias_ramp=ramp)
+    rep = calibrate(str(path), CalibrationOptions(ukf=False, bias_drift=True)).report
+    for i, a in enumerate("xyz"):
+        d = rep["parameters"][f"gyro_drift_{a}"]
+        assert d["identifiable"] and d["unit"] == "rad/s/s"
+        assert abs(d["value"] - ramp[i]) < 4 * d["sigma"], (a, d)
+    assert rep["references"]["rest"]["drift"]["significant"] == [True, True, True]
+    assert any("drifted" in w for w in rep["warnings"])
+    # without --bias-drift no drift parameter is reported
+    plain = calibrate(str(path), CalibrationOptions(ukf=False)).report
+    assert "gyro_drift_x" not in plain["parameters"]
