@@ -192,8 +192,10 @@ class RestReference:
     windows : list of RestWindow
     parameters : dict
         ``gyro_bias_x|y|z`` -> {value, sigma, unit} (rad/s) at ``t_ref``: the windows'
-        inverse-variance mean, or, when their bias drifted significantly
-        (``drift``), the straight line through the first and last window at ``t_ref``.
+        inverse-variance mean (its sigma widened by the Birge ratio, the square root of
+        the reduced chi-square, when the windows disagree beyond their own sigmas), or,
+        when their bias drifted significantly (``drift``), the straight line through the
+        first and last window at ``t_ref``.
         Plus ``accel_bias_z_effective`` (m/s^2) where a window gives it.
     t_ref : float or None
         s on the log's clock: the middle of the flight span given, else of the windows.
@@ -542,7 +544,13 @@ def _bias_at(found: list[RestWindow], drift: BiasDrift | None,
         return value, sigma
     b = np.array([w.gyro_bias for w in found])
     wts = 1.0 / np.maximum(np.array([w.gyro_sigma for w in found]), 1e-12) ** 2
-    return (b * wts).sum(axis=0) / wts.sum(axis=0), 1.0 / np.sqrt(wts.sum(axis=0))
+    mean = (b * wts).sum(axis=0) / wts.sum(axis=0)
+    sigma = 1.0 / np.sqrt(wts.sum(axis=0))
+    if len(found) >= 2:
+        # windows that disagree beyond their sigmas: widen by the Birge ratio (PDG practice)
+        birge = np.sqrt(((b - mean) ** 2 * wts).sum(axis=0) / (len(found) - 1))
+        sigma = sigma * np.maximum(birge, 1.0)
+    return mean, sigma
 
 
 def _temperature(log: FlightLog, imu: int, found: list[RestWindow],

@@ -165,3 +165,20 @@ def test_dkla_pre_flight_window(real_log):
     ref = rest_reference(log, flight=(85.0, 240.0))
     assert [w.kind for w in ref.windows] == ["before flight"]
     assert ref.windows[0].duration > 30.0
+
+
+def test_windows_that_disagree_widen_the_sigma():
+    """Two windows 10 sigmas apart give a sigma widened by the Birge ratio (the square root
+    of the reduced chi-square), so that the combined reading covers both; windows that agree
+    keep the inverse-variance sigma."""
+    from fprlog.rest import RestWindow, _bias_at
+
+    def win(t0, b):
+        return RestWindow(t0, t0 + 20, "rest", 100, np.full(3, b), np.full(3, 1e-5),
+                          np.zeros(3), None, None, 0.0)
+
+    agree = _bias_at([win(0, 0.0), win(50, 1e-5)], None, 25.0)
+    apart = _bias_at([win(0, 0.0), win(50, 1e-4)], None, 25.0)
+    assert np.allclose(agree[1], 1e-5 / math.sqrt(2))          # chi2/dof = 0.5: unchanged
+    assert np.allclose(apart[0], 5e-5)
+    assert np.allclose(apart[1], 5e-5, rtol=1e-9)            # sigma = half the spread
