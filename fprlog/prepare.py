@@ -2,18 +2,17 @@
 
 The source study's helper ``pretmedicoes`` removed "repeated (t(i) == t(i+1)) or
 inconsistent (t(i) > t(i+1)) measurements" before anything else (dissertation
-ch. 5, Auxiliares); :func:`clean_timestamps` does the same, counting what it
-drops. :func:`gps_to_ned` turns GPS fixes into North-East-Down positions about a
-reference point via ECEF (the study's ``pgps2ned``), and :func:`prepare` puts it
-all into a :class:`PreparedFlight`, the common input of the kinematic model, the
-UKF and segment detection.
+ch. 5, Auxiliares); :func:`clean_timestamps` (from :mod:`fprlog.timestamps`,
+re-exported here) does the same, counting what it drops. :func:`gps_to_ned` turns
+GPS fixes into North-East-Down positions about a reference point via ECEF (the
+study's ``pgps2ned``), and :func:`prepare` puts it all into a :class:`PreparedFlight`,
+the common input of the kinematic model, the UKF and segment detection.
 
 Units: s, m, m/s, rad, rad/s, m/s^2; latitude and longitude in degrees.
 """
 
 from __future__ import annotations
 
-import copy
 import logging
 from dataclasses import dataclass, field
 
@@ -22,6 +21,10 @@ import numpy as np
 from fprlog.errors import InsufficientDataError, MissingStreamError
 from fprlog.flightlog import FlightLog, Repairs, Stream
 from fprlog.geodesy import geodetic2ned, normal_gravity
+# the time-stamp cleaning lives in the bottom layer (the readers use it too); re-exported here
+from fprlog.timestamps import (GAP_FACTOR, MAX_OUTLIER_RUN, _repairs_copy,  # noqa: F401
+                               _with, clean_timestamps, default_gap_threshold, find_gaps,
+                               time_outliers)
 
 __all__ = [
     "PreparedFlight",
@@ -40,158 +43,6 @@ _logger = logging.getLogger(__name__)
 
 #: MAVLink GPS_FIX_TYPE_3D_FIX: the lowest fix type whose position is used
 FIX_3D = 3
-#: a gap is an interval longer than this many median sample intervals
-GAP_FACTOR = 5.0
-#: the longest run of samples :func:`time_outliers` can take as outlying stamps
-MAX_OUTLIER_RUN = 8
-
-
-def _repairs_copy(stream: Stream) -> Repairs:
-    return copy.deepcopy(stream.repairs)
-
-
-def _with(stream: Stream, mask: np.ndarray, repairs: Repairs) -> Stream:
-    out = stream.select(mask)
-    out.repairs = repairs
-    return out
-
-
-def default_gap_threshold(time: np.ndarray) -> float:
-    """Gap threshold (s): ``GAP_FACTOR`` times the median sample interval; inf if undefined."""
-    dt = np.diff(np.asarray(time, dtype=np.float64))
-    dt = dt[np.isfinite(dt) & (dt > 0)]
-    return float(GAP_FACTOR * np.median(dt)) if dt.size else float("inf")
-
-
-def find_gaps(time: np.ndarray, threshold_s: float) -> list[tuple[float, float]]:
-    """Intervals between consecutive samples longer than ``threshold_s``.
-
-    Parameters
-    ----------
-    time : ndarray, shape (n,)
-        Increasing sample times (s).
-    threshold_s : float
-        Shortest interval counted as a gap (s).
-
-    Returns
-    -------
-    list of (float, float)
-        (time of the sample before the gap s, gap length s), in time order.
-    """
-    t = np.asarray(time, dtype=np.float64)
-    dt = np.diff(t)
-    idx = np.flatnonzero(dt > threshold_s)
-    return [(float(t[i]), float(dt[i])) for i in idx]
-
-
-def time_outliers(time: np.ndarray, threshold_s: float | None = None,
-                  max_run: int = MAX_OUTLIER_RUN) -> np.ndarray:
-    """Mark isolated time stamps far out of line with their neighbours.
-
-    A run of at most ``max_run`` consecutive samples is an outlier when
-
-    * the samples on both sides of it are in order with each other, while the run
-      lies more than ``threshold_s`` ahead of the sample after it, and dropping the
-      run loses fewer samples than dropping what comes after it (a stamp far in
-      the future would otherwise, through the running maximum of
-      :func:`clean_timestamps`, remove the rest of the stream); or
-    * it opens or closes the stream and is separated from the other samples by a
-      jump longer than both ``threshold_s`` and the span of those samples.
-
-    A clock that restarts (every earlier sample ahead of the later ones, a reboot)
-    is not an outlier: the run before the fall is longer than ``max_run``.
-
-    Parameters
-    ----------
-    time : ndarray, shape (n,)
-        Finite time stamps (s) in file order.
-    threshold_s : float, optional
-        Smallest jump counted (s); default :func:`default_gap_threshold`.
-    max_run : int
-        Longest run of samples that can be an outlier.
-
-    Returns
-    -------
-    ndarray of bool, shape (n,)
-        True for the outlying samples.
-    """
-    t = np.asarray(time, dtype=np.float64)
-    n = t.size
-    out = np.zeros(n, bool)
-    if n < 3:
-        return out
-    thr = default_gap_threshold(t) if threshold_s is None else threshold_s
-    if not np.isfinite(thr):
-        return out
-    for j in np.flatnonzero(np.diff(t) < -thr) + 1:
-        r = j - 1
-        while r >= max(0, j - max_run - 1) and t[r] > t[j]:
-            r -= 1
-        run = j - 1 - r
-        if not 0 < run <= max_run or (r >= 0 and t[r] > t[j]):
-            continue
-        after = t[j:j + run + 1] > t[r + 1:j].max()
-        if not after.any() or int(np.argmax(after)) > run:
-            out[r + 1:j] = True
-    kept = np.flatnonzero(~out)
-    for ends in (kept[:max_run + 1], kept[::-1][:max_run + 1]):
-        if len(kept) <= 2 * (max_run + 1):
-            break
-        step = np.abs(np.diff(t[ends]))
-        k = int(np.argmax(step))
-        rest = t[kept[max_run + 1:-max_run - 1]]
-        span = float(rest.max() - rest.min()) if rest.size else 0.0
-        if step[k] > max(thr, span):
-            out[ends[:k + 1]] = True
-    return out
-
-
-def clean_timestamps(stream: Stream, gap_threshold_s: float | None = None) -> Stream:
-    """Drop non-finite, outlying, repeated and backward time stamps; record gaps.
-
-    Isolated stamps far out of line with their neighbours (:func:`time_outliers`)
-    are dropped first and counted as ``invalid_values``. Then a sample is kept
-    only when its stamp is later than every stamp before it (the running maximum),
-    as the study's ``pretmedicoes`` did; a stamp equal to that maximum counts as
-    ``duplicate_timestamps``, an earlier one as ``backward_timestamps``, a NaN/inf
-    stamp as ``invalid_values``. Gaps longer than ``gap_threshold_s`` (default
-    :func:`default_gap_threshold`) are added to ``repairs.gaps``.
-
-    Parameters
-    ----------
-    stream : Stream
-        Any stream; it is not modified.
-    gap_threshold_s : float, optional
-        Gap threshold (s).
-
-    Returns
-    -------
-    Stream
-        A new stream with strictly increasing ``time`` and its own ``repairs``.
-    """
-    t = stream.time
-    finite = np.isfinite(t)
-    outlier = np.zeros(len(t), bool)
-    outlier[np.flatnonzero(finite)] = time_outliers(t[finite])
-    tf = np.where(finite & ~outlier, t, -np.inf)
-    prev_max = np.concatenate(([-np.inf], np.maximum.accumulate(tf)[:-1])) if len(t) else tf
-    keep = finite & ~outlier & (tf > prev_max)
-    finite &= ~outlier
-    repairs = _repairs_copy(stream)
-    repairs.invalid_values += int(np.count_nonzero(~finite))
-    if outlier.any():
-        repairs.notes.append(f"{int(outlier.sum())} samples with time stamps far out of line "
-                             "with their neighbours dropped")
-    repairs.duplicate_timestamps += int(np.count_nonzero(finite & (tf == prev_max)))
-    repairs.backward_timestamps += int(np.count_nonzero(finite & (tf < prev_max)))
-    out = _with(stream, keep, repairs)
-    threshold = default_gap_threshold(out.time) if gap_threshold_s is None else gap_threshold_s
-    for gap in find_gaps(out.time, threshold):
-        if gap not in repairs.gaps:
-            repairs.gaps.append(gap)
-    return out
-
-
 def drop_invalid(stream: Stream, columns: tuple[str, ...] | list[str]) -> Stream:
     """Drop the samples where any of ``columns`` is NaN or inf (counted as invalid_values)."""
     good = np.all(np.isfinite(stream.stack(columns)), axis=1) if len(stream) else np.ones(0, bool)

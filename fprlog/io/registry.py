@@ -186,7 +186,7 @@ EVENT_KINDS = ("vehicle_state",)
 def clean_log(flog: FlightLog) -> FlightLog:
     """Apply the timestamp cleaning to every stream of ``flog`` (in place; returned), except
     the event series (:data:`EVENT_KINDS`)."""
-    from fprlog.prepare import clean_timestamps as _clean
+    from fprlog.timestamps import clean_timestamps as _clean
 
     flog.imu = [_clean(s) for s in flog.imu]
     flog.gps = [_clean(s) for s in flog.gps]

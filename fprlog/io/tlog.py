@@ -103,7 +103,7 @@ from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import (
     family_from_params, parse_ardupilot_firmware, type_from_ardupilot, type_from_mav_type, vehicle_class,
 )
-from fprlog.prepare import time_outliers
+from fprlog.timestamps import time_outliers
 
 __all__ = ["TlogReader", "MESSAGE_FIELDS", "REBOOT_JUMP_S"]
 
