@@ -69,7 +69,7 @@ def study_segment(maneuver: str, outputs=Y2, *, noise: float = 0.0, seed: int = 
         Measured values are placeholders (zeros) until :func:`study_problem` fills them.
     """
     from fprlog.sim.sensors import ImuNoise, SensorErrors, corrupt_imu
-    from fprlog.sim.trajectory import make_profile
+    from fprlog.sim.profiles import make_profile
 
     prof = make_profile(maneuver, seed=profile_seed)
     t = prof.sample_times()

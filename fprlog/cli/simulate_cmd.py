@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from fprlog.sim.trajectory import PROFILE_NAMES
+from fprlog.sim.profiles import PROFILE_NAMES
 
 __all__ = ["simulate"]
 

@@ -1,7 +1,8 @@
 """Synthetic flights with known truth, and writers of real log files for them.
 
-* :mod:`fprlog.sim.trajectory` -- :class:`Trajectory`, :class:`Profile`, :func:`make_profile`
-  (kinematically exact true motion: m1, m2, m3, plane, copter, copter_cal);
+* :mod:`fprlog.sim.trajectory` -- :class:`Trajectory`, :class:`Profile` (kinematically exact
+  true motion); :mod:`fprlog.sim.profiles` -- :func:`make_profile` (m1, m2, m3, plane, copter,
+  copter_cal);
 * :mod:`fprlog.sim.sensors` -- :class:`SensorErrors`, :func:`apply_errors` (measured =
   gain * true + bias), IMU noise and bias drift;
 * :mod:`fprlog.sim.aiding` -- GPS, attitude-estimate and airspeed error models;
@@ -20,7 +21,8 @@ The own simulator is flat-earth with constant gravity (the source study's model)
 
 from fprlog.sim.flight import SimulatedFlight, simulate_flight
 from fprlog.sim.sensors import ImuNoise, SensorErrors, apply_errors
-from fprlog.sim.trajectory import PROFILE_NAMES, Profile, Trajectory, make_profile
+from fprlog.sim.profiles import PROFILE_NAMES, make_profile
+from fprlog.sim.trajectory import Profile, Trajectory
 
 __all__ = ["Trajectory", "Profile", "make_profile", "PROFILE_NAMES", "SensorErrors", "ImuNoise",
            "apply_errors", "SimulatedFlight", "simulate_flight"]

@@ -21,10 +21,11 @@ from fprlog import __version__
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.geodesy import earth_rate_ned, ned2geodetic
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.profiles import make_profile
 from fprlog.sim.rest import (GroundSite, extend_flight, flight_start_offset, resolve_ramp,
                              resolve_rest)
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
-from fprlog.sim.trajectory import Trajectory, dcm_from_euler, make_profile
+from fprlog.sim.trajectory import Trajectory, dcm_from_euler
 
 __all__ = ["SimulatedFlight", "simulate_flight", "sensor_log", "WALL_EPOCH", "TRUTH_SCHEMA",
            "firmware_for"]

@@ -30,9 +30,11 @@ from fprlog.geodesy import normal_gravity
 from fprlog.sim.signals import Signal, Transition, doublet, ramp, step
 from fprlog.sim.trajectory import STUDY_GRAVITY, Profile
 
-__all__ = ["FixedWingProfile", "MultirotorProfile", "build", "vertical_pumps", "STUDY_REF",
-           "SITL_REF"]
+__all__ = ["FixedWingProfile", "MultirotorProfile", "make_profile", "PROFILE_NAMES", "build",
+           "vertical_pumps", "STUDY_REF", "SITL_REF"]
 
+#: the profiles :func:`make_profile` knows
+PROFILE_NAMES = ("m1", "m2", "m3", "plane", "copter", "copter_cal")
 #: NED origin of m1-m3: above Belo Horizonte (UFMG, where the study was written), h in m
 STUDY_REF = (-19.8513, -43.9506, 1500.0)
 #: ground height there (m): Pampulha airport (SBBH) elevation, about 789 m
@@ -286,7 +288,7 @@ def _copter_cal(rng: np.random.Generator, wind_ned) -> MultirotorProfile:
 
 
 def build(key: str, *, seed: int, duration_s: float | None, wind_ned) -> Profile:
-    """Construct profile ``key`` (lower-case name) for :func:`fprlog.sim.trajectory.make_profile`."""
+    """Construct profile ``key`` (lower-case name) for :func:`make_profile`."""
     rng = np.random.default_rng(seed)
     if key in ("m1", "m2", "m3"):
         prof: Profile = _study(key, rng, wind_ned)
@@ -303,3 +305,33 @@ def build(key: str, *, seed: int, duration_s: float | None, wind_ned) -> Profile
     if duration_s is not None:
         prof.duration_s = float(duration_s)
     return prof
+
+
+def make_profile(name: str, *, seed: int = 0, duration_s: float | None = None,
+                 wind_ned=(0.0, 0.0, 0.0)) -> Profile:
+    """Build a named profile (case-insensitive): ``m1``, ``m2``, ``m3``, ``plane``, ``copter``,
+    ``copter_cal``.
+
+    Parameters
+    ----------
+    name : str
+        Profile name; see :data:`PROFILE_NAMES` and ``docs/simulator.md``.
+    seed : int
+        Seeds the small random details (turbulence-like wiggles, timing jitter)
+        so that different seeds give different but equally shaped flights.
+    duration_s : float, optional
+        Stretch or shrink the profile's timeline to this length (s).
+    wind_ned : sequence of 3 float
+        Constant wind (m/s, NED); it changes airspeed and flow angles only.
+
+    Raises
+    ------
+    ValueError
+        Unknown name or non-positive duration.
+    """
+    key = str(name).strip().lower()
+    if key not in PROFILE_NAMES:
+        raise ValueError(f"unknown profile {name!r}; choose one of {', '.join(PROFILE_NAMES)}")
+    if duration_s is not None and not duration_s > 0:
+        raise ValueError(f"duration must be > 0 s, got {duration_s}")
+    return build(key, seed=seed, duration_s=duration_s, wind_ned=wind_ned)

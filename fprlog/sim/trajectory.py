@@ -31,13 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Trajectory", "Profile", "make_profile", "PROFILE_NAMES", "euler_from_dcm",
-           "dcm_from_euler", "STUDY_GRAVITY"]
+__all__ = ["Trajectory", "Profile", "euler_from_dcm", "dcm_from_euler", "STUDY_GRAVITY"]
 
 #: g'0 of the source study (m/s^2, at 45 deg latitude), used by the m1-m3 profiles
 STUDY_GRAVITY = 9.8079
-#: the profiles :func:`make_profile` knows
-PROFILE_NAMES = ("m1", "m2", "m3", "plane", "copter", "copter_cal")
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 _QUAD_STEP = 0.25
@@ -259,34 +256,3 @@ class Profile(ABC):
         n = int(np.floor(self.duration_s * rate + 1e-9)) + 1
         return np.arange(n) / rate
 
-
-def make_profile(name: str, *, seed: int = 0, duration_s: float | None = None,
-                 wind_ned=(0.0, 0.0, 0.0)) -> Profile:
-    """Build a named profile (case-insensitive): ``m1``, ``m2``, ``m3``, ``plane``, ``copter``,
-    ``copter_cal``.
-
-    Parameters
-    ----------
-    name : str
-        Profile name; see :data:`PROFILE_NAMES` and ``docs/simulator.md``.
-    seed : int
-        Seeds the small random details (turbulence-like wiggles, timing jitter)
-        so that different seeds give different but equally shaped flights.
-    duration_s : float, optional
-        Stretch or shrink the profile's timeline to this length (s).
-    wind_ned : sequence of 3 float
-        Constant wind (m/s, NED); it changes airspeed and flow angles only.
-
-    Raises
-    ------
-    ValueError
-        Unknown name or non-positive duration.
-    """
-    from fprlog.sim import profiles
-
-    key = str(name).strip().lower()
-    if key not in PROFILE_NAMES:
-        raise ValueError(f"unknown profile {name!r}; choose one of {', '.join(PROFILE_NAMES)}")
-    if duration_s is not None and not duration_s > 0:
-        raise ValueError(f"duration must be > 0 s, got {duration_s}")
-    return profiles.build(key, seed=seed, duration_s=duration_s, wind_ned=wind_ned)

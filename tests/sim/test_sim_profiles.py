@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from fprlog.sim.profiles import vertical_pumps
-from fprlog.sim.trajectory import make_profile
+from fprlog.sim.profiles import make_profile, vertical_pumps
 
 
 def test_vertical_pumps_peak_acceleration_and_no_net_height():

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fprlog.sim.profiles import PROFILE_NAMES, make_profile
 from fprlog.sim.signals import Transition, doublet, ramp, step
-from fprlog.sim.trajectory import PROFILE_NAMES, STUDY_GRAVITY, dcm_from_euler, make_profile
+from fprlog.sim.trajectory import STUDY_GRAVITY, dcm_from_euler
 
 
 def _wrap(a):

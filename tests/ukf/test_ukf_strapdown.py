@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fprlog.sim.sensors import SensorErrors, apply_errors
-from fprlog.sim.trajectory import make_profile
+from fprlog.sim.profiles import make_profile
 from fprlog.ukf.strapdown import SENSOR_PARAMS, StateLayout, Step, preintegrate, strapdown_fx, wrap_angle
 
 

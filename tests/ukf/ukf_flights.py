@@ -13,7 +13,7 @@ import numpy as np
 from fprlog.flightlog import FlightLog
 from fprlog.prepare import PreparedFlight
 from fprlog.sim.sensors import ImuNoise, SensorErrors, corrupt_imu
-from fprlog.sim.trajectory import make_profile
+from fprlog.sim.profiles import make_profile
 
 
 def synthetic_flight(profile: str, seed: int, *, t0: float = 0.0, t1: float = 120.0,
