@@ -42,7 +42,7 @@ def accuracy_table(profiles=("m3", "plane", "copter"), rates=(20, 50, 100, 200, 
     """Print the RMS model-minus-truth error of position, velocity and attitude vs IMU rate."""
     from fprlog.model.parameters import IMU_PARAMS
     from fprlog.model.problem import OutputErrorProblem
-    from fprlog.model.simdata import nav_segments
+    from fprlog.sim.simdata import nav_segments
     from fprlog.sim.flight import simulate_flight
 
     print("integration error vs IMU rate (RMS over the flight; noise-free, 60 s)")

@@ -5,7 +5,7 @@ Run: ``python benchmarks/bench_sigma_coverage.py [--flights 50] [--profile m3]
 [--out FILE.md]``. Each flight has random MEMS-range sensor errors, MEMS IMU
 noise and the simulator's default GPS (white + Gauss-Markov wander), attitude
 (Gauss-Markov + white) and airspeed noise; all 12 IMU parameters and the
-segments' initial states are fitted (:func:`fprlog.model.simdata.sigma_trial`).
+segments' initial states are fitted (:func:`fprlog.sim.simdata.sigma_trial`).
 Prints the fraction of gyro- and accelerometer-bias estimates within 2 reported
 sigmas of the truth and the median |error| / sigma (0.67 for honest Gaussian
 sigmas, coverage 95.4 %) for three covariances: the default one (IMU process noise
@@ -74,7 +74,7 @@ def main() -> None:
     ap.add_argument("--out", default=None, help="also write the table to this markdown file")
     args = ap.parse_args()
     from fprlog.model.problem import IMU_REPLAYS
-    from fprlog.model.simdata import ACCEL_BIASES, GYRO_BIASES, sigma_trial
+    from fprlog.sim.simdata import ACCEL_BIASES, GYRO_BIASES, sigma_trial
 
     kw = isolated(args.only) if args.only else {}
     t0 = time.perf_counter()

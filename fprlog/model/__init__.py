@@ -6,8 +6,8 @@ Modules: :mod:`~fprlog.model.kernels` (numba simulation and residual kernels),
 :mod:`~fprlog.model.segment` (the data of a time window),
 :mod:`~fprlog.model.problem` (:class:`~fprlog.model.problem.OutputErrorProblem`),
 :mod:`~fprlog.model.fit` (fitting with identifiability screening),
-:mod:`~fprlog.model.uncertainty` (covariance, identifiability),
-:mod:`~fprlog.model.simdata` (segments from the simulator).
+:mod:`~fprlog.model.uncertainty` (covariance, identifiability); segments from the
+simulator are made by :mod:`fprlog.sim.simdata` (the model never imports the simulator).
 Nothing is imported here, so that ``import fprlog.model.uncertainty`` does not load numba.
 """
 

@@ -7,8 +7,8 @@ from fprlog.model.fit import least_squares_fit
 from fprlog.model.parameters import IMU_PARAMS, state_names
 from fprlog.model.problem import ATTITUDE_ERROR, ATTITUDE_ERROR_TAU, GPS_WANDER_TAU, \
     OutputErrorProblem
-from fprlog.model.simdata import nav_segments
 from fprlog.sim.flight import simulate_flight
+from fprlog.sim.simdata import nav_segments
 
 
 @pytest.fixture(scope="module")

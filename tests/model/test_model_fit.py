@@ -6,8 +6,8 @@ import pytest
 from fprlog.model.fit import fit_identifiable
 from fprlog.model.parameters import IMU_PARAMS, state_names
 from fprlog.model.problem import OutputErrorProblem
-from fprlog.model.simdata import nav_segments
 from fprlog.sim.flight import simulate_flight
+from fprlog.sim.simdata import nav_segments
 
 
 @pytest.fixture(scope="module")

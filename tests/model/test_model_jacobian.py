@@ -6,9 +6,9 @@ import pytest
 from fprlog.bench.scenarios import study_problem
 from fprlog.model.parameters import IMU_PARAMS, state_names
 from fprlog.model.problem import OutputErrorProblem
-from fprlog.model.simdata import nav_segments
 from fprlog.sim.aiding import GpsNoise
 from fprlog.sim.flight import simulate_flight
+from fprlog.sim.simdata import nav_segments
 
 STEPS = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
 

@@ -8,7 +8,7 @@ replays and a looser check.
 import numpy as np
 import pytest
 
-from fprlog.model.simdata import ACCEL_BIASES, GYRO_BIASES, sigma_trial
+from fprlog.sim.simdata import ACCEL_BIASES, GYRO_BIASES, sigma_trial
 
 
 def _study(n, seed0, replays=None):

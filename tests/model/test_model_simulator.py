@@ -12,9 +12,9 @@ import pytest
 from fprlog.model.fit import gauss_newton, least_squares_fit
 from fprlog.model.parameters import IMU_PARAMS
 from fprlog.model.problem import OutputErrorProblem
-from fprlog.model.simdata import body_segment, nav_segments
 from fprlog.sim.aiding import GpsNoise
 from fprlog.sim.flight import simulate_flight
+from fprlog.sim.simdata import body_segment, nav_segments
 
 RATE = 50.0
 #: multirotor attitude steps are faster: 100 Hz keeps their integration error < 1e-6

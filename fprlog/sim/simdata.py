@@ -1,5 +1,8 @@
 """Segments from the project's simulator, for tests, benchmarks and studies.
 
+It lives in :mod:`fprlog.sim` (above :mod:`fprlog.model` and :mod:`fprlog.prepare`) so that
+the model never imports the simulator.
+
 The simulated log goes through :func:`fprlog.prepare.prepare` like a real one,
 with two choices that make the model exact for noise-free flights: the NED
 reference is the simulator's own origin, and gravity is the simulator's
