@@ -1,9 +1,12 @@
 """The reader registry: readers are plugins found through the ``fprlog.readers`` entry points.
 
 A reader is any object with the :class:`Reader` shape. Built-in readers register
-through the same entry points as third-party ones (see ``pyproject.toml``); a
-reader that fails to import is reported as a :class:`~fprlog.errors.PluginError`
-(logged, and listed by :func:`reader_errors`) and never stops the others.
+through the same entry points as third-party ones (see ``pyproject.toml``), found
+by the mechanism the optimizer plugins use (:class:`fprlog.plugins.PluginRegistry`):
+a reader that fails to import, whose factory raises or that lacks part of the
+:class:`Reader` shape is reported as a :class:`~fprlog.errors.PluginError` naming its
+entry point and distribution (logged, and listed by :func:`reader_errors`) and never
+stops the others.
 
 :func:`read_log` picks the reader by content: each reader's :meth:`Reader.sniff`
 looks at the first 4096 bytes (ULog ``"ULog\\x01\\x12\\x35"``, DataFlash
@@ -14,16 +17,15 @@ only breaks ties between readers that both accept the content.
 
 from __future__ import annotations
 
-import functools
 import logging
 import os
 import pathlib
-from dataclasses import dataclass, field
-from importlib import metadata
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 from fprlog.errors import FprlogError, LogFormatError, PluginError
 from fprlog.flightlog import FlightLog
+from fprlog.plugins import PluginRegistry
+from fprlog.timestamps import clean_timestamps as _clean
 
 __all__ = [
     "Reader",
@@ -31,6 +33,8 @@ __all__ = [
     "HEAD_BYTES",
     "available_readers",
     "reader_errors",
+    "refresh",
+    "validate_reader",
     "get_reader",
     "choose_reader",
     "read_log",
@@ -72,51 +76,54 @@ class Reader(Protocol):
         ...
 
 
-@dataclass
-class _Loaded:
-    readers: dict[str, Reader] = field(default_factory=dict)
-    errors: list[PluginError] = field(default_factory=list)
+#: what :func:`validate_reader` requires of a reader object
+_SHAPE = ("name", "extensions", "sniff", "read")
 
 
-def _distribution(ep: metadata.EntryPoint) -> str:
-    dist = getattr(ep, "dist", None)
-    return getattr(dist, "name", None) or "?"
+def validate_reader(obj: Any) -> list[str]:
+    """Contract violations of a reader object (empty when it has the :class:`Reader` shape)."""
+    missing = [a for a in _SHAPE if not hasattr(obj, a)]
+    return [f"missing {', '.join(missing)}"] if missing else []
 
 
-@functools.lru_cache(maxsize=1)
-def _load() -> _Loaded:
-    loaded = _Loaded()
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        where = f"{ep.name} = {ep.value}"
-        try:
-            factory = ep.load()
-            reader = factory()
-            missing = [a for a in ("name", "extensions", "sniff", "read") if not hasattr(reader, a)]
-            if missing:
-                raise TypeError(f"missing {', '.join(missing)}")
-        except Exception as exc:  # noqa: BLE001 - a broken plugin must not stop the others
-            err = PluginError(f"{type(exc).__name__}: {exc}", distribution=_distribution(ep),
-                              entry_point=where, group=ENTRY_POINT_GROUP)
-            log.warning("%s", err)
-            loaded.errors.append(err)
-            continue
-        if reader.name in loaded.readers:
-            log.warning("reader %r from %s ignored: the name is already taken", reader.name, where)
-            continue
-        loaded.readers[reader.name] = reader
-    return loaded
+#: the reader plugins (the shared mechanism of :mod:`fprlog.plugins`)
+READERS: PluginRegistry[Reader] = PluginRegistry(ENTRY_POINT_GROUP, "reader",
+                                                 validate=validate_reader, logger=log)
+# the readers by their own name, for READERS.generation (a name clash is warned about once)
+_by_name: tuple[int, dict[str, Reader]] | None = None
 
 
 def available_readers(*, refresh: bool = False) -> dict[str, Reader]:
-    """The readers that loaded, by name. ``refresh=True`` re-scans the entry points."""
+    """The readers that loaded, by name. ``refresh=True`` re-scans the entry points.
+
+    The name is the reader's own ``name``; a second reader of a name already taken is
+    ignored (with a warning).
+    """
+    global _by_name
     if refresh:
-        _load.cache_clear()
-    return dict(_load().readers)
+        READERS.refresh()
+    generation = READERS.generation
+    if _by_name is None or _by_name[0] != generation:
+        readers: dict[str, Reader] = {}
+        for plugin in READERS.loaded():
+            reader = plugin.obj
+            if reader.name in readers:
+                log.warning("reader %r from %s ignored: the name is already taken", reader.name,
+                            plugin.entry_point)
+                continue
+            readers[reader.name] = reader
+        _by_name = (generation, readers)
+    return dict(_by_name[1])
 
 
 def reader_errors() -> list[PluginError]:
     """The readers that failed to load (one PluginError each, naming distribution and entry point)."""
-    return list(_load().errors)
+    return READERS.errors()
+
+
+def refresh() -> None:
+    """Forget the readers found (e.g. after installing a reader plugin in a running process)."""
+    READERS.refresh()
 
 
 def get_reader(name: str) -> Reader:
@@ -186,8 +193,6 @@ EVENT_KINDS = ("vehicle_state",)
 def clean_log(flog: FlightLog) -> FlightLog:
     """Apply the timestamp cleaning to every stream of ``flog`` (in place; returned), except
     the event series (:data:`EVENT_KINDS`)."""
-    from fprlog.timestamps import clean_timestamps as _clean
-
     flog.imu = [_clean(s) for s in flog.imu]
     flog.gps = [_clean(s) for s in flog.gps]
     flog.attitude = _clean(flog.attitude) if flog.attitude is not None else None

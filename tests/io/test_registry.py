@@ -21,9 +21,9 @@ TLOG = "arduplane_sitl_vtol.tlog"
 @pytest.fixture
 def fresh_registry():
     """Re-scan entry points before and after the test (monkeypatches are undone first)."""
-    registry._load.cache_clear()
+    registry.refresh()
     yield
-    registry._load.cache_clear()
+    registry.refresh()
 
 
 def _tlog_head() -> bytes:
@@ -48,7 +48,7 @@ def test_builtin_readers_are_registered(fresh_registry):
 def test_broken_entry_point_is_reported_and_others_load(fresh_registry, monkeypatch, caplog):
     real = list(metadata.entry_points(group=registry.ENTRY_POINT_GROUP))
     broken = metadata.EntryPoint("broken", "fprlog_no_such_module:Reader", registry.ENTRY_POINT_GROUP)
-    monkeypatch.setattr(registry.metadata, "entry_points", lambda group: [broken] + real)
+    monkeypatch.setattr(metadata, "entry_points", lambda group: [broken] + real)
     with caplog.at_level(logging.WARNING, logger="fprlog.io.registry"):
         readers = available_readers(refresh=True)
     assert "tlog" in readers and "dataflash" in readers
