@@ -1,0 +1,240 @@
+"""Imports go one way: every fprlog module imports only its own layer and the layers below.
+
+Every module's imports are read with :mod:`ast` (those inside functions and
+``if TYPE_CHECKING`` blocks too; relative imports resolved) and checked against the
+table below, so a back-import (a reader importing ``fprlog.prepare``, the model importing
+the simulator, ...) fails here rather than creeping in. To add a module, give its name
+(or its package's) a layer in :data:`LAYER_OF`; to add a dependency between layers, add
+it to :data:`MAY_IMPORT`, which has to stay free of circles.
+
+The layers, bottom to top (README, Architecture)::
+
+    base        errors, flightlog, geodesy, atomic, timestamps, rotations, noise, threads,
+                plugins, thresholds, fprlog/__init__
+    io          readers (registry, tlog, dataflash, ulog, csvlog, fast/)
+    prepare     timestamp cleaning re-exported, outliers, gaps, GPS -> NED
+    segments    segments/, faults
+    model       model/ (kernels, problem, fit, uncertainty)
+    optimizers  the plugin contract and the methods (they know nothing of the model)
+    ukf         the UKF + RTS baseline
+    sim         the own simulator and log writers (truth only; above base)
+    simdata     sim/simdata.py: segments from the simulator (model + sim)
+    estimators  rest, rest_fusion, onboard, joint
+    inspect     the log summary of ``fprlog inspect``
+    calibrate   the orchestration of ``fprlog calibrate``
+    report      json, text, html, markdown, plots, params export
+    batch       fleet runs
+    bench       the study's scenarios and indices
+    testing     the optimizer conformance check for plugin authors
+    cli         the click commands, __main__
+"""
+
+from __future__ import annotations
+
+import ast
+import pathlib
+
+import pytest
+
+PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "fprlog"
+
+#: module or package -> its layer (the longest matching name wins; ``fprlog`` itself is
+#: only the package's ``__init__``)
+LAYER_OF: dict[str, str] = {
+    "fprlog": "base",
+    "fprlog.errors": "base",
+    "fprlog.flightlog": "base",
+    "fprlog.geodesy": "base",
+    "fprlog.atomic": "base",
+    "fprlog.timestamps": "base",
+    "fprlog.rotations": "base",      # Euler/DCM/quaternion functions (being merged now)
+    "fprlog.noise": "base",          # IMU-noise estimators (being merged now)
+    "fprlog.plugins": "base",
+    "fprlog.threads": "base",        # numba/BLAS thread limits (being added now)
+    "fprlog.thresholds": "base",
+    "fprlog.io": "io",
+    "fprlog.prepare": "prepare",
+    "fprlog.segments": "segments",
+    "fprlog.faults": "segments",
+    "fprlog.model": "model",
+    "fprlog.optimizers": "optimizers",
+    "fprlog.ukf": "ukf",
+    "fprlog.sim": "sim",
+    "fprlog.sim.simdata": "simdata",
+    "fprlog.rest": "estimators",
+    "fprlog.rest_fusion": "estimators",
+    "fprlog.onboard": "estimators",
+    "fprlog.joint": "estimators",
+    "fprlog.inspect": "inspect",
+    "fprlog.calibrate": "calibrate",
+    "fprlog.report": "report",
+    "fprlog.batch": "batch",
+    "fprlog.bench": "bench",
+    "fprlog.testing": "testing",
+    "fprlog.cli": "cli",
+    "fprlog.__main__": "cli",
+}
+
+#: layer -> the layers right beneath it that it may import (and, through them, what they
+#: may import); a layer may always import itself
+MAY_IMPORT: dict[str, set[str]] = {
+    "base": set(),
+    "io": {"base"},
+    "prepare": {"io"},
+    "segments": {"prepare"},
+    "model": {"segments"},
+    "optimizers": {"base"},
+    "ukf": {"prepare"},
+    "sim": {"base"},
+    "simdata": {"model", "sim"},
+    "estimators": {"model", "optimizers", "ukf"},
+    "inspect": {"io"},
+    "calibrate": {"estimators", "inspect"},
+    "report": {"calibrate"},
+    "batch": {"report"},
+    "bench": {"report", "simdata"},
+    "testing": {"bench"},
+    "cli": {"batch", "bench", "testing"},
+}
+
+#: (importing module or package, imported module or package) -> why the back-import stays.
+#: Each one must still exist (a test says when it can go).
+EXCEPTIONS: dict[tuple[str, str], str] = {
+    # calibrate builds the JSON report (fprlog.report.json_report.build_report, imported in
+    # the function), while the report reads calibrate's REL_SIGMA_MAX: a calibrate <->
+    # report circle. Both are being moved by another engineer (issue 20); the fix is to
+    # hand the report builder to calibrate from above (cli, batch) or move REL_SIGMA_MAX
+    # and build_report's caller out of calibrate.
+    ("fprlog.calibrate", "fprlog.report"): "calibrate builds the JSON report (issue 20)",
+}
+
+
+def _modules() -> dict[str, pathlib.Path]:
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = ("fprlog",) + path.relative_to(PACKAGE).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: pathlib.Path) -> set[str]:
+    """The fprlog modules (or packages) ``name`` imports anywhere in its source."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - (node.level - 1)]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            for alias in node.names:       # ``from pkg import submodule`` imports the submodule
+                sub = f"{module}.{alias.name}"
+                found.add(sub if sub in MODULES else module)
+    return {m for m in found if m == "fprlog" or m.startswith("fprlog.")}
+
+
+IMPORTS = {name: _imports(name, path) for name, path in MODULES.items()}
+
+
+def _match(name: str, table) -> str | None:
+    """The longest key of ``table`` that is ``name`` or a package containing it."""
+    best = None
+    for key in table:
+        if (name == key or (key != "fprlog" and name.startswith(key + "."))) and \
+                (best is None or len(key) > len(best)):
+            best = key
+    return best
+
+
+def _layer(name: str) -> str | None:
+    key = _match(name, LAYER_OF)
+    return None if key is None else LAYER_OF[key]
+
+
+def _allowed(layer: str) -> set[str]:
+    seen, todo = {layer}, [layer]
+    while todo:
+        for below in MAY_IMPORT[todo.pop()]:
+            if below not in seen:
+                seen.add(below)
+                todo.append(below)
+    return seen
+
+
+def _excepted(importer: str, imported: str) -> tuple[str, str] | None:
+    for a, b in EXCEPTIONS:
+        if _match(importer, {a: 0}) and _match(imported, {b: 0}):
+            return a, b
+    return None
+
+
+def test_the_table_is_a_hierarchy():
+    assert set(LAYER_OF.values()) <= set(MAY_IMPORT)
+    for layer, below in MAY_IMPORT.items():
+        assert below <= set(MAY_IMPORT), f"{layer} names an unknown layer"
+        assert layer not in set().union(*(_allowed(b) for b in below)), \
+            f"layer {layer!r} is in a circle of MAY_IMPORT"
+
+
+def test_every_module_has_a_layer():
+    missing = sorted(m for m in MODULES if _layer(m) is None)
+    assert not missing, f"give these modules a layer in tests/test_layers.py LAYER_OF: {missing}"
+
+
+def test_imports_go_down_the_layers():
+    wrong = []
+    for name, imported in sorted(IMPORTS.items()):
+        if _layer(name) is None:
+            continue                    # test_every_module_has_a_layer names it
+        allowed = _allowed(_layer(name))
+        for target in sorted(imported):
+            if _layer(target) not in allowed and not _excepted(name, target):
+                wrong.append(f"{name} ({_layer(name)}) imports {target} ({_layer(target)})")
+    assert not wrong, "imports against the layers (tests/test_layers.py):\n" + "\n".join(wrong)
+
+
+def test_every_exception_is_still_needed():
+    used = {_excepted(name, t) for name, imported in IMPORTS.items() for t in imported
+            if _layer(name) is not None and _layer(t) not in _allowed(_layer(name))}
+    stale = sorted(set(EXCEPTIONS) - used)
+    assert not stale, f"no longer needed, remove from EXCEPTIONS: {stale}"
+
+
+def test_no_import_circles_but_the_exceptions():
+    graph = {name: {t for t in imported if t in MODULES and t != name
+                    and not _excepted(name, t)}
+             for name, imported in IMPORTS.items()}
+    done: set[str] = set()
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        stack.append(node)
+        for nxt in sorted(graph[node]):
+            if nxt in stack:
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in done and (circle := visit(nxt)):
+                return circle
+        stack.pop()
+        done.add(node)
+        return None
+
+    for start in sorted(graph):
+        if start not in done and (circle := visit(start)):
+            pytest.fail("import circle: " + " -> ".join(circle))
+
+
+def test_the_layer_fixes_of_issue_20_hold():
+    """The three back-imports this test was written against stay gone."""
+    assert not any(t.startswith("fprlog.prepare") for m, ts in IMPORTS.items()
+                   if m.startswith("fprlog.io") for t in ts)
+    assert not any(t.startswith("fprlog.sim") for m, ts in IMPORTS.items()
+                   if m.startswith("fprlog.model") for t in ts)
+    assert "fprlog.sim.profiles" not in IMPORTS["fprlog.sim.trajectory"]
