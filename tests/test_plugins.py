@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import importlib
-import importlib.metadata
 import logging
 import sys
-import textwrap
 
 import pytest
 
@@ -23,50 +20,12 @@ KINDS = {
 }
 
 
-@pytest.fixture
-def fake_plugins(tmp_path, monkeypatch):
-    """``fake_plugins(dist, group, {ep name: "module:attr"}, {module: source})`` installs a fake
-    distribution: its modules on ``sys.path``, its entry points added to the real ones."""
-    real = importlib.metadata.entry_points
-    fakes: list = []
-    mods, meta = tmp_path / "modules", tmp_path / "metadata"
-    mods.mkdir()
-    meta.mkdir()
-    monkeypatch.syspath_prepend(str(mods))
-
-    def patched(**params):
-        eps = list(real(**params))
-        eps += [ep for ep in fakes if params.get("group") in (None, ep.group)]
-        return importlib.metadata.EntryPoints(eps)
-
-    monkeypatch.setattr(importlib.metadata, "entry_points", patched)
-
-    def install(dist: str, group: str, entry_points: dict[str, str],
-                modules: dict[str, str]) -> None:
-        for mod, src in modules.items():
-            (mods / f"{mod}.py").write_text(textwrap.dedent(src))
-        info = meta / f"{dist.replace('-', '_')}-1.0.dist-info"
-        info.mkdir()
-        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 1.0\n")
-        lines = [f"[{group}]"] + [f"{k} = {v}" for k, v in entry_points.items()]
-        (info / "entry_points.txt").write_text("\n".join(lines) + "\n")
-        fakes.extend(importlib.metadata.PathDistribution(info).entry_points.select(group=group))
-        importlib.invalidate_caches()
-        optimizers.refresh()
-        readers.refresh()
-
-    yield install
-    monkeypatch.undo()
-    optimizers.refresh()
-    readers.refresh()
-
-
 @pytest.mark.parametrize("kind", sorted(KINDS))
-def test_a_plugin_raising_on_load_is_named_in_its_error(kind, fake_plugins, caplog):
+def test_a_plugin_raising_on_load_is_named_in_its_error(kind, fake_dist, caplog):
     module, group, errors, names = KINDS[kind]
     module_name = f"fprlog_fake_{kind}_boom"
-    fake_plugins("fprlog-fake-broken", group, {"boom": f"{module_name}:Thing"},
-                 {module_name: "raise RuntimeError('exploded while loading')\n"})
+    fake_dist("fprlog-fake-broken", {"boom": f"{module_name}:Thing"},
+              {module_name: "raise RuntimeError('exploded while loading')\n"}, group=group)
     with caplog.at_level(logging.WARNING, logger=module.__name__):
         loaded = names()
     assert "boom" not in loaded and loaded                          # the others still load
@@ -83,18 +42,18 @@ def test_a_plugin_raising_on_load_is_named_in_its_error(kind, fake_plugins, capl
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))
-def test_a_factory_that_raises_and_a_contract_breaker_are_named(kind, fake_plugins):
+def test_a_factory_that_raises_and_a_contract_breaker_are_named(kind, fake_dist):
     module, group, errors, names = KINDS[kind]
     module_name = f"fprlog_fake_{kind}_bad"
-    fake_plugins("fprlog-fake-bad", group, {"raises": f"{module_name}:Raises",
-                                            "shapeless": f"{module_name}:Shapeless"},
-                 {module_name: """
+    fake_dist("fprlog-fake-bad", {"raises": f"{module_name}:Raises",
+                                  "shapeless": f"{module_name}:Shapeless"},
+              {module_name: """
                      def Raises():
                          raise ValueError("no thanks")
 
                      class Shapeless:
                          pass
-                 """})
+              """}, group=group)
     names()
     by_ep = {e.entry_point.split(" = ")[0]: str(e) for e in errors()
              if e.distribution == "fprlog-fake-bad"}
@@ -104,12 +63,12 @@ def test_a_factory_that_raises_and_a_contract_breaker_are_named(kind, fake_plugi
     assert f"breaks the {kind} contract: " in by_ep["shapeless"]
 
 
-def test_get_imports_only_that_plugin_and_raises_its_error(fake_plugins):
+def test_get_imports_only_that_plugin_and_raises_its_error(fake_dist):
     group = "fprlog.test-plugins"
-    fake_plugins("fprlog-fake-mixed", group, {"good": "fprlog_fake_good:make",
-                                              "bad": "fprlog_fake_bad_import:make"},
-                 {"fprlog_fake_good": "def make():\n    return 'a plugin'\n",
-                  "fprlog_fake_bad_import": "raise ImportError('nope')\n"})
+    fake_dist("fprlog-fake-mixed", {"good": "fprlog_fake_good:make",
+                                    "bad": "fprlog_fake_bad_import:make"},
+              {"fprlog_fake_good": "def make():\n    return 'a plugin'\n",
+               "fprlog_fake_bad_import": "raise ImportError('nope')\n"}, group=group)
     reg: PluginRegistry[str] = PluginRegistry(group, "widget")
     assert reg.names() == ["bad", "good"]
     assert reg.get("good").obj == "a plugin"
