@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fprlog.noise import white_noise_sigma
+
 __all__ = [
     "CHANNELS",
     "CHANNEL_CODES",
@@ -61,11 +63,10 @@ def channel_code(name: str) -> int:
 def estimate_noise_sigma(y: np.ndarray, channel: str) -> float:
     """Noise standard deviation of a sampled signal from its third differences.
 
-    The third difference ``d3 = y[i+3] - 3 y[i+2] + 3 y[i+1] - y[i]`` removes any
-    locally quadratic motion; of white noise of variance s^2 it has variance 20 s^2.
-    A robust scale (1.4826 x the median absolute deviation) keeps manoeuvres and
-    outliers from inflating it: ``sigma = 1.4826 MAD(d3) / sqrt(20)``. Angles are
-    differenced after unwrapping. The result is floored at :data:`SIGMA_FLOOR`
+    :func:`fprlog.noise.white_noise_sigma` of order 3: the third difference
+    ``d3 = y[i+3] - 3 y[i+2] + 3 y[i+1] - y[i]`` removes any locally quadratic
+    motion, and ``sigma = 1.4826 MAD(d3) / sqrt(20)``. Angles are differenced
+    after unwrapping. The result is floored at :data:`SIGMA_FLOOR`
     for the channel's unit. This is the starting weight; the output-error practice
     of re-estimating the noise from the fit residuals (Maine & Iliff 1985,
     Klein & Morelli 2006 sec. 6.2) is :meth:`OutputErrorProblem.reweight`.
@@ -89,6 +90,4 @@ def estimate_noise_sigma(y: np.ndarray, channel: str) -> float:
         return floor
     if channel in ANGLE_CHANNELS:
         y = np.unwrap(y)
-    d3 = np.diff(y, 3)
-    mad = np.median(np.abs(d3 - np.median(d3)))
-    return float(max(1.4826 * mad / np.sqrt(20.0), floor))
+    return float(max(white_noise_sigma(y, order=3), floor))

@@ -34,7 +34,9 @@ from typing import Callable
 
 import numpy as np
 
-from .noise import gps_white_sigma, white_noise_sigma
+from fprlog.noise import white_noise_sigma
+
+from .noise import gps_white_sigma
 from .strapdown import StateLayout, wrap_angle
 
 __all__ = ["MEASUREMENT_KINDS", "Measurement", "MeasurementModel", "build_measurements"]

@@ -29,11 +29,12 @@ from scipy.stats import chi2
 
 from fprlog.errors import InsufficientDataError, MissingStreamError
 from fprlog.geodesy import earth_rate_ned
+from fprlog.noise import white_noise_sigma
 
 from .consistency import NisRecorder, NisStats
 from .engine import BatchUKF, merwe_points
 from .measurements import MEASUREMENT_KINDS, Measurement, MeasurementModel, build_measurements
-from .noise import markov_noise, step_process_noise, white_noise_sigma
+from .noise import markov_noise, step_process_noise
 from .strapdown import PARAM_UNITS, SENSOR_PARAMS, StateLayout, Step, preintegrate, strapdown_fx, wrap_angle
 
 __all__ = ["DEFAULT_PARAMS", "UkfOptions", "UkfResult", "run_ukf"]
@@ -61,7 +62,7 @@ class UkfOptions:
         Merwe scaled sigma-point parameters.
     gyro_noise, accel_noise : float or None
         White-noise sigma per IMU sample (rad/s, m/s^2); None: estimated per axis
-        from the samples' high-frequency content (:func:`~fprlog.ukf.noise.white_noise_sigma`).
+        from the samples' high-frequency content (:func:`~fprlog.noise.white_noise_sigma`).
     att_psd_floor, vel_psd_floor : float
         Process-noise floors for unmodelled effects (rad^2/s, (m/s)^2/s).
     gyro_bias_walk, accel_bias_walk, gain_walk : float
