@@ -41,7 +41,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from fprlog.noise import robust_sigma
 from fprlog.prepare import PreparedFlight
+from fprlog.rotations import wrap_pi
 from fprlog.segments.splitting import data_gaps, gap_threshold, overrange_gaps
 
 __all__ = ["Fault", "FaultConfig", "KINDS", "detect_faults", "gps_glitches", "gps_dropouts",
@@ -140,8 +142,9 @@ class Fault:
 
 
 def _robust_sigma(x: np.ndarray) -> float:
+    """:func:`fprlog.noise.robust_sigma` of the finite values of ``x``; 0 when there are none."""
     x = x[np.isfinite(x)]
-    return float(1.4826 * np.median(np.abs(x - np.median(x)))) if x.size else 0.0
+    return float(robust_sigma(x)) if x.size else 0.0
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -271,7 +274,7 @@ def attitude_resets(flight: PreparedFlight, config: FaultConfig = FaultConfig())
     w = np.linalg.norm(flight.gyro, axis=1)
     turned = np.interp(ta, ti, np.r_[0.0, np.cumsum(0.5 * (w[1:] + w[:-1]) * dti[:, 0])])
     meas = np.diff(eul, axis=0)
-    meas = (meas + np.pi) % (2.0 * np.pi) - np.pi
+    meas = wrap_pi(meas)
     e = meas - np.diff(pred, axis=0)
     inside = (ta[:-1] >= ti[0]) & (ta[1:] <= ti[-1]) & \
         (np.abs(eul[:-1, 1]) < config.max_pitch_rad) & (np.abs(eul[1:, 1]) < config.max_pitch_rad)
@@ -319,7 +322,7 @@ def realign_attitude(flight: PreparedFlight, faults: Sequence[Fault],
     for f in resets:
         before = flight.t_att < f.t_end
         m, step = (before, f.step) if reference == "last" else (~before, -f.step)
-        euler[m, 2] = (euler[m, 2] + step + np.pi) % (2.0 * np.pi) - np.pi
+        euler[m, 2] = wrap_pi(euler[m, 2] + step)
     return dataclasses.replace(flight, euler=euler)
 
 

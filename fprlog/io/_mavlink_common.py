@@ -14,15 +14,12 @@ import tempfile
 from typing import Sequence
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from fprlog.flightlog import BIAS_COLUMNS, IMU_COLUMNS, Repairs, Stream
 
 __all__ = [
     "G0",
-    "wrap_pi",
     "ned_velocity",
-    "quaternion_to_euler",
     "RowBuffer",
     "make_stream",
     "captured_output",
@@ -45,37 +42,11 @@ DECODERS = ("fast", "pymavlink")
 _REQUIRED = {"imu": IMU_COLUMNS, "attitude": ("roll", "pitch", "yaw"), "airspeed": ("airspeed",)}
 
 
-def wrap_pi(angle: np.ndarray) -> np.ndarray:
-    """Angles (rad) wrapped into [-pi, pi)."""
-    return (np.asarray(angle, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def ned_velocity(speed: np.ndarray, course_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """North and east velocity (m/s) from ground speed (m/s) and course over ground (deg)."""
     c = np.radians(np.asarray(course_deg, dtype=np.float64))
     s = np.asarray(speed, dtype=np.float64)
     return s * np.cos(c), s * np.sin(c)
-
-
-def quaternion_to_euler(q: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles (roll, pitch, yaw) in rad from unit quaternions.
-
-    Parameters
-    ----------
-    q : ndarray, shape (n, 4)
-        Scalar-first quaternions (w, x, y, z) rotating NED into body axes, as
-        MAVLink ATTITUDE_QUATERNION q1..q4 and DataFlash XKQ Q1..Q4 give them.
-
-    Returns
-    -------
-    ndarray, shape (n, 3)
-        roll, pitch, yaw (rad); yaw in [-pi, pi].
-    """
-    q = np.asarray(q, dtype=np.float64).reshape(-1, 4)
-    if len(q) == 0:
-        return np.empty((0, 3))
-    ypr = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_euler("ZYX")
-    return ypr[:, ::-1]
 
 
 class RowBuffer:

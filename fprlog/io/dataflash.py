@@ -85,12 +85,12 @@ from fprlog.errors import FastPathUnsupported
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.io._mavlink_common import (
     bias_columns, captured_output, decoder_choice, make_stream, ned_velocity, nearest_match,
-    wrap_pi,
 )
 from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import (
     family_from_params, parse_ardupilot_firmware, type_from_ardupilot, vehicle_class,
 )
+from fprlog.rotations import wrap_pi
 
 __all__ = ["DataFlashReader", "MESSAGE_TYPES"]
 

@@ -97,12 +97,12 @@ from fprlog.errors import FastPathUnsupported, LogFormatError
 from fprlog.flightlog import FlightLog, Repairs, Stream
 from fprlog.io._mavlink_common import (
     G0, RowBuffer, bias_columns, captured_output, decoder_choice, make_stream, ned_velocity,
-    quaternion_to_euler,
 )
 from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import (
     family_from_params, parse_ardupilot_firmware, type_from_ardupilot, type_from_mav_type, vehicle_class,
 )
+from fprlog.rotations import quat2euler
 from fprlog.timestamps import time_outliers
 
 __all__ = ["TlogReader", "MESSAGE_FIELDS", "REBOOT_JUMP_S"]
@@ -671,7 +671,7 @@ def _attitude(d, clock: _Clock, raw: _Raw) -> Stream | None:
     a = d["ATTITUDE_QUATERNION"]
     if len(a["idx"]):
         t = clock.boot(a["idx"], a["time_boot_ms"] * 1e-3)
-        rpy = quaternion_to_euler(np.column_stack([a["q1"], a["q2"], a["q3"], a["q4"]]))
+        rpy = quat2euler(np.column_stack([a["q1"], a["q2"], a["q3"], a["q4"]]))
         cols = {"roll": rpy[:, 0], "pitch": rpy[:, 1], "yaw": rpy[:, 2], "wall_time": a["wall"]}
         return make_stream("attitude", t, cols, source="ATTITUDE_QUATERNION",
                            repairs=_repairs(raw, "ATTITUDE_QUATERNION"))

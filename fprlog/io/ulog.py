@@ -80,9 +80,9 @@ from fprlog.flightlog import IMU_COLUMNS as _IMU_COLUMNS
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import type_from_mav_type, vehicle_class
+from fprlog.rotations import quat2euler
 
-__all__ = ["ULogReader", "ULOG_MAGIC", "quaternion_to_euler", "scan_records",
-           "decode_ver_sw_release"]
+__all__ = ["ULogReader", "ULOG_MAGIC", "scan_records", "decode_ver_sw_release"]
 
 _logger = logging.getLogger(__name__)
 
@@ -164,22 +164,6 @@ def scan_records(data: bytes) -> RecordScan:
         scan.records += 1
         pos = end
     return scan
-
-
-def quaternion_to_euler(q: np.ndarray) -> np.ndarray:
-    """Hamilton quaternions [w, x, y, z], shape (n, 4), body -> NED -> ZYX Euler (n, 3) rad.
-
-    roll = atan2(2(wx + yz), 1 - 2(x^2 + y^2)), pitch = asin(2(wy - xz)),
-    yaw = atan2(2(wz + xy), 1 - 2(y^2 + z^2)) (Diebel 2006, "Representing
-    attitude", eq. 290, for the 3-2-1 sequence), after normalising q.
-    """
-    q = np.asarray(q, dtype=np.float64)
-    with np.errstate(invalid="ignore", divide="ignore"):  # a zero q gives NaN, dropped later
-        w, x, y, z = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - x * z), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.column_stack([roll, pitch, yaw])
 
 
 def decode_ver_sw_release(value: int) -> str:
@@ -387,7 +371,7 @@ def _gps_stream(d: Any) -> Stream:
 
 
 def _attitude_stream(d: Any) -> Stream:
-    euler = quaternion_to_euler(np.column_stack(_vec(d, "q", 4)))
+    euler = quat2euler(np.column_stack(_vec(d, "q", 4)))  # a zero q gives NaN, dropped later
     cols = {"roll": euler[:, 0], "pitch": euler[:, 1], "yaw": euler[:, 2]}
     return Stream("attitude", _time(d, prefer_sample=True), cols,
                   source=f"vehicle_attitude[{d.multi_id}]", instance=d.multi_id,

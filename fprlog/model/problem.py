@@ -26,9 +26,10 @@ from fprlog.model.parameters import (IMU_PARAMS, RANGE_PRESETS, InstrumentRanges
                                      ParameterSpec, imu_spec, nuisance_spec, state_names)
 from fprlog.model.segment import GPS_GROUP, Segment
 from fprlog.model.uncertainty import Covariance, ErrorModel, MarkovError, parameter_covariance
+from fprlog.noise import white_noise_sigma
+from fprlog.rotations import euler2quat
 
-__all__ = ["OutputErrorProblem", "BatchedMethods", "euler_to_quaternion",
-           "ATTITUDE_ERROR", "ATTITUDE_ERROR_TAU",
+__all__ = ["OutputErrorProblem", "BatchedMethods", "ATTITUDE_ERROR", "ATTITUDE_ERROR_TAU",
            "GPS_WANDER_DEFAULT", "GPS_WANDER_TAU", "IMU_REPLAYS"]
 
 log = logging.getLogger(__name__)
@@ -45,18 +46,6 @@ GPS_WANDER_DEFAULT = {"pos_n": 2.0, "pos_e": 2.0, "pos_d": 3.0}
 GPS_WANDER_TAU = 100.0
 #: Monte-Carlo replays of the IMU noise for the process-noise covariance
 IMU_REPLAYS = 100
-
-
-def euler_to_quaternion(roll, pitch, yaw):
-    """Unit quaternion (w, x, y, z), body -> NED, of ZYX Euler angles (rad).
-
-    Works on real or complex arrays (complex-step friendly). Returns a tuple of 4 arrays.
-    """
-    cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
-    cp, sp = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
-    cy, sy = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
 
 
 class _SegmentData:
@@ -325,8 +314,8 @@ class OutputErrorProblem(BatchedMethods):
 
     def _initial_states(self, P: np.ndarray, sd: _SegmentData) -> np.ndarray:
         S = P[:, sd.state_idx]
-        q = euler_to_quaternion(S[:, 3], S[:, 4], S[:, 5])
-        return np.ascontiguousarray(np.column_stack([S[:, 0], S[:, 1], S[:, 2], *q,
+        q = euler2quat(S[:, 3:6])
+        return np.ascontiguousarray(np.column_stack([S[:, 0], S[:, 1], S[:, 2], q,
                                                      S[:, 6], S[:, 7], S[:, 8]]))
 
     def _simulate(self, P: np.ndarray, ymeas: np.ndarray, wts: np.ndarray,
@@ -468,9 +457,8 @@ class OutputErrorProblem(BatchedMethods):
     def imu_noise_sigma(self) -> np.ndarray:
         """White-noise level of the IMU samples, from their high-frequency content.
 
-        Third differences remove locally quadratic motion; of white noise of
-        variance s^2 they have variance 20 s^2; robust scale ``1.4826 MAD``, pooled
-        over the segments (as :func:`fprlog.model.channels.estimate_noise_sigma`).
+        :func:`fprlog.noise.white_noise_sigma` of order 3 (third differences remove
+        locally quadratic motion), pooled over the segments.
         Vibration counts as noise here, which errs on the conservative side.
 
         Returns
@@ -478,9 +466,7 @@ class OutputErrorProblem(BatchedMethods):
         ndarray (6,)
             Gyro x y z (rad/s) and accelerometer x y z (m/s^2) sigma per sample.
         """
-        d3 = np.vstack([np.diff(sd.um, n=3, axis=0) for sd in self._segs])
-        mad = np.median(np.abs(d3 - np.median(d3, axis=0)), axis=0)
-        return 1.4826 * mad / np.sqrt(20.0)
+        return white_noise_sigma(*(sd.um for sd in self._segs), order=3)
 
     def imu_replays(self, theta: np.ndarray, n_replays: int = IMU_REPLAYS, *,
                     sigma: np.ndarray | None = None, seed: int = 0) -> np.ndarray:

@@ -13,7 +13,9 @@ import numpy as np
 from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
-__all__ = ["lowpass", "attitude_on_imu", "dcm_from_euler", "rates_from_euler", "true_rate_proxy"]
+from fprlog.rotations import dcm2euler, euler2dcm
+
+__all__ = ["lowpass", "attitude_on_imu", "rates_from_euler", "true_rate_proxy"]
 
 
 def lowpass(t: np.ndarray, x: np.ndarray, cutoff_hz: float) -> np.ndarray:
@@ -30,12 +32,6 @@ def lowpass(t: np.ndarray, x: np.ndarray, cutoff_hz: float) -> np.ndarray:
         return x.copy()
     sos = butter(2, cutoff_hz, fs=fs, output="sos")
     return sosfiltfilt(sos, x, axis=0, padlen=min(3 * 7, x.shape[0] - 1))
-
-
-def dcm_from_euler(euler: np.ndarray) -> np.ndarray:
-    """Body -> NED rotation matrices (n, 3, 3) from ZYX Euler angles (n, 3): roll, pitch, yaw."""
-    e = np.atleast_2d(np.asarray(euler, dtype=np.float64))
-    return Rotation.from_euler("ZYX", e[:, ::-1]).as_matrix()
 
 
 def _integrate(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
@@ -68,10 +64,9 @@ def attitude_on_imu(t_imu: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
         e = np.asarray(euler, dtype=np.float64)
         cols = [np.unwrap(e[:, j]) if j == 2 else e[:, j] for j in range(3)]
         eu = np.column_stack([np.interp(t_imu, t_att, c) for c in cols])
-        return dcm_from_euler(eu), eu
+        return euler2dcm(eu), eu
     dcm = _integrate(t_imu, np.asarray(gyro, float), np.asarray(accel, float))
-    ypr = Rotation.from_matrix(dcm).as_euler("ZYX")
-    eu = ypr[:, ::-1].copy()
+    eu = dcm2euler(dcm)
     eu[:, 2] = np.unwrap(eu[:, 2])
     return dcm, eu
 

@@ -23,6 +23,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from fprlog.rotations import wrap_pi
+
 __all__ = ["GpsNoise", "AttitudeNoise", "AirspeedNoise", "gauss_markov"]
 
 
@@ -135,7 +137,7 @@ class AttitudeNoise:
         gm = np.array([self.gm_roll_pitch, self.gm_roll_pitch, self.gm_yaw])
         e = euler + scale * (gauss_markov(rng, time, gm, self.tau)
                              + self.white * rng.standard_normal((n, 3)))
-        e[:, 2] = (e[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+        e[:, 2] = wrap_pi(e[:, 2])
         return e
 
     def as_dict(self) -> dict[str, float]:

@@ -26,6 +26,7 @@ import numpy as np
 
 from fprlog.flightlog import FlightLog
 from fprlog.geodesy import geodetic2ned, ned2geodetic
+from fprlog.rotations import wrap_pi
 
 __all__ = ["gps_glitch", "gps_dropout", "attitude_reset", "imu_clipping", "imu_death",
            "DEATH_MODES"]
@@ -81,7 +82,7 @@ def attitude_reset(log: FlightLog, t: float, step: float = np.radians(15.0),
     m = a.time < t if realigns else a.time >= t
     col[m] += -step if realigns else step
     if angle == "yaw":
-        col = (col + np.pi) % (2.0 * np.pi) - np.pi
+        col = wrap_pi(col)
     a.columns[angle] = col
     return out
 

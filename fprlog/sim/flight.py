@@ -20,12 +20,13 @@ import numpy as np
 from fprlog import __version__
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.geodesy import earth_rate_ned, ned2geodetic
+from fprlog.rotations import euler2dcm
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
 from fprlog.sim.profiles import make_profile
 from fprlog.sim.rest import (GroundSite, extend_flight, flight_start_offset, resolve_ramp,
                              resolve_rest)
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
-from fprlog.sim.trajectory import Trajectory, dcm_from_euler
+from fprlog.sim.trajectory import Trajectory
 
 __all__ = ["SimulatedFlight", "simulate_flight", "sensor_log", "WALL_EPOCH", "TRUTH_SCHEMA",
            "firmware_for"]
@@ -330,7 +331,7 @@ def _rotating_earth_imu(traj: Trajectory, lat_deg: float) -> tuple[np.ndarray, n
     2004, sec. 3.4.2); the centrifugal part is left inside the (normal) gravity.
     """
     omega = earth_rate_ned(lat_deg)
-    c_nb = dcm_from_euler(traj.euler)
+    c_nb = euler2dcm(traj.euler)
     gyro = traj.gyro + np.einsum("nji,j->ni", c_nb, omega)
     accel = traj.accel + np.einsum("nji,nj->ni", c_nb, 2.0 * np.cross(omega, traj.vel_ned))
     return gyro, accel

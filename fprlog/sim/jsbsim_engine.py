@@ -47,6 +47,7 @@ import numpy as np
 
 from fprlog.flightlog import Stream
 from fprlog.geodesy import geodetic2ned, ned2geodetic, normal_gravity
+from fprlog.rotations import euler2dcm, wrap_pi
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
 from fprlog.sim.autopilot import (AirState, Controls, FixedWingAutopilot, Manoeuvre,
                                   MultirotorAutopilot, make_schedule)
@@ -57,7 +58,7 @@ from fprlog.sim.profiles import SITL_REF
 from fprlog.sim.rest import (GroundSite, extend_flight, flight_start_offset, resolve_ramp,
                              resolve_rest)
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
-from fprlog.sim.trajectory import Trajectory, dcm_from_euler
+from fprlog.sim.trajectory import Trajectory
 
 __all__ = ["simulate_jsbsim_flight", "AIRCRAFT", "TURBULENCE", "JsbsimUnavailable",
            "jsbsim_version", "INSTALL_HINT"]
@@ -178,7 +179,7 @@ def _euler_interp(t: np.ndarray, tr: np.ndarray, euler: np.ndarray) -> np.ndarra
     e = euler.copy()
     e[:, 2] = np.unwrap(e[:, 2])
     out = _interp(t, tr, e)
-    out[:, 2] = (out[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+    out[:, 2] = wrap_pi(out[:, 2])
     return out
 
 
@@ -500,13 +501,13 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     pos_rec = np.column_stack(geodetic2ned(cols["lat"], cols["lon"], cols["h"], lat0, lon0, h0))
     vel_rec = np.column_stack([cols["vn"], cols["ve"], cols["vd"]])
     euler_rec = np.column_stack([cols["phi"], cols["theta"], cols["psi"]])
-    euler_rec[:, 2] = (euler_rec[:, 2] + np.pi) % (2.0 * np.pi) - np.pi
+    euler_rec[:, 2] = wrap_pi(euler_rec[:, 2])
     gyro_rec = np.column_stack([cols["pi"], cols["qi"], cols["ri"]])
     accel_rec = np.column_stack([cols["fx"], cols["fy"], cols["fz"]]) / cols["mass"][:, None] * FT
 
     sl = slice(n_pre_rec, n_rec)
     t_imu = t_rec[sl]
-    dcm = dcm_from_euler(euler_rec[sl])
+    dcm = euler2dcm(euler_rec[sl])
     traj = Trajectory(
         time=t_imu, pos_ned=pos_rec[sl], vel_ned=vel_rec[sl], euler=euler_rec[sl],
         gyro=gyro_rec[sl], accel=accel_rec[sl],

@@ -58,9 +58,10 @@ import numpy as np
 
 from fprlog.flightlog import Stream
 from fprlog.geodesy import earth_rate_ned, ned2geodetic
+from fprlog.rotations import euler2dcm, wrap_pi
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
 from fprlog.sim.sensors import ImuNoise, SensorErrors
-from fprlog.sim.trajectory import Trajectory, dcm_from_euler
+from fprlog.sim.trajectory import Trajectory
 
 __all__ = ["REST_GAP_S", "REST_PITCH_DEG", "REST_ROLL_DEG", "GroundSite", "resolve_rest",
            "resolve_ramp", "flight_start_offset", "extend_flight"]
@@ -178,9 +179,9 @@ def _rest_window(rng: np.random.Generator, t0: float, duration: float, site: Gro
                  wind: np.ndarray, earth_rotation: bool, inertial_traj_gyro: bool) -> _Window:
     roll = np.radians(REST_ROLL_DEG) * rng.uniform(-1.0, 1.0)
     pitch = np.radians(REST_PITCH_DEG) * rng.uniform(-1.0, 1.0)
-    yaw = (float(site.heading) + np.pi) % (2.0 * np.pi) - np.pi
+    yaw = wrap_pi(float(site.heading))
     euler = np.array([roll, pitch, yaw])
-    c_nb = dcm_from_euler(euler)[0]
+    c_nb = euler2dcm(euler)[0]
     omega = earth_rate_ned(site.lat_deg) if earth_rotation else np.zeros(3)
     gyro_true = c_nb.T @ omega
     accel_true = c_nb.T @ np.array([0.0, 0.0, -float(site.gravity)])

@@ -31,7 +31,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Trajectory", "Profile", "euler_from_dcm", "dcm_from_euler", "STUDY_GRAVITY"]
+from fprlog.rotations import dcm2euler, elementary_dcm, wrap_pi
+
+__all__ = ["Trajectory", "Profile", "euler_from_dcm", "STUDY_GRAVITY"]
 
 #: g'0 of the source study (m/s^2, at 45 deg latitude), used by the m1-m3 profiles
 STUDY_GRAVITY = 9.8079
@@ -106,33 +108,12 @@ class Trajectory:
         return out
 
 
-def _rot(axis: int, angle: np.ndarray) -> np.ndarray:
-    """Elementary rotations rot(e_axis, angle), shape (n, 3, 3) (frame b -> frame a)."""
-    c, s = np.cos(angle), np.sin(angle)
-    n = angle.shape[0]
-    R = np.zeros((n, 3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    R[:, axis, axis] = 1.0
-    R[:, i, i] = c
-    R[:, j, j] = c
-    R[:, i, j] = -s
-    R[:, j, i] = s
-    return R
-
-
-def dcm_from_euler(euler: np.ndarray) -> np.ndarray:
-    """R_nb (body -> NED) from ZYX Euler angles (n, 3) rad: Rz(yaw) Ry(pitch) Rx(roll)."""
-    euler = np.atleast_2d(euler)
-    return _rot(2, euler[:, 2]) @ _rot(1, euler[:, 1]) @ _rot(0, euler[:, 0])
-
-
 def euler_from_dcm(R: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles (n, 3) rad from R_nb (n, 3, 3); yaw wrapped to [-pi, pi)."""
-    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
-    pitch = -np.arcsin(np.clip(R[:, 2, 0], -1.0, 1.0))
-    yaw = np.arctan2(R[:, 1, 0], R[:, 0, 0])
-    yaw = (yaw + np.pi) % (2.0 * np.pi) - np.pi
-    return np.column_stack([roll, pitch, yaw])
+    """ZYX Euler angles (n, 3) rad from R_nb (n, 3, 3): :func:`fprlog.rotations.dcm2euler`
+    with the yaw wrapped to [-pi, pi) (:func:`fprlog.rotations.wrap_pi`)."""
+    euler = dcm2euler(R)
+    euler[:, 2] = wrap_pi(euler[:, 2])
+    return euler
 
 
 def _attitude(factors: list[tuple[int, np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
@@ -145,7 +126,7 @@ def _attitude(factors: list[tuple[int, np.ndarray, np.ndarray]]) -> tuple[np.nda
     omega = np.zeros((n, 3))
     for axis, angle, rate in reversed(factors):
         omega += rate[:, None] * tail[:, axis, :]          # (tail^T e_axis) = row `axis` of tail
-        tail = _rot(axis, angle) @ tail
+        tail = elementary_dcm(axis, angle) @ tail
     return tail, omega
 
 
@@ -255,4 +236,3 @@ class Profile(ABC):
         rate = self.default_imu_rate if rate_hz is None else float(rate_hz)
         n = int(np.floor(self.duration_s * rate + 1e-9)) + 1
         return np.arange(n) / rate
-

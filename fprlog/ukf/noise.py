@@ -1,11 +1,8 @@
 """Noise levels for the UKF, taken from the data.
 
-* White-noise level of a sampled signal from its high-frequency content: the
-  second difference ``x[k+1] - 2 x[k] + x[k-1]`` of white noise of variance
-  sigma^2 has variance 6 sigma^2 and removes any signal that is locally linear
-  in time; the scale is taken robustly as 1.4826 * median absolute deviation,
-  so manoeuvre onsets do not inflate it (von Neumann's difference estimator,
-  in its robust form).
+* White-noise level of a sampled signal from its high-frequency content:
+  :func:`fprlog.noise.white_noise_sigma` with second differences (order 2),
+  which remove any signal that is locally linear in time.
 * Process noise of one filter step from the IMU white noise (angle and velocity
   random walk): a white sample sequence of standard deviation sigma at
   interval dt_s, integrated over T, has variance sigma^2 dt_s T.
@@ -15,32 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rotations import dcm_from_euler
+# white_noise_sigma is re-exported: fprlog.calibrate imports it from here
+from fprlog.noise import robust_sigma, white_noise_sigma
+from fprlog.rotations import euler2dcm
+
 from .strapdown import StateLayout
 
 __all__ = ["white_noise_sigma", "gps_white_sigma", "euler_rate_matrix", "markov_noise",
            "step_process_noise"]
-
-
-def white_noise_sigma(x: np.ndarray) -> np.ndarray:
-    """Standard deviation of the white noise on each column of a sampled signal.
-
-    Parameters
-    ----------
-    x : ndarray, shape (n,) or (n, m)
-        Samples at a roughly constant rate (any unit).
-
-    Returns
-    -------
-    ndarray, shape () or (m,)
-        Noise standard deviation per column (same unit); NaN for fewer than 5 samples.
-    """
-    x = np.asarray(x, dtype=float)
-    if x.shape[0] < 5:
-        return np.full(x.shape[1:], np.nan)
-    d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
-    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0)
-    return 1.4826 * mad / np.sqrt(6.0)
 
 
 def gps_white_sigma(t: np.ndarray, pos: np.ndarray, vel: np.ndarray | None) -> np.ndarray:
@@ -50,7 +29,7 @@ def gps_white_sigma(t: np.ndarray, pos: np.ndarray, vel: np.ndarray | None) -> n
     velocity: ``d_k = p[k+1] - p[k] - (v[k] + v[k+1]) dt / 2`` has variance
     ``2 sigma_p^2`` (plus a small velocity-noise term) and almost none of the
     slow wander; without velocity the second difference of the positions is used.
-    Robust scale as in :func:`white_noise_sigma`.
+    Robust scale as in :func:`fprlog.noise.white_noise_sigma`.
 
     Parameters
     ----------
@@ -77,7 +56,7 @@ def gps_white_sigma(t: np.ndarray, pos: np.ndarray, vel: np.ndarray | None) -> n
         for i in range(3):
             di = d[np.isfinite(d[:, i]), i]
             if di.size >= 5:
-                out[i] = 1.4826 * np.median(np.abs(di - np.median(di))) / np.sqrt(2.0)
+                out[i] = robust_sigma(di) / np.sqrt(2.0)
     return out
 
 
@@ -144,7 +123,7 @@ def step_process_noise(layout: StateLayout, x: np.ndarray, T: float, *,
     Q = np.zeros((layout.n, layout.n))
     E = euler_rate_matrix(x[layout.ATT])
     Q[layout.ATT, layout.ATT] = E @ np.diag(gyro_psd * T) @ E.T + np.eye(3) * att_psd_floor * T
-    C = dcm_from_euler(x[layout.ATT])[0]
+    C = euler2dcm(x[layout.ATT])[0]
     qv = C @ np.diag(accel_psd) @ C.T + np.eye(3) * vel_psd_floor
     Q[layout.VEL, layout.VEL] = qv * T
     Q[layout.POS, layout.POS] = qv * T ** 3 / 3.0

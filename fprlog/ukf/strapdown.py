@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .rotations import dcm_from_euler, dcm_from_rotvec, euler_from_dcm
+from fprlog.rotations import dcm2euler, euler2dcm, rotvec2dcm
 
 __all__ = [
     "SENSOR_PARAMS",
@@ -303,15 +303,15 @@ def strapdown_fx(layout: StateLayout):
             vs = step.dvel if step.dvel_smooth is None else step.dvel_smooth
             dth = (step.dtheta - bg * T) - (1.0 - 1.0 / kg) * (ds - bg * T)
             dv = (step.dvel - ba * T) - (1.0 - 1.0 / ka) * (vs - ba * T)
-            C0 = dcm_from_euler(X[:, layout.ATT])
+            C0 = euler2dcm(X[:, layout.ATT])
             omega = step.earth_rate
             dth = dth - np.einsum("nji,j->ni", C0, omega) * T
-            C1 = C0 @ dcm_from_rotvec(dth)
-            Cm = C0 @ dcm_from_rotvec(0.5 * dth)
+            C1 = C0 @ rotvec2dcm(dth)
+            Cm = C0 @ rotvec2dcm(0.5 * dth)
             v0 = X[:, layout.VEL]
             v1 = v0 + np.einsum("nij,nj->ni", Cm, dv) - 2.0 * T * np.cross(omega, v0)
             v1[:, 2] += step.gravity * T
-            out[:, layout.ATT] = euler_from_dcm(C1)
+            out[:, layout.ATT] = dcm2euler(C1)
             out[:, layout.VEL] = v1
             out[:, layout.POS] = X[:, layout.POS] + 0.5 * T * (v0 + v1)
         for block, phi in layout.markov_decay(T):

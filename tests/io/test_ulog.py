@@ -15,8 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from fprlog.errors import LogFormatError, MissingStreamError
 from fprlog.io import ulog as ulog_module
-from fprlog.io.ulog import (ULOG_MAGIC, ULogReader, decode_ver_sw_release, quaternion_to_euler,
-                            scan_records)
+from fprlog.io.ulog import ULOG_MAGIC, ULogReader, decode_ver_sw_release, scan_records
 from fprlog.prepare import prepare
 
 CORRUPT = "auterion_corrupt_unregistered_msg_id.ulg"
@@ -240,18 +239,6 @@ def test_scan_counts_unknown_ids_and_truncation():
     assert (scan.records, scan.unknown_id, scan.truncated_bytes) == (4, 1, 0)
     scan = scan_records(header + add + good + good[:-3])
     assert scan.truncated_bytes == 3 and scan.damaged == 1
-
-
-def test_quaternion_to_euler_against_scipy():
-    rng = np.random.default_rng(4)
-    q = rng.normal(size=(500, 4))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    yaw, pitch, roll = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_euler("ZYX").T
-    np.testing.assert_allclose(quaternion_to_euler(q), np.column_stack([roll, pitch, yaw]),
-                               atol=1e-9)  # rad
-    c = np.cos(np.pi / 4)
-    np.testing.assert_allclose(quaternion_to_euler([[c, 0, 0, c]]), [[0, 0, np.pi / 2]],
-                               atol=1e-12)  # 90 deg yaw, rad
 
 
 def test_small_helpers():

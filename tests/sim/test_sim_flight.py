@@ -96,14 +96,14 @@ def test_the_imu_senses_the_earth_rotation(profile):
     """The logged IMU minus the Earth-relative motion is C^T Omega on the gyro (rad/s) and
     the Coriolis term C^T (2 Omega x v) on the accelerometer (m/s^2), to rounding."""
     from fprlog.geodesy import earth_rate_ned
-    from fprlog.sim.trajectory import dcm_from_euler
+    from fprlog.rotations import euler2dcm
 
     f = simulate_flight(profile, seed=2, noise=0.0, errors="none", aux_noise=0.0,
                         duration_s=40.0)
     assert f.truth["earth_rotation"] is True
     tr, imu = f.trajectory, f.log.imu[0]
     omega = earth_rate_ned(f.truth["reference"]["lat_deg"])
-    c_nb = dcm_from_euler(tr.euler)
+    c_nb = euler2dcm(tr.euler)
     d_gyro = imu.stack(("gyro_x", "gyro_y", "gyro_z")) - tr.gyro
     d_acc = imu.stack(("accel_x", "accel_y", "accel_z")) - tr.accel
     np.testing.assert_allclose(d_gyro, np.einsum("nji,j->ni", c_nb, omega), atol=1e-15)

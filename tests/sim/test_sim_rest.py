@@ -16,9 +16,9 @@ from fprlog.cli import main
 from fprlog.faults import detect_faults
 from fprlog.geodesy import earth_rate_ned, normal_gravity
 from fprlog.prepare import prepare
+from fprlog.rotations import euler2dcm
 from fprlog.sim.flight import simulate_flight
 from fprlog.sim.rest import REST_GAP_S
-from fprlog.sim.trajectory import dcm_from_euler
 
 from _fingerprint import CASES, DATA, fingerprint, simulate  # noqa: I001 (tests/sim on sys.path)
 
@@ -70,7 +70,7 @@ def _check_rest_imu(flight, gravity_of, lat_of):
     for w, rb in zip(truth["rest_windows"], truth["rest_gyro_bias"]):
         m = _window(imu, w)
         n = int(m.sum())
-        c_nb = dcm_from_euler(np.array(rb["euler_rad"]))[0]
+        c_nb = euler2dcm(np.array(rb["euler_rad"]))[0]
         omega_b = c_nb.T @ earth_rate_ned(lat_of(rb))         # independent of the engine
         gyro = imu.stack(GYRO)[m]
         bias = np.array([rb[f"gyro_bias_{a}"] for a in "xyz"])

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fprlog.rotations import euler2dcm
 from fprlog.sim.profiles import PROFILE_NAMES, make_profile
 from fprlog.sim.signals import Transition, doublet, ramp, step
-from fprlog.sim.trajectory import STUDY_GRAVITY, dcm_from_euler
+from fprlog.sim.trajectory import STUDY_GRAVITY
 
 
 def _wrap(a):
@@ -25,7 +26,7 @@ def _study_rhs(x, imu, g):
     dphi = p + (q * sph + r * cph) * np.tan(th)
     dth = q * cph - r * sph
     dpsi = (q * sph + r * cph) / cth
-    R = dcm_from_euler(np.array([[phi, th, psi]]))[0]
+    R = euler2dcm(np.array([[phi, th, psi]]))[0]
     return np.concatenate([[du, dv, dw, dphi, dth, dpsi], R @ np.array([u, v, w])])
 
 
@@ -66,7 +67,7 @@ def test_round_trip_rk4_reproduces_attitude_velocity_position_over_3_minutes():
         states.append(x)
     X = np.array(states)
     att_err = np.degrees(np.abs(_wrap(X[:, 3:6] - truth.euler)))
-    vel_ned = np.einsum("nij,nj->ni", dcm_from_euler(X[:, 3:6]), X[:, :3])
+    vel_ned = np.einsum("nij,nj->ni", euler2dcm(X[:, 3:6]), X[:, :3])
     assert att_err.max() < 0.01
     assert np.abs(X[:, :3] - truth.vel_body).max() < 1e-3
     assert np.abs(vel_ned - truth.vel_ned).max() < 1e-3

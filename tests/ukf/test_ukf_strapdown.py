@@ -97,19 +97,3 @@ def test_layout_rejects_unknown_or_repeated_names():
         StateLayout(("gyro_bias_q",))
     with pytest.raises(ValueError, match="repeated"):
         StateLayout(("gyro_bias_x", "gyro_bias_x"))
-
-
-def test_rotations_match_scipy():
-    from scipy.spatial.transform import Rotation
-
-    from fprlog.ukf.rotations import dcm_from_euler, dcm_from_rotvec, euler_from_dcm
-
-    rng = np.random.default_rng(9)
-    e = np.column_stack([rng.uniform(-np.pi, np.pi, 50), rng.uniform(-1.5, 1.5, 50),
-                         rng.uniform(-np.pi, np.pi, 50)])
-    C = dcm_from_euler(e)
-    np.testing.assert_allclose(C, Rotation.from_euler("ZYX", e[:, ::-1]).as_matrix(), atol=1e-14)
-    np.testing.assert_allclose(euler_from_dcm(C), e, atol=1e-9)
-    phi = rng.normal(size=(50, 3)) * np.r_[np.full(25, 0.5), np.full(25, 1e-6)][:, None]
-    np.testing.assert_allclose(dcm_from_rotvec(phi), Rotation.from_rotvec(phi).as_matrix(),
-                               atol=1e-15)

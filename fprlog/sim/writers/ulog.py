@@ -58,6 +58,7 @@ from typing import Any
 
 import numpy as np
 
+from fprlog.rotations import euler2quat
 from fprlog.sim.flight import WALL_EPOCH
 from fprlog.sim.rest import housekeeping_times
 
@@ -226,12 +227,8 @@ def _table(topic: str, msg_id: int, n: int) -> np.ndarray:
 
 
 def _euler_to_q(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """Hamilton [w, x, y, z] of R = Rz(yaw) Ry(pitch) Rx(roll) (body -> NED), w >= 0."""
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    q = np.column_stack([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                         cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+    """Hamilton [w, x, y, z] (body -> NED, :func:`fprlog.rotations.euler2quat`) with w >= 0."""
+    q = euler2quat(np.column_stack([roll, pitch, yaw]))
     return np.where(q[:, :1] < 0, -q, q)
 
 
