@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from fprlog.bench.crlb import study_bound
-from fprlog.bench.runner import single_threaded
 from fprlog.bench.scenarios import study_problem
 from fprlog.bench.whitening import PrewhitenedProblem
 from fprlog.bench.machine import machine_line
+from fprlog.threads import single_threaded
 from fprlog.optimizers import minimize
 
 

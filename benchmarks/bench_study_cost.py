@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fprlog.bench.runner import (STUDY_ORDER, _worker_init, run_realizations, scenarios,
-                                 single_threaded)
+from fprlog.bench.runner import STUDY_ORDER, _worker_init, run_realizations, scenarios
 from fprlog.bench.machine import machine_line
+from fprlog.threads import single_threaded
 
 _TIMED = ("residuals_batch", "residuals_and_jacobian")
 _spent: dict[str, float] = defaultdict(float)

@@ -12,11 +12,10 @@ import dataclasses
 import datetime as dt
 import hashlib
 import json
-from contextlib import contextmanager
-from typing import Any, Iterator, Mapping
+from typing import Any, Mapping
 
 __all__ = ["THREAD_ENV", "options_dict", "options_hash", "calibration_options",
-           "calibrate_file", "identifiers", "single_threaded"]
+           "calibrate_file", "identifiers"]
 
 #: environment that keeps a worker process to one thread (numba, OpenMP, BLAS)
 THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
@@ -99,27 +98,6 @@ def identifiers(flog) -> dict[str, Any]:
     return {"vehicle": meta.get("vehicle_type"), "vehicle_class": meta.get("vehicle_class"),
             "autopilot": meta.get("autopilot"), "firmware": meta.get("firmware"),
             "system_id": sysid, "vehicle_id": vid, "flight_time": _flight_time(meta)}
-
-
-@contextmanager
-def single_threaded() -> Iterator[None]:
-    """One thread for numba's parallel loops and for BLAS/OpenMP while the block runs.
-
-    Batch workers run one log each on one core; letting every worker start a
-    thread per core oversubscribes the machine. (The environment is left alone:
-    numba refuses a changed ``NUMBA_NUM_THREADS`` once its threads run; worker
-    processes get :data:`THREAD_ENV` when they start.)
-    """
-    import numba
-    from threadpoolctl import threadpool_limits
-
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        with threadpool_limits(1):
-            yield
-    finally:
-        numba.set_num_threads(before)
 
 
 def calibrate_file(path: str, settings: Mapping[str, Any] | None, *,

@@ -102,7 +102,8 @@ def run_job(spec: JobSpec) -> dict[str, Any]:
         (``type``, ``message``, ``exit_code``, ``final``; or None), ``elapsed_s``
         (wall time of the job), ``host``, ``pid``, ``finished_at`` (Unix s).
     """
-    from fprlog.batch.adapter import calibrate_file, single_threaded
+    from fprlog.batch.adapter import calibrate_file
+    from fprlog.threads import single_threaded
 
     t0 = time.perf_counter()
     try:

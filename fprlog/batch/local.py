@@ -2,7 +2,7 @@
 
 Workers are *spawned* (fresh interpreters, not forks of a process that may
 already run numba's thread pool) and limited to one thread each
-(:data:`fprlog.batch.adapter.THREAD_ENV`, and :func:`~fprlog.batch.adapter.single_threaded`
+(:data:`fprlog.batch.adapter.THREAD_ENV`, and :func:`~fprlog.threads.single_threaded`
 inside every job), so ``N`` workers use ``N`` cores and no more.
 """
 

@@ -20,7 +20,6 @@ with one BLAS and one numba thread each.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import logging
 import multiprocessing
@@ -36,10 +35,11 @@ from fprlog.bench.crlb import study_bound
 from fprlog.bench.indices import i2_study_grid, study_indices
 from fprlog.bench.published import published
 from fprlog.bench.scenarios import NOISE_LEVELS, TEST_SETS, study_problem
+from fprlog.threads import single_threaded
 
 __all__ = ["Scenario", "BUDGETS", "QUICK_BUDGETS", "STUDY_ORDER", "OBJECTIVES", "CHUNK",
            "scenarios", "split_name", "run_realizations", "scenario_row", "run_scenario",
-           "run_study", "single_threaded", "default_realizations"]
+           "run_study", "default_realizations"]
 
 log = logging.getLogger(__name__)
 
@@ -287,34 +287,6 @@ def run_scenario(sc: Scenario) -> dict[str, Any]:
     """Run one scenario's realizations and compute its indices (:func:`scenario_row`)."""
     with single_threaded():
         return scenario_row(sc, [run_realizations(sc)])
-
-
-@contextlib.contextmanager
-def single_threaded():
-    """One BLAS and one numba thread while the study runs.
-
-    The study's linear algebra is on tall, thin matrices (e.g. 6 774 x 12): with
-    OpenBLAS's default threads an SVD least-squares step took 57 ms against 2.2 ms
-    on one thread, and Gauss-Newton on set 5 244 ms of CPU per realization against
-    65 ms (measured here, benchmarks/bench_study_cost.py); serial simulations are
-    likewise faster with one numba thread. Parallelism comes from the worker
-    processes instead.
-    """
-    from threadpoolctl import threadpool_limits
-
-    try:
-        import numba
-
-        before = numba.get_num_threads()
-        numba.set_num_threads(1)
-    except Exception:  # noqa: BLE001 - numba threading is an optimisation only
-        numba, before = None, None
-    try:
-        with threadpool_limits(1):
-            yield
-    finally:
-        if numba is not None:
-            numba.set_num_threads(before)
 
 
 def _worker_init() -> None:

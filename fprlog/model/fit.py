@@ -27,10 +27,10 @@ from typing import Callable
 
 import numpy as np
 from scipy.optimize import least_squares
-from threadpoolctl import threadpool_limits
 
 from fprlog.model.problem import OutputErrorProblem, _compress_slices
 from fprlog.model.uncertainty import Covariance, Identifiability, identifiability
+from fprlog.threads import single_blas_thread
 
 __all__ = ["FitResult", "least_squares_fit", "gauss_newton", "fit_identifiable"]
 
@@ -108,7 +108,7 @@ def least_squares_fit(problem: OutputErrorProblem, x0: np.ndarray, *, max_nfev: 
     x0 = np.clip(np.asarray(x0, float), lo, hi)
     if problem.n_params == 0:
         return x0
-    with threadpool_limits(1, user_api="blas"):
+    with single_blas_thread():
         res = least_squares(problem.residuals, x0, jac=problem.jacobian, bounds=(lo, hi),
                             x_scale=problem.scale, method="trf", max_nfev=max_nfev, xtol=xtol,
                             ftol=ftol, gtol=1e-12)
@@ -176,7 +176,7 @@ def fit_identifiable(problem: OutputErrorProblem, x0: np.ndarray | None = None, 
     # numba's parallel kernel and a multi-threaded BLAS busy-wait against each other
     # on few cores (a 5x slowdown measured on 2 cores): the small BLAS calls here
     # gain nothing from threads
-    with threadpool_limits(1, user_api="blas"):
+    with single_blas_thread():
         return _fit_identifiable(problem, x0, minimize or least_squares_fit, reweight, colored,
                                  rel_sigma_max, corr_max, max_rounds, errors)
 

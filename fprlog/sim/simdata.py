@@ -17,6 +17,7 @@ import dataclasses
 import numpy as np
 
 from fprlog.model.segment import MeasurementGroup, Segment, segment_from_prepared
+from fprlog.threads import single_blas_thread
 
 __all__ = ["prepared_from_simulation", "nav_segments", "body_segment", "sigma_trial",
            "GYRO_BIASES", "ACCEL_BIASES"]
@@ -114,8 +115,6 @@ def sigma_trial(profile: str, seed: int, *, n_segments: int = 2, imu_rate: float
         ``names`` with the three covariances; ``error`` (estimate - truth),
         ``sigma``, ``sigma_residual``, ``sigma_white``; ``nfev``.
     """
-    from threadpoolctl import threadpool_limits
-
     from fprlog.model.fit import least_squares_fit
     from fprlog.model.parameters import IMU_PARAMS, state_names
     from fprlog.model.problem import IMU_REPLAYS, OutputErrorProblem
@@ -127,7 +126,7 @@ def sigma_trial(profile: str, seed: int, *, n_segments: int = 2, imu_rate: float
     free = list(IMU_PARAMS) + [f"seg{k}.{s}" for k in range(n_segments)
                                for s in state_names(True)] + list(extra)
     prob = OutputErrorProblem(segs, form="nav", estimate=free)
-    with threadpool_limits(1, user_api="blas"):
+    with single_blas_thread():
         x = least_squares_fit(prob, prob.x_nominal)
         prob.reweight(x)
         x = least_squares_fit(prob, x)
