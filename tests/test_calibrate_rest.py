@@ -111,10 +111,10 @@ def _sim_rest_log(tmp_path_factory, name: str, **kw):
 
 def test_bias_the_flight_cannot_give_comes_from_rest(tmp_path_factory, monkeypatch):
     """A gyro bias the flight leaves unidentified is held at the rest reading, not nominal."""
-    import fprlog.calibrate as cal
+    import fprlog.calibrate.identify as ident
 
     path, truth = _sim_rest_log(tmp_path_factory, "held.tlog")
-    screen = cal.screen
+    screen = ident.screen
 
     def blind_z(problem, x, params, **kw):
         good, why, cond = screen(problem, x, params, **kw)
@@ -122,7 +122,7 @@ def test_bias_the_flight_cannot_give_comes_from_rest(tmp_path_factory, monkeypat
             good["gyro_bias_z"], why["gyro_bias_z"] = False, "made blind by the test"
         return good, why, cond
 
-    monkeypatch.setattr(cal, "screen", blind_z)
+    monkeypatch.setattr(ident, "screen", blind_z)
     rep = calibrate(str(path), CalibrationOptions(ukf=False)).report
     p = rep["parameters"]["gyro_bias_z"]
     rest = rep["references"]["rest"]

@@ -7,7 +7,7 @@ Three modes, chosen from the stream, never from the command:
   terminal when it is resized) and erased when the command ends, so an error
   or the table starts on a clean line;
 * anything else (a pipe, a log file, CI): one plain line per stage as it
-  starts, ``fprlog calibrate: [4/8] fit: ...``, no carriage returns, no
+  starts, ``fprlog calibrate: [4/9] fit: ...``, no carriage returns, no
   redraws;
 * ``quiet``: nothing.
 
@@ -40,6 +40,7 @@ STAGE_TEXT = {
     "segments": "finding maneuver segments",
     "fit": "output-error fit",
     "identifiability": "identifiability check, refit with held parameters",
+    "rest": "rest windows: the gyro bias at standstill",
     "ukf": "UKF + RTS smoother baseline",
     "onboard": "onboard estimator's biases",
     "report": "building the report",

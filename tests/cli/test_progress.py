@@ -43,8 +43,9 @@ def test_lines_mode_one_clean_line_per_stage():
     assert "\r" not in text and "\x1b" not in text
     lines = text.splitlines()
     assert len(lines) == len(STAGES)
-    assert lines[0] == "fprlog calibrate: [1/8] read: reading the log"
-    assert lines[5].startswith("fprlog calibrate: [6/8] ukf: UKF")
+    n, k = len(STAGES), STAGES.index("ukf")
+    assert lines[0] == f"fprlog calibrate: [1/{n}] read: reading the log"
+    assert lines[k].startswith(f"fprlog calibrate: [{k + 1}/{n}] ukf: UKF")
     assert "half way" not in text
 
 
@@ -70,7 +71,7 @@ def test_live_mode_redraws_one_line_and_erases_it(monkeypatch):
     p.close()
     text = out.getvalue()
     assert "\n" not in text                    # redrawn in place, never scrolled
-    assert "[4/8] fit" in text and "round 2" in text
+    assert f"[4/{len(STAGES)}] fit" in text and "round 2" in text
     assert text.endswith("\r\x1b[K")          # the next output starts on a clean line
 
 
@@ -109,7 +110,7 @@ def test_redirected_stderr_gets_whole_lines_and_the_error_its_own(tmp_path, caps
     assert code == 3
     assert "\r" not in err
     lines = err.splitlines()
-    assert lines[0] == "fprlog calibrate: [1/8] read: reading the log"
+    assert lines[0] == f"fprlog calibrate: [1/{len(STAGES)}] read: reading the log"
     assert all(ln.startswith("fprlog calibrate: [") for ln in lines[:-1])
     assert lines[-1].startswith("fprlog: error: ")
 
@@ -175,5 +176,5 @@ def test_log_messages_go_above_the_live_line(monkeypatch):
     text = out.getvalue()
     assert "UKF failed: test\n" in text
     before = text.split("UKF failed: test")[0]
-    assert "fprlog calibrate [6/8] ukf" in before
+    assert f"fprlog calibrate [{STAGES.index('ukf') + 1}/{len(STAGES)}] ukf" in before
     assert before.endswith("\r")                      # the live line was cleared first

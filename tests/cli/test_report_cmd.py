@@ -9,6 +9,7 @@ from pathlib import Path
 import html5lib
 import pytest
 
+from fprlog.calibrate import STAGES
 from fprlog.cli import main
 from fprlog.report.html import SECTION_IDS
 from fprlog.report.params_export import read_params
@@ -106,7 +107,7 @@ def test_report_of_a_log_calibrates_it_first(tmp_path, capsys, fmt):
     else:
         assert text.startswith("## fprlog IMU calibration") and "| gyro_bias_x |" in text
     assert "INS_GYROFFS_X" in params.read_text()
-    assert "fprlog report: [1/8] read" in captured.err       # progress, one line per stage
+    assert f"fprlog report: [1/{len(STAGES)}] read" in captured.err       # progress, one line per stage
     assert f"report written to {out}" in captured.err
     assert not list(tmp_path.glob(".*.tmp"))
 

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from fprlog.calibrate import STAGES
+
 REPO = Path(__file__).resolve().parents[2]
 SAMPLE = REPO / "sample_logs" / "m3_plane.tlog"
 
@@ -78,7 +80,7 @@ def test_live_progress_resize_then_a_clean_table(out):
     term = Tmux(_command(out), REPO)
     try:
         seen = term.wait_for("fprlog calibrate [", timeout=120)      # the live line
-        assert "[1/8]" in seen or "[2/8]" in seen or "[3/8]" in seen or "[4/8]" in seen
+        assert any(f"[{k}/{len(STAGES)}]" in seen for k in range(1, 5))
         term.resize(60, 30)                                         # narrower while running
         time.sleep(1.2)
         narrow = term.screen()
