@@ -14,12 +14,13 @@ The layers, bottom to top (README, Architecture)::
     io          readers (registry, tlog, dataflash, ulog, csvlog, fast/)
     prepare     timestamp cleaning re-exported, outliers, gaps, GPS -> NED
     segments    segments/, faults
-    model       model/ (kernels, problem, fit, uncertainty)
     optimizers  the plugin contract and the methods (they know nothing of the model)
+    model       model/ (kernels, problem, fit, uncertainty, joint: several segments as one
+                problem, fitted by an optimizer plugin)
     ukf         the UKF + RTS baseline
     sim         the own simulator and log writers (truth only; above base)
     simdata     sim/simdata.py: segments from the simulator (model + sim)
-    estimators  rest, rest_fusion, onboard, joint
+    estimators  rest, rest_fusion, onboard
     inspect     the log summary of ``fprlog inspect``
     calibrate   the orchestration of ``fprlog calibrate``
     report      json, text, html, markdown, plots, params export
@@ -64,7 +65,6 @@ LAYER_OF: dict[str, str] = {
     "fprlog.rest": "estimators",
     "fprlog.rest_fusion": "estimators",
     "fprlog.onboard": "estimators",
-    "fprlog.joint": "estimators",
     "fprlog.inspect": "inspect",
     "fprlog.calibrate": "calibrate",
     "fprlog.report": "report",
@@ -82,7 +82,7 @@ MAY_IMPORT: dict[str, set[str]] = {
     "io": {"base"},
     "prepare": {"io"},
     "segments": {"prepare"},
-    "model": {"segments"},
+    "model": {"segments", "optimizers"},
     "optimizers": {"base"},
     "ukf": {"prepare"},
     "sim": {"base"},
@@ -99,14 +99,7 @@ MAY_IMPORT: dict[str, set[str]] = {
 
 #: (importing module or package, imported module or package) -> why the back-import stays.
 #: Each one must still exist (a test says when it can go).
-EXCEPTIONS: dict[tuple[str, str], str] = {
-    # calibrate builds the JSON report (fprlog.report.json_report.build_report, imported in
-    # the function), while the report reads calibrate's REL_SIGMA_MAX: a calibrate <->
-    # report circle. Both are being moved by another engineer (issue 20); the fix is to
-    # hand the report builder to calibrate from above (cli, batch) or move REL_SIGMA_MAX
-    # and build_report's caller out of calibrate.
-    ("fprlog.calibrate", "fprlog.report"): "calibrate builds the JSON report (issue 20)",
-}
+EXCEPTIONS: dict[tuple[str, str], str] = {}
 
 
 def _modules() -> dict[str, pathlib.Path]:

@@ -25,10 +25,10 @@ Stages (each timed; the times go into the report's ``timing``):
    (the model is integrated on the IMU clock);
 3. **segments**: airborne pieces short enough for open-loop integration, scored
    and chosen (:func:`fprlog.segments.find_segments`);
-4. **fit**: one :class:`fprlog.joint.JointProblem` over the used segments (sensor
+4. **fit**: one :class:`fprlog.model.joint.JointProblem` over the used segments (sensor
    parameters, GPS time offset and wind common to all; initial states and the
    attitude estimate's roll / pitch / yaw offsets per segment), fitted by the chosen
-   optimizer with Huber reweighting (:func:`fprlog.joint.robust_fit`);
+   optimizer with Huber reweighting (:func:`fprlog.model.joint.robust_fit`);
 5. **identifiability**: the sensor parameters the flight cannot determine are held
    at nominal and the fit repeated (:func:`fprlog.calibrate.identify.identify`); the
    1-sigma of the rest
@@ -41,7 +41,7 @@ Stages (each timed; the times go into the report's ``timing``):
 8. **onboard**: the autopilot's own bias estimates over the used segments
    (:func:`fprlog.onboard.onboard_summary`);
 9. **report**: the ``fprlog.calibration/1`` dictionary
-   (:func:`fprlog.report.json_report.build_report`).
+   (:func:`fprlog.calibrate.summary.build_report`).
 
 Logs that cannot be calibrated raise :class:`~fprlog.errors.InsufficientDataError`
 or :class:`~fprlog.errors.MissingStreamError` (exit code 3) with one line saying

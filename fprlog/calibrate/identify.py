@@ -15,11 +15,11 @@ import numpy as np
 
 from fprlog.calibrate.options import CalibrationOptions
 from fprlog.errors import InsufficientDataError
-from fprlog.joint import JointProblem, RobustFit, robust_fit
+from fprlog.model.joint import JointProblem, RobustFit, robust_fit
 from fprlog.model.problem import IMU_REPLAYS
 from fprlog.model.uncertainty import identifiability
+from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
-from fprlog.ukf.noise import white_noise_sigma
 
 __all__ = ["identify", "screen", "uncertainty", "Assessment", "REL_SIGMA_MAX",
            "EFFECTIVE_NOTE"]
@@ -45,7 +45,7 @@ def screen(problem: JointProblem, x: np.ndarray, params: Sequence[str], *,
     Returns (identifiable, reasons, condition number) for the sensor parameters
     that are free in ``problem``.
     """
-    from fprlog.joint import project_out
+    from fprlog.model.joint import project_out
 
     J, r, slices = problem.weighted_system(x)
     names = [n for n in problem.param_names if n in set(params)]
@@ -62,8 +62,8 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
                 seed: int = 0) -> tuple[dict[str, dict[str, float]], list, np.ndarray]:
     """1-sigma of every free common parameter: output errors, IMU noise and held parameters.
 
-    :func:`fprlog.joint.joint_covariance` with the error model of
-    :meth:`fprlog.joint.JointProblem.error_model` (see
+    :func:`fprlog.model.joint.joint_covariance` with the error model of
+    :meth:`fprlog.model.joint.JointProblem.error_model` (see
     :mod:`fprlog.model.uncertainty`), whose parts are reported apart:
 
     * output errors: the Gauss-Markov attitude and GPS errors (correlated across
@@ -92,7 +92,7 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
         of ``problem`` (``param_names`` order: output errors and IMU noise, plus the held
         parameters' variance on the common parameters' diagonal).
     """
-    from fprlog.joint import joint_covariance
+    from fprlog.model.joint import joint_covariance
 
     names = list(problem.common)
     cov = joint_covariance(problem, x, problem.param_names, imu_sigma=np.concatenate(imu_sigma),

@@ -20,8 +20,9 @@ from fprlog.calibrate.result import Calibration
 from fprlog.faults import (detect_faults, drop_faulty_gps, excluded_spans, has_yaw_reset,
                            realign_attitude, yaw_offset_warnings)
 from fprlog.flightlog import FlightLog
-from fprlog.joint import robust_fit
+from fprlog.model.joint import robust_fit
 from fprlog.rest import rest_reference
+from fprlog.threads import single_blas_thread
 
 __all__ = ["calibrate", "calibrate_log", "StageClock", "ProgressCallback"]
 
@@ -60,7 +61,7 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                   clock: StageClock | None = None) -> Calibration:
     """Calibrate from an already read FlightLog (see :func:`calibrate`)."""
     from fprlog.optimizers import DEFAULT_METHOD
-    from fprlog.report.json_report import build_report
+    from fprlog.calibrate.summary import build_report
     from fprlog.segments import find_segments, require_usable
 
     o = options or CalibrationOptions()
@@ -184,18 +185,6 @@ def calibrate(path: str, options: CalibrationOptions | None = None, *,
     return calibrate_log(log, options, clock=clock)
 
 
-def _single_threaded_blas(func):
-    """Run with one BLAS thread: the least-squares steps are small dense problems, and a
-    multithreaded BLAS competing with numba's threads is several times slower."""
-    import functools
-
-    from threadpoolctl import threadpool_limits
-
-    @functools.wraps(func)
-    def wrapper(*args, **kwargs):
-        with threadpool_limits(1, user_api="blas"):
-            return func(*args, **kwargs)
-    return wrapper
-
-
-calibrate_log = _single_threaded_blas(calibrate_log)
+#: the least-squares steps are small dense problems, and a multithreaded BLAS competing
+#: with numba's threads is several times slower
+calibrate_log = single_blas_thread()(calibrate_log)

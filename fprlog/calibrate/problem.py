@@ -10,7 +10,7 @@ import numpy as np
 
 from fprlog.calibrate.options import OUTPUTS
 from fprlog.errors import MissingStreamError
-from fprlog.joint import JointProblem
+from fprlog.model.joint import JointProblem
 from fprlog.model.segment import GPS_GROUP, Segment, segment_from_prepared
 from fprlog.prepare import PreparedFlight
 

@@ -10,11 +10,11 @@ import numpy as np
 
 from fprlog.calibrate.identify import REL_SIGMA_MAX, Assessment, uncertainty
 from fprlog.calibrate.options import CalibrationOptions
-from fprlog.joint import JointProblem, RobustFit, robust_fit
+from fprlog.model.joint import JointProblem, RobustFit, robust_fit
+from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 from fprlog.rest import RestReference
 from fprlog.rest_fusion import RestFusion, fuse_rest, stability_sigma
-from fprlog.ukf.noise import white_noise_sigma
 
 __all__ = ["use_rest", "run_ukf_baseline"]
 

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from fprlog.flightlog import FlightLog
-from fprlog.joint import JointProblem, RobustFit
+from fprlog.model.joint import JointProblem, RobustFit
 from fprlog.prepare import PreparedFlight
 from fprlog.rest import RestReference
 from fprlog.rest_fusion import RestFusion

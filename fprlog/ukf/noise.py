@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
-# white_noise_sigma is re-exported: fprlog.calibrate imports it from here
 from fprlog.noise import robust_sigma, white_noise_sigma
 from fprlog.rotations import euler2dcm
 
 from .strapdown import StateLayout
 
-__all__ = ["white_noise_sigma", "gps_white_sigma", "euler_rate_matrix", "markov_noise",
+__all__ = ["gps_white_sigma", "euler_rate_matrix", "markov_noise",
            "step_process_noise"]
 
 

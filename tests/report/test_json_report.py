@@ -104,7 +104,7 @@ class _Problem:
 
 def test_gps_time_offset_with_a_wide_sigma_is_not_identifiable():
     """Issue 19: 136 +- 698 ms was called identifiable."""
-    from fprlog.report.json_report import _nuisance
+    from fprlog.calibrate.summary import _nuisance
 
     wide = _nuisance("gps_time_offset", 0.136, 0.698, _Problem())
     assert wide["identifiable"] is False and wide["sigma"] is None

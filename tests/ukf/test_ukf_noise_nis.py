@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from fprlog.ukf.consistency import NisRecorder
-from fprlog.ukf.noise import euler_rate_matrix, step_process_noise, white_noise_sigma
+from fprlog.noise import white_noise_sigma
+from fprlog.ukf.noise import euler_rate_matrix, step_process_noise
 from fprlog.ukf.strapdown import StateLayout
 
 

@@ -1,0 +1,379 @@
+"""The result of a calibration as a dictionary, schema ``fprlog.calibration/1`` (ARCHITECTURE.md).
+
+Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
+
+=================  ==============================================================
+``schema``         ``"fprlog.calibration/1"``
+``fprlog_version`` the version that wrote it
+``log``            path, format, sha256, duration_s, vehicle, firmware, imu
+                   (instance used), imu_rate_hz (as integrated), corrupt_packets
+``segments``       one entry per segment found: t_start, t_end, duration_s, kind,
+                   excitation (0..1 per parameter), expected_sigma, used, reason
+``method``         optimizer name, options, and what it did (nfev, nit, rounds,
+                   success, message, elapsed_s), the outputs fitted and the
+                   robust-loss settings
+``parameters``     name -> {value, sigma, unit, identifiable[, reason]} for the
+                   sensor parameters asked for (SI: rad/s, m/s^2, 1), plus the
+                   common nuisance parameters ``gps_time_offset`` (s) and
+                   ``wind_n|e`` (m/s) when estimated; a parameter the flight cannot
+                   determine has identifiable = false, its nominal value and sigma
+                   null; a nuisance parameter whose 1-sigma exceeds
+                   ``REL_SIGMA_MAX`` x its range (the sensor parameters' rule) has
+                   identifiable = false, its estimate and sigma null (it is fitted,
+                   never held)
+``ukf``            :meth:`fprlog.ukf.UkfResult.as_json` (``parameters`` of the same
+                   shape, consistency, noise, segments), or null when not run
+``onboard``        :func:`fprlog.onboard.onboard_summary` (``source``, ``parameters``
+                   name -> {value, std, unit}, ``cores``), or null
+``fit``            per observed output channel: rmse (channel unit, over every
+                   used segment), unit, samples, rejected (outliers given weight 0)
+``measurements``   which logged streams were fitted (``used``: gps, attitude,
+                   airspeed with their source messages and channels) and which were
+                   not and why (``not_used``: the autopilot's fused estimates)
+``error_model``    per slow output error (attitude and GPS channels): its level found
+                   in the residuals as a factor of the prior sigma
+``references``     references that come from no filter: ``rest`` (:func:`rest_block`),
+                   the rest windows' gyro-bias reading with the window times, or null
+                   when the log has no rest window
+``warnings``       list of one-line strings
+``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
+=================  ==============================================================
+
+:func:`build_report` assembles it from a calibration's pieces; checking a dictionary
+against this shape and writing it are :mod:`fprlog.report.json_report`'s.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from fprlog import __version__
+from fprlog.model.channels import CHANNEL_UNITS
+
+__all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "OPTIONAL_KEYS", "build_report", "sha256_of",
+           "to_jsonable", "measurement_sources", "unit_of", "rest_block", "rest_warnings",
+           "log_damage_notes"]
+
+SCHEMA = "fprlog.calibration/1"
+TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
+                  "onboard", "fit", "warnings", "timing")
+#: keys a report may have beyond TOP_LEVEL_KEYS (added in version 0.1: older reports lack them)
+OPTIONAL_KEYS = ("measurements", "error_model", "references")
+_UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1",
+          "gyro_drift": "rad/s/s"}
+_NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
+
+
+def sha256_of(path: str | os.PathLike) -> str | None:
+    """SHA-256 of a file (hex), or None when it cannot be read."""
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+    except OSError:
+        return None
+    return h.hexdigest()
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Numpy scalars and arrays to Python; NaN and inf to None; tuples to lists."""
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [to_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    return obj
+
+
+def unit_of(name: str) -> str:
+    """SI unit of a reported parameter."""
+    return _NUISANCE.get(name) or _UNITS.get(name[:-2], "")
+
+
+def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]:
+    values = problem.full_parameters(x)
+    sig = assessment.sigma
+    out: dict[str, Any] = {}
+    for n in params:
+        ok = bool(assessment.identifiable.get(n, False)) and n in sig
+        entry = {"value": float(values[n]), "sigma": None,
+                 "unit": unit_of(n), "identifiable": ok}
+        if ok:
+            entry["sigma"] = float(sig[n]["sigma"])
+            entry["sigma_output_noise"] = float(sig[n]["sigma_output_noise"])
+            entry["sigma_imu_noise"] = float(sig[n]["sigma_imu_noise"])
+            entry["sigma_held_parameters"] = float(sig[n]["sigma_held"])
+            source = getattr(assessment, "sources", {}).get(n)
+            if source:
+                entry["from"] = source
+                if source == "rest windows":
+                    entry["note"] = assessment.reasons.get(n, "")
+        else:
+            entry["reason"] = assessment.reasons.get(n, "held at nominal")
+            if n in getattr(assessment, "effective", ()) and n in sig:
+                entry["value"] = 0.0
+                entry["effective_value"] = float(values[n])
+                entry["effective_sigma"] = float(sig[n]["sigma"])
+        out[n] = entry
+    for n in _NUISANCE:
+        if n in sig:
+            out[n] = _nuisance(n, float(values[n]), float(sig[n]["sigma"]), problem)
+    return out
+
+
+def _nuisance(name: str, value: float, sigma: float, problem) -> dict[str, Any]:
+    """A free nuisance parameter's entry: identifiable by the sensor parameters' rule (its
+    1-sigma at most ``REL_SIGMA_MAX`` x its range), else no sigma and the reason. It is
+    estimated either way (never held); its uncertainty is in the sensor parameters' sigmas."""
+    from fprlog.calibrate.identify import REL_SIGMA_MAX
+
+    entry = {"value": value, "sigma": sigma, "unit": unit_of(name), "identifiable": True}
+    scale = dict(zip(problem.param_names, problem.scale)).get(name)
+    if scale and not sigma <= REL_SIGMA_MAX * float(scale):
+        f, u = (1000.0, "ms") if name == "gps_time_offset" else (1.0, unit_of(name))
+        entry.update(sigma=None, identifiable=False, reason=(
+            f"1-sigma {sigma * f:.3g} {u} is {sigma / float(scale):.2g} x its range "
+            f"(+-{float(scale) * f:.3g} {u}; limit {REL_SIGMA_MAX:g}): estimated, not "
+            f"determined by this flight"))
+    return entry
+
+
+def _fit(problem, x, fit) -> dict[str, Any]:
+    raw = problem.raw_residuals_batch(np.asarray(x, float)[None, :])[0]
+    sig = np.concatenate([p.sigmas() for p in problem.problems])
+    err = np.where(problem.valid, raw * np.where(np.isfinite(sig), sig, 0.0), 0.0)
+    acc: dict[str, dict[str, float]] = {}
+    for ch, s in zip(problem.channels, problem.output_slices):
+        v = problem.valid[s]
+        used = v & (problem.row_weight[s] > 0)
+        a = acc.setdefault(ch, {"sq": 0.0, "n": 0, "rejected": 0})
+        a["sq"] += float(np.sum(err[s][used] ** 2))
+        a["n"] += int(np.count_nonzero(used))
+        a["rejected"] += int(np.count_nonzero(v & (problem.row_weight[s] == 0)))
+    return {ch: {"rmse": math.sqrt(a["sq"] / a["n"]) if a["n"] else None,
+                 "unit": CHANNEL_UNITS.get(ch, ""), "samples": a["n"],
+                 "rejected": a["rejected"]} for ch, a in acc.items()}
+
+
+def _method(method: str, options: Mapping[str, Any], fit, outputs, problem) -> dict[str, Any]:
+    from fprlog.model.joint import HUBER_K, REJECT_Z
+
+    res = fit.results
+    return {"name": method, "options": dict(options),
+            "nfev": int(sum(r.nfev for r in res)), "nit": int(sum(r.nit for r in res)),
+            "rounds": len(res), "success": bool(res[-1].success), "message": res[-1].message,
+            "elapsed_s": float(sum(r.elapsed_s for r in res)), "outputs": list(outputs),
+            "robust": {"loss": "huber", "k": HUBER_K, "reject_beyond": REJECT_Z,
+                       "fits": len(res), "downweighted": int(fit.downweighted),
+                       "rejected": int(sum(fit.rejected.values()))},
+            "free_parameters": len(problem.param_names),
+            "residuals": int(np.count_nonzero(problem.valid))}
+
+
+def build_report(*, log, prepared, segments, problem, x, fit, assessment, params: Sequence[str],
+                 method: str, method_options: Mapping[str, Any], ukf,
+                 onboard, warnings: list[str], timing: Mapping[str, float], options,
+                 outputs: Sequence[str], imu_decimation: int = 1, rest=None,
+                 fusion=None) -> dict[str, Any]:
+    """Assemble the ``fprlog.calibration/1`` dictionary from a calibration's pieces.
+
+    Adds the warnings that follow from the pieces: outliers rejected,
+    parameters held at nominal, disagreement with the onboard estimator, UKF
+    consistency. ``timing`` is copied (with ``total``) when this is called, so the
+    report stage itself is timed by the caller.
+    """
+    from fprlog.calibrate.compare import comparison_warnings
+
+    parameters = _parameters(problem, x, assessment, params)
+    if fusion is not None:
+        parameters.update(fusion.drift)
+    fit_block = _fit(problem, x, fit)
+    warns = list(warnings)
+    rejected = {ch: f["rejected"] for ch, f in fit_block.items() if f["rejected"]}
+    if rejected:
+        warns.append("outliers rejected (robust fit, beyond "
+                     f"{_reject()} robust sigmas): " + ", ".join(f"{ch} {n}" for ch, n in
+                                                               rejected.items()))
+    for n, p in parameters.items():
+        if not p["identifiable"]:
+            how = "estimated" if n in _NUISANCE else "held"
+            warns.append(f"{n} not identifiable from this flight, {how} at {p['value']:g}: "
+                         f"{p.get('reason', '')}")
+    warns += [f"log: {note}" for note in log_damage_notes(log)]
+    if ukf is not None:
+        warns += [w for w in ukf.warnings if w not in warns]
+    # the UKF runs on the flight alone: compare it with the flight's own estimate
+    alone = {n: {**parameters[n], **v} for n, v in (fusion.flight_only if fusion else {}).items()}
+    warns += comparison_warnings(parameters, onboard, None)
+    warns += comparison_warnings({**parameters, **alone}, None,
+                                 ukf.parameters if ukf else None)
+    rest_json = rest_block(rest, fusion, parameters, options)
+    warns += rest_warnings(rest_json)
+    dt_imu = float(np.median(np.diff(prepared.t_imu)))
+    report = {
+        "schema": SCHEMA,
+        "fprlog_version": __version__,
+        "log": {"path": str(log.path), "format": log.format, "sha256": sha256_of(log.path),
+                "duration_s": float(log.duration), "vehicle": log.meta.get("vehicle_type"),
+                "firmware": log.meta.get("firmware"), "imu": int(options.imu),
+                "imu_rate_hz": 1.0 / dt_imu, "imu_decimation": int(imu_decimation),
+                "corrupt_packets": int(log.corrupt_packets)},
+        "segments": [s.as_dict() for s in segments],
+        "method": _method(method, method_options, fit, outputs, problem),
+        "parameters": parameters,
+        "ukf": ukf.as_json() if ukf is not None else None,
+        "onboard": onboard,
+        "fit": fit_block,
+        "measurements": measurement_sources(log, outputs),
+        "references": {"rest": rest_json},
+        "error_model": [{"channel": lv.name, "scale_of_prior": lv.scale,
+                         "variance_factor": lv.estimate, "variance_factor_sd": lv.sd}
+                        for lv in getattr(assessment, "error_levels", [])],
+        "warnings": warns,
+        "timing": {**{k: float(v) for k, v in timing.items()}},
+    }
+    return to_jsonable(report)
+
+
+def _effective_z(parameters: Mapping[str, Any]) -> tuple[float, float] | None:
+    """fprlog's z accelerometer effective bias at -g, ``bias + (gain - 1)(-g)``, and sigma."""
+    b, k = parameters.get("accel_bias_z") or {}, parameters.get("accel_gain_z") or {}
+    if b.get("effective_value") is not None:
+        return float(b["effective_value"]), float(b["effective_sigma"])
+    if not b.get("identifiable") or b.get("sigma") is None:
+        return None
+    g = 9.80665
+    gain = float(k.get("value", 1.0)) if k.get("identifiable") else 1.0
+    sk = float(k.get("sigma") or 0.0) if k.get("identifiable") else 0.0
+    return float(b["value"]) - (gain - 1.0) * g, math.hypot(float(b["sigma"]), g * sk)
+
+
+def rest_block(rest, fusion, parameters: Mapping[str, Any], options) -> dict[str, Any] | None:
+    """The report's ``references.rest``: :meth:`fprlog.rest.RestReference.as_json` plus
+
+    ``used_in_fit`` (the windows entered the estimate, :mod:`fprlog.rest_fusion`),
+    ``stability_sigma`` (rad/s), ``flight_only`` (the flight fit's own gyro biases,
+    before the windows' update) and ``comparison``: per gyro axis the flight-only
+    estimate minus the rest reading, their combined 1-sigma (flight, rest, stability)
+    and whether they agree within 3 of them; for the z accelerometer, fprlog's effective
+    bias at -g against the rest windows' (``accel_bias_z_effective``).
+    """
+    if rest is None:
+        return None
+    from fprlog.rest_fusion import stability_sigma
+
+    out = rest.as_json()
+    stab = getattr(options, "rest_stability", None)
+    stab = float(stab) if stab is not None else stability_sigma(rest)
+    flight = dict(fusion.flight_only) if fusion is not None else {
+        n: {"value": p["value"], "sigma": p["sigma"]} for n, p in parameters.items()
+        if n.startswith("gyro_bias") and p.get("identifiable") and p.get("sigma") is not None}
+    comparison: dict[str, Any] = {}
+    for n, ref in rest.parameters.items():
+        if n.startswith("gyro_bias") and n in flight:
+            f = flight[n]
+            comb = math.sqrt(f["sigma"] ** 2 + ref["sigma"] ** 2 + stab ** 2)
+            d = f["value"] - ref["value"]
+            comparison[n] = {"difference": d, "combined_sigma": comb,
+                             "agree": bool(abs(d) <= 3.0 * comb)}
+    eff = _effective_z(parameters)
+    ref = rest.parameters.get("accel_bias_z_effective")
+    if eff is not None and ref is not None:
+        comb = math.hypot(eff[1], ref["sigma"])
+        comparison["accel_bias_z_effective"] = {
+            "fprlog": eff[0], "difference": eff[0] - ref["value"], "combined_sigma": comb,
+            "agree": bool(abs(eff[0] - ref["value"]) <= 3.0 * comb)}
+    out.update(used_in_fit=fusion is not None and bool(fusion.used), stability_sigma=stab,
+               flight_only=flight, comparison=comparison)
+    return out
+
+
+def rest_warnings(block: Mapping[str, Any] | None) -> list[str]:
+    """One warning per reference the flight's estimate disagrees with beyond 3 sigmas."""
+    if not block:
+        return []
+    out = []
+    for n, c in (block.get("comparison") or {}).items():
+        if c["agree"]:
+            continue
+        if n.startswith("gyro_bias"):
+            d, s = math.degrees(c["difference"]), math.degrees(c["combined_sigma"])
+            out.append(f"{n}: the flight alone gives {d:+.4f} deg/s from the rest windows' "
+                       f"reading, beyond 3 combined sigmas ({3 * s:.4f} deg/s): the bias "
+                       "changed between ground and flight, or the flight's estimate is off")
+        else:
+            out.append(f"{n}: fprlog's effective z bias at -g is {c['difference']:+.4f} m/s^2 "
+                       f"from the rest windows' |accel| - g reading, beyond 3 combined sigmas "
+                       f"({3 * c['combined_sigma']:.4f} m/s^2)")
+    drift = block.get("drift") or {}
+    for axis, sig, rate in zip("xyz", drift.get("significant") or [], drift.get("rate") or []):
+        if sig:
+            out.append(f"gyro_bias_{axis} drifted {math.degrees(rate) * 60:+.4f} deg/s per "
+                       f"minute between the first and last rest window "
+                       f"({drift['span_s']:.0f} s apart)")
+    return out
+
+
+#: streams that autopilots log as their own filter's output, never fitted as measurements
+_ESTIMATES = {"global_position": "the autopilot's fused position / velocity estimate (EKF "
+                                 "output in ArduPilot's GLOBAL_POSITION_INT, PX4's "
+                                 "vehicle_global_position): an estimate, not a measurement"}
+
+
+def measurement_sources(log, outputs: Sequence[str]) -> dict[str, Any]:
+    """Which logged streams the fit used as measurements, and what it left out and why.
+
+    The GPS receiver's own solution (position, and velocity where the message carries
+    it: DataFlash ``GPS.VZ``, ULog ``vel_d_m_s``; MAVLink ``GPS_RAW_INT`` has no
+    vertical velocity), the logged attitude (itself an estimate: fitted with per-segment
+    roll and pitch offsets and a slow error) and the airspeed sensor. The autopilot's
+    fused position and velocity are never used: they already hold the IMU being
+    calibrated.
+    """
+    gps = log.gps[0] if log.gps else None
+    used: dict[str, Any] = {}
+    if gps is not None:
+        vd = "vel_d" in gps and bool(np.any(np.isfinite(np.asarray(gps["vel_d"], float))))
+        chans = ["position"] + (["horizontal velocity"] if "velocity" in outputs else [])
+        if vd and "velocity" in outputs:
+            chans.append("vertical velocity")
+        used["gps"] = {"source": gps.source, "channels": chans,
+                       "vertical": "GPS height and vertical velocity" if vd and
+                       "velocity" in outputs else "GPS height only (the message has no "
+                       "vertical velocity)"}
+    if "attitude" in outputs and log.attitude is not None:
+        used["attitude"] = {"source": log.attitude.source,
+                            "note": "the autopilot's attitude estimate, fitted with per-segment "
+                                    "roll, pitch and yaw offsets and a slow error"}
+    if "airspeed" in outputs and log.airspeed is not None:
+        used["airspeed"] = {"source": log.airspeed.source}
+    not_used = {name: _ESTIMATES[name] for name in log.extra if name in _ESTIMATES}
+    return {"used": used, "not_used": not_used}
+
+
+def log_damage_notes(log) -> list[str]:
+    """The reader's notes on damage to the file itself (a truncated log, bad bytes, records
+    that could not be decoded), which the calibration should not pass over in silence."""
+    words = ("truncat", "ends inside", "index ends", "bad bytes", "could not be unpacked",
+             "not a record", "corrupt")
+    return [n for n in getattr(log, "notes", []) or [] if any(w in n.lower() for w in words)]
+
+
+def _reject() -> float:
+    from fprlog.model.joint import REJECT_Z
+
+    return REJECT_Z
