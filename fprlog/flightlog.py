@@ -279,9 +279,12 @@ class FlightLog:
 
     @property
     def duration(self) -> float:
-        """Span from the first to the last sample of any stream (s)."""
-        starts = [s.time[0] for _, s in self.streams() if len(s)]
-        ends = [s.time[-1] for _, s in self.streams() if len(s)]
+        """Span from the first to the last sample of any data stream (s); the event series
+        ``extra["vehicle_state"]`` (one row per arming or landing change, which may predate
+        the data) does not count."""
+        data = [s for k, s in self.streams() if len(s) and k != "vehicle_state"]
+        starts = [s.time[0] for s in data]
+        ends = [s.time[-1] for s in data]
         return float(max(ends) - min(starts)) if starts else 0.0
 
     def to_dataframes(self) -> dict[str, Any]:

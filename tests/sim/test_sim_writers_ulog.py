@@ -103,7 +103,7 @@ def test_fprlog_reader_round_trip_copter(copter, tmp_path):
     path, tpath = write_log(copter, tmp_path / "c.ulg")
     log = read_log(path)
     assert log.meta["vehicle_type"] == "quadrotor" and log.meta["vehicle_class"] == "multirotor"
-    assert log.airspeed is None and not log.extra
+    assert log.airspeed is None and set(log.extra) <= {"vehicle_state"}
     assert len(log.imu[0]) == 2001 and log.imu[0].median_rate_hz == pytest.approx(100.0)
     assert log.params["SYS_AUTOSTART"] == 4001 and log.params["MAV_TYPE"] == 2
     yaw = np.angle(np.exp(1j * (log.attitude["yaw"] - copter.log.attitude["yaw"])))
