@@ -231,3 +231,21 @@ def test_the_layer_fixes_of_issue_20_hold():
     assert not any(t.startswith("fprlog.sim") for m, ts in IMPORTS.items()
                    if m.startswith("fprlog.model") for t in ts)
     assert "fprlog.sim.profiles" not in IMPORTS["fprlog.sim.trajectory"]
+
+
+#: what the report layer may use from the layers below it: the result types, no pipeline
+REPORT_MAY_USE = ("fprlog.calibrate.result", "fprlog.calibrate.summary")
+
+
+def test_the_report_renders_a_result():
+    """Issue 20: ``report/`` imports the result types and the base layer only, never the
+    readers, the preparation, the model, the UKF or the pipeline (it renders, not recomputes)."""
+    wrong = []
+    for name, imported in sorted(IMPORTS.items()):
+        if _layer(name) != "report":
+            continue
+        for target in sorted(imported):
+            if _layer(target) in ("report", "base") or target in REPORT_MAY_USE:
+                continue
+            wrong.append(f"{name} imports {target}")
+    assert not wrong, "the report recomputes:\n" + "\n".join(wrong)

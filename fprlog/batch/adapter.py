@@ -117,9 +117,9 @@ def calibrate_file(path: str, settings: Mapping[str, Any] | None, *,
     cal = calibrate(path, calibration_options(settings))
     text = None
     if html:
-        from fprlog.report.histories import build_histories
+        from fprlog.calibrate.histories import histories_of
         from fprlog.report.html import render_html
 
-        hist = build_histories(cal.report, prepared=cal.prepared, ukf_result=cal.ukf)
+        hist = histories_of(cal)
         text = render_html(cal.report, hist)
     return cal.report, identifiers(cal.log), text

@@ -1,8 +1,9 @@
-"""The result of a calibration: :class:`Calibration`."""
+"""The result of a calibration: :class:`Calibration`, and the time histories a report plots
+(:class:`Histories`, built by :mod:`fprlog.calibrate.histories`)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -13,7 +14,7 @@ from fprlog.prepare import PreparedFlight
 from fprlog.rest import RestReference
 from fprlog.rest_fusion import RestFusion
 
-__all__ = ["Calibration"]
+__all__ = ["Calibration", "Histories", "OutputTrace", "BiasTrace", "SegmentWindow"]
 
 
 @dataclass
@@ -32,3 +33,85 @@ class Calibration:
     timing: dict[str, float]
     rest: RestReference | None = None
     fusion: RestFusion | None = None
+
+
+@dataclass
+class OutputTrace:
+    """One output channel of one segment: measured, reconstructed, residual (channel unit).
+
+    ``segment`` is the segment's index in the result's time-ordered list;
+    ``residual = model - measured``, wrapped to [-pi, pi) for angle channels.
+    """
+
+    channel: str
+    unit: str
+    segment: int
+    time: np.ndarray
+    measured: np.ndarray
+    model: np.ndarray
+    residual: np.ndarray
+
+    @property
+    def rmse(self) -> float:
+        """RMS residual (channel unit)."""
+        return float(np.sqrt(np.mean(self.residual ** 2))) if self.residual.size else float("nan")
+
+
+@dataclass
+class BiasTrace:
+    """Parameter histories of one estimator: values (and 1-sigma) per name, SI units."""
+
+    source: str
+    time: np.ndarray
+    values: dict[str, np.ndarray]
+    sigma: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class SegmentWindow:
+    """A segment of the result: window (s), maneuver, used or not."""
+
+    index: int
+    t_start: float
+    t_end: float
+    kind: str
+    used: bool
+    reason: str = ""
+
+
+@dataclass
+class Histories:
+    """Everything the report plots.
+
+    Attributes
+    ----------
+    track_time : ndarray (k,)
+        GPS times (s, log time base).
+    track_ned : ndarray (k, 3)
+        GPS positions north, east, down (m) about the first fix.
+    segments : list of SegmentWindow
+        The result's segments in time order.
+    outputs : list of OutputTrace
+        Per used segment and channel.
+    ukf : BiasTrace or None
+        The UKF's smoothed parameter estimates and sigmas.
+    onboard : list of BiasTrace
+        One per onboard estimator core.
+    summary : dict
+        :func:`fprlog.inspect.summarize` of the log.
+    notes : list of str
+        What could not be rebuilt, and why.
+    """
+
+    track_time: np.ndarray
+    track_ned: np.ndarray
+    segments: list[SegmentWindow]
+    outputs: list[OutputTrace]
+    ukf: BiasTrace | None
+    onboard: list[BiasTrace]
+    summary: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+
+    def channels(self) -> list[str]:
+        """Output channels present, in first-seen order."""
+        return list(dict.fromkeys(o.channel for o in self.outputs))

@@ -151,10 +151,10 @@ def _extra_outputs(result, html_file: str | None,
 
     out: list[tuple[str, Path]] = []
     if html_file:
-        from fprlog.report.histories import build_histories
+        from fprlog.calibrate.histories import histories_of
         from fprlog.report.html import render_html
 
-        histories = build_histories(result.report, prepared=result.prepared, ukf_result=result.ukf)
+        histories = histories_of(result)
         out.append(("HTML report", Path(html_file), render_html(result.report, histories)))
     if params_out:
         out.append(("parameter file", Path(params_out), params_text(result.report, result.log)))

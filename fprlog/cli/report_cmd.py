@@ -72,7 +72,7 @@ def _flight_info(result: dict[str, Any], flog) -> dict[str, Any]:
 def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
                 imu: int | None = None) -> str:
     """The parameter-file text of a result for the log it came from (see params_export)."""
-    from fprlog.report.histories import imu_instance
+    from fprlog.calibrate.histories import imu_instance
     from fprlog.report.params_export import format_params, plan_export
 
     ap = (flog.meta.get("autopilot") or "") if autopilot == "auto" else autopilot
@@ -134,11 +134,11 @@ def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
     if fmt == "md":
         text = render_markdown(result)
     else:
-        from fprlog.report.histories import build_histories
+        from fprlog.calibrate.histories import build_histories, histories_of
         from fprlog.report.html import render_html
 
         if run is not None:
-            hist = build_histories(result, flog, prepared=run.prepared, ukf_result=run.ukf)
+            hist = histories_of(run)
         else:
             hist = build_histories(result, flog, rerun_ukf=rerun_ukf)
         text = render_html(result, hist)

@@ -406,6 +406,15 @@ class OutputErrorProblem(BatchedMethods):
         m = self.n_residuals
         return self._simulate(P, np.zeros(m), np.ones(m))[0]
 
+    def output_rows(self) -> list[tuple[str, np.ndarray, slice]]:
+        """(channel, sample times (s), residual rows) of every output, in row order."""
+        out = []
+        for sd in self._segs:
+            for c, (ch, vals, _) in enumerate(sd.channels):
+                r0 = int(sd.chan_row0[c])
+                out.append((ch, sd.chan_time[c], slice(r0, r0 + vals.size)))
+        return out
+
     def measurements(self) -> np.ndarray:
         """Measured outputs in residual-row order (0 where missing)."""
         return self._ymeas.copy()

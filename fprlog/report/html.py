@@ -2,7 +2,7 @@
 
 :func:`render_html` fills ``templates/report.html.j2`` (jinja2, autoescape on)
 with a ``fprlog.calibration/1`` result, its rebuilt time histories
-(:func:`fprlog.report.histories.build_histories`) and the figures of
+(:mod:`fprlog.calibrate.histories`) and the figures of
 :mod:`fprlog.report.plots`, inlined as ``data:`` URIs: one file, no network,
 no scripts. Sections (their ``id`` attributes, :data:`SECTION_IDS`): summary
 (the key numbers and the warnings), the parameter table (output-error estimate,
@@ -22,8 +22,8 @@ import platform
 from importlib import metadata
 from typing import Any, Mapping
 
+from fprlog.calibrate.result import Histories
 from fprlog.report import plots
-from fprlog.report.histories import Histories
 from fprlog.report.markdown import (PARAM_ORDER, fit_rows, log_info, nuisance_rows,
                                     parameter_rows, rest_lines, segment_rows,
                                     template_environment)
@@ -144,7 +144,7 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
     result : mapping
         A ``fprlog.calibration/1`` JSON report.
     histories : Histories
-        From :func:`fprlog.report.histories.build_histories`.
+        From :mod:`fprlog.calibrate.histories`.
     title : str, optional
         Page title; default from the log's file name.
 

@@ -1,6 +1,6 @@
 """The report's figures: matplotlib (Agg, no display), returned as inline ``data:`` URIs.
 
-Each function takes :class:`fprlog.report.histories.Histories` (or one of its
+Each function takes :class:`fprlog.calibrate.result.Histories` (or one of its
 traces) and returns ``data:image/png;base64,...``, so the HTML report needs no
 other file and no network. Figures are built on ``matplotlib.figure.Figure``
 directly (no pyplot state), so report generation is safe in library code.
@@ -15,7 +15,7 @@ import io
 
 import numpy as np
 
-from fprlog.report.histories import BiasTrace, Histories
+from fprlog.calibrate.result import BiasTrace, Histories
 
 __all__ = ["to_data_uri", "track_figure", "output_figure", "bias_figure", "comparison_figure",
            "DISPLAY"]

@@ -131,7 +131,7 @@ def test_report_default_output_beside_the_source(sample_result, capsys):
 
 def test_rerun_ukf_histories_end_at_the_tables_values(sample_result):
     """The report's re-run UKF uses the windows the calibration's UKF ran on."""
-    from fprlog.report.histories import build_histories
+    from fprlog.calibrate.histories import build_histories
 
     result = json.loads(sample_result.read_text())
     hist = build_histories(result, SAMPLE, rerun_ukf=True)

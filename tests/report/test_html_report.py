@@ -10,7 +10,7 @@ import html5lib
 import numpy as np
 import pytest
 
-from fprlog.report.histories import build_histories
+from fprlog.calibrate.histories import build_histories
 from fprlog.report.html import SECTION_IDS, render_html
 from report_fixtures import fit_result, shared_dir, simulated_log
 

@@ -1,124 +1,42 @@
-"""Time histories for the post-flight report, rebuilt from a calibration result and its log.
+"""Time histories for the post-flight report: measured and reconstructed outputs, residuals,
+parameter histories.
 
-The JSON report (schema ``fprlog.calibration/1``) keeps numbers, not series.
-:func:`build_histories` re-reads the log (:func:`fprlog.io.read_log`), prepares
-it (:func:`fprlog.prepare.prepare`), rebuilds each used segment's output-error
-problem (:class:`fprlog.model.problem.OutputErrorProblem`) with the sensor
-parameters held at the result's estimates, and re-simulates the kinematic
-model there: the measured vs reconstructed outputs and their residuals. Each
-segment's initial state is taken from the result when it holds
-``seg<k>.<state>`` values, else fitted with the sensor parameters fixed (nine
-parameters per segment, a few model runs). The UKF's smoothed parameter
-histories come from a :class:`fprlog.ukf.UkfResult` passed in (or a re-run of
-:func:`fprlog.ukf.run_ukf` when asked), the onboard estimator's bias histories
-from the log's ``onboard_bias`` streams, and the health notes from
-:func:`fprlog.inspect.summarize`.
+Two ways, one result type (:class:`fprlog.calibrate.result.Histories`):
+
+* :func:`histories_of` a :class:`~fprlog.calibrate.result.Calibration` just run: each used
+  segment's outputs from the joint problem at the final estimate (every state, attitude
+  offset and nuisance value as fitted), exactly the residuals the fit saw; the UKF's
+  histories from its run.
+* :func:`build_histories` from a saved ``fprlog.calibration/1`` result and its log (``fprlog
+  report RESULT.json``): the JSON keeps numbers, not series, so the log is read and prepared
+  again, each used segment's output-error problem rebuilt with the sensor parameters held at
+  the result's estimates and its nine initial states fitted (a few model runs by the
+  default optimizer plugin); the UKF is re-run when asked.
+
+The onboard estimator's bias histories come from the log's ``onboard_bias`` streams and the
+health notes from :func:`fprlog.inspect.summarize`.
 """
 
 from __future__ import annotations
 
 import logging
 import os
-from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
 
+from fprlog.calibrate.result import BiasTrace, Calibration, Histories, OutputTrace, SegmentWindow
 from fprlog.flightlog import BIAS_COLUMNS, FlightLog
 from fprlog.model.channels import ANGLE_CHANNELS, CHANNEL_UNITS
-from fprlog.model.fit import least_squares_fit
 from fprlog.model.parameters import IMU_PARAMS, state_names
 from fprlog.model.problem import OutputErrorProblem
 from fprlog.model.segment import MeasurementGroup, Segment, segment_from_prepared
 
-__all__ = ["OutputTrace", "BiasTrace", "SegmentWindow", "Histories", "build_histories",
-           "imu_instance", "used_windows"]
+__all__ = ["histories_of", "build_histories", "imu_instance", "used_windows"]
 
 _logger = logging.getLogger(__name__)
 _STATES = state_names(True)
 _NUISANCE = ("gps_time_offset", "wind_n", "wind_e", "wind_d")
-
-
-@dataclass
-class OutputTrace:
-    """One output channel of one segment: measured, reconstructed, residual (channel unit).
-
-    ``segment`` is the segment's index in the result's time-ordered list;
-    ``residual = model - measured``, wrapped to [-pi, pi) for angle channels.
-    """
-
-    channel: str
-    unit: str
-    segment: int
-    time: np.ndarray
-    measured: np.ndarray
-    model: np.ndarray
-    residual: np.ndarray
-
-    @property
-    def rmse(self) -> float:
-        """RMS residual (channel unit)."""
-        return float(np.sqrt(np.mean(self.residual ** 2))) if self.residual.size else float("nan")
-
-
-@dataclass
-class BiasTrace:
-    """Parameter histories of one estimator: values (and 1-sigma) per name, SI units."""
-
-    source: str
-    time: np.ndarray
-    values: dict[str, np.ndarray]
-    sigma: dict[str, np.ndarray] = field(default_factory=dict)
-
-
-@dataclass
-class SegmentWindow:
-    """A segment of the result: window (s), maneuver, used or not."""
-
-    index: int
-    t_start: float
-    t_end: float
-    kind: str
-    used: bool
-    reason: str = ""
-
-
-@dataclass
-class Histories:
-    """Everything the report plots.
-
-    Attributes
-    ----------
-    track_time : ndarray (k,)
-        GPS times (s, log time base).
-    track_ned : ndarray (k, 3)
-        GPS positions north, east, down (m) about the first fix.
-    segments : list of SegmentWindow
-        The result's segments in time order.
-    outputs : list of OutputTrace
-        Per used segment and channel.
-    ukf : BiasTrace or None
-        The UKF's smoothed parameter estimates and sigmas.
-    onboard : list of BiasTrace
-        One per onboard estimator core.
-    summary : dict
-        :func:`fprlog.inspect.summarize` of the log.
-    notes : list of str
-        What could not be rebuilt, and why.
-    """
-
-    track_time: np.ndarray
-    track_ned: np.ndarray
-    segments: list[SegmentWindow]
-    outputs: list[OutputTrace]
-    ukf: BiasTrace | None
-    onboard: list[BiasTrace]
-    summary: dict[str, Any]
-    notes: list[str] = field(default_factory=list)
-
-    def channels(self) -> list[str]:
-        """Output channels present, in first-seen order."""
-        return list(dict.fromkeys(o.channel for o in self.outputs))
 
 
 def imu_instance(result: Mapping[str, Any]) -> int:
@@ -172,17 +90,6 @@ def _restrict(seg: Segment, channels: set[str] | None) -> Segment:
                    seg.label, earth_rate_ned=seg.earth_rate_ned)
 
 
-def _row_times(seg: Segment) -> list[tuple[str, np.ndarray]]:
-    """(channel, times) in the problem's residual-row order (groups, then channels)."""
-    rows = []
-    for grp in seg.groups:
-        g = grp.window(seg.t[0], seg.t[-1])
-        if g.time.size == 0:
-            continue
-        rows += [(ch, g.time) for ch in g.channels]
-    return rows
-
-
 def _segment_traces(seg: Segment, k: int, values: dict[str, float], label: int
                     ) -> list[OutputTrace]:
     fixed = {n: values[n] for n in (*IMU_PARAMS, *_NUISANCE) if n in values}
@@ -191,22 +98,26 @@ def _segment_traces(seg: Segment, k: int, values: dict[str, float], label: int
     if all(v is not None for v in given.values()):
         x = np.array([given[s] for s in _STATES])
     else:
-        x = least_squares_fit(prob, prob.x_nominal, max_nfev=30)
+        from fprlog.optimizers import DEFAULT_METHOD, minimize
+
+        x = minimize(prob, prob.x_nominal, method=DEFAULT_METHOD,
+                     options={"max_iter": 15}).x
+    return _traces(prob, x, label)
+
+
+def _traces(prob: OutputErrorProblem, x: np.ndarray, label: int) -> list[OutputTrace]:
+    """Measured, reconstructed and residual series of a one-segment problem at ``x``."""
     y_model = prob.predict(x)
     y_meas = prob.measurements()
     valid = prob.valid
-    traces, row = [], 0
-    for ch, t in _row_times(seg):
-        sl = slice(row, row + t.size)
-        row += t.size
+    traces = []
+    for ch, t, sl in prob.output_rows():
         ok = valid[sl]
         res = y_model[sl] - y_meas[sl]
         if ch in ANGLE_CHANNELS:
             res = (res + np.pi) % (2 * np.pi) - np.pi
         traces.append(OutputTrace(ch, CHANNEL_UNITS[ch], label, t[ok], y_meas[sl][ok],
                                   y_model[sl][ok], res[ok]))
-    if row != prob.n_residuals:
-        raise RuntimeError(f"segment {k}: {row} rows mapped, the problem has {prob.n_residuals}")
     return traces
 
 
@@ -310,3 +221,29 @@ def build_histories(result: Mapping[str, Any], log: FlightLog | str | os.PathLik
     return Histories(track_time=prep.t_gps, track_ned=prep.pos_ned, segments=windows,
                      outputs=outputs, ukf=ukf, onboard=_onboard_traces(flog),
                      summary=summarize(flog), notes=notes)
+
+
+def histories_of(cal: Calibration) -> Histories:
+    """The histories of a calibration just run, from its own joint problem and estimate.
+
+    Each used segment's outputs are its problem's prediction at the final estimate (the
+    residuals the fit saw, robust weights aside), in the result's segment order.
+    """
+    from fprlog.inspect import summarize
+
+    result, prep, problem = cal.report, cal.prepared, cal.problem
+    windows = _segment_windows(result)
+    used = [w for w in windows if w.used]
+    theta = np.atleast_2d(np.asarray(cal.x, float))
+    outputs: list[OutputTrace] = []
+    notes: list[str] = []
+    for k, (p, w) in enumerate(zip(problem.problems, used)):
+        x_k = problem._sub(theta, k)[0]
+        outputs += _traces(p, x_k, w.index)
+    if len(problem.problems) != len(used):
+        notes.append(f"{len(used)} used segments, {len(problem.problems)} in the fit")
+    ukf = _ukf_trace(cal.ukf) if cal.ukf is not None else None
+    return Histories(track_time=prep.t_gps, track_ned=prep.pos_ned, segments=windows,
+                     outputs=outputs, ukf=ukf, onboard=_onboard_traces(prep.log),
+                     summary=summarize(prep.log), notes=notes)
+
