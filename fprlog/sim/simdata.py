@@ -115,9 +115,9 @@ def sigma_trial(profile: str, seed: int, *, n_segments: int = 2, imu_rate: float
         ``names`` with the three covariances; ``error`` (estimate - truth),
         ``sigma``, ``sigma_residual``, ``sigma_white``; ``nfev``.
     """
-    from fprlog.model.fit import least_squares_fit
     from fprlog.model.parameters import IMU_PARAMS, state_names
     from fprlog.model.problem import IMU_REPLAYS, OutputErrorProblem
+    from fprlog.optimizers import minimize
     from fprlog.sim.flight import simulate_flight
 
     flight = simulate_flight(profile, seed=seed, noise=noise, imu_rate=imu_rate,
@@ -127,9 +127,9 @@ def sigma_trial(profile: str, seed: int, *, n_segments: int = 2, imu_rate: float
                                for s in state_names(True)] + list(extra)
     prob = OutputErrorProblem(segs, form="nav", estimate=free)
     with single_blas_thread():
-        x = least_squares_fit(prob, prob.x_nominal)
+        x = minimize(prob, prob.x_nominal, method="levenberg-marquardt").x
         prob.reweight(x)
-        x = least_squares_fit(prob, x)
+        x = minimize(prob, x, method="levenberg-marquardt").x
         em = prob.error_model(x, replays=IMU_REPLAYS if replays is None else replays,
                               seed=seed, **(model or {}))
         cov = prob.covariance(x, errors=em)

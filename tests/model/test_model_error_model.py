@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fprlog.model.fit import least_squares_fit
+from fprlog.optimizers import minimize
 from fprlog.model.parameters import IMU_PARAMS, state_names
 from fprlog.model.problem import ATTITUDE_ERROR, ATTITUDE_ERROR_TAU, GPS_WANDER_TAU, \
     OutputErrorProblem
@@ -17,9 +17,9 @@ def m3_problem():
     segs = nav_segments(flight, 2)
     free = list(IMU_PARAMS) + [f"seg{k}.{s}" for k in range(2) for s in state_names(True)]
     prob = OutputErrorProblem(segs, form="nav", estimate=free)
-    theta = least_squares_fit(prob, prob.x_nominal)
+    theta = minimize(prob, prob.x_nominal, method="levenberg-marquardt").x
     prob.reweight(theta)
-    return flight, prob, least_squares_fit(prob, theta)
+    return flight, prob, minimize(prob, theta, method="levenberg-marquardt").x
 
 
 def test_imu_noise_level_is_recovered_from_the_samples(m3_problem):

@@ -9,7 +9,7 @@ are faster and need 100 Hz for the same margin (ArduCopter logs 400 Hz).
 import numpy as np
 import pytest
 
-from fprlog.model.fit import gauss_newton, least_squares_fit
+from fprlog.optimizers import minimize
 from fprlog.model.parameters import IMU_PARAMS
 from fprlog.model.problem import OutputErrorProblem
 from fprlog.sim.aiding import GpsNoise
@@ -104,12 +104,12 @@ def test_gauss_newton_returns_twelve_parameters(m3_flight):
     rng = np.random.default_rng(0)
     # plain Gauss-Newton from 5 % of the MEMS ranges away ...
     start = truth + rng.uniform(-0.05, 0.05, truth.size) * prob.scale
-    x = gauss_newton(prob, start, iterations=10)
+    x = minimize(prob, start, method="gauss-newton", options={"max_iter": 10}).x
     assert np.max(np.abs(x - truth)) < 1e-6
     assert np.max(np.abs(start - truth)) > 1e-3
-    # ... and the bounded trust-region fit from anywhere in half the ranges
+    # ... and the bounded Levenberg-Marquardt fit from anywhere in half the ranges
     start = truth + rng.uniform(-0.5, 0.5, truth.size) * prob.scale
-    x = least_squares_fit(prob, start, max_nfev=60)
+    x = minimize(prob, start, method="levenberg-marquardt", options={"max_iter": 60}).x
     assert np.max(np.abs(x - truth)) < 1e-6
 
 
@@ -122,7 +122,7 @@ def test_gps_latency_is_recovered_as_time_offset():
     truth = np.append(_truth(flight), 0.12)
     start = truth.copy()
     start[-1] = 0.0
-    x = gauss_newton(prob, start, iterations=10)
+    x = minimize(prob, start, method="gauss-newton", options={"max_iter": 10}).x
     assert x[-1] == pytest.approx(0.12, abs=1e-6)
     assert np.max(np.abs(x[:-1] - truth[:-1])) < 1e-6
 
@@ -134,5 +134,5 @@ def test_wind_is_recovered_from_airspeed():
     (seg,) = nav_segments(flight, exact_initial_state=True, attitude_sigma=0.01)
     prob = OutputErrorProblem(seg, form="nav", estimate=["wind_n", "wind_e"],
                               sigma={"airspeed": 0.1})
-    x = gauss_newton(prob, np.zeros(2), iterations=10)
+    x = minimize(prob, np.zeros(2), method="gauss-newton", options={"max_iter": 10}).x
     np.testing.assert_allclose(x, wind[:2], atol=1e-6)

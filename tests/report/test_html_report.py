@@ -55,8 +55,10 @@ def test_simulated_flight_report_has_every_section_and_image(sim_report):
     channels = hist.channels()
     assert {"pos_n", "pos_e", "pos_d", "roll", "pitch", "yaw", "airspeed"} <= set(channels)
     # track + the references-vs-estimates comparison + one per output channel + UKF biases
-    # + UKF gains; the simulator logs no onboard EKF
-    assert len(images) == 2 + len(channels) + 2
+    # (+ UKF gains when the UKF estimated any: it estimates what the flight identified);
+    # the simulator logs no onboard EKF
+    gains = any("_gain_" in n for n in hist.ukf.values)
+    assert len(images) == 2 + len(channels) + 1 + gains
     assert "The log holds no onboard IMU bias estimates" in page
     assert "http://" not in page.replace("http://www.w3.org", "") and "<script" not in page
 

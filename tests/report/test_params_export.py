@@ -6,12 +6,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from fprlog.calibrate import CalibrationOptions, calibrate_log
 from fprlog.errors import CalibrationExportError
-from fprlog.model.fit import fit_identifiable
-from fprlog.model.parameters import IMU_PARAMS, state_names
-from fprlog.model.problem import OutputErrorProblem
-from fprlog.model.segment import segment_from_prepared
-from fprlog.prepare import prepare
 from fprlog.report.params_export import (calibration_in_effect, firmware_correct,
                                          firmware_uncorrect, format_params, param_names,
                                          plan_export, read_params, rotation_matrix)
@@ -199,13 +195,11 @@ def calibrated_flight():
     log_g, log_a = firmware_correct(raw_g, raw_a, old)
     for i, a in enumerate(AX):
         imu.columns[f"gyro_{a}"], imu.columns[f"accel_{a}"] = log_g[:, i], log_a[:, i]
-    prep = prepare(sf.log)
-    t0 = prep.t_imu[0]
-    segs = [segment_from_prepared(prep, t0 + a, t0 + a + 30) for a in (38, 68, 98)]
-    names = list(BIASES) + [f"seg{k}.{s}" for k in range(3) for s in state_names(True)]
-    fit = fit_identifiable(OutputErrorProblem(segs, estimate=names))
-    est = {n: {"value": fit.values[n], "sigma": fit.sigma[n], "identifiable": fit.identifiable[n],
-               "unit": ""} for n in BIASES}
+    t0 = float(imu.time[0])
+    cal = calibrate_log(sf.log, CalibrationOptions(
+        params=BIASES, segments=[(t0 + a, t0 + a + 30) for a in (38, 68, 98)], ukf=False))
+    est = {n: {k: cal.report["parameters"][n][k] for k in ("value", "sigma", "identifiable")}
+           | {"unit": ""} for n in BIASES}
     return sf, raw_g, raw_a, est
 
 
