@@ -1,0 +1,122 @@
+"""Several segments as one problem (fprlog.model.joint): the block-sparse Jacobian, the
+common and local parameters, the robust fit, the covariance with nuisance projected out."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fprlog.model.joint import JointProblem, huber_weights, project_out, robust_fit
+from fprlog.model.parameters import IMU_PARAMS
+from fprlog.model.problem import OutputErrorProblem
+from fprlog.sim.flight import simulate_flight
+from fprlog.sim.simdata import nav_segments
+
+COMMON = ["gyro_bias_x", "gyro_bias_y", "gyro_bias_z", "accel_bias_z"]
+
+
+@pytest.fixture(scope="module")
+def flight():
+    """Only the COMMON parameters are off (the others at nominal), so the fit is exact but for
+    the noise."""
+    return simulate_flight("plane", seed=8, noise="mems", duration_s=60.0,
+                           errors={"gyro_bias_x": 0.003, "gyro_bias_y": -0.002,
+                                   "gyro_bias_z": 0.001, "accel_bias_z": 0.05})
+
+
+@pytest.fixture(scope="module")
+def segments(flight):
+    return nav_segments(flight, 2)
+
+
+def test_layout_common_then_local_per_segment(segments):
+    jp = JointProblem(segments, COMMON, local=["out.roll.bias"])
+    assert jp.param_names[:4] == COMMON
+    per = jp.n_local
+    assert jp.n_params == 4 + 2 * per
+    assert jp.param_names[4].startswith("seg0.") and jp.param_names[4 + per].startswith("seg1.")
+    assert jp.n_residuals == sum(p.n_residuals for p in jp.problems)
+    assert len(jp.output_slices) == sum(len(p.output_slices) for p in jp.problems)
+
+
+def test_block_sparse_jacobian_is_the_dense_one(segments):
+    """Each segment's rows see only the common parameters and its own states: the assembled
+    Jacobian equals central differences of the whole residual vector (relative 1e-6)."""
+    jp = JointProblem(segments, COMMON)
+    x = jp.x_nominal.copy()
+    r, J = jp.raw_residuals_and_jacobian(x)
+    h = 1e-6 * np.maximum(jp.scale, 1e-6)
+    cols = [0, 3, jp.n_common, jp.n_common + jp.n_local + 2]          # common and locals
+    for j in cols:
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h[j]
+        xm[j] -= h[j]
+        fd = (jp.raw_residuals_batch(xp[None])[0] - jp.raw_residuals_batch(xm[None])[0]) \
+            / (2 * h[j])
+        np.testing.assert_allclose(J[:, j], fd, rtol=1e-5, atol=1e-6 * np.abs(fd).max())
+    # segment 0's rows have no sensitivity to segment 1's states and vice versa
+    rows0 = jp._rows[0]
+    loc1 = slice(jp.n_common + jp.n_local, jp.n_params)
+    assert not np.any(J[rows0, loc1])
+
+
+def test_robust_fit_recovers_the_biases_and_rejects_a_glitch(flight, segments):
+    """A 40 m GPS glitch on four north positions of segment 1 gets weight 0; the biases
+    stay within a tenth of their ranges of the truth."""
+    import copy
+
+    glitched = copy.deepcopy(segments)
+    gps = next(g for g in glitched[1].groups if "pos_n" in g.values)
+    gps.values["pos_n"] = gps.values["pos_n"].copy()
+    gps.values["pos_n"][20:24] += 40.0
+    jp = JointProblem(glitched, COMMON)
+    fit = robust_fit(jp, jp.x_nominal, method="levenberg-marquardt", rounds=2)
+    assert fit.rejected.get("pos_n", 0) >= 4
+    truth = flight.errors.as_params()
+    for i, n in enumerate(COMMON):
+        assert abs(fit.x[i] - truth[n]) < 0.1 * jp.scale[i], n
+
+
+def test_huber_weights_are_one_over_scale_inside_k(segments):
+    jp = JointProblem(segments, COMMON)
+    w, scales = huber_weights(jp, jp.x_nominal)
+    for name, s in zip(jp.output_names, jp.output_slices):
+        if name not in scales:
+            continue
+        inside = w[s][jp.valid[s]]
+        assert np.all(inside <= 1.0 / scales[name] + 1e-12)
+        assert np.isclose(np.max(inside), 1.0 / scales[name])
+
+
+def test_with_common_holds_parameters_at_the_given_values(segments):
+    jp = JointProblem(segments, COMMON)
+    held = jp.with_common(COMMON[:3], {"accel_bias_z": 0.05})
+    assert "accel_bias_z" not in held.param_names
+    assert held.full_parameters(held.x_nominal)["accel_bias_z"] == 0.05
+    assert held.n_params == jp.n_params - 1
+
+
+def test_project_out_leaves_the_part_orthogonal_to_the_nuisance():
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(50, 5))
+    keep = np.array([True, True, False, False, False])
+    P = project_out(J, keep)
+    other = J[:, ~keep]
+    assert P.shape == (50, 2)
+    assert np.allclose(other.T @ P, 0.0, atol=1e-10)
+    # the marginal information of the kept columns is the Schur complement
+    A = J.T @ J
+    schur = A[:2, :2] - A[:2, 2:] @ np.linalg.solve(A[2:, 2:], A[2:, :2])
+    assert np.allclose(P.T @ P, schur, rtol=1e-9)
+
+
+def test_one_segment_joint_is_the_output_error_problem(segments):
+    seg = segments[0]
+    jp = JointProblem([seg], list(IMU_PARAMS[:3]))
+    # the joint problem keeps room for a GPS time offset (its rows' time margin) even when
+    # it is held, as a one-segment problem built the same way does
+    op = OutputErrorProblem(seg, estimate=jp.param_names + ["gps_time_offset"]
+                            ).with_free(jp.param_names, {})
+    x = jp.x_nominal
+    np.testing.assert_allclose(jp.raw_residuals_batch(x[None])[0],
+                               op.residuals_batch(x[None])[0], rtol=1e-12, atol=1e-12)
