@@ -477,3 +477,19 @@ def test_real_uob_airborne(real_log):
     assert abs(a - 1052.1) < 1.5 and abs(b - 1124.2) < 2.0
     assert segs[0].t_start == pytest.approx(a) and segs[-1].t_end == pytest.approx(b)
     assert all(s.used for s in segs)
+
+
+def test_an_armed_state_that_never_says_armed_is_no_cue():
+    """A generator whose heartbeat never sets the armed flag (the shared independent flights)
+    must not make the whole flight 'ground'."""
+    from fprlog.flightlog import FlightLog, Stream
+    from fprlog.segments.selection import log_cues
+
+    log = FlightLog("x.tlog", "tlog")
+    log.extra["vehicle_state"] = Stream("vehicle_state", np.array([0.0]),
+                                        {"armed": np.array([0.0]), "landed": np.array([np.nan])})
+    assert log_cues(log)["armed"] is None
+    log.extra["vehicle_state"] = Stream("vehicle_state", np.array([0.0, 5.0]),
+                                        {"armed": np.array([0.0, 1.0]),
+                                         "landed": np.array([np.nan, np.nan])})
+    assert log_cues(log)["armed"] is not None

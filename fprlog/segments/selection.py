@@ -112,7 +112,9 @@ def log_cues(log) -> dict[str, Any]:
 
     Looks for an ``extra`` stream with an ``armed`` column (nonzero = armed) and
     one with a ``throttle`` column (0..1), and ``meta["vehicle_class"]`` (else
-    ``meta["vehicle_type"]``).
+    ``meta["vehicle_type"]``). An armed column that never says armed is no cue: no vehicle
+    flies disarmed, and a log whose heartbeat never sets the armed flag (some generators
+    and ground stations) would otherwise have no airborne time at all.
     """
     cues: dict[str, Any] = {"armed": None, "throttle": None, "vehicle": None}
     if log is None:
@@ -120,7 +122,10 @@ def log_cues(log) -> dict[str, Any]:
     for stream in getattr(log, "extra", {}).values():
         for col in ("armed", "throttle"):
             if cues[col] is None and col in stream and len(stream):
-                cues[col] = (stream.time, np.asarray(stream[col], dtype=np.float64))
+                values = np.asarray(stream[col], dtype=np.float64)
+                if col == "armed" and not np.any(values > 0):
+                    continue
+                cues[col] = (stream.time, values)
     meta = getattr(log, "meta", {}) or {}
     cues["vehicle"] = meta.get("vehicle_class") or meta.get("vehicle_type")
     return cues
