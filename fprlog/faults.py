@@ -44,7 +44,8 @@ import numpy as np
 from fprlog.noise import robust_sigma
 from fprlog.prepare import PreparedFlight
 from fprlog.rotations import wrap_pi
-from fprlog.segments.splitting import data_gaps, gap_threshold, overrange_gaps
+from fprlog.segments.splitting import overrange_gaps
+from fprlog.timestamps import data_gaps, gap_threshold
 
 __all__ = ["Fault", "FaultConfig", "KINDS", "detect_faults", "gps_glitches", "gps_dropouts",
            "attitude_resets", "imu_clipping", "imu_dead", "excluded_spans", "drop_faulty_gps",

@@ -23,15 +23,16 @@ from fprlog.flightlog import FlightLog, Repairs, Stream
 from fprlog.geodesy import geodetic2ned, normal_gravity
 # the time-stamp cleaning lives in the bottom layer (the readers use it too); re-exported here
 from fprlog.timestamps import (GAP_FACTOR, MAX_OUTLIER_RUN, _repairs_copy,  # noqa: F401
-                               _with, clean_timestamps, default_gap_threshold, find_gaps,
-                               time_outliers)
+                               _with, clean_timestamps, data_gaps, find_gaps,
+                               gap_threshold, time_outliers)
 
 __all__ = [
     "PreparedFlight",
     "clean_timestamps",
     "time_outliers",
+    "data_gaps",
     "find_gaps",
-    "default_gap_threshold",
+    "gap_threshold",
     "drop_invalid",
     "interpolate",
     "select_3d_fix",

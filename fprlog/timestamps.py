@@ -24,8 +24,9 @@ __all__ = [
     "MAX_OUTLIER_RUN",
     "clean_timestamps",
     "time_outliers",
+    "data_gaps",
     "find_gaps",
-    "default_gap_threshold",
+    "gap_threshold",
 ]
 
 #: a gap is an interval longer than this many median sample intervals
@@ -44,15 +45,57 @@ def _with(stream: Stream, mask: np.ndarray, repairs: Repairs) -> Stream:
     return out
 
 
-def default_gap_threshold(time: np.ndarray) -> float:
-    """Gap threshold (s): ``GAP_FACTOR`` times the median sample interval; inf if undefined."""
+def gap_threshold(time: np.ndarray, factor: float = GAP_FACTOR, floor_s: float = 0.0) -> float:
+    """Gap threshold (s): ``factor`` times the median sample interval, at least ``floor_s``.
+
+    The one gap rule: cleaning records gaps of ``GAP_FACTOR`` median intervals
+    (:func:`clean_timestamps`); segment selection and fault detection pass their
+    own ``factor`` and ``floor_s``.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        Sample times (s).
+    factor : float
+        Multiple of the median positive sample interval.
+    floor_s : float
+        Smallest threshold returned (s).
+
+    Returns
+    -------
+    float
+        The threshold (s); inf when no positive finite interval defines it.
+    """
     dt = np.diff(np.asarray(time, dtype=np.float64))
     dt = dt[np.isfinite(dt) & (dt > 0)]
-    return float(GAP_FACTOR * np.median(dt)) if dt.size else float("inf")
+    return max(float(factor * np.median(dt)), floor_s) if dt.size else float("inf")
+
+
+def data_gaps(time: np.ndarray, threshold_s: float) -> list[tuple[float, float]]:
+    """Intervals between consecutive samples longer than ``threshold_s``.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        Increasing sample times (s).
+    threshold_s : float
+        Shortest interval counted as a gap (s).
+
+    Returns
+    -------
+    list of (float, float)
+        (time of the sample before the gap s, time of the sample after it s), in
+        time order.
+    """
+    t = np.asarray(time, dtype=np.float64)
+    if t.size < 2:
+        return []
+    idx = np.flatnonzero(np.diff(t) > threshold_s)
+    return [(float(t[i]), float(t[i + 1])) for i in idx]
 
 
 def find_gaps(time: np.ndarray, threshold_s: float) -> list[tuple[float, float]]:
-    """Intervals between consecutive samples longer than ``threshold_s``.
+    """:func:`data_gaps` as (start, length), the form of ``Repairs.gaps``.
 
     Parameters
     ----------
@@ -66,10 +109,7 @@ def find_gaps(time: np.ndarray, threshold_s: float) -> list[tuple[float, float]]
     list of (float, float)
         (time of the sample before the gap s, gap length s), in time order.
     """
-    t = np.asarray(time, dtype=np.float64)
-    dt = np.diff(t)
-    idx = np.flatnonzero(dt > threshold_s)
-    return [(float(t[i]), float(dt[i])) for i in idx]
+    return [(a, b - a) for a, b in data_gaps(time, threshold_s)]
 
 
 def time_outliers(time: np.ndarray, threshold_s: float | None = None,
@@ -94,7 +134,7 @@ def time_outliers(time: np.ndarray, threshold_s: float | None = None,
     time : ndarray, shape (n,)
         Finite time stamps (s) in file order.
     threshold_s : float, optional
-        Smallest jump counted (s); default :func:`default_gap_threshold`.
+        Smallest jump counted (s); default :func:`gap_threshold`.
     max_run : int
         Longest run of samples that can be an outlier.
 
@@ -108,7 +148,7 @@ def time_outliers(time: np.ndarray, threshold_s: float | None = None,
     out = np.zeros(n, bool)
     if n < 3:
         return out
-    thr = default_gap_threshold(t) if threshold_s is None else threshold_s
+    thr = gap_threshold(t) if threshold_s is None else threshold_s
     if not np.isfinite(thr):
         return out
     for j in np.flatnonzero(np.diff(t) < -thr) + 1:
@@ -143,7 +183,7 @@ def clean_timestamps(stream: Stream, gap_threshold_s: float | None = None) -> St
     as the study's ``pretmedicoes`` did; a stamp equal to that maximum counts as
     ``duplicate_timestamps``, an earlier one as ``backward_timestamps``, a NaN/inf
     stamp as ``invalid_values``. Gaps longer than ``gap_threshold_s`` (default
-    :func:`default_gap_threshold`) are added to ``repairs.gaps``.
+    :func:`gap_threshold`) are added to ``repairs.gaps``.
 
     Parameters
     ----------
@@ -173,7 +213,7 @@ def clean_timestamps(stream: Stream, gap_threshold_s: float | None = None) -> St
     repairs.duplicate_timestamps += int(np.count_nonzero(finite & (tf == prev_max)))
     repairs.backward_timestamps += int(np.count_nonzero(finite & (tf < prev_max)))
     out = _with(stream, keep, repairs)
-    threshold = default_gap_threshold(out.time) if gap_threshold_s is None else gap_threshold_s
+    threshold = gap_threshold(out.time) if gap_threshold_s is None else gap_threshold_s
     for gap in find_gaps(out.time, threshold):
         if gap not in repairs.gaps:
             repairs.gaps.append(gap)

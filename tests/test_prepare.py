@@ -8,7 +8,7 @@ import pytest
 from fprlog.errors import InsufficientDataError, MissingStreamError
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.geodesy import ned2geodetic, normal_gravity
-from fprlog.prepare import (clean_timestamps, default_gap_threshold, drop_invalid, find_gaps,
+from fprlog.prepare import (clean_timestamps, drop_invalid, find_gaps, gap_threshold,
                             gps_to_ned, interpolate, prepare, select_3d_fix)
 
 REF = (47.397742, 8.545594, 488.0)  # lat deg, lon deg, h m
@@ -38,7 +38,7 @@ def test_clean_records_gaps():
     assert len(out.repairs.gaps) == 1
     start, length = out.repairs.gaps[0]
     assert start == pytest.approx(0.9) and length == pytest.approx(2.1)
-    assert default_gap_threshold(t) == pytest.approx(0.5)
+    assert gap_threshold(t) == pytest.approx(0.5)
     assert find_gaps(t, 5.0) == [] and len(find_gaps(t, 0.05)) == len(t) - 1
 
 

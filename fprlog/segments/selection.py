@@ -23,7 +23,8 @@ from fprlog.errors import InsufficientDataError
 from fprlog.segments.airborne import AirborneConfig, detect_airborne
 from fprlog.segments.excitation import PARAM_NAMES, OutputNoise, available_outputs, excitation
 from fprlog.segments.maneuvers import ManeuverConfig, classify_maneuver
-from fprlog.segments.splitting import data_gaps, gap_threshold, overrange_gaps, split_intervals
+from fprlog.segments.splitting import overrange_gaps, split_intervals
+from fprlog.timestamps import data_gaps, gap_threshold
 
 __all__ = ["Segment", "find_segments", "parse_segment_spec", "require_usable", "log_cues"]
 

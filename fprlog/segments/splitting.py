@@ -19,30 +19,14 @@ import math
 
 import numpy as np
 
-__all__ = ["data_gaps", "gap_threshold", "overrange_gaps", "subtract_gaps", "split_interval",
-           "split_intervals", "GYRO_LIMIT", "ACCEL_LIMIT"]
+__all__ = ["overrange_gaps", "subtract_gaps", "split_interval", "split_intervals", "GYRO_LIMIT",
+           "ACCEL_LIMIT"]
 
 #: body rate (rad/s) beyond which the IMU is taken as saturated: 0.86 x the usual +-2000 deg/s
 GYRO_LIMIT = 30.0
 #: specific force (m/s^2) beyond which a sample is an impact (5 g: no multirotor, and no
 #: aeroplane in the maneuvers a calibration uses, pulls that much)
 ACCEL_LIMIT = 5.0 * 9.80665
-
-
-def gap_threshold(time: np.ndarray, factor: float = 3.0, floor_s: float = 0.0) -> float:
-    """Gap threshold (s): ``factor`` times the median sample interval, at least ``floor_s``."""
-    dt = np.diff(np.asarray(time, dtype=np.float64))
-    dt = dt[np.isfinite(dt) & (dt > 0)]
-    return max(float(factor * np.median(dt)), floor_s) if dt.size else float("inf")
-
-
-def data_gaps(time: np.ndarray, threshold_s: float) -> list[tuple[float, float]]:
-    """(start, end) times (s) of the intervals between samples longer than ``threshold_s``."""
-    t = np.asarray(time, dtype=np.float64)
-    if t.size < 2:
-        return []
-    idx = np.flatnonzero(np.diff(t) > threshold_s)
-    return [(float(t[i]), float(t[i + 1])) for i in idx]
 
 
 def overrange_gaps(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray, *,

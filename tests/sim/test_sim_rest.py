@@ -153,7 +153,7 @@ def test_drift_continues_through_rest_and_ramp_is_linear():
 
 
 def test_no_faults_and_no_segment_across_the_gaps(rested):
-    from fprlog.segments.splitting import data_gaps, gap_threshold
+    from fprlog.timestamps import data_gaps, gap_threshold
 
     f, _ = rested
     prep = prepare(f.log)
