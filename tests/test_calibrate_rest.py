@@ -39,20 +39,25 @@ def test_rest_reference_in_the_report(uob):
                                                                 rel=1e-6)
 
 
-def test_issue_18_limits_on_uob(uob):
-    """|fprlog - rest| <= max(0.05 deg/s, 2 combined sigmas) on every axis; the flight alone
-    agrees with rest within 3 combined sigmas (no warning). Not asserted: 'never further from
-    rest than the onboard EKF', missed on z (README, real-log scoreboard)."""
-    fused, _ = uob
-    rest = fused["references"]["rest"]
+@pytest.mark.parametrize("name", ["uob_2023-07-06_10-12-18.bin", "dkla_log171.bin"])
+def test_issue_18_limits_on_real_logs(real_log, name):
+    """Every real log with a rest window of >= 15 s and >= 30 s of flight: on every gyro axis
+    |fprlog - rest| <= max(0.05 deg/s, 2 combined sigmas) and no further from the rest reading
+    than the onboard EKF (benchmarks/bench_real_logs.py prints the same); the update shrinks
+    the sigma below the flight's own."""
+    rep = calibrate(str(real_log(name)), CalibrationOptions(ukf=False)).report
+    rest = rep["references"]["rest"]
+    assert max(w["duration_s"] for w in rest["windows"]) >= 15.0
+    onboard = rep["onboard"]["parameters"]
     for n in AXES:
-        d = fused["parameters"][n]["value"] - rest["parameters"][n]["value"]
-        comb = math.hypot(fused["parameters"][n]["sigma"], rest["parameters"][n]["sigma"])
+        p = rep["parameters"][n]
+        d = p["value"] - rest["parameters"][n]["value"]
+        comb = math.hypot(p["sigma"], rest["parameters"][n]["sigma"])
         assert abs(d) <= max(math.radians(0.05), 2 * comb), (n, math.degrees(d))
-        # the update shrinks the sigma below the flight's own
-        assert fused["parameters"][n]["sigma"] < rest["flight_only"][n]["sigma"]
-        assert rest["comparison"][n]["agree"]
-    assert not [w for w in fused["warnings"] if "rest windows' reading" in w]
+        assert abs(d) <= abs(onboard[n]["value"] - rest["parameters"][n]["value"]), n
+        assert p["sigma"] < rest["flight_only"][n]["sigma"]
+        assert rest["comparison"][n]["agree"]          # the flight alone agrees within 3 sigma
+    assert not [w for w in rep["warnings"] if "rest windows' reading" in w]
 
 
 def test_fit_stays_consistent_after_the_update(uob):
