@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from fprlog.errors import InsufficientDataError
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.prepare import PreparedFlight, prepare
-from fprlog.segments import (PARAM_NAMES, PRIOR_SIGMA, AirborneConfig, Segment,
+from fprlog.segments import (PARAM_NAMES, PRIOR_SIGMA, AirborneConfig, FoundSegment,
                              classify_maneuver, detect_airborne, excitation, find_segments,
                              parse_segment_spec, require_usable)
 from fprlog.segments.excitation import sensitivities
@@ -431,7 +431,7 @@ def test_segment_as_dict_is_the_json_entry(plane):
 def test_require_usable_without_flight():
     with pytest.raises(InsufficientDataError, match="no airborne flight"):
         require_usable([], "bench.bin")
-    short = Segment(0.0, 5.0, "level", {}, False, "too short: 5.0 s < 10 s")
+    short = FoundSegment(0.0, 5.0, "level", {}, False, "too short: 5.0 s < 10 s")
     with pytest.raises(InsufficientDataError, match="too short"):
         require_usable([short])
 

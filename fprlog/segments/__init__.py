@@ -20,7 +20,7 @@ from fprlog.segments.airborne import AirborneConfig, AirborneDetection, detect_a
 from fprlog.segments.excitation import (OUTPUT_NAMES, PARAM_NAMES, PRIOR_SIGMA, Excitation,
                                         OutputNoise, excitation)
 from fprlog.segments.maneuvers import KINDS, ManeuverConfig, classify_maneuver
-from fprlog.segments.selection import (Segment, find_segments, parse_segment_spec,
+from fprlog.segments.selection import (FoundSegment, find_segments, parse_segment_spec,
                                        require_usable)
 from fprlog.segments.splitting import split_intervals
 
@@ -28,6 +28,6 @@ __all__ = [
     "AirborneConfig", "AirborneDetection", "detect_airborne",
     "OUTPUT_NAMES", "PARAM_NAMES", "PRIOR_SIGMA", "Excitation", "OutputNoise", "excitation",
     "KINDS", "ManeuverConfig", "classify_maneuver",
-    "Segment", "find_segments", "parse_segment_spec", "require_usable",
+    "FoundSegment", "find_segments", "parse_segment_spec", "require_usable",
     "split_intervals",
 ]

@@ -1,4 +1,4 @@
-"""The :class:`Segment` record and :func:`find_segments`, which builds and chooses them.
+"""The :class:`FoundSegment` record and :func:`find_segments`, which builds and chooses them.
 
 ``segments="auto"``: airborne intervals (:mod:`fprlog.segments.airborne`) minus
 IMU, GPS and attitude gaps and IMU over-range (impact) stretches, cut to
@@ -26,14 +26,17 @@ from fprlog.segments.maneuvers import ManeuverConfig, classify_maneuver
 from fprlog.segments.splitting import overrange_gaps, split_intervals
 from fprlog.timestamps import data_gaps, gap_threshold
 
-__all__ = ["Segment", "find_segments", "parse_segment_spec", "require_usable", "log_cues"]
+__all__ = ["FoundSegment", "find_segments", "parse_segment_spec", "require_usable", "log_cues"]
 
 _logger = logging.getLogger(__name__)
 
 
 @dataclass
-class Segment:
-    """One stretch of flight the calibration may use.
+class FoundSegment:
+    """One stretch of flight the calibration may use: its window, scores, and used or not.
+
+    What :func:`find_segments` found; the data of a window for the model is
+    :class:`fprlog.model.segment.Segment`.
 
     Attributes
     ----------
@@ -171,7 +174,7 @@ def find_segments(flight, *, segments: str | Sequence[tuple[float, float]] = "au
                   imu_noise: tuple[float, float] | None = None,
                   airborne: AirborneConfig | None = None,
                   maneuvers: ManeuverConfig | None = None,
-                  exclude: Sequence[tuple[float, float]] = ()) -> list[Segment]:
+                  exclude: Sequence[tuple[float, float]] = ()) -> list[FoundSegment]:
     """Segments of a prepared flight, classified, scored, and marked used or not.
 
     Parameters
@@ -199,7 +202,7 @@ def find_segments(flight, *, segments: str | Sequence[tuple[float, float]] = "au
 
     Returns
     -------
-    list of Segment
+    list of FoundSegment
         In time order; may be empty (no airborne time) or have none used: see
         :func:`require_usable`.
     """
@@ -232,17 +235,17 @@ def find_segments(flight, *, segments: str | Sequence[tuple[float, float]] = "au
     return out
 
 
-def _auto_segment(flight, a, b, min_length, score_args) -> Segment:
+def _auto_segment(flight, a, b, min_length, score_args) -> FoundSegment:
     if np.count_nonzero((flight.t_imu >= a) & (flight.t_imu <= b)) < 2:
-        return Segment(a, b, "level", {}, False, f"too short: {b - a:.1f} s between data gaps")
+        return FoundSegment(a, b, "level", {}, False, f"too short: {b - a:.1f} s between data gaps")
     ex, kind, feats = _score(flight, a, b, *score_args)
-    seg = Segment(a, b, kind, ex.score, True, "", ex.sigma, feats)
+    seg = FoundSegment(a, b, kind, ex.score, True, "", ex.sigma, feats)
     if b - a < min_length:
         seg.used, seg.reason = False, f"too short: {b - a:.1f} s < {min_length:g} s"
     return seg
 
 
-def _rank(segs: list[Segment], min_score: float, max_segments: int | None) -> None:
+def _rank(segs: list[FoundSegment], min_score: float, max_segments: int | None) -> None:
     """Mark used / unused with a reason, ranking the long-enough segments by mean score."""
     cand = sorted((s for s in segs if s.used), key=lambda s: -s.mean_score)
     for rank, s in enumerate(cand, 1):
@@ -256,12 +259,12 @@ def _rank(segs: list[Segment], min_score: float, max_segments: int | None) -> No
             s.reason = f"rank {rank} of {len(cand)} by excitation (mean score {s.mean_score:.2f})"
 
 
-def _explicit_segment(flight, a, b, gaps, gap_text, score_args) -> Segment:
+def _explicit_segment(flight, a, b, gaps, gap_text, score_args) -> FoundSegment:
     lo, hi = max(a, flight.t_imu[0]), min(b, flight.t_imu[-1])
     if hi - lo <= 0 or np.count_nonzero((flight.t_imu >= lo) & (flight.t_imu <= hi)) < 2:
-        return Segment(a, b, "level", {}, False, f"no IMU data in [{a:g}, {b:g}] s")
+        return FoundSegment(a, b, "level", {}, False, f"no IMU data in [{a:g}, {b:g}] s")
     ex, kind, feats = _score(flight, lo, hi, *score_args)
-    seg = Segment(lo, hi, kind, ex.score, True, "requested", ex.sigma, feats)
+    seg = FoundSegment(lo, hi, kind, ex.score, True, "requested", ex.sigma, feats)
     inside = [w for (g0, g1), w in zip(gaps, gap_text)
               if g0 < hi and g1 > lo and w.startswith("IMU")]
     if inside:
@@ -279,7 +282,7 @@ _HINTS = {
 }
 
 
-def require_usable(segments: list[Segment], path: str | None = None) -> list[Segment]:
+def require_usable(segments: list[FoundSegment], path: str | None = None) -> list[FoundSegment]:
     """The used segments; raises InsufficientDataError saying why when there are none.
 
     The message names what was found (the longest segment, the best mean score)
