@@ -108,7 +108,8 @@ def _verdict(result: Mapping[str, Any], warnings: list[str]) -> dict[str, Any]:
             "nfev": method.get("nfev") if isinstance(method, Mapping) else None,
             "success": method.get("success") if isinstance(method, Mapping) else None,
             "warnings": len(warnings), "ukf": bool(ukf),
-            "onboard": (result.get("onboard") or {}).get("source")}
+            "onboard": (result.get("onboard") or {}).get("source"),
+            "rest": bool((result.get("references") or {}).get("rest"))}
 
 
 def _health(summary: Mapping[str, Any]) -> dict[str, Any]:
