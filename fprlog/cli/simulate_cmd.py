@@ -17,18 +17,6 @@ JSBSIM_AIRCRAFT = ("c172p", "c172x", "J3Cub", "F450")
 TURBULENCE_LEVELS = ("none", "light", "moderate")
 
 
-def _wind(ctx, param, value: str | None):
-    if value is None:
-        return None
-    try:
-        parts = tuple(float(v) for v in value.split(","))
-    except ValueError:
-        parts = ()
-    if len(parts) != 3:
-        raise click.BadParameter(f"expected N,E,D in m/s, got {value!r}")
-    return parts
-
-
 def _floats(value: str | None, n: tuple[int, ...], what: str):
     if value is None:
         return None
@@ -39,6 +27,10 @@ def _floats(value: str | None, n: tuple[int, ...], what: str):
     if len(parts) not in n:
         raise click.BadParameter(f"expected {what}, got {value!r}")
     return parts
+
+
+def _wind(ctx, param, value: str | None):
+    return _floats(value, (3,), "N,E,D in m/s")
 
 
 def _rest(ctx, param, value: str | None):
