@@ -25,7 +25,7 @@ from fprlog.atomic import atomic_write_text
 __all__ = ["CSV_COLUMNS", "write_csv", "read_csv", "markdown_report", "checks", "write_plots",
            "write_all"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 CSV_COLUMNS = ("algorithm", "set", "noise", "I1", "I1_pct", "I2", "I3", "I4", "I4_pct",
                "crlb_I4_pct", "crlb_ratio", "I2_grid", "I3_per_individual", "study_I2",
@@ -200,7 +200,7 @@ def write_plots(rows: list[dict], out_dir: Path) -> list[Path]:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        log.warning("matplotlib is not installed (pip install 'fprlog[report]'): no plots")
+        _logger.warning("matplotlib is not installed (pip install 'fprlog[report]'): no plots")
         return []
     markers = {1: "o", 2: "x", 3: "+", 4: "s", 5: "^"}
     panels = (("I4", "a) I4 (parameter units)"),

@@ -41,7 +41,7 @@ __all__ = ["Scenario", "BUDGETS", "QUICK_BUDGETS", "STUDY_ORDER", "OBJECTIVES", 
            "scenarios", "split_name", "run_realizations", "scenario_row", "run_scenario",
            "run_study", "default_realizations"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 #: the study's order of the algorithms (ch. 6)
 STUDY_ORDER = ("nelder-mead", "dogleg", "annealing", "gradient", "cg", "pcg", "gauss-newton",

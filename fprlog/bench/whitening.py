@@ -56,7 +56,7 @@ from fprlog.sim.sensors import STUDY_SIGMA_ACC, STUDY_SIGMA_GYRO
 __all__ = ["PrewhitenedProblem", "supports", "implied_imu", "REQUIRED_OUTPUTS",
            "MA_AUTOCOVARIANCE"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 #: the output channels the operator needs at every IMU sample
 REQUIRED_OUTPUTS = ("airspeed", "alpha", "beta", "roll", "pitch", "yaw")

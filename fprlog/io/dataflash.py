@@ -94,7 +94,7 @@ from fprlog.rotations import wrap_pi
 
 __all__ = ["DataFlashReader", "MESSAGE_TYPES"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 _IMU_NAMES = {"IMU": 0, "IMU2": 1, "IMU3": 2}
 _GPS_NAMES = {"GPS": 0, "GPS2": 1}
@@ -155,7 +155,7 @@ class DataFlashReader:
             try:
                 got = _decode_fast(path)
             except FastPathUnsupported as exc:
-                log.info("%s: fast decoder not used (%s); decoding with DFReader", path, exc.reason)
+                _logger.info("%s: fast decoder not used (%s); decoding with DFReader", path, exc.reason)
         if got is None:
             got = _decode_dfreader(path, binary)
         return _build(path, *got)
@@ -719,5 +719,5 @@ def _build(path, tables, fmt, texts, params, bad_params, damage, failed, printed
         "skipped_types": {name: why for name, (why, _) in sorted(skipped.items())},
     })
     if printed.strip():
-        log.debug("pymavlink said: %s", printed.strip()[:500])
+        _logger.debug("pymavlink said: %s", printed.strip()[:500])
     return flog

@@ -42,7 +42,7 @@ __all__ = [
     "EVENT_KINDS",
 ]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 ENTRY_POINT_GROUP = "fprlog.readers"
 #: How many leading bytes ``sniff`` sees.
@@ -88,7 +88,7 @@ def validate_reader(obj: Any) -> list[str]:
 
 #: the reader plugins (the shared mechanism of :mod:`fprlog.plugins`)
 READERS: PluginRegistry[Reader] = PluginRegistry(ENTRY_POINT_GROUP, "reader",
-                                                 validate=validate_reader, logger=log)
+                                                 validate=validate_reader, logger=_logger)
 # the readers by their own name, for READERS.generation (a name clash is warned about once)
 _by_name: tuple[int, dict[str, Reader]] | None = None
 
@@ -108,7 +108,7 @@ def available_readers(*, refresh: bool = False) -> dict[str, Reader]:
         for plugin in READERS.loaded():
             reader = plugin.obj
             if reader.name in readers:
-                log.warning("reader %r from %s ignored: the name is already taken", reader.name,
+                _logger.warning("reader %r from %s ignored: the name is already taken", reader.name,
                             plugin.entry_point)
                 continue
             readers[reader.name] = reader
@@ -167,7 +167,7 @@ def choose_reader(path: pathlib.Path, head: bytes) -> Reader:
             if reader.sniff(head):
                 accepting.append(reader)
         except Exception as exc:  # noqa: BLE001 - a sniffer bug must not hide the other formats
-            log.warning("reader %r failed to sniff %s: %s", reader.name, path, exc)
+            _logger.warning("reader %r failed to sniff %s: %s", reader.name, path, exc)
     suffix = path.suffix.lower()
     if not accepting:
         expected = [r.name for r in readers.values() if suffix in r.extensions]
@@ -226,7 +226,7 @@ def read_log(path: str | os.PathLike, *, format: str | None = None,
     path = pathlib.Path(path)
     head = _check_file(path)
     reader = get_reader(format) if format else choose_reader(path, head)
-    log.info("reading %s as %s", path, reader.name)
+    _logger.info("reading %s as %s", path, reader.name)
     try:
         flog = reader.read(path)
     except FprlogError as exc:

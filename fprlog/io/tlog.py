@@ -107,7 +107,7 @@ from fprlog.timestamps import time_outliers
 
 __all__ = ["TlogReader", "MESSAGE_FIELDS", "REBOOT_JUMP_S"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 #: A boot clock going back by more than this (s) is taken as a reboot.
 REBOOT_JUMP_S = 1.0
@@ -228,7 +228,7 @@ def _scan(path: pathlib.Path, decoder: str) -> _Raw:
         try:
             return _scan_fast(path)
         except FastPathUnsupported as exc:
-            log.info("%s: fast decoder not used (%s); decoding with pymavlink", path, exc.reason)
+            _logger.info("%s: fast decoder not used (%s); decoding with pymavlink", path, exc.reason)
     return _scan_pymavlink(path)
 
 
@@ -414,7 +414,7 @@ def _main_source(raw: _Raw, path: pathlib.Path) -> tuple[int, int, int, int]:
             return int(s), int(c), int(mtype), int(autopilot)
     if raw.sources:
         (s, c), _ = raw.sources.most_common(1)[0]
-        log.warning("%s: no autopilot HEARTBEAT; using the busiest sender %d:%d", path, s, c)
+        _logger.warning("%s: no autopilot HEARTBEAT; using the busiest sender %d:%d", path, s, c)
         return s, c, 0, -1
     raise LogFormatError("no MAVLink messages could be decoded", path)
 
@@ -791,5 +791,5 @@ def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
         "decoder": raw.decoder,
     })
     if raw.output.strip():
-        log.debug("pymavlink said: %s", raw.output.strip()[:500])
+        _logger.debug("pymavlink said: %s", raw.output.strip()[:500])
     return flog

@@ -32,7 +32,7 @@ from fprlog.rotations import euler2quat
 __all__ = ["OutputErrorProblem", "BatchedMethods", "ATTITUDE_ERROR", "ATTITUDE_ERROR_TAU",
            "GPS_WANDER_DEFAULT", "GPS_WANDER_TAU", "IMU_REPLAYS"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 _COMPLEX_STEP = 1e-20
 

@@ -14,7 +14,7 @@ from fprlog.optimizers.base import HistoryEntry, OptimizeResult, Problem
 
 __all__ = ["minimize", "DEFAULT_METHOD"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 #: The method ``fprlog calibrate`` uses unless told otherwise. Chosen on the
 #: evidence of ``benchmarks/bench_optimizers.py`` (see docs/optimizers.md).
@@ -73,7 +73,7 @@ def minimize(problem: Problem, x0, method: str = DEFAULT_METHOD, bounds=None,
             distribution=_dist(method), entry_point=method, group=registry.GROUP)
     counted = int(problem.nfev) - nfev0
     if result.nfev != counted:
-        log.debug("%s reported nfev=%d; the problem counted %d", method, result.nfev, counted)
+        _logger.debug("%s reported nfev=%d; the problem counted %d", method, result.nfev, counted)
         result.extra.setdefault("nfev_reported", result.nfev)
     result.nfev = counted
     result.elapsed_s = elapsed

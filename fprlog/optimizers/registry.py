@@ -30,7 +30,7 @@ from fprlog.plugins import LoadedPlugin, PluginRegistry
 __all__ = ["GROUP", "PluginInfo", "available", "get", "describe", "load_errors", "refresh",
            "validate_optimizer"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 GROUP = "fprlog.optimizers"
 
@@ -107,13 +107,13 @@ def validate_optimizer(obj: Any) -> list[str]:
 
 def _registered(plugin: LoadedPlugin[Optimizer]) -> None:
     if plugin.obj.name != plugin.name:
-        log.info("optimizer %r is registered under the entry-point name %r",
+        _logger.info("optimizer %r is registered under the entry-point name %r",
                  plugin.obj.name, plugin.name)
 
 
 #: the optimizer plugins (the shared mechanism of :mod:`fprlog.plugins`)
 OPTIMIZERS: PluginRegistry[Optimizer] = PluginRegistry(
-    GROUP, "optimizer", validate=validate_optimizer, on_load=_registered, logger=log)
+    GROUP, "optimizer", validate=validate_optimizer, on_load=_registered, logger=_logger)
 
 
 def available() -> list[str]:

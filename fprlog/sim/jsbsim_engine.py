@@ -63,7 +63,7 @@ from fprlog.sim.trajectory import Trajectory
 __all__ = ["simulate_jsbsim_flight", "AIRCRAFT", "TURBULENCE", "JsbsimUnavailable",
            "jsbsim_version", "INSTALL_HINT"]
 
-_log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 FT = 0.3048
 KT = 1852.0 / 3600.0
@@ -269,7 +269,7 @@ def _start_fixed_wing(fdm: _Fdm, spec: _Aircraft, home, psi0: float, wind) -> Co
         try:
             fdm["simulation/do_simple_trim"] = 1
         except Exception as exc:  # noqa: BLE001 - JSBSim raises a generic TrimFailure
-            _log.debug("JSBSim trim failed (%s); the autopilot settles the aircraft", exc)
+            _logger.debug("JSBSim trim failed (%s); the autopilot settles the aircraft", exc)
     trim = Controls(aileron=fdm["fcs/aileron-cmd-norm"],
                     elevator=fdm["fcs/elevator-cmd-norm"] + fdm["fcs/pitch-trim-cmd-norm"],
                     rudder=fdm["fcs/rudder-cmd-norm"], throttle=fdm["fcs/throttle-cmd-norm"])
@@ -490,7 +490,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     rec *= fdm._factors
     cols = {name: rec[:, i] for i, (name, _, _) in enumerate(_RECORD)}
     wall = time.perf_counter() - wall0
-    _log.info("JSBSim %s: %d steps at %g Hz in %.2f s", aircraft, total_steps, sim_rate, wall)
+    _logger.info("JSBSim %s: %d steps at %g Hz in %.2f s", aircraft, total_steps, sim_rate, wall)
 
     t_rec = (np.arange(n_rec) - n_pre_rec) / imu_rate
     sim_t = cols["time"] - n_warm * dt

@@ -42,7 +42,7 @@ SAMPLES: dict[str, dict[str, Any]] = {
 }
 
 
-_log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 def write_samples(directory: str | Path) -> list[Path]:
     """Write every sample log and its truth file into ``directory`` (created if needed)."""
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     for path in write_samples(args[0] if args else "sample_logs"):
-        _log.info("%s (%d bytes)", path, path.stat().st_size)
+        _logger.info("%s (%d bytes)", path, path.stat().st_size)
     return 0
 
 

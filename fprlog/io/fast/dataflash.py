@@ -51,7 +51,7 @@ from fprlog.io.fast.mapping import DEFAULT_CHUNK_BYTES, MappedFile
 __all__ = ["DataFlashColumns", "decode_dataflash", "dataflash_text", "STOP_REASONS",
            "TolerantFormat", "tolerant_dfreader", "unsupported_formats", "SKIPPED_SUFFIX"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 #: stop code -> why pymavlink's index ends before the end of the file
 STOP_REASONS = {ds.STOP_UNKNOWN_TYPE: "record of a type no FMT defined",
@@ -432,6 +432,6 @@ def decode_dataflash(path: str | os.PathLike, types: Iterable[str] | None = None
     res.skipped = skipped
     res.stats = {"elapsed_s": time.perf_counter() - t0, "windows": first.windows + second.windows,
                  "chunk_bytes": chunk}
-    log.debug("%s: %d records indexed, %d bad bytes, %.3f s", path, sum(res.counts.values()),
+    _logger.debug("%s: %d records indexed, %d bad bytes, %.3f s", path, sum(res.counts.values()),
               res.bad_bytes, res.stats["elapsed_s"])
     return res

@@ -34,7 +34,7 @@ from fprlog.io.fast.mapping import DEFAULT_CHUNK_BYTES, MappedFile
 
 __all__ = ["TlogColumns", "decode_tlog", "mavlink_text", "EVENT_DTYPE", "BAD_KINDS"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 _IDS = 1 << 16  # message ids tabulated (every id of pymavlink's dialects is below this)
 #: one record per BAD_DATA pymavlink returns
@@ -280,6 +280,6 @@ def decode_tlog(path: str | os.PathLike, types: Iterable[str] | None = None, *,
     res = _result(mf, t, p1, messages)
     res.stats = {"elapsed_s": time.perf_counter() - t0, "passes_s": (t1 - t0, t2 - t1),
                  "windows": p1.windows, "chunk_bytes": chunk}
-    log.debug("%s: %d messages (%d BAD_DATA) in %.3f s", path, res.total_messages, res.bad_data,
+    _logger.debug("%s: %d messages (%d BAD_DATA) in %.3f s", path, res.total_messages, res.bad_data,
               res.stats["elapsed_s"])
     return res

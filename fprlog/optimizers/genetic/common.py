@@ -29,7 +29,7 @@ from fprlog.optimizers.genetic.pareto import (cluster_reduce, compromise_index,
 __all__ = ["Population", "GeneticRun", "GeneticAlgorithm", "GenerationalGA", "update_elite",
            "resolve_bounds", "sanitize_objectives"]
 
-log = logging.getLogger(__name__)
+_logger = logging.getLogger(__name__)
 
 @dataclass
 class Population:
@@ -70,7 +70,7 @@ def sanitize_objectives(F: np.ndarray) -> np.ndarray:
     if bad.any():
         finite_max = np.where(np.isfinite(F), np.abs(F), 0.0).max(axis=0)
         F[bad] = np.broadcast_to(10.0 * finite_max + 1.0, F.shape)[bad]
-        log.warning("%d non-finite objective values replaced by a large penalty", int(bad.sum()))
+        _logger.warning("%d non-finite objective values replaced by a large penalty", int(bad.sum()))
     return F
 
 
@@ -283,7 +283,7 @@ class GeneticAlgorithm(ABC):
         try:
             self.evolve(run, None if x0 is None else np.asarray(x0, float), state)
         except StopRun:
-            log.info("%s: %s", self.name, run.stop_reason)
+            _logger.info("%s: %s", self.name, run.stop_reason)
         if state["final"] is None:
             raise ValueError(f"{self.name}: max_nfev={opts.max_nfev} leaves no room for "
                              f"one generation of {opts.population}")
