@@ -21,13 +21,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from fprlog.model.parameters import THETA1, THETA2
+from fprlog.model.parameters import BIASES
 from fprlog.model.problem import OutputErrorProblem
 from fprlog.model.segment import MeasurementGroup, Segment
 
-__all__ = ["TEST_SETS", "Y1", "Y2", "STUDY_SIGMA", "NOISE_LEVELS", "study_segment",
-           "study_problem"]
+__all__ = ["TEST_SETS", "THETA1", "THETA2", "Y1", "Y2", "STUDY_SIGMA", "NOISE_LEVELS",
+           "study_segment", "study_problem"]
 
+#: the study's notation (dissertation eq. 3.9 and 3.7), used for its test sets only:
+#: theta1, the six biases (:data:`fprlog.model.parameters.BIASES`) ...
+THETA1 = BIASES
+#: ... and theta2, gains and biases of all six axes in the study's order (gain and bias
+#: interleaved per axis; ``--params all`` is the same twelve in the kernel's order)
+THETA2 = ("gyro_gain_x", "gyro_bias_x", "gyro_gain_y", "gyro_bias_y", "gyro_gain_z",
+          "gyro_bias_z", "accel_gain_x", "accel_bias_x", "accel_gain_y", "accel_bias_y",
+          "accel_gain_z", "accel_bias_z")
 Y1 = ("pos_n", "pos_e", "pos_d", "airspeed", "alpha", "beta")
 Y2 = Y1 + ("roll", "pitch", "yaw")
 #: test set -> (maneuver, estimated parameters, observed outputs)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
-from fprlog.model.parameters import IMU_PARAMS, THETA1
+from fprlog.model.parameters import BIASES, IMU_PARAMS
 from fprlog.rest import RestOptions
 
 __all__ = ["CalibrationOptions", "parse_params", "parse_outputs", "PARAM_PRESETS", "OUTPUTS",
@@ -15,13 +15,11 @@ __all__ = ["CalibrationOptions", "parse_params", "parse_outputs", "PARAM_PRESETS
 #: ``--params`` presets
 PARAM_PRESETS: dict[str, tuple[str, ...]] = {
     "all": IMU_PARAMS,
-    "biases": THETA1,
+    "biases": BIASES,
     "gyro": tuple(n for n in IMU_PARAMS if n.startswith("gyro")),
     "accel": tuple(n for n in IMU_PARAMS if n.startswith("accel")),
     "gyro_bias": tuple(n for n in IMU_PARAMS if n.startswith("gyro_bias")),
     "accel_bias": tuple(n for n in IMU_PARAMS if n.startswith("accel_bias")),
-    "theta1": THETA1,
-    "theta2": IMU_PARAMS,
 }
 #: ``--outputs`` names (as :mod:`fprlog.segments.excitation` calls them)
 OUTPUTS = ("position", "velocity", "attitude", "airspeed")

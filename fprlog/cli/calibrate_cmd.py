@@ -45,7 +45,7 @@ def _segments(text: str):
               help="Optimizer (see `fprlog plugins`); default levenberg-marquardt.")
 @click.option("--params", "params", default="all", show_default=True, metavar="LIST|preset",
               help="Parameters to estimate: all, biases, gyro, accel, gyro_bias, accel_bias, "
-                   "theta1, theta2, or names (gyro_bias_x,...).")
+                   "or names (gyro_bias_x,...).")
 @click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
               help="Outputs to fit: position,velocity,attitude,airspeed.")
 @click.option("--segments", "segments", default="auto", show_default=True,

@@ -20,8 +20,7 @@ from fprlog.model.channels import CHANNEL_UNITS
 
 __all__ = [
     "IMU_PARAMS",
-    "THETA1",
-    "THETA2",
+    "BIASES",
     "InstrumentRanges",
     "STUDY_RANGES",
     "MEMS_RANGES",
@@ -36,13 +35,9 @@ _AX = ("x", "y", "z")
 #: the 12 IMU parameters in the kernel's order
 IMU_PARAMS = tuple(f"{kind}_{a}" for kind in ("gyro_bias", "gyro_gain", "accel_bias",
                                                "accel_gain") for a in _AX)
-#: the study's theta1 (eq. 3.9): the six biases
-THETA1 = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
+#: the six biases (the study's theta1, eq. 3.9; :mod:`fprlog.bench.scenarios` keeps that name)
+BIASES = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
           "accel_bias_x", "accel_bias_y", "accel_bias_z")
-#: the study's theta2 (eq. 3.7): gains and biases of all six axes
-THETA2 = ("gyro_gain_x", "gyro_bias_x", "gyro_gain_y", "gyro_bias_y", "gyro_gain_z",
-          "gyro_bias_z", "accel_gain_x", "accel_bias_x", "accel_gain_y", "accel_bias_y",
-          "accel_gain_z", "accel_bias_z")
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from fprlog.bench.scenarios import TEST_SETS, Y1, Y2, study_problem
-from fprlog.model.parameters import STUDY_RANGES, THETA1, THETA2
+from fprlog.bench.scenarios import TEST_SETS, THETA1, THETA2, Y1, Y2, study_problem
+from fprlog.model.parameters import BIASES, STUDY_RANGES
 from fprlog.optimizers.base import Problem
 
 
@@ -27,6 +27,7 @@ def test_study_sets_zero_residual_at_truth_without_noise(test_set):
 
 def test_study_sets_choose_parameters_and_outputs_as_published():
     assert TEST_SETS[1][:2] == ("m1", THETA1) and TEST_SETS[5][:2] == ("m3", THETA2)
+    assert THETA1 == BIASES and len(THETA2) == 12
     assert len(Y1) == 6 and len(Y2) == 9
     prob, x = study_problem(5)
     lo, hi = prob.bounds
