@@ -1,7 +1,7 @@
 """Joint output-error estimation over several segments, with a robust (Huber) reweighting.
 
 :class:`JointProblem` fits the sensor parameters common to every segment and one
-initial state per segment. It wraps one :class:`fprlog.model.OutputErrorProblem`
+initial state per segment. It wraps one :class:`fprlog.model.problem.OutputErrorProblem`
 per segment and assembles the block-sparse Jacobian from them: segment ``k``'s
 residuals depend only on the common parameters and on its own nine initial
 states, so each block costs ``n_common + 9`` complex-step simulations of that
@@ -54,7 +54,7 @@ class JointProblem(BatchedMethods):
 
     Parameters
     ----------
-    segments : sequence of fprlog.model.Segment
+    segments : sequence of fprlog.model.segment.Segment
         The windows fitted together (navigation form).
     common : sequence of str
         Free parameters shared by all segments (IMU parameters, ``gps_time_offset``,
@@ -235,7 +235,7 @@ class JointProblem(BatchedMethods):
                     replays: int = IMU_REPLAYS, seed: int = 0) -> ErrorModel:
         """The errors the residuals cannot show, over all segments, on the used rows.
 
-        Each segment problem's :meth:`fprlog.model.OutputErrorProblem.error_model`
+        Each segment problem's :meth:`fprlog.model.problem.OutputErrorProblem.error_model`
         (IMU-noise replays, Gauss-Markov attitude and GPS errors), put on the rows
         of :meth:`weighted_system` with the robust weights applied. Replay ``k`` of
         every segment forms replay ``k`` of the flight (independent noise per
