@@ -7,7 +7,7 @@ import math
 import pytest
 
 from fprlog.calibrate import CalibrationOptions, calibrate
-from fprlog.calibrate.summary import rest_warnings
+from fprlog.calibrate.compare import rest_warnings
 from fprlog.report.json_report import validate_report
 from fprlog.report.markdown import render_markdown
 from fprlog.report.text import render_report

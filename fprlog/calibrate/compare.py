@@ -1,4 +1,5 @@
-"""Comparisons between the output-error estimate, the UKF baseline and the onboard estimator.
+"""Comparisons between the output-error estimate, the UKF baseline, the onboard estimator and
+the rest windows.
 
 Each disagreement beyond its limit becomes one warning line with the numbers.
 Limits: gyro biases 0.1 deg/s about x and y and 0.3 deg/s about z against the
@@ -12,7 +13,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-__all__ = ["ONBOARD_LIMITS", "comparison_warnings", "differences"]
+__all__ = ["ONBOARD_LIMITS", "comparison_warnings", "differences", "rest_block", "rest_warnings"]
 
 #: largest |estimate - onboard| (SI) accepted silently
 ONBOARD_LIMITS = {
@@ -73,3 +74,82 @@ def comparison_warnings(parameters: Mapping[str, Mapping[str, Any]],
                          f"{_human(n, ukf[n]['value'])} differ by {_human(n, d)} "
                          f"(> 3 combined sigmas, {_human(n, 3.0 * comb)})")
     return warns
+
+
+def _effective_z(parameters: Mapping[str, Any]) -> tuple[float, float] | None:
+    """fprlog's z accelerometer effective bias at -g, ``bias + (gain - 1)(-g)``, and sigma."""
+    b, k = parameters.get("accel_bias_z") or {}, parameters.get("accel_gain_z") or {}
+    if b.get("effective_value") is not None:
+        return float(b["effective_value"]), float(b["effective_sigma"])
+    if not b.get("identifiable") or b.get("sigma") is None:
+        return None
+    g = 9.80665
+    gain = float(k.get("value", 1.0)) if k.get("identifiable") else 1.0
+    sk = float(k.get("sigma") or 0.0) if k.get("identifiable") else 0.0
+    return float(b["value"]) - (gain - 1.0) * g, math.hypot(float(b["sigma"]), g * sk)
+
+
+def rest_block(rest, fusion, parameters: Mapping[str, Any], options) -> dict[str, Any] | None:
+    """The report's ``references.rest``: :meth:`fprlog.rest.RestReference.as_json` plus
+
+    ``used_in_fit`` (the windows entered the estimate, :mod:`fprlog.rest_fusion`),
+    ``stability_sigma`` (rad/s), ``flight_only`` (the flight fit's own gyro biases,
+    before the windows' update) and ``comparison``: per gyro axis the flight-only
+    estimate minus the rest reading, their combined 1-sigma (flight, rest, stability)
+    and whether they agree within 3 of them; for the z accelerometer, fprlog's effective
+    bias at -g against the rest windows' (``accel_bias_z_effective``).
+    """
+    if rest is None:
+        return None
+    from fprlog.rest_fusion import stability_sigma
+
+    out = rest.as_json()
+    stab = getattr(options, "rest_stability", None)
+    stab = float(stab) if stab is not None else stability_sigma(rest)
+    flight = dict(fusion.flight_only) if fusion is not None else {
+        n: {"value": p["value"], "sigma": p["sigma"]} for n, p in parameters.items()
+        if n.startswith("gyro_bias") and p.get("identifiable") and p.get("sigma") is not None}
+    comparison: dict[str, Any] = {}
+    for n, ref in rest.parameters.items():
+        if n.startswith("gyro_bias") and n in flight:
+            f = flight[n]
+            comb = math.sqrt(f["sigma"] ** 2 + ref["sigma"] ** 2 + stab ** 2)
+            d = f["value"] - ref["value"]
+            comparison[n] = {"difference": d, "combined_sigma": comb,
+                             "agree": bool(abs(d) <= 3.0 * comb)}
+    eff = _effective_z(parameters)
+    ref = rest.parameters.get("accel_bias_z_effective")
+    if eff is not None and ref is not None:
+        comb = math.hypot(eff[1], ref["sigma"])
+        comparison["accel_bias_z_effective"] = {
+            "fprlog": eff[0], "difference": eff[0] - ref["value"], "combined_sigma": comb,
+            "agree": bool(abs(eff[0] - ref["value"]) <= 3.0 * comb)}
+    out.update(used_in_fit=fusion is not None and bool(fusion.used), stability_sigma=stab,
+               flight_only=flight, comparison=comparison)
+    return out
+
+
+def rest_warnings(block: Mapping[str, Any] | None) -> list[str]:
+    """One warning per reference the flight's estimate disagrees with beyond 3 sigmas."""
+    if not block:
+        return []
+    out = []
+    for n, c in (block.get("comparison") or {}).items():
+        if c["agree"]:
+            continue
+        if n.startswith("gyro_bias"):
+            d, s = math.degrees(c["difference"]), math.degrees(c["combined_sigma"])
+            out.append(f"{n}: the flight alone gives {d:+.4f} deg/s from the rest windows' "
+                       f"reading, beyond 3 combined sigmas ({3 * s:.4f} deg/s): the bias "
+                       "changed between ground and flight, or the flight's estimate is off")
+        else:
+            out.append(f"{n}: fprlog's effective z bias at -g is {c['difference']:+.4f} m/s^2 "
+                       f"from the rest windows' |accel| - g reading, beyond 3 combined sigmas "
+                       f"({3 * c['combined_sigma']:.4f} m/s^2)")
+    drift = block.get("drift") or {}
+    for axis, sig, rate in zip("xyz", drift.get("significant") or [], drift.get("rate") or []):
+        if sig:
+            out.append(f"gyro_bias_{axis} drifted {math.degrees(rate) * 60:+.4f} deg/s per "
+                       f"minute between the first and last rest window "
+                       f"({drift['span_s']:.0f} s apart)")
+    return out

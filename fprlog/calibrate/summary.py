@@ -32,7 +32,8 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    not and why (``not_used``: the autopilot's fused estimates)
 ``error_model``    per slow output error (attitude and GPS channels): its level found
                    in the residuals as a factor of the prior sigma
-``references``     references that come from no filter: ``rest`` (:func:`rest_block`),
+``references``     references that come from no filter: ``rest``
+                   (:func:`fprlog.calibrate.compare.rest_block`),
                    the rest windows' gyro-bias reading with the window times, or null
                    when the log has no rest window
 ``warnings``       list of one-line strings
@@ -56,8 +57,7 @@ from fprlog import __version__
 from fprlog.model.channels import CHANNEL_UNITS
 
 __all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "OPTIONAL_KEYS", "build_report", "sha256_of",
-           "to_jsonable", "measurement_sources", "unit_of", "rest_block", "rest_warnings",
-           "log_damage_notes"]
+           "to_jsonable", "measurement_sources", "unit_of", "log_damage_notes"]
 
 SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
@@ -196,7 +196,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
     consistency. ``timing`` is copied (with ``total``) when this is called, so the
     report stage itself is timed by the caller.
     """
-    from fprlog.calibrate.compare import comparison_warnings
+    from fprlog.calibrate.compare import comparison_warnings, rest_block, rest_warnings
 
     parameters = _parameters(problem, x, assessment, params)
     if fusion is not None:
@@ -247,85 +247,6 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "timing": {**{k: float(v) for k, v in timing.items()}},
     }
     return to_jsonable(report)
-
-
-def _effective_z(parameters: Mapping[str, Any]) -> tuple[float, float] | None:
-    """fprlog's z accelerometer effective bias at -g, ``bias + (gain - 1)(-g)``, and sigma."""
-    b, k = parameters.get("accel_bias_z") or {}, parameters.get("accel_gain_z") or {}
-    if b.get("effective_value") is not None:
-        return float(b["effective_value"]), float(b["effective_sigma"])
-    if not b.get("identifiable") or b.get("sigma") is None:
-        return None
-    g = 9.80665
-    gain = float(k.get("value", 1.0)) if k.get("identifiable") else 1.0
-    sk = float(k.get("sigma") or 0.0) if k.get("identifiable") else 0.0
-    return float(b["value"]) - (gain - 1.0) * g, math.hypot(float(b["sigma"]), g * sk)
-
-
-def rest_block(rest, fusion, parameters: Mapping[str, Any], options) -> dict[str, Any] | None:
-    """The report's ``references.rest``: :meth:`fprlog.rest.RestReference.as_json` plus
-
-    ``used_in_fit`` (the windows entered the estimate, :mod:`fprlog.rest_fusion`),
-    ``stability_sigma`` (rad/s), ``flight_only`` (the flight fit's own gyro biases,
-    before the windows' update) and ``comparison``: per gyro axis the flight-only
-    estimate minus the rest reading, their combined 1-sigma (flight, rest, stability)
-    and whether they agree within 3 of them; for the z accelerometer, fprlog's effective
-    bias at -g against the rest windows' (``accel_bias_z_effective``).
-    """
-    if rest is None:
-        return None
-    from fprlog.rest_fusion import stability_sigma
-
-    out = rest.as_json()
-    stab = getattr(options, "rest_stability", None)
-    stab = float(stab) if stab is not None else stability_sigma(rest)
-    flight = dict(fusion.flight_only) if fusion is not None else {
-        n: {"value": p["value"], "sigma": p["sigma"]} for n, p in parameters.items()
-        if n.startswith("gyro_bias") and p.get("identifiable") and p.get("sigma") is not None}
-    comparison: dict[str, Any] = {}
-    for n, ref in rest.parameters.items():
-        if n.startswith("gyro_bias") and n in flight:
-            f = flight[n]
-            comb = math.sqrt(f["sigma"] ** 2 + ref["sigma"] ** 2 + stab ** 2)
-            d = f["value"] - ref["value"]
-            comparison[n] = {"difference": d, "combined_sigma": comb,
-                             "agree": bool(abs(d) <= 3.0 * comb)}
-    eff = _effective_z(parameters)
-    ref = rest.parameters.get("accel_bias_z_effective")
-    if eff is not None and ref is not None:
-        comb = math.hypot(eff[1], ref["sigma"])
-        comparison["accel_bias_z_effective"] = {
-            "fprlog": eff[0], "difference": eff[0] - ref["value"], "combined_sigma": comb,
-            "agree": bool(abs(eff[0] - ref["value"]) <= 3.0 * comb)}
-    out.update(used_in_fit=fusion is not None and bool(fusion.used), stability_sigma=stab,
-               flight_only=flight, comparison=comparison)
-    return out
-
-
-def rest_warnings(block: Mapping[str, Any] | None) -> list[str]:
-    """One warning per reference the flight's estimate disagrees with beyond 3 sigmas."""
-    if not block:
-        return []
-    out = []
-    for n, c in (block.get("comparison") or {}).items():
-        if c["agree"]:
-            continue
-        if n.startswith("gyro_bias"):
-            d, s = math.degrees(c["difference"]), math.degrees(c["combined_sigma"])
-            out.append(f"{n}: the flight alone gives {d:+.4f} deg/s from the rest windows' "
-                       f"reading, beyond 3 combined sigmas ({3 * s:.4f} deg/s): the bias "
-                       "changed between ground and flight, or the flight's estimate is off")
-        else:
-            out.append(f"{n}: fprlog's effective z bias at -g is {c['difference']:+.4f} m/s^2 "
-                       f"from the rest windows' |accel| - g reading, beyond 3 combined sigmas "
-                       f"({3 * c['combined_sigma']:.4f} m/s^2)")
-    drift = block.get("drift") or {}
-    for axis, sig, rate in zip("xyz", drift.get("significant") or [], drift.get("rate") or []):
-        if sig:
-            out.append(f"gyro_bias_{axis} drifted {math.degrees(rate) * 60:+.4f} deg/s per "
-                       f"minute between the first and last rest window "
-                       f"({drift['span_s']:.0f} s apart)")
-    return out
 
 
 #: streams that autopilots log as their own filter's output, never fitted as measurements
