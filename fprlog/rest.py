@@ -26,7 +26,8 @@ at rest when every gyro axis varies by less than ``gyro_std_max``, the accelerom
 norm by less than ``accel_std_max`` and stays within ``accel_norm_tolerance`` of local
 gravity, the logged attitude's block mean moves by less than ``attitude_change_max_deg``
 (roll, pitch) and ``yaw_change_max_deg`` from the block before, the GPS
-(where it has a fix) shows less than ``speed_max`` and the vehicle is disarmed or landed
+(where it has a fix) shows a median speed under ``speed_max`` at a height within
+``height_above_ground_max`` of the ground, and the vehicle is disarmed or landed
 where the log says so (``extra["vehicle_state"]``). Runs of rest blocks lose ``edge_s`` at
 each end (arming and take-off transients) and must keep at least ``min_s``.
 
@@ -85,7 +86,11 @@ class RestOptions:
         consecutive blocks (deg); the yaw's is wider because an estimator's heading
         wanders at rest (a magnetometer-aided one by a degree over tens of seconds).
     speed_max : float
-        Largest GPS ground speed within a block, where the GPS has a fix (m/s).
+        Largest median GPS ground speed of a block, where the GPS has a fix (m/s).
+    height_above_ground_max : float
+        Largest median GPS height of a block above the log's ground (its 2nd-percentile
+        fix height), m: GPS height wanders by a few metres over minutes, so a rest
+        before take-off and one after landing can differ by 5 m.
     max_tilt_deg : float
         The z accelerometer's effective bias is reported only below this tilt (deg).
     """
@@ -99,6 +104,7 @@ class RestOptions:
     attitude_change_max_deg: float = 0.5
     yaw_change_max_deg: float = 2.0
     speed_max: float = 0.5
+    height_above_ground_max: float = 10.0
     max_tilt_deg: float = 10.0
 
 
@@ -307,7 +313,12 @@ def _attitude_steady(log: FlightLog, edges: np.ndarray, limits_rad: np.ndarray) 
     return out
 
 
-def _gps_still(log: FlightLog, edges: np.ndarray, speed_max: float) -> np.ndarray:
+def _gps_on_ground(log: FlightLog, edges: np.ndarray, speed_max: float,
+                   height_max: float) -> np.ndarray:
+    """Blocks whose GPS fixes (where there are) show a median ground speed under
+    ``speed_max`` and a median height within ``height_max`` of the ground, the log's
+    2nd-percentile fix height: a multirotor hovering still is as quiet as one on the
+    ground, but not as low. Medians, so that one noisy fix does not cut a window."""
     out = np.ones(edges.size - 1, bool)
     if not log.gps:
         return out
@@ -316,12 +327,17 @@ def _gps_still(log: FlightLog, edges: np.ndarray, speed_max: float) -> np.ndarra
         return out
     speed = np.hypot(np.asarray(g["vel_n"], float), np.asarray(g["vel_e"], float))
     fix = np.asarray(g["fix_type"], float) >= 3 if "fix_type" in g else np.ones(speed.shape, bool)
+    height = np.asarray(g["height"], float) if "height" in g else np.full(speed.shape, np.nan)
+    ok_h = fix & np.isfinite(height)
+    ground = float(np.percentile(height[ok_h], 2)) if ok_h.any() else np.nan
     for j in range(edges.size - 1):
         a, b = np.searchsorted(g.time, [edges[j], edges[j + 1]])
-        v = speed[a:b][fix[a:b]]
-        v = v[np.isfinite(v)]
-        if v.size:
-            out[j] = bool(v.max() <= speed_max)
+        sel = fix[a:b] & np.isfinite(speed[a:b])
+        if sel.any():
+            out[j] = bool(np.median(speed[a:b][sel]) <= speed_max)
+        h = height[a:b][ok_h[a:b]]
+        if h.size and np.isfinite(ground):
+            out[j] &= bool(np.median(h) - ground <= height_max)
     return out
 
 
@@ -375,7 +391,7 @@ def find_rest_windows(log: FlightLog, imu: int = 0,
              & (np.abs(nmean - g_local) <= o.accel_norm_tolerance))
     still &= _attitude_steady(log, edges, np.radians([o.attitude_change_max_deg] * 2
                                                      + [o.yaw_change_max_deg]))
-    still &= _gps_still(log, edges, o.speed_max)
+    still &= _gps_on_ground(log, edges, o.speed_max, o.height_above_ground_max)
     state_ok = _vehicle_state_mask(log, t)
     still &= np.bincount(ids, state_ok.astype(float), nb) >= count
     windows = []

@@ -36,7 +36,8 @@ def _ar1(rng: np.random.Generator, n: int, sigma: float, phi: float) -> np.ndarr
 
 
 def synthetic_log(seed: int = 0, *, rate: float = 100.0, rests=((0.0, 40.0), (100.0, 130.0)),
-                  end: float = 130.0, state: list | None = None) -> FlightLog:
+                  end: float = 130.0, state: list | None = None,
+                  first_still_height: float = 400.0) -> FlightLog:
     """Rests at ATT_REST with gyro = BIAS + Earth rate + AR(1) noise; a moving flight between."""
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, end, 1.0 / rate)
@@ -70,8 +71,9 @@ def synthetic_log(seed: int = 0, *, rate: float = 100.0, rests=((0.0, 40.0), (10
     log.attitude = Stream("attitude", ta, att, source="sim")
     tg = t[::20]
     speed = np.where(at_rest[::20], 0.05, 15.0)
+    height = np.where(tg < 40.0, first_still_height, 400.0)
     log.gps.append(Stream("gps", tg, {"lat": np.full(tg.size, LAT), "lon": np.full(tg.size, 8.5),
-                                      "height": np.full(tg.size, 400.0), "vel_n": speed,
+                                      "height": height, "vel_n": speed,
                                       "vel_e": np.zeros(tg.size), "vel_d": np.zeros(tg.size),
                                       "fix_type": np.full(tg.size, 3)}, source="sim"))
     if state is not None:
@@ -134,6 +136,12 @@ def test_armed_and_flying_is_not_rest():
     assert find_rest_windows(log) == []
     log = synthetic_log(2, state=[(0.0, 0.0, 1.0), (42.0, 1.0, 0.0), (99.0, 0.0, 1.0)])
     assert len(find_rest_windows(log)) == 2
+
+
+def test_a_still_hover_high_above_the_ground_is_not_rest():
+    """Still for 40 s but 30 m above where the vehicle later stands: a hover, not rest."""
+    wins = find_rest_windows(synthetic_log(5, first_still_height=430.0))
+    assert len(wins) == 1 and wins[0][0] > 99.0
 
 
 def test_low_rate_log_uses_longer_blocks():
