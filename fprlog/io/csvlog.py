@@ -27,14 +27,16 @@ import logging
 import math
 import pathlib
 import re
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from fprlog.errors import LogFormatError
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.io.vehicle import vehicle_class
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["CsvReader", "FPR2007_COLUMNS", "GENERIC_QUANTITIES", "UNIT_FACTORS",
            "parse_flags"]
@@ -254,6 +256,8 @@ def _check_flags(flags: dict[str, str], path: pathlib.Path) -> None:
 
 def _table(text: str, header: bool, path: pathlib.Path) -> tuple[pd.DataFrame, int]:
     """All rows as float64 (NaN for empty cells) and the count of rows that were skipped."""
+    import pandas as pd  # here, not at the top: detecting a log's format must not import pandas
+
     bad: list[int] = []
 
     def skip(_line: list[str]) -> None:

@@ -435,6 +435,86 @@ def _is_reboot(boot: np.ndarray, wall: np.ndarray, i: int, before: float,
     return bool(np.median(new) < np.median(old))
 
 
+def _continuous_loop(boot: np.ndarray, wall: np.ndarray, idx: np.ndarray, odd: np.ndarray
+                     ) -> tuple[np.ndarray, list[float], list[float], list[dict]]:
+    """:func:`_continuous` one sample at a time: the reference, used for non-finite stamps."""
+    starts, offsets, reboots = [0.0], [0.0], []
+    cont = np.empty(len(boot))
+    off, bmax, wmax, last_t, last_wall = 0.0, -np.inf, np.nan, None, None
+    for i, b in enumerate(boot):
+        if odd[i]:
+            cont[i] = b + off
+            continue
+        if (last_t is not None and bmax - b > REBOOT_JUMP_S
+                and _is_reboot(boot, wall, i, bmax, wmax)):
+            off = last_t + max(0.0, wall[i] - last_wall) - b
+            starts.append(float(idx[i]))
+            offsets.append(off)
+            reboots.append({"time_s": float(b + off), "wall_time": float(wall[i]),
+                            "boot_clock_before_s": float(bmax)})
+            bmax = -np.inf
+        if b > bmax:
+            bmax, wmax = b, wall[i]
+        cont[i] = b + off
+        if last_t is None or cont[i] >= last_t:
+            last_t, last_wall = cont[i], wall[i]
+    return cont, starts, offsets, reboots
+
+
+def _continuous(boot: np.ndarray, wall: np.ndarray, idx: np.ndarray, odd: np.ndarray
+                ) -> tuple[np.ndarray, list[float], list[float], list[dict]]:
+    """Boot stamps (in file order) onto one continuous base, bridging reboots.
+
+    A stamp more than :data:`REBOOT_JUMP_S` below the highest one since the last reboot
+    is a reboot when :func:`_is_reboot` says so; from it on the stamps are shifted to
+    continue from the latest continuous time (plus the receive time since). ``odd``
+    stamps (outliers) take part in nothing and are shifted by the offset of their
+    session. Returns the continuous stamps and the sessions' first ``idx``, offsets
+    and reboot records. Whole arrays at a time between reboots; the result is
+    :func:`_continuous_loop`'s, value for value.
+    """
+    if len(boot) == 0 or not (np.isfinite(boot).all() and np.isfinite(wall).all()):
+        return _continuous_loop(boot, wall, idx, odd)
+    starts, offsets, reboots = [0.0], [0.0], []
+    good = np.flatnonzero(~odd)
+    bg, wg = boot[good], wall[good]
+    cg = np.empty(len(good))
+    off, seg, at = 0.0, 0, []          # at: positions in ``good`` where a session starts
+    while seg < len(good):
+        b = bg[seg:]
+        run = np.maximum.accumulate(b)
+        before = np.concatenate(([-np.inf], run[:-1]))     # highest stamp so far this session
+        first = np.maximum.accumulate(np.where(b > before, np.arange(len(b)), 0))
+        end = len(b)
+        for c in np.flatnonzero(before - b > REBOOT_JUMP_S):
+            i = int(good[seg + c])
+            if _is_reboot(boot, wall, i, before[c], wg[seg + first[c - 1]]):
+                end = int(c)
+                break
+        cg[seg:seg + end] = b[:end] + off
+        if end == len(b):
+            break
+        p = seg + end                   # the reboot, as a position in ``good``
+        done = cg[:p]
+        ahead = np.flatnonzero(done >= np.concatenate(([-np.inf],
+                                                       np.maximum.accumulate(done)[:-1])))
+        last_t, last_wall = done[ahead[-1]], wg[ahead[-1]]
+        i = int(good[p])
+        off = last_t + max(0.0, wall[i] - last_wall) - boot[i]
+        starts.append(float(idx[i]))
+        offsets.append(off)
+        reboots.append({"time_s": float(boot[i] + off), "wall_time": float(wall[i]),
+                        "boot_clock_before_s": float(before[end])})
+        at.append(i)
+        seg = p
+    cont = np.empty(len(boot))
+    cont[good] = cg
+    bad = np.flatnonzero(odd)
+    cont[bad] = boot[bad] + np.asarray(offsets)[np.searchsorted(np.asarray(at, np.int64), bad,
+                                                                side="right")]
+    return cont, starts, offsets, reboots
+
+
 class _Clock:
     """Maps message clocks onto one continuous boot-clock base (s), bridging reboots."""
 
@@ -442,28 +522,10 @@ class _Clock:
                  unix_idx: np.ndarray, unix_minus_boot: np.ndarray) -> None:
         order = np.argsort(idx, kind="stable")
         self.idx, self.wall, boot = idx[order], wall[order], boot[order]
-        self.starts, self.offsets, self.reboots = [0.0], [0.0], []
-        cont = np.empty(len(boot))
         # a lone stamp far ahead (a damaged packet that passed its CRC) is no reboot
         odd = time_outliers(boot, REBOOT_JUMP_S)
-        off, bmax, wmax, last_t, last_wall = 0.0, -np.inf, np.nan, None, None
-        for i, b in enumerate(boot):
-            if odd[i]:
-                cont[i] = b + off
-                continue
-            if (last_t is not None and bmax - b > REBOOT_JUMP_S
-                    and _is_reboot(boot, self.wall, i, bmax, wmax)):
-                off = last_t + max(0.0, self.wall[i] - last_wall) - b
-                self.starts.append(float(self.idx[i]))
-                self.offsets.append(off)
-                self.reboots.append({"time_s": float(b + off), "wall_time": float(self.wall[i]),
-                                     "boot_clock_before_s": float(bmax)})
-                bmax = -np.inf
-            if b > bmax:
-                bmax, wmax = b, self.wall[i]
-            cont[i] = b + off
-            if last_t is None or cont[i] >= last_t:
-                last_t, last_wall = cont[i], self.wall[i]
+        cont, self.starts, self.offsets, self.reboots = _continuous(boot, self.wall, self.idx,
+                                                                    odd)
         if odd.any() and not odd.all():   # outliers date nothing: they take a neighbour's time
             good = np.flatnonzero(~odd)
             cont[odd] = cont[good[np.clip(np.searchsorted(good, np.flatnonzero(odd)) - 1, 0, None)]]
