@@ -35,7 +35,6 @@ from __future__ import annotations
 import ast
 import pathlib
 
-import pytest
 
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "fprlog"
 
@@ -219,9 +218,8 @@ def test_no_import_circles_but_the_exceptions():
         done.add(node)
         return None
 
-    for start in sorted(graph):
-        if start not in done and (circle := visit(start)):
-            pytest.fail("import circle: " + " -> ".join(circle))
+    circles = [c for start in sorted(graph) if start not in done and (c := visit(start))]
+    assert not circles, "import circles: " + "; ".join(" -> ".join(c) for c in circles)
 
 
 def test_the_layer_fixes_of_issue_20_hold():
