@@ -218,8 +218,11 @@ def test_no_import_circles_but_the_exceptions():
         done.add(node)
         return None
 
-    circles = [c for start in sorted(graph) if start not in done and (c := visit(start))]
-    assert not circles, "import circles: " + "; ".join(" -> ".join(c) for c in circles)
+    circle = None
+    for start in sorted(graph):
+        if start not in done and (circle := visit(start)):
+            break
+    assert circle is None, "import circle: " + " -> ".join(circle or [])
 
 
 def test_the_layer_fixes_of_issue_20_hold():

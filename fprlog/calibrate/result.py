@@ -19,7 +19,32 @@ __all__ = ["Calibration", "Histories", "OutputTrace", "BiasTrace", "SegmentWindo
 
 @dataclass
 class Calibration:
-    """Everything a calibration produced; ``report`` is the JSON-ready result."""
+    """Everything a calibration produced, and so everything a report needs.
+
+    Attributes
+    ----------
+    report : dict
+        The ``fprlog.calibration/1`` dictionary (:mod:`fprlog.calibrate.summary`): estimates,
+        sigmas, identifiability, per-segment excitation, references, fit RMSEs, warnings.
+    log, prepared : FlightLog, PreparedFlight
+        The log as read and as prepared for the model.
+    segments : list of FoundSegment
+        Every segment found, used or not.
+    problem, x, fit : JointProblem, ndarray, RobustFit
+        The final joint problem, its estimate and the fit's record.
+    assessment : Assessment
+        Identifiability, sigmas and their parts (:mod:`fprlog.calibrate.identify`).
+    ukf : UkfResult or None
+        The UKF baseline.
+    timing : dict
+        Seconds per stage.
+    rest, fusion : RestReference, RestFusion or None
+        The rest windows and their update of the estimate.
+
+    The series a report plots (residuals from ``problem`` at ``x``, the UKF's and the onboard
+    estimator's parameter histories, the log's health) are
+    :func:`fprlog.calibrate.histories.histories_of` of it.
+    """
 
     report: dict[str, Any]
     log: FlightLog
