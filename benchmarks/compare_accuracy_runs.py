@@ -1,0 +1,61 @@
+"""Two runs of ``bench_accuracy.py --json`` side by side, flight by flight: are the estimates the same?
+
+Run: ``python benchmarks/compare_accuracy_runs.py BEFORE.json AFTER.json``
+
+For every flight both runs calibrated, the largest change of an estimate in units of the
+after run's sigma (the absolute change where it has none), and whether the sets of parameters
+flagged not identifiable are the same. A refactoring that keeps behaviour gives zeros.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def changes(before: dict, after: dict) -> list[tuple[str, float | None, bool | None, str]]:
+    """(flight, max |change| / sigma, same flagged set, note) per flight of ``after``."""
+    rows_b = {r["flight"]: r for r in before["rows"]}
+    out = []
+    for r in after["rows"]:
+        a, b = r.get("fprlog") or {}, (rows_b.get(r["flight"]) or {}).get("fprlog") or {}
+        if "estimates" not in a or "estimates" not in b:
+            out.append((r["flight"], None, None,
+                        f"before: {b.get('status', 'absent')[:60]}; after: {a.get('status', '-')[:60]}"))
+            continue
+        worst = 0.0
+        for n, v in a["estimates"].items():
+            if n not in b["estimates"]:
+                continue
+            s = a["sigmas"].get(n)
+            d = abs(v - b["estimates"][n])
+            worst = max(worst, d / s if s else d)
+        out.append((r["flight"], worst, set(a["flagged"]) == set(b["flagged"]), ""))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("before")
+    ap.add_argument("after")
+    args = ap.parse_args(argv)
+    with open(args.before) as f:
+        before = json.load(f)
+    with open(args.after) as f:
+        after = json.load(f)
+    rows = changes(before, after)
+    print("| flight | max abs(change) / sigma | same flagged | note |")
+    print("|---|---|---|---|")
+    for name, worst, same, note in sorted(rows, key=lambda t: -(t[1] or 0.0)):
+        print(f"| {name} | {'-' if worst is None else f'{worst:.3g}'} | "
+              f"{'-' if same is None else same} | {note} |")
+    both = [t for t in rows if t[1] is not None]
+    same = [t for t in both if t[1] == 0.0 and t[2]]
+    print(f"\n{len(same)} of {len(both)} flights calibrated by both runs give identical estimates "
+          "and flagged sets.")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

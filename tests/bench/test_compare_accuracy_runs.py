@@ -1,0 +1,29 @@
+"""benchmarks/compare_accuracy_runs.py: identical runs give zeros, a change is found."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "compare_accuracy_runs.py"
+spec = importlib.util.spec_from_file_location("compare_accuracy_runs", SCRIPT)
+compare = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(compare)
+
+
+def _run(value: float, flagged=("accel_gain_y",)) -> dict:
+    return {"rows": [{"flight": "f1", "fprlog": {"estimates": {"gyro_bias_x": value},
+                                                 "sigmas": {"gyro_bias_x": 1e-4},
+                                                 "flagged": list(flagged)}},
+                     {"flight": "f2", "fprlog": {"status": "failed (exit 3)"}}]}
+
+
+def test_identical_runs_give_zero():
+    rows = dict((r[0], r) for r in compare.changes(_run(1e-3), _run(1e-3)))
+    assert rows["f1"][1] == 0.0 and rows["f1"][2] is True
+    assert rows["f2"][1] is None and "failed" in rows["f2"][3]
+
+
+def test_a_change_is_measured_in_sigmas_and_flags_compared():
+    rows = dict((r[0], r) for r in compare.changes(_run(1e-3), _run(1.2e-3, ())))
+    assert abs(rows["f1"][1] - 2.0) < 1e-9 and rows["f1"][2] is False
