@@ -48,6 +48,7 @@ import numpy as np
 
 from fprlog.flightlog import FlightLog
 from fprlog.geodesy import earth_rate_ned, normal_gravity
+from fprlog.rotations import euler2dcm
 
 __all__ = ["RestOptions", "RestWindow", "RestReference", "BiasDrift", "find_rest_windows",
            "rest_reference", "mean_standard_error", "GYRO_AXES"]
@@ -422,17 +423,6 @@ def _kind(a: float, b: float, flight: tuple[float, float] | None) -> str:
     return "between flights"
 
 
-def _body_from_ned(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """C_nb (NED to body) = (Rz(yaw) Ry(pitch) Rx(roll))^T."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    body_to_ned = np.array([[cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
-                            [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
-                            [-sp, sr * cp, cr * cp]])
-    return body_to_ned.T
-
-
 def _accel_effective_z(accel: np.ndarray, g_local: float, tilt_deg: float,
                        o: RestOptions) -> tuple[float | None, float | None]:
     """``g - |mean accel|`` and its sigma: noise, gravity anomaly, unknown x / y biases.
@@ -473,7 +463,7 @@ def _window(log: FlightLog, imu: int, a: float, b: float, lat: float | None, h: 
         rpy = (math.atan2(-f[1], -f[2]), math.atan2(f[0], math.hypot(f[1], f[2])), 0.0)
     sigma = np.array([mean_standard_error(gyro[:, i]) for i in range(3)])
     if lat is not None:
-        w_body = _body_from_ned(*rpy) @ earth_rate_ned(lat)
+        w_body = euler2dcm(np.array(rpy))[0].T @ earth_rate_ned(lat)     # NED to body
     else:
         w_body = np.zeros(3)
         sigma = np.sqrt(sigma ** 2 + (7.292115e-5 / math.sqrt(3.0)) ** 2)
