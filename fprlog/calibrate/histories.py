@@ -238,7 +238,7 @@ def histories_of(cal: Calibration) -> Histories:
     outputs: list[OutputTrace] = []
     notes: list[str] = []
     for k, (p, w) in enumerate(zip(problem.problems, used)):
-        x_k = problem._sub(theta, k)[0]
+        x_k = problem.segment_theta(theta, k)[0]
         outputs += _traces(p, x_k, w.index)
     if len(problem.problems) != len(used):
         notes.append(f"{len(used)} used segments, {len(problem.problems)} in the fit")

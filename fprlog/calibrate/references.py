@@ -11,6 +11,7 @@ import numpy as np
 from fprlog.calibrate.identify import REL_SIGMA_MAX, Assessment, uncertainty
 from fprlog.calibrate.options import CalibrationOptions
 from fprlog.model.joint import JointProblem, RobustFit, robust_fit
+from fprlog.model.parameters import RANGE_PRESETS
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 from fprlog.rest import RestReference
@@ -56,10 +57,9 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
             a.reasons[n] = ("from the rest windows alone; the flight could not give it: "
                             + a.reasons.get(n, ""))
         a.sigma, a.error_levels, a.covariance = sig, levels, cov
-    scale = dict(zip(problem.param_names, problem.scale))
     fusion = fuse_rest(problem.param_names, x, a.covariance, rest, flight=flight,
                        stability=stab, drift=o.bias_drift,
-                       bias_scale=float(scale.get("gyro_bias_x", 0.0)) or 0.05,
+                       bias_scale=RANGE_PRESETS[problem.ranges].half_width("gyro_bias_x"),
                        rel_sigma_max=REL_SIGMA_MAX)
     sd = np.sqrt(np.clip(np.diag(fusion.cov), 0.0, None))
     for n, s_new in zip(problem.param_names[:problem.n_common], sd):

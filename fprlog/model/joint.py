@@ -134,7 +134,9 @@ class JointProblem(BatchedMethods):
         self.channels = [n.split(".", 1)[1] for n in self.output_names]
 
     # ----------------------------------------------------------- the contract
-    def _sub(self, thetas: np.ndarray, k: int) -> np.ndarray:
+    def segment_theta(self, thetas: np.ndarray, k: int) -> np.ndarray:
+        """Rows of ``thetas`` (B, n_params) cut to segment ``k``'s problem: the common
+        parameters, then its own local ones (B, n_common + n_local)."""
         nc, nl = self.n_common, self.n_local
         return np.hstack([thetas[:, :nc], thetas[:, nc + nl * k: nc + nl * (k + 1)]])
 
@@ -149,7 +151,7 @@ class JointProblem(BatchedMethods):
         """Weighted residuals before the robust weights, shape (B, m); counts B simulations."""
         thetas = self._check(thetas)
         self.nfev += thetas.shape[0]
-        return np.hstack([p.residuals_batch(self._sub(thetas, k))
+        return np.hstack([p.residuals_batch(self.segment_theta(thetas, k))
                           for k, p in enumerate(self.problems)])
 
     def residuals_batch(self, thetas: np.ndarray) -> np.ndarray:
@@ -181,7 +183,7 @@ class JointProblem(BatchedMethods):
         r = np.empty(self.n_residuals)
         J = np.zeros((self.n_residuals, self.n_params))
         for k, p in enumerate(self.problems):
-            rk, Jk = p.residuals_and_jacobian(self._sub(theta, k)[0])
+            rk, Jk = p.residuals_and_jacobian(self.segment_theta(theta, k)[0])
             rows = self._rows[k]
             r[rows] = rk
             J[rows, :nc] = Jk[:, :nc]
@@ -212,7 +214,7 @@ class JointProblem(BatchedMethods):
 
     def full_parameters(self, theta: np.ndarray) -> dict[str, float]:
         """Every common parameter's value (free from ``theta``, others nominal or fixed)."""
-        out = self.problems[0].full_parameters(self._sub(np.atleast_2d(theta), 0)[0])
+        out = self.problems[0].full_parameters(self.segment_theta(np.atleast_2d(theta), 0)[0])
         return {k: v for k, v in out.items() if not k.startswith("seg")}
 
     def weighted_system(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[slice]]:
@@ -263,7 +265,7 @@ class JointProblem(BatchedMethods):
         process = np.zeros((replays, self.n_residuals)) if replays > 0 else None
         pieces: dict[tuple[str, float], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
         for k, p in enumerate(self.problems):
-            em = p.error_model(self._sub(theta, k)[0], replays=replays, imu_sigma=imu_sigma,
+            em = p.error_model(self.segment_theta(theta, k)[0], replays=replays, imu_sigma=imu_sigma,
                                seed=seed + k)
             rows = self._rows[k].start + np.flatnonzero(p.valid)
             if process is not None:
