@@ -45,13 +45,13 @@ def screen(problem: JointProblem, x: np.ndarray, params: Sequence[str], *,
     Returns (identifiable, reasons, condition number) for the sensor parameters
     that are free in ``problem``.
     """
-    from fprlog.model.joint import project_out
+    from fprlog.model.joint import common_system
 
-    J, r, slices = problem.weighted_system(x)
-    names = [n for n in problem.param_names if n in set(params)]
-    keep = np.array([n in set(names) for n in problem.param_names])
-    ident = identifiability(project_out(J, keep), r, names, problem.scale[keep], slices,
-                            rel_sigma_max=rel_sigma_max)
+    names = [n for n in problem.common if n in set(params)]
+    J, r, slices, local = common_system(problem, x, keep=names)
+    scale = problem.scale[[problem.param_names.index(n) for n in names]]
+    ident = identifiability(J, r, names, scale, slices, rel_sigma_max=rel_sigma_max,
+                            local=local)
     return ({n: bool(v) for n, v in zip(names, ident.identifiable)}, dict(ident.reasons),
             ident.condition_number)
 
@@ -88,14 +88,14 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
         name -> {"sigma", "sigma_output_noise", "sigma_imu_noise", "sigma_held",
         "sigma_held_same_axis"} (SI); the last is the part of ``sigma_held`` due to held
         parameters of the parameter's own sensor axis (a z gain for a z bias). Then the
-        level found for each slow output error. Then the covariance of every parameter
-        of ``problem`` (``param_names`` order: output errors and IMU noise, plus the held
-        parameters' variance on the common parameters' diagonal).
+        level found for each slow output error. Then the covariance of the common
+        parameters (``problem.common`` order: output errors and IMU noise, plus the held
+        parameters' variance on the diagonal).
     """
     from fprlog.model.joint import joint_covariance
 
     names = list(problem.common)
-    cov = joint_covariance(problem, x, problem.param_names, imu_sigma=np.concatenate(imu_sigma),
+    cov = joint_covariance(problem, x, names, imu_sigma=np.concatenate(imu_sigma),
                            replays=replays, seed=seed)
     nc = len(names)
     parts = cov.components
@@ -124,22 +124,25 @@ def _consider_parts(problem: JointProblem, x: np.ndarray, names: list[str],
     sigma range / sqrt(3), or ``held_sigma``."""
     if not held:
         return np.zeros((len(names), 0))
+    from fprlog.model.joint import common_system
+
     wide = problem.with_common(list(problem.common) + held, {})
     xw = np.concatenate([x[:problem.n_common], wide.x_nominal[problem.n_common:
                                                               problem.n_common + len(held)],
                          x[problem.n_common:]])
-    J, _, _ = wide.weighted_system(xw)
-    h = np.array([n in set(held) for n in wide.param_names])
+    # the consider sensitivity of the common parameters, locals eliminated (Schur)
+    J, _, _, _ = common_system(wide, xw)
+    h = np.array([n in set(held) for n in wide.common])
     Jf, Jh = J[:, ~h], J[:, h]
     norms = np.linalg.norm(Jf, axis=0)
     norms[norms == 0] = 1.0
     Jn = Jf / norms
     K = -(np.linalg.pinv(Jn.T @ Jn, rcond=1e-12, hermitian=True) @ (Jn.T @ Jh)) / norms[:, None]
-    free_names = [n for n in wide.param_names if n not in set(held)]
+    free_names = [n for n in wide.common if n not in set(held)]
     rows = [free_names.index(n) for n in names]
-    held_names = [n for n in wide.param_names if n in set(held)]
-    prior = np.array([held_sigma.get(n, sc / np.sqrt(3.0))
-                      for n, sc in zip(held_names, wide.scale[h])]) ** 2
+    held_names = [n for n in wide.common if n in set(held)]
+    scale = dict(zip(wide.param_names, wide.scale))
+    prior = np.array([held_sigma.get(n, scale[n] / np.sqrt(3.0)) for n in held_names]) ** 2
     return K[rows] ** 2 * prior[None, :]
 
 
@@ -168,8 +171,8 @@ class Assessment:
     effective : list of str
         Biases that are not identifiable but stay free in the fit as effective biases,
         their gain held (:func:`_effective_biases`).
-    covariance : ndarray (n, n) or None
-        Of every parameter of the final problem (:func:`uncertainty`).
+    covariance : ndarray (n_common, n_common) or None
+        Of the final problem's common parameters (:func:`uncertainty`).
     sources : dict of str -> str
         What determined each sensor parameter whose estimate is not the flight's alone:
         ``"flight and rest windows"`` or ``"rest windows"`` (:func:`_use_rest`).

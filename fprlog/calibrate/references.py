@@ -57,12 +57,13 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
             a.reasons[n] = ("from the rest windows alone; the flight could not give it: "
                             + a.reasons.get(n, ""))
         a.sigma, a.error_levels, a.covariance = sig, levels, cov
-    fusion = fuse_rest(problem.param_names, x, a.covariance, rest, flight=flight,
+    nc = problem.n_common
+    fusion = fuse_rest(problem.common, x[:nc], a.covariance, rest, flight=flight,
                        stability=stab, drift=o.bias_drift,
                        bias_scale=RANGE_PRESETS[problem.ranges].half_width("gyro_bias_x"),
                        rel_sigma_max=REL_SIGMA_MAX)
     sd = np.sqrt(np.clip(np.diag(fusion.cov), 0.0, None))
-    for n, s_new in zip(problem.param_names[:problem.n_common], sd):
+    for n, s_new in zip(problem.common, sd):
         if n in a.sigma:
             a.sigma[n] = {**a.sigma[n], "sigma_flight_only": a.sigma[n]["sigma"],
                           "sigma": float(s_new)}
@@ -73,15 +74,15 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
     # The update's other parameters move along the covariance's correlations, which for
     # coloured errors are not the data's: hold the updated biases and refit the rest so
     # that the reported trajectory, residuals and nuisance values fit the data.
-    names = problem.param_names
-    fixed = {n: float(fusion.x[names.index(n)]) for n in fusion.used}
-    keep = [i for i, n in enumerate(names) if n not in fixed]
+    fixed = {n: float(fusion.x[problem.common.index(n)]) for n in fusion.used}
+    keep = [i for i, n in enumerate(problem.param_names) if n not in fixed]
     held_problem = problem.with_common([c for c in problem.common if c not in fixed], fixed)
     refit = robust_fit(held_problem, x[keep], method=method, rng=o.seed, options=mopts,
                        rounds=0)
     fit.results += refit.results
     fit.nfev += refit.nfev
-    a.covariance = fusion.cov[np.ix_(keep, keep)]
+    keep_c = [i for i, n in enumerate(problem.common) if n not in fixed]
+    a.covariance = fusion.cov[np.ix_(keep_c, keep_c)]
     return held_problem, refit.x, a, fusion
 
 

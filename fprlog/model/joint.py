@@ -2,12 +2,17 @@
 
 :class:`JointProblem` fits the sensor parameters common to every segment and one
 initial state per segment. It wraps one :class:`fprlog.model.problem.OutputErrorProblem`
-per segment and assembles the block-sparse Jacobian from them: segment ``k``'s
-residuals depend only on the common parameters and on its own nine initial
-states, so each block costs ``n_common + 9`` complex-step simulations of that
-segment alone instead of ``n_common + 9 K`` simulations of the whole flight (a
-K-fold saving for K segments). It satisfies the optimizer contract of
-:class:`fprlog.optimizers.base.Problem`, so any registered optimizer can fit it.
+per segment. Segment ``k``'s residuals depend only on the common parameters and on
+its own initial states and attitude offsets, so the Jacobian is block angular
+(:class:`fprlog.optimizers.block_angular.BlockAngularJacobian`): each block costs
+``n_common + n_local`` complex-step simulations of that segment alone instead of
+``n_common + n_local K`` simulations of the whole flight, and is stored alone (memory
+O(m), not O(m K)). The built-in least-squares methods solve their steps on the blocks
+and :func:`joint_covariance` eliminates the local parameters segment by segment
+(:func:`common_system`), so a fit and its uncertainty cost time linear in the number
+of segments. It satisfies the optimizer contract of
+:class:`fprlog.optimizers.base.Problem`, so any registered optimizer can fit it
+(methods that need the dense Jacobian get it from :meth:`JointProblem.jacobian`).
 
 Robustness (:func:`robust_fit`): iteratively reweighted least squares with
 Huber's weights on the residuals normalised by each output's robust scale
@@ -35,10 +40,12 @@ import numpy as np
 from fprlog.model.parameters import state_names
 from fprlog.model.problem import IMU_REPLAYS, BatchedMethods, OutputErrorProblem
 from fprlog.model.segment import Segment
-from fprlog.model.uncertainty import Covariance, ErrorModel, MarkovError, parameter_covariance
+from fprlog.model.uncertainty import (Covariance, ErrorModel, LocalSpace, MarkovError,
+                                      parameter_covariance)
+from fprlog.optimizers.block_angular import BlockAngularJacobian
 
 __all__ = ["JointProblem", "RobustFit", "robust_fit", "huber_weights", "project_out",
-           "joint_covariance", "HUBER_K", "REJECT_Z"]
+           "common_system", "joint_covariance", "HUBER_K", "REJECT_Z"]
 
 _logger = logging.getLogger(__name__)
 
@@ -170,33 +177,43 @@ class JointProblem(BatchedMethods):
         """One objective per (segment, channel)."""
         return len(self.output_slices)
 
-    def raw_residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals and exact Jacobian before the robust weights (block-sparse assembly).
+    def raw_residuals_and_blocks(self, theta: np.ndarray
+                                 ) -> tuple[np.ndarray, BlockAngularJacobian]:
+        """Residuals and exact Jacobian before the robust weights, as its blocks.
 
-        Counts ``n_common + 9`` simulations and one Jacobian.
+        Segment ``k``'s rows depend on the common parameters and its own local ones
+        only: its block is that segment problem's complex-step Jacobian
+        (:class:`fprlog.optimizers.block_angular.BlockAngularJacobian`). Counts
+        ``n_common + n_local`` simulations and one Jacobian.
         """
         theta = self._check(theta)
         key = theta.tobytes()
-        if self._jac_cache is not None and self._jac_cache[0] == key:
-            return self._jac_cache[1].copy(), self._jac_cache[2].copy()
-        nc, nl = self.n_common, self.n_local
-        r = np.empty(self.n_residuals)
-        J = np.zeros((self.n_residuals, self.n_params))
-        for k, p in enumerate(self.problems):
-            rk, Jk = p.residuals_and_jacobian(self.segment_theta(theta, k)[0])
-            rows = self._rows[k]
-            r[rows] = rk
-            J[rows, :nc] = Jk[:, :nc]
-            J[rows, nc + nl * k: nc + nl * (k + 1)] = Jk[:, nc:]
-        self.nfev += nc + nl
-        self.njev += 1
-        self._jac_cache = (key, r, J)
-        return r.copy(), J.copy()
+        if self._jac_cache is None or self._jac_cache[0] != key:
+            r = np.empty(self.n_residuals)
+            blocks = []
+            for k, p in enumerate(self.problems):
+                rk, Jk = p.residuals_and_jacobian(self.segment_theta(theta, k)[0])
+                r[self._rows[k]] = rk
+                blocks.append(Jk)
+            self.nfev += self.n_common + self.n_local
+            self.njev += 1
+            self._jac_cache = (key, r, BlockAngularJacobian(self.n_residuals, self._rows,
+                                                            blocks, self.n_common))
+        return self._jac_cache[1].copy(), self._jac_cache[2]
+
+    def raw_residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`raw_residuals_and_blocks` with the Jacobian dense, shape (m, n)."""
+        r, J = self.raw_residuals_and_blocks(theta)
+        return r, J.toarray()
+
+    def jacobian_blocks(self, theta: np.ndarray) -> BlockAngularJacobian:
+        """d residuals / d theta (robust weights applied), as its blocks."""
+        _, J = self.raw_residuals_and_blocks(theta)
+        return J.scale_rows(self.row_weight)
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """d residuals / d theta (robust weights applied), shape (m, n)."""
-        _, J = self.raw_residuals_and_jacobian(theta)
-        return J * self.row_weight[:, None]
+        """d residuals / d theta (robust weights applied), dense, shape (m, n)."""
+        return self.jacobian_blocks(theta).toarray()
 
     # ------------------------------------------------------------- helpers
     def with_common(self, common: Sequence[str], fixed: dict[str, float]) -> "JointProblem":
@@ -217,21 +234,24 @@ class JointProblem(BatchedMethods):
         out = self.problems[0].full_parameters(self.segment_theta(np.atleast_2d(theta), 0)[0])
         return {k: v for k, v in out.items() if not k.startswith("seg")}
 
-    def weighted_system(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[slice]]:
-        """(J, r, slices) on the used rows, robust weights applied.
-
-        Rows with zero robust weight (rejected outliers) and rows without data are
-        left out; ``slices`` are the output slices compressed accordingly.
-        """
-        r, J = self.raw_residuals_and_jacobian(theta)
-        w = self.row_weight
-        use = self.valid & (w > 0)
+    def used_rows(self) -> tuple[np.ndarray, list[slice]]:
+        """Rows that hold a measurement and a non-zero robust weight, and the output
+        slices compressed to them."""
+        use = self.valid & (self.row_weight > 0)
         slices, start = [], 0
         for s in self.output_slices:
             k = int(np.count_nonzero(use[s]))
             slices.append(slice(start, start + k))
             start += k
-        return J[use] * w[use, None], r[use] * w[use], slices
+        return use, slices
+
+    def weighted_system(self, theta: np.ndarray
+                        ) -> tuple[BlockAngularJacobian, np.ndarray, list[slice]]:
+        """(J, r, slices) on the used rows (:meth:`used_rows`), robust weights applied."""
+        r, J = self.raw_residuals_and_blocks(theta)
+        use, slices = self.used_rows()
+        w = self.row_weight
+        return J.scale_rows(w).take_rows(use), r[use] * w[use], slices
 
     def error_model(self, theta: np.ndarray, *, imu_sigma: np.ndarray | None = None,
                     replays: int = IMU_REPLAYS, seed: int = 0) -> ErrorModel:
@@ -260,7 +280,7 @@ class JointProblem(BatchedMethods):
         """
         theta = self._check(theta)
         w = self.row_weight
-        use = self.valid & (w > 0)
+        use, _ = self.used_rows()
         new_row = np.cumsum(use) - 1
         process = np.zeros((replays, self.n_residuals)) if replays > 0 else None
         pieces: dict[tuple[str, float], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
@@ -307,34 +327,94 @@ def project_out(J: np.ndarray, keep: np.ndarray) -> np.ndarray:
     return A - other @ coef
 
 
+def common_system(problem: JointProblem, theta: np.ndarray, keep: Sequence[str] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, list[slice], LocalSpace]:
+    """The common parameters' Jacobian with every segment's local parameters projected out.
+
+    On the used rows (:meth:`JointProblem.weighted_system`), each segment's common
+    columns ``C_k`` become ``(I - Q_k Q_k^T) C_k``, ``Q_k`` an orthonormal basis of its
+    local columns ``L_k`` (from their SVD, columns scaled to unit norm, rank cut at
+    1e-10). For least squares this is exact: the common parameters' error, their
+    covariance (white, sandwich or modelled) and the hat matrix follow from the
+    projected columns and the bases (the Schur complement on the block-angular normal
+    equations, :func:`project_out`), at O(segments) cost.
+
+    Parameters
+    ----------
+    problem : JointProblem
+    theta : ndarray (n_params,)
+    keep : sequence of str, optional
+        Common parameters to keep; the other common ones are projected out as well
+        (:func:`project_out`). Default: every common parameter.
+
+    Returns
+    -------
+    (Jp, r, slices, local)
+        ``Jp`` (m_used, n_keep) in the order of ``problem.common``, the weighted
+        residuals, the output slices and the segments' bases
+        (:class:`fprlog.model.uncertainty.LocalSpace`; with ``keep``, its ``extra_rank``
+        counts the common columns projected out).
+    """
+    J, r, slices = problem.weighted_system(theta)
+    nc = J.n_common
+    basis, pieces = [], []
+    for b in J.blocks:
+        C, L = b[:, :nc], b[:, nc:]
+        norms = np.linalg.norm(L, axis=0)
+        L = L[:, norms > 0] / norms[norms > 0]
+        if L.shape[1]:
+            U, sv, _ = np.linalg.svd(L, full_matrices=False)
+            U = U[:, sv > 1e-10 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
+        else:
+            U = L
+        basis.append(U)
+        pieces.append(C - U @ (U.T @ C))
+    Jp = np.vstack(pieces) if pieces else np.zeros((0, nc))
+    extra = 0
+    if keep is not None:
+        mask = np.array([n in set(keep) for n in problem.common], bool)
+        Jp = project_out(Jp, mask)
+        extra = int(np.count_nonzero(~mask))
+    return Jp, r, slices, LocalSpace(list(J.rows), basis, extra)
+
+
 def joint_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[str], *,
                      errors: ErrorModel | bool = True, imu_sigma: np.ndarray | None = None,
                      replays: int = IMU_REPLAYS, seed: int = 0) -> Covariance:
-    """Covariance of ``names`` with every other parameter free, and its parts.
+    """Covariance of the common parameters ``names`` with every other parameter free.
 
-    :func:`fprlog.model.uncertainty.parameter_covariance` on the whole robustly
-    weighted system (columns scaled to unit norm for the inversion, so that
-    initial states and sensor gains of very different sizes do not spoil it),
-    restricted to ``names``. With ``errors`` (default: :meth:`JointProblem.error_model`
-    with ``imu_sigma``, ``replays``, ``seed``) the covariance is that of the IMU
-    process noise, of the slow attitude and GPS errors and of the white noise left
-    in the residuals (``components`` ``process``, ``markov``, ``white``); with
+    :func:`fprlog.model.uncertainty.parameter_covariance` on the common columns with
+    the segments' local ones projected out (:func:`common_system`; exact, and linear
+    in the number of segments), columns scaled to unit norm for the inversion (so that
+    sensor gains and biases of very different sizes do not spoil it), restricted to
+    ``names``. With ``errors`` (default: :meth:`JointProblem.error_model` with
+    ``imu_sigma``, ``replays``, ``seed``) the covariance is that of the IMU process
+    noise, of the slow attitude and GPS errors and of the white noise left in the
+    residuals (``components`` ``process``, ``markov``, ``white``); with
     ``errors=False``, the coloured-residual (Morelli-Klein) covariance.
 
     Returns
     -------
     Covariance
-        Of ``names`` in the order they appear in ``problem.param_names``.
+        Of ``names`` in the order they appear in ``problem.common``.
+
+    Raises
+    ------
+    ValueError
+        A name that is not a free common parameter.
     """
-    J, r, slices = problem.weighted_system(theta)
+    bad = [n for n in names if n not in problem.common]
+    if bad:
+        raise ValueError(f"not free common parameters: {', '.join(bad)}")
+    J, r, slices, local = common_system(problem, theta)
     if errors is True:
         errors = problem.error_model(theta, imu_sigma=imu_sigma, replays=replays, seed=seed)
     norms = np.linalg.norm(J, axis=0)
     norms[norms == 0] = 1.0
     full = parameter_covariance(J / norms, r, slices,
                                 errors=errors if isinstance(errors, ErrorModel) else None,
-                                seed=seed)
-    keep = np.flatnonzero([n in set(names) for n in problem.param_names])
+                                seed=seed, local=local)
+    keep = np.flatnonzero([n in set(names) for n in problem.common])
     inv = 1.0 / norms[keep]
     outer = np.outer(inv, inv)
 

@@ -71,6 +71,7 @@ __all__ = [
     "exp_correlation_apply",
     "MarkovLevel",
     "markov_levels",
+    "LocalSpace",
 ]
 
 
@@ -161,6 +162,59 @@ class ErrorModel:
 
     process: np.ndarray | None = None
     markov: list[MarkovError] = field(default_factory=list)
+
+
+@dataclass
+class LocalSpace:
+    """Columns eliminated from a Jacobian block by block: the segments' own parameters.
+
+    A multi-segment problem's initial states belong to one segment each. Projecting
+    them out of the common parameters' columns (the Schur complement) leaves the
+    common parameters' covariance exact; what the hat matrix ``H = J A^-1 J^T`` of the
+    whole system needs besides is ``H_L``, block diagonal with blocks ``Q_k Q_k^T``
+    (``Q_k`` an orthonormal basis of block ``k``'s eliminated columns), so that
+    ``H = H_L + J_p A_p^-1 J_p^T``.
+
+    Attributes
+    ----------
+    rows : list of slice
+        Row range of each block (disjoint, in time order).
+    basis : list of ndarray (m_k, r_k)
+        Orthonormal basis of each block's eliminated columns.
+    extra_rank : int
+        Further columns projected out of the whole Jacobian (common nuisance
+        parameters); counted in the degrees of freedom only.
+    """
+
+    rows: list[slice]
+    basis: list[np.ndarray]
+    extra_rank: int = 0
+
+    @property
+    def rank(self) -> int:
+        """Columns eliminated in all."""
+        return int(sum(q.shape[1] for q in self.basis)) + int(self.extra_rank)
+
+    def leverage(self, m: int) -> np.ndarray:
+        """The diagonal of ``H_L`` (m,)."""
+        out = np.zeros(m)
+        for r, q in zip(self.rows, self.basis):
+            out[r] = np.einsum("ij,ij->i", q, q)
+        return out
+
+    def residual(self, V: np.ndarray) -> np.ndarray:
+        """``(I - H_L)`` applied to each row of ``V`` (p, m)."""
+        out = np.array(V, float, copy=True)
+        for r, q in zip(self.rows, self.basis):
+            out[:, r] -= (out[:, r] @ q) @ q.T
+        return out
+
+
+def _full_residual(V: np.ndarray, J: np.ndarray, Ainv: np.ndarray,
+                   local: LocalSpace | None) -> np.ndarray:
+    """``(I - H) V^T`` row by row: the part of each row of ``V`` (p, m) a fit leaves."""
+    out = V - (V @ J) @ Ainv @ J.T
+    return local.residual(out) if local is not None else out
 
 
 @dataclass
@@ -363,8 +417,8 @@ class MarkovLevel:
 
 
 def markov_levels(J: np.ndarray, r: np.ndarray, errors: ErrorModel, *,
-                  window_s: float = LOW_BAND_S, draws: int = LEVEL_DRAWS, seed: int = 0
-                  ) -> tuple[ErrorModel, list[MarkovLevel]]:
+                  window_s: float = LOW_BAND_S, draws: int = LEVEL_DRAWS, seed: int = 0,
+                  local: LocalSpace | None = None) -> tuple[ErrorModel, list[MarkovLevel]]:
     """Scale each slow error of ``errors`` to the level the residuals show.
 
     The Gauss-Markov attitude and GPS errors of an :class:`ErrorModel` come with
@@ -400,6 +454,8 @@ def markov_levels(J: np.ndarray, r: np.ndarray, errors: ErrorModel, *,
     draws : int
         Monte-Carlo paths per error.
     seed : int
+    local : LocalSpace, optional
+        Columns already projected out of ``J`` (they belong to the hat matrix too).
 
     Returns
     -------
@@ -416,7 +472,7 @@ def markov_levels(J: np.ndarray, r: np.ndarray, errors: ErrorModel, *,
 
     def residual_of(V: np.ndarray) -> np.ndarray:
         """(I - H) applied to the rows of V (k, m)."""
-        return V - (V @ Jn) @ Ainv @ Jn.T
+        return _full_residual(V, Jn, Ainv, local)
 
     proc = None
     if errors.process is not None and errors.process.size:
@@ -462,33 +518,62 @@ def markov_levels(J: np.ndarray, r: np.ndarray, errors: ErrorModel, *,
 
 
 def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.ndarray,
-                   errors: ErrorModel) -> tuple[dict[str, np.ndarray], np.ndarray]:
+                   errors: ErrorModel, local: LocalSpace | None = None
+                   ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """The process, Markov and white-remainder covariances of an :class:`ErrorModel`.
+
+    ``visible`` is the expected squared post-fit residual of the modelled errors per
+    row, ``diag((I - H) C (I - H))``. With ``local`` the hat matrix is
+    ``H = H_L + H_p`` (:class:`LocalSpace`); ``H_L`` is block diagonal, so its terms
+    need the errors' correlation within a block only, and the cross term
+    ``diag(H_L C H_p)`` the product ``C J`` the common part forms anyway.
 
     Returns the three (n, n) parts and the white variance left per slice.
     """
     m, n = J.shape
     JA = J @ Ainv
     leverage = np.einsum("ij,ij->i", JA, J)
+    if local is not None:
+        leverage += local.leverage(m)
     visible = np.zeros(m)
     cov_proc = np.zeros((n, n))
     if errors.process is not None and errors.process.size:
         P = np.asarray(errors.process, float)
         steps = -(P @ JA)                       # Gauss-Newton step of each replay
         cov_proc = steps.T @ steps / P.shape[0]  # the replays have zero mean by construction
-        visible += np.mean((P + steps @ J.T) ** 2, axis=0)
+        visible += np.mean(_full_residual(P, J, Ainv, local) ** 2, axis=0)
     mid_mk = np.zeros((n, n))
+    CJ = np.zeros((m, n)) if local is not None and errors.markov else None
+    within = [np.zeros((q.shape[1], q.shape[1])) for q in local.basis] if CJ is not None else []
     for mk in errors.markov:
         order = np.argsort(mk.time, kind="stable")
         rows, s = np.asarray(mk.rows)[order], np.asarray(mk.sigma, float)[order]
+        t = np.asarray(mk.time, float)[order]
         G = s[:, None] * J[rows]
-        EG = exp_correlation_apply(G, np.asarray(mk.time, float)[order], mk.tau)
+        EG = exp_correlation_apply(G, t, mk.tau)
         mid_mk += G.T @ EG
         # expected squared post-fit residual: diag of (I - H) C (I - H), the H C H
         # term added once for all Markov errors below
         visible[rows] += s * s - 2.0 * s * np.einsum("ij,ij->i", JA[rows], EG)
+        if CJ is None:
+            continue
+        CJ[rows] += s[:, None] * EG
+        for b, (rb, q) in enumerate(zip(local.rows, local.basis)):
+            sel = (rows >= rb.start) & (rows < rb.stop)
+            if not sel.any() or q.shape[1] == 0:
+                continue
+            sq = s[sel, None] * q[rows[sel] - rb.start]
+            EQ = exp_correlation_apply(sq, t[sel], mk.tau)
+            visible[rows[sel]] -= 2.0 * np.einsum("ij,ij->i", sq, EQ)
+            within[b] += sq.T @ EQ
     mid_mk = 0.5 * (mid_mk + mid_mk.T)
     visible += np.einsum("ij,ij->i", JA @ mid_mk, JA)
+    if CJ is not None:
+        for rb, q, M in zip(local.rows, local.basis, within):
+            if q.shape[1] == 0:
+                continue
+            visible[rb] += np.einsum("ij,ij->i", q @ (0.5 * (M + M.T)), q)
+            visible[rb] += 2.0 * np.einsum("ij,ij->i", q @ (q.T @ CJ[rb]), JA[rb])
     mid_white = np.zeros((n, n))
     white_var = []
     for g in groups:
@@ -510,7 +595,8 @@ def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.n
 def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice] | None = None,
                          *, colored: bool = True, lag: int | None = None,
                          threshold: float = 0.05, errors: ErrorModel | None = None,
-                         adapt_levels: bool = True, seed: int = 0) -> Covariance:
+                         adapt_levels: bool = True, seed: int = 0,
+                         local: LocalSpace | None = None) -> Covariance:
     """Covariance of an output-error estimate from its Jacobian and residuals.
 
     Parameters
@@ -537,14 +623,20 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
         (:func:`markov_levels`) instead of taking their priors as they are.
     seed : int
         Of the Monte-Carlo draws of :func:`markov_levels`.
+    local : LocalSpace, optional
+        Columns projected out of ``J`` beforehand (``J`` is then the Schur-complement
+        Jacobian of the parameters kept): they count in the degrees of freedom and the
+        hat matrix.
 
     Returns
     -------
     Covariance
+        Of the columns of ``J``.
     """
     J = np.asarray(J, float)
     r = np.asarray(r, float)
     m, n = J.shape
+    n_fit = n + (local.rank if local is not None else 0)
     groups = _slices(m, output_slices)
     A = J.T @ J
     Ainv = np.linalg.pinv(A, rcond=1e-15, hermitian=True)
@@ -569,8 +661,8 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
         lags.append(L)
     # residual variances estimated after fitting n parameters: the usual N / (N - n)
     # degrees-of-freedom factor, on the effective sample count when residuals are coloured
-    dof = n_eff / max(n_eff - n, 1.0) if n_eff > n else float(n)
-    cov_white = (Ainv @ mid_white @ Ainv) * (m / max(m - n, 1))
+    dof = n_eff / max(n_eff - n_fit, 1.0) if n_eff > n_fit else float(n_fit)
+    cov_white = (Ainv @ mid_white @ Ainv) * (m / max(m - n_fit, 1))
     parts, white_var, levels = {}, None, []
     if not colored:
         cov = cov_white
@@ -578,8 +670,8 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
         cov = (Ainv @ mid_col @ Ainv) * dof
     else:
         if adapt_levels:
-            errors, levels = markov_levels(J, r, errors, seed=seed)
-        parts, white_var = _modeled_parts(J, r, groups, Ainv, errors)
+            errors, levels = markov_levels(J, r, errors, seed=seed, local=local)
+        parts, white_var = _modeled_parts(J, r, groups, Ainv, errors, local)
         cov = parts["process"] + parts["markov"] + parts["white"]
     cov = 0.5 * (cov + cov.T)
     sigma = np.sqrt(np.clip(np.diag(cov), 0.0, None))
@@ -658,7 +750,8 @@ def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.nd
                     output_slices: list[slice] | None = None, *, rel_sigma_max: float = 0.25,
                     corr_max: float = 0.999, cond_max: float = 1e10, colored: bool = True,
                     errors: ErrorModel | None = None,
-                    adapt_levels: bool = True) -> Identifiability:
+                    adapt_levels: bool = True,
+                    local: LocalSpace | None = None) -> Identifiability:
     """Decide which parameters the data determine, removing the worst one at a time.
 
     A parameter is not identifiable when (in this order)
@@ -712,6 +805,8 @@ def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.nd
     adapt_levels : bool
         Scale the slow errors of ``errors`` once, with every parameter free, to the
         level the residuals show (:func:`markov_levels`), for every subset.
+    local : LocalSpace, optional
+        Columns projected out of ``J`` beforehand (:func:`parameter_covariance`).
 
     Returns
     -------
@@ -719,20 +814,20 @@ def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.nd
     """
     J = np.asarray(J, float)
     if errors is not None and adapt_levels:
-        errors, _ = markov_levels(J, r, errors)
+        errors, _ = markov_levels(J, r, errors, local=local)
     scale = np.asarray(scale, float)
     n = J.shape[1]
     free = np.ones(n, bool)
     reasons: dict[str, str] = {}
     first = parameter_covariance(J, r, output_slices, colored=colored, errors=errors,
-                                 adapt_levels=False)
+                                 adapt_levels=False, local=local)
     rel0 = first.sigma / scale
     corr0 = np.abs(centred_correlation(first.cov, J, names) - np.eye(n))
     while free.any():
         idx = np.flatnonzero(free)
         sub = [names[i] for i in idx]
         cov = parameter_covariance(J[:, idx], r, output_slices, colored=colored, errors=errors,
-                                   adapt_levels=False)
+                                   adapt_levels=False, local=local)
         rel = cov.sigma / scale[idx]
         col_norm = np.linalg.norm(J[:, idx] * scale[idx], axis=0)
         corr = np.abs(centred_correlation(cov.cov, J[:, idx], sub) - np.eye(idx.size))

@@ -30,8 +30,19 @@ from fprlog.optimizers._common import (
     variable_scale,
 )
 from fprlog.optimizers.base import Capabilities, HistoryEntry, OptimizeResult, Problem
+from fprlog.optimizers.block_angular import BlockAngularJacobian
 
-__all__ = ["LsqState", "DerivativeOptimizer", "jacobian_scale"]
+__all__ = ["LsqState", "DerivativeOptimizer", "jacobian_scale", "problem_jacobian"]
+
+
+def problem_jacobian(problem: Problem, x: np.ndarray, structured: bool
+                     ) -> np.ndarray | BlockAngularJacobian:
+    """The problem's Jacobian at ``x``: its blocks when ``structured`` and it has them
+    (``jacobian_blocks``, see :class:`fprlog.optimizers.base.Problem`), else dense."""
+    blocks = getattr(problem, "jacobian_blocks", None) if structured else None
+    if blocks is not None:
+        return blocks(x)
+    return np.asarray(problem.jacobian(x), float)
 
 
 class LsqState:
@@ -40,8 +51,9 @@ class LsqState:
     Attributes
     ----------
     x, r, cost : current point, its residuals and cost (0.5 ||r||^2)
-    J : ndarray (m, n)
-        Jacobian in scaled variables, ``dr/dz = dr/dx * s``.
+    J : ndarray (m, n) or BlockAngularJacobian
+        Jacobian in scaled variables, ``dr/dz = dr/dx * s`` (its blocks with
+        ``structured`` and a problem that has them, :func:`problem_jacobian`).
     g : ndarray (n,)
         Gradient in scaled variables, ``J^T r`` (eq. 4.37).
     active : ndarray of bool
@@ -49,8 +61,10 @@ class LsqState:
     """
 
     def __init__(self, problem: Problem, x: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 s: np.ndarray, jacobian: np.ndarray | None = None) -> None:
+                 s: np.ndarray, jacobian: np.ndarray | BlockAngularJacobian | None = None,
+                 structured: bool = False) -> None:
         self.problem, self.lo, self.hi, self.s = problem, lo, hi, s
+        self.structured = structured
         self.x = x
         self.r = np.asarray(problem.residuals(x), float)
         self.cost = cost_of(self.r)
@@ -77,7 +91,7 @@ class LsqState:
         """Evaluate the Jacobian at ``x`` (costing what the problem says it costs)."""
         J, self._pending_jacobian = self._pending_jacobian, None
         if J is None:
-            J = np.asarray(self.problem.jacobian(self.x), float)
+            J = problem_jacobian(self.problem, self.x, self.structured)
         self.J = J * self.s
         self.g = self.J.T @ self.r
         self.active = active_mask(self.x, self.g, self.lo, self.hi)
@@ -121,13 +135,13 @@ class LsqState:
         return False
 
 
-def jacobian_scale(J: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+def jacobian_scale(J: np.ndarray | BlockAngularJacobian, fallback: np.ndarray) -> np.ndarray:
     """``s_i = 1 / ||J[:, i]||`` (unit-norm columns, Jacobi scaling); ``fallback`` for zero columns.
 
     With ``z = x / s`` the Gauss-Newton matrix ``J_z^T J_z`` has a unit diagonal,
     i.e. the metric ``P = diag(J^T J)`` of eq. 4.14 (MINPACK's ``diag``, Moré 1978).
     """
-    norms = np.linalg.norm(J, axis=0)
+    norms = J.column_norms() if isinstance(J, BlockAngularJacobian) else np.linalg.norm(J, axis=0)
     ok = np.isfinite(norms) & (norms > 0)
     return np.where(ok, 1.0 / np.where(ok, norms, 1.0), fallback)
 
@@ -155,6 +169,9 @@ class DerivativeOptimizer(ABC):
     summary: ClassVar[str] = ""
     capabilities: ClassVar[Capabilities] = Capabilities(needs_jacobian=True)
     defaults: ClassVar[dict[str, Any]] = {}
+    #: the method's step works on a :class:`BlockAngularJacobian` (``J.solve``, ``J @``,
+    #: ``J.T @``, ``J * s``), so it takes the problem's blocks when it has them
+    structured: ClassVar[bool] = False
 
     def options(self) -> dict[str, Any]:
         """All options with their defaults."""
@@ -175,11 +192,11 @@ class DerivativeOptimizer(ABC):
         run = RunRecorder(problem, callback, opts["max_nfev"])
         J0 = None
         if isinstance(opts["x_scale"], str) and opts["x_scale"] == "jac":
-            J0 = np.asarray(problem.jacobian(x), float)
+            J0 = problem_jacobian(problem, x, self.structured)
             s = jacobian_scale(J0, variable_scale("bounds", lo, hi, x))
         else:
             s = variable_scale(opts["x_scale"], lo, hi, x)
-        state = LsqState(problem, x, lo, hi, s, jacobian=J0)
+        state = LsqState(problem, x, lo, hi, s, jacobian=J0, structured=self.structured)
         state.xtol = float(opts["xtol"])
         memory: dict[str, Any] = self.start(state, opts)
         success, message, nit = False, "iteration limit (max_iter) reached", 0

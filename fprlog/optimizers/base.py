@@ -109,6 +109,12 @@ class Problem(Protocol):
     """What every optimizer may ask of a problem (the OutputErrorProblem satisfies it).
 
     Residuals are weighted (dimensionless); cost = 0.5 * ||residuals||^2.
+
+    A problem whose Jacobian is block angular (sensor parameters shared by segments,
+    initial states per segment) may also offer ``jacobian_blocks(theta)``, returning a
+    :class:`fprlog.optimizers.block_angular.BlockAngularJacobian`; the built-in
+    Levenberg-Marquardt, Gauss-Newton and dogleg methods then solve their steps on the
+    blocks (O(segments) time and memory) instead of the dense ``jacobian``.
     """
 
     n_params: int

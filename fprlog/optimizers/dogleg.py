@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from fprlog.optimizers._common import lstsq_step
+from fprlog.optimizers.block_angular import BlockAngularJacobian
 from fprlog.optimizers._lsq import DerivativeOptimizer, LsqState
 
 __all__ = ["Dogleg", "dogleg_step"]
@@ -57,6 +58,7 @@ class Dogleg(DerivativeOptimizer):
     name = "dogleg"
     summary = "Powell's dogleg trust region, Cauchy + Gauss-Newton points (study 4.7.1)"
     defaults = {"delta0": None, "max_rejections": 40}
+    structured = True
 
     def start(self, state: LsqState, opts: dict[str, Any]) -> dict[str, Any]:
         delta = opts["delta0"]
@@ -72,8 +74,11 @@ class Dogleg(DerivativeOptimizer):
         g = state.pg
         jg = state.J @ g
         cauchy = -(g @ g) / (jg @ jg) * g if jg @ jg > 0 else np.zeros_like(g)
-        gn = np.zeros_like(g)
-        gn[free] = lstsq_step(state.J[:, free], -state.r)
+        if isinstance(state.J, BlockAngularJacobian):
+            gn = state.J.solve(state.r, free=free)
+        else:
+            gn = np.zeros_like(g)
+            gn[free] = lstsq_step(state.J[:, free], -state.r)
         for _ in range(opts["max_rejections"]):
             dz = dogleg_step(cauchy, gn, memory["delta"])
             if state.tiny(dz):

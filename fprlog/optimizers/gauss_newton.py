@@ -16,6 +16,7 @@ import numpy as np
 
 from fprlog.optimizers._common import lstsq_step
 from fprlog.optimizers._lsq import DerivativeOptimizer, LsqState
+from fprlog.optimizers.block_angular import BlockAngularJacobian
 
 __all__ = ["GaussNewton"]
 
@@ -27,7 +28,9 @@ class GaussNewton(DerivativeOptimizer):
     ``x_scale``; see ``docs/optimizers.md``):
 
     solver : {"svd", "qr"}
-        How the linear least-squares step is solved (default "svd").
+        How the linear least-squares step is solved (default "svd"); on a problem's
+        block-angular Jacobian the step is the blocks' Schur-complement solve instead
+        (:mod:`fprlog.optimizers.block_angular`).
     rcond : float or None
         Singular-value cut-off relative to the largest (default machine eps * m).
     max_halvings : int
@@ -40,11 +43,15 @@ class GaussNewton(DerivativeOptimizer):
     name = "gauss-newton"
     summary = "Gauss-Newton, SVD/QR least-squares step with step halving (study 4.5.1)"
     defaults = {"solver": "svd", "rcond": None, "max_halvings": 10}
+    structured = True
 
     def step(self, state: LsqState, opts: dict[str, Any], memory: dict[str, Any]):
         free = state.free
-        dz = np.zeros_like(state.x)
-        dz[free] = lstsq_step(state.J[:, free], -state.r, opts["solver"], opts["rcond"])
+        if isinstance(state.J, BlockAngularJacobian):
+            dz = state.J.solve(state.r, free=free)
+        else:
+            dz = np.zeros_like(state.x)
+            dz[free] = lstsq_step(state.J[:, free], -state.r, opts["solver"], opts["rcond"])
         if state.g @ dz >= 0:
             return False, "Gauss-Newton direction is not a descent direction"
         if state.line_search(dz, opts["max_halvings"]):

@@ -2,7 +2,9 @@
 
 The step solves ``(J^T J + lambda D^T D) dz = -J^T r`` (eq. 4.45) as the
 augmented least-squares problem ``min ||[J; sqrt(lambda) D] dz + [r; 0]||`` (SVD),
-so ``J^T J`` is never formed. ``D = I`` in the scaled variables (``damping =
+so ``J^T J`` is never formed; on a block-angular Jacobian (a multi-segment problem's
+blocks, :mod:`fprlog.optimizers.block_angular`) the same step comes from the normal
+equations' Schur complement, formed once per iteration, in time linear in the segments. ``D = I`` in the scaled variables (``damping =
 "identity"``, eq. 4.45 as the study writes it) or ``D^2 = diag(J^T J)``
 (``damping = "marquardt"``, the scale-invariant form of Marquardt 1963).
 
@@ -25,6 +27,7 @@ import numpy as np
 
 from fprlog.optimizers._common import lstsq_step
 from fprlog.optimizers._lsq import DerivativeOptimizer, LsqState
+from fprlog.optimizers.block_angular import BlockAngularJacobian
 
 __all__ = ["LevenbergMarquardt"]
 
@@ -51,6 +54,7 @@ class LevenbergMarquardt(DerivativeOptimizer):
     name = "levenberg-marquardt"
     summary = "Levenberg-Marquardt, Marquardt's lambda/nu schedule (study 4.6.1)"
     defaults = {"lambda0": 1e-2, "nu": 10.0, "damping": "marquardt", "max_increases": 30}
+    structured = True
 
     def start(self, state: LsqState, opts: dict[str, Any]) -> dict[str, Any]:
         if not opts["nu"] > 1.0:
@@ -64,15 +68,20 @@ class LevenbergMarquardt(DerivativeOptimizer):
 
     def _trial(self, state: LsqState, opts, lam: float, memory):
         free = state.free
-        Jf = state.J[:, free]
-        if opts["damping"] == "marquardt":
-            dvec = np.sqrt(np.maximum(np.einsum("ij,ij->j", Jf, Jf), np.finfo(float).tiny))
+        if isinstance(state.J, BlockAngularJacobian):
+            d2 = (np.maximum(state.J.column_norms() ** 2, np.finfo(float).tiny)
+                  if opts["damping"] == "marquardt" else np.ones(state.x.size))
+            dz = state.J.solve(state.r, damping=lam * d2, free=free)
         else:
-            dvec = np.ones(Jf.shape[1])
-        A = np.vstack([Jf, np.diag(np.sqrt(lam) * dvec)])
-        b = np.concatenate([-state.r, np.zeros(Jf.shape[1])])
-        dz = np.zeros_like(state.x)
-        dz[free] = lstsq_step(A, b)
+            Jf = state.J[:, free]
+            if opts["damping"] == "marquardt":
+                dvec = np.sqrt(np.maximum(np.einsum("ij,ij->j", Jf, Jf), np.finfo(float).tiny))
+            else:
+                dvec = np.ones(Jf.shape[1])
+            A = np.vstack([Jf, np.diag(np.sqrt(lam) * dvec)])
+            b = np.concatenate([-state.r, np.zeros(Jf.shape[1])])
+            dz = np.zeros_like(state.x)
+            dz[free] = lstsq_step(A, b)
         if state.tiny(dz):
             state.stalled = True
             return None

@@ -120,3 +120,57 @@ def test_one_segment_joint_is_the_output_error_problem(segments):
     x = jp.x_nominal
     np.testing.assert_allclose(jp.raw_residuals_batch(x[None])[0],
                                op.residuals_batch(x[None])[0], rtol=1e-12, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def three_segments(flight):
+    return nav_segments(flight, 3, use_attitude=True)
+
+
+def test_weighted_blocks_are_the_dense_weighted_system(three_segments):
+    """The blocks on the used rows, robust weights applied, are the dense weighted rows."""
+    jp = JointProblem(three_segments, COMMON, local=["out.yaw.bias"])
+    w, _ = huber_weights(jp, jp.x_nominal)
+    jp.row_weight = w
+    J, r, slices = jp.weighted_system(jp.x_nominal)
+    use, _ = jp.used_rows()
+    raw_r, dense = jp.raw_residuals_and_jacobian(jp.x_nominal)
+    np.testing.assert_allclose(J.toarray(), dense[use] * w[use, None], rtol=1e-13)
+    np.testing.assert_allclose(r, raw_r[use] * w[use], rtol=1e-13)
+    np.testing.assert_array_equal(jp.jacobian(jp.x_nominal), dense * w[:, None])
+    assert sum(s.stop - s.start for s in slices) == J.shape[0]
+
+
+@pytest.mark.parametrize("errors", ["modelled", "residuals"])
+def test_common_covariance_from_the_blocks_is_the_whole_systems(three_segments, errors):
+    """Eliminating each segment's locals (common_system) gives the covariance of the common
+    parameters that the dense system with every parameter gives: white, IMU-noise, Markov
+    and white-remainder parts, levels and white variances (relative 1e-7)."""
+    from fprlog.model.joint import joint_covariance
+    from fprlog.model.uncertainty import parameter_covariance
+
+    jp = JointProblem(three_segments, COMMON + ["gps_time_offset"],
+                      local=["out.roll.bias", "out.pitch.bias", "out.yaw.bias"])
+    x = jp.x_nominal
+    em = jp.error_model(x, replays=4, seed=2) if errors == "modelled" else False
+    got = joint_covariance(jp, x, jp.common, errors=em, seed=1)
+    J, r, slices = jp.weighted_system(x)
+    D = J.toarray()
+    norms = np.linalg.norm(D, axis=0)
+    norms[norms == 0] = 1.0
+    full = parameter_covariance(D / norms, r, slices, errors=em or None, seed=1)
+    nc = jp.n_common
+    scale = np.outer(1 / norms[:nc], 1 / norms[:nc])
+    np.testing.assert_allclose(got.cov, full.cov[:nc, :nc] * scale, rtol=1e-7)
+    np.testing.assert_allclose(got.cov_white, full.cov_white[:nc, :nc] * scale, rtol=1e-7)
+    for part, value in full.components.items():
+        np.testing.assert_allclose(got.components[part], value[:nc, :nc] * scale, rtol=1e-6,
+                                   atol=1e-9 * np.abs(value[:nc, :nc] * scale).max(),
+                                   err_msg=part)
+    if errors == "modelled":
+        np.testing.assert_allclose(got.white_var, full.white_var, rtol=1e-8)
+        assert [lv.scale for lv in got.markov_levels] == pytest.approx(
+            [lv.scale for lv in full.markov_levels], rel=1e-7)
+        assert got.markov_levels
+    with pytest.raises(ValueError, match="seg0.vel_n"):
+        joint_covariance(jp, x, ["seg0.vel_n"], errors=False)
