@@ -11,6 +11,7 @@ import numpy as np
 from fprlog.calibrate.options import OUTPUTS
 from fprlog.errors import MissingStreamError
 from fprlog.model.joint import JointProblem
+from fprlog.model.problem import ATTITUDE_ERROR
 from fprlog.model.segment import GPS_GROUP, Segment, segment_from_prepared
 from fprlog.prepare import PreparedFlight
 
@@ -82,6 +83,15 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
     yaw offset is one for all segments instead (``out.yaw.bias`` common): the realigned
     heading is right only if the realignment was, and a common offset at its bound
     says when it was not (:func:`fprlog.faults.yaw_offset_warnings`).
+
+    The per-segment offsets have a prior: zero mean and the 1-sigma of the slow
+    attitude error the uncertainty model assumes
+    (:data:`fprlog.model.problem.ATTITUDE_ERROR`: 0.2 deg roll and pitch, 1 deg yaw). A
+    segment without turns or speed changes leaves its heading to the logged yaw alone,
+    and an offset free of any prior then trades against the initial yaw without bound:
+    on the 3-minute simulated plane flight three of six yaw offsets went to the 5.7 deg
+    bound (16 deg with the bound widened) and the fit crept along that valley for tens
+    of iterations.
     """
     segs = [_with_climb_rate(segment_from_prepared(
                 prep, a, b, use_velocity="velocity" in outputs, use_attitude="attitude" in outputs,
@@ -101,7 +111,8 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
         common.append("out.yaw.bias")
     elif local:
         local.append("out.yaw.bias")
-    return JointProblem(segs, common, local=local, fixed=fixed)
+    priors = {n: ATTITUDE_ERROR[n.split(".")[1]] for n in local}
+    return JointProblem(segs, common, local=local, fixed=fixed, priors=priors)
 
 
 def _with_climb_rate(seg: Segment, span_s: float = 5.0) -> Segment:

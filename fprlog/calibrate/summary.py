@@ -154,7 +154,7 @@ def _nuisance(name: str, value: float, sigma: float, problem) -> dict[str, Any]:
 
 def _fit(problem, x, fit) -> dict[str, Any]:
     raw = problem.raw_residuals_batch(np.asarray(x, float)[None, :])[0]
-    sig = np.concatenate([p.sigmas() for p in problem.problems])
+    sig = problem.sigmas()
     err = np.where(problem.valid, raw * np.where(np.isfinite(sig), sig, 0.0), 0.0)
     acc: dict[str, dict[str, float]] = {}
     for ch, s in zip(problem.channels, problem.output_slices):
@@ -181,7 +181,8 @@ def _method(method: str, options: Mapping[str, Any], fit, outputs, problem) -> d
                        "fits": len(res), "downweighted": int(fit.downweighted),
                        "rejected": int(sum(fit.rejected.values()))},
             "free_parameters": len(problem.param_names),
-            "residuals": int(np.count_nonzero(problem.valid))}
+            "residuals": int(sum(np.count_nonzero(problem.valid[s])
+                                 for s in problem.output_slices))}
 
 
 def build_report(*, log, prepared, segments, problem, x, fit, assessment, params: Sequence[str],

@@ -53,6 +53,8 @@ _logger = logging.getLogger(__name__)
 HUBER_K = 1.345
 #: residuals beyond this many robust scale units are rejected as outliers
 REJECT_Z = 6.0
+#: relative cost change at which the first robust round (prior weights) stops
+FIRST_ROUND_FTOL = 1e-3
 _STATES = state_names(True)
 
 
@@ -74,6 +76,22 @@ class JointProblem(BatchedMethods):
         Instrument-range preset of the IMU bounds (see :mod:`fprlog.model.parameters`).
     problems : list of OutputErrorProblem, optional
         Already built per-segment problems to reuse (internal: :meth:`with_common`).
+    priors : dict of str -> float, optional
+        Prior 1-sigma (the parameter's unit) of local parameters (named as in
+        ``local``, e.g. ``out.yaw.bias``), about their nominal value: each segment gets
+        one pseudo-measurement row per prior, ``(theta - nominal) / sigma``, after its
+        data rows (Bayesian a-priori weighting, Maine & Iliff, NASA RP-1168, 1986,
+        sec. 5.4). A logged-attitude offset and the initial attitude are only
+        determined together in a segment without the manoeuvres that make them
+        observable (a straight segment leaves the heading to the logged yaw alone):
+        without a prior that pair is a flat valley the fit wanders along to the bounds.
+        Prior rows belong to no output slice, keep weight 1 and are marked in
+        ``prior_rows``.
+    exact_steps : bool
+        The Jacobian the optimizer's steps use (:meth:`jacobian_blocks`,
+        :meth:`jacobian`): exact by complex step, or (default) forward differences at a
+        quarter of the cost; the covariance (:meth:`weighted_system`) always uses the
+        exact one.
 
     Attributes
     ----------
@@ -94,8 +112,15 @@ class JointProblem(BatchedMethods):
     def __init__(self, segments: Sequence[Segment], common: Sequence[str], *,
                  local: Sequence[str] = (), fixed: dict[str, float] | None = None,
                  time_offset_max: float = 0.5, ranges: str = "mems",
-                 problems: list[OutputErrorProblem] | None = None) -> None:
+                 problems: list[OutputErrorProblem] | None = None,
+                 priors: dict[str, float] | None = None,
+                 exact_steps: bool = False) -> None:
         self.common = list(common)
+        self.exact_steps = bool(exact_steps)
+        self.priors = dict(priors or {})
+        unknown = [n for n in self.priors if n not in local]
+        if unknown:
+            raise ValueError(f"priors on parameters that are not local: {', '.join(unknown)}")
         self.local = [f"seg0.{s}" for s in _STATES] + list(local)
         self.fixed = dict(fixed or {})
         self.time_offset_max, self.ranges = float(time_offset_max), ranges
@@ -109,7 +134,7 @@ class JointProblem(BatchedMethods):
         self.problems = [p.with_free(seg_free, self.fixed) for p in problems]
         self._layout()
         self.row_weight = np.ones(self.n_residuals)
-        self._jac_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._jac_cache: dict[bool, tuple[bytes, np.ndarray, BlockAngularJacobian]] = {}
         self.nfev = 0
         self.njev = 0
 
@@ -119,6 +144,11 @@ class JointProblem(BatchedMethods):
         self.param_names = list(self.common)
         lo, hi, x0, sc, units = [], [], [], [], []
         self.output_names, self.output_slices, self._rows = [], [], []
+        local_names = [n[5:] if n.startswith("seg0.") else n for n in self.local]
+        self._prior_idx = np.array([local_names.index(n) for n in self.priors], dtype=np.int64)
+        self._prior_inv = np.array([1.0 / float(v) for v in self.priors.values()])
+        n_prior = self._prior_idx.size
+        prior_rows = []
         row = 0
         for k, p in enumerate(self.problems):
             self.param_names += [_local_name(n, k) for n in self.local]
@@ -126,19 +156,37 @@ class JointProblem(BatchedMethods):
             lo += list(p.bounds[0][sel]); hi += list(p.bounds[1][sel])
             x0 += list(p.x_nominal[sel]); sc += list(p.scale[sel])
             units += [p.units[i] for i in sel]
-            self._rows.append(slice(row, row + p.n_residuals))
+            self._rows.append(slice(row, row + p.n_residuals + n_prior))
             for name, s in zip(p.output_names, p.output_slices):
                 self.output_names.append(f"seg{k}.{name}")
                 self.output_slices.append(slice(row + s.start, row + s.stop))
-            row += p.n_residuals
+            prior_rows.append(np.r_[np.zeros(p.n_residuals, bool), np.ones(n_prior, bool)])
+            row += p.n_residuals + n_prior
         self.n_residuals = row
+        self.prior_rows = (np.concatenate(prior_rows) if prior_rows
+                           else np.zeros(0, bool))
         self.n_params = len(self.param_names)
         self.bounds = (np.array(lo), np.array(hi))
         self.x_nominal = np.array(x0)
         self.scale = np.array(sc)
         self.units = units
-        self.valid = np.concatenate([p.valid for p in self.problems])
+        self.valid = (np.concatenate([np.r_[p.valid, np.ones(n_prior, bool)]
+                                      for p in self.problems]) if self.problems
+                      else np.zeros(0, bool))
         self.channels = [n.split(".", 1)[1] for n in self.output_names]
+
+    def _prior_residuals(self, thetas: np.ndarray, k: int) -> np.ndarray:
+        """Segment ``k``'s prior rows (B, n_prior) for parameter vectors ``thetas``."""
+        cols = self.n_common + self.n_local * k + self._prior_idx
+        return (thetas[:, cols] - self.x_nominal[cols]) * self._prior_inv
+
+    def sigmas(self) -> np.ndarray:
+        """Noise sigma of each row (inf where not used), the prior rows' their prior's."""
+        parts = []
+        for p in self.problems:
+            parts.append(p.sigmas())
+            parts.append(1.0 / self._prior_inv)
+        return np.concatenate(parts) if parts else np.zeros(0)
 
     # ----------------------------------------------------------- the contract
     def segment_theta(self, thetas: np.ndarray, k: int) -> np.ndarray:
@@ -158,8 +206,12 @@ class JointProblem(BatchedMethods):
         """Weighted residuals before the robust weights, shape (B, m); counts B simulations."""
         thetas = self._check(thetas)
         self.nfev += thetas.shape[0]
-        return np.hstack([p.residuals_batch(self.segment_theta(thetas, k))
-                          for k, p in enumerate(self.problems)])
+        parts = []
+        for k, p in enumerate(self.problems):
+            parts.append(p.residuals_batch(self.segment_theta(thetas, k)))
+            if self._prior_idx.size:
+                parts.append(self._prior_residuals(thetas, k))
+        return np.hstack(parts)
 
     def residuals_batch(self, thetas: np.ndarray) -> np.ndarray:
         """Robustly weighted residuals of many vectors, shape (B, m); counts B simulations."""
@@ -177,42 +229,53 @@ class JointProblem(BatchedMethods):
         """One objective per (segment, channel)."""
         return len(self.output_slices)
 
-    def raw_residuals_and_blocks(self, theta: np.ndarray
+    def raw_residuals_and_blocks(self, theta: np.ndarray, *, exact: bool = True
                                  ) -> tuple[np.ndarray, BlockAngularJacobian]:
-        """Residuals and exact Jacobian before the robust weights, as its blocks.
+        """Residuals and Jacobian before the robust weights, as its blocks.
 
         Segment ``k``'s rows depend on the common parameters and its own local ones
-        only: its block is that segment problem's complex-step Jacobian
-        (:class:`fprlog.optimizers.block_angular.BlockAngularJacobian`). Counts
-        ``n_common + n_local`` simulations and one Jacobian.
+        only: its block is that segment problem's Jacobian
+        (:meth:`fprlog.model.problem.OutputErrorProblem.residuals_and_jacobian`, exact
+        by complex step or by forward differences;
+        :class:`fprlog.optimizers.block_angular.BlockAngularJacobian`). Counts
+        ``n_common + n_local`` simulations (one more without ``exact``) and one Jacobian.
         """
         theta = self._check(theta)
         key = theta.tobytes()
-        if self._jac_cache is None or self._jac_cache[0] != key:
+        cached = self._jac_cache.get(exact)
+        if cached is None or cached[0] != key:
             r = np.empty(self.n_residuals)
             blocks = []
+            n_prior = self._prior_idx.size
             for k, p in enumerate(self.problems):
-                rk, Jk = p.residuals_and_jacobian(self.segment_theta(theta, k)[0])
+                rk, Jk = p.residuals_and_jacobian(self.segment_theta(theta, k)[0], exact=exact)
+                if n_prior:
+                    rk = np.r_[rk, self._prior_residuals(theta, k)[0]]
+                    Jp = np.zeros((n_prior, Jk.shape[1]))
+                    Jp[np.arange(n_prior), self.n_common + self._prior_idx] = self._prior_inv
+                    Jk = np.vstack([Jk, Jp])
                 r[self._rows[k]] = rk
                 blocks.append(Jk)
-            self.nfev += self.n_common + self.n_local
+            self.nfev += self.n_common + self.n_local + (0 if exact else 1)
             self.njev += 1
-            self._jac_cache = (key, r, BlockAngularJacobian(self.n_residuals, self._rows,
-                                                            blocks, self.n_common))
-        return self._jac_cache[1].copy(), self._jac_cache[2]
+            cached = (key, r, BlockAngularJacobian(self.n_residuals, self._rows, blocks,
+                                                   self.n_common))
+            self._jac_cache[exact] = cached
+        return cached[1].copy(), cached[2]
 
     def raw_residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`raw_residuals_and_blocks` with the Jacobian dense, shape (m, n)."""
+        """:meth:`raw_residuals_and_blocks` (exact) with the Jacobian dense, shape (m, n)."""
         r, J = self.raw_residuals_and_blocks(theta)
         return r, J.toarray()
 
     def jacobian_blocks(self, theta: np.ndarray) -> BlockAngularJacobian:
-        """d residuals / d theta (robust weights applied), as its blocks."""
-        _, J = self.raw_residuals_and_blocks(theta)
+        """d residuals / d theta (robust weights applied), as its blocks, for the
+        optimizer's steps (``exact_steps``)."""
+        _, J = self.raw_residuals_and_blocks(theta, exact=self.exact_steps)
         return J.scale_rows(self.row_weight)
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """d residuals / d theta (robust weights applied), dense, shape (m, n)."""
+        """:meth:`jacobian_blocks` dense, shape (m, n)."""
         return self.jacobian_blocks(theta).toarray()
 
     # ------------------------------------------------------------- helpers
@@ -221,7 +284,8 @@ class JointProblem(BatchedMethods):
         local = [n for n in self.local if not n.startswith("seg0.")]
         new = JointProblem([], common, local=local, fixed={**self.fixed, **fixed},
                            time_offset_max=self.time_offset_max, ranges=self.ranges,
-                           problems=self.problems)
+                           problems=self.problems, priors=self.priors,
+                           exact_steps=self.exact_steps)
         new.row_weight = self.row_weight.copy()
         return new
 
@@ -235,14 +299,14 @@ class JointProblem(BatchedMethods):
         return {k: v for k, v in out.items() if not k.startswith("seg")}
 
     def used_rows(self) -> tuple[np.ndarray, list[slice]]:
-        """Rows that hold a measurement and a non-zero robust weight, and the output
-        slices compressed to them."""
+        """Rows that hold a measurement (or a prior) and a non-zero robust weight, and the
+        output slices compressed to them."""
         use = self.valid & (self.row_weight > 0)
-        slices, start = [], 0
+        new = np.cumsum(use)
+        slices = []
         for s in self.output_slices:
-            k = int(np.count_nonzero(use[s]))
-            slices.append(slice(start, start + k))
-            start += k
+            start = int(new[s.start - 1]) if s.start > 0 else 0
+            slices.append(slice(start, start + int(np.count_nonzero(use[s]))))
         return use, slices
 
     def weighted_system(self, theta: np.ndarray
@@ -484,7 +548,7 @@ def huber_weights(problem: JointProblem, theta: np.ndarray, *, k: float = HUBER_
     unit (a factor on the slice's prior sigma).
     """
     r = problem.raw_residuals_batch(np.asarray(theta, float)[None, :])[0]
-    w = np.zeros_like(r)
+    w = np.where(problem.prior_rows, 1.0, 0.0)
     scales = {}
     for name, s in zip(problem.output_names, problem.output_slices):
         ok = problem.valid[s]
@@ -504,6 +568,7 @@ def robust_fit(problem: JointProblem, x0: np.ndarray, *, method: str,
                rng: np.random.Generator | int | None = None,
                options: dict[str, Any] | None = None, rounds: int = 3,
                k: float = HUBER_K, reject: float = REJECT_Z, tol: float = 0.05,
+               first_ftol: float | None = FIRST_ROUND_FTOL,
                callback: Callable[[int], Any] | None = None) -> RobustFit:
     """Fit by iteratively reweighted least squares with Huber weights.
 
@@ -524,6 +589,11 @@ def robust_fit(problem: JointProblem, x0: np.ndarray, *, method: str,
     tol : float
         Stop when no slice's scale changed by more than this fraction and the
         set of rejected samples is unchanged.
+    first_ftol : float or None
+        With ``rounds`` >= 1, the first fit (on the prior weights, which the next
+        round replaces) stops at this relative cost change (or ``options``' larger
+        ``ftol``) when the method has an ``ftol`` option; the robust scales are
+        medians, which an estimate that close to the optimum no longer moves.
     callback : callable, optional
         Called with the round number before each fit.
 
@@ -538,10 +608,17 @@ def robust_fit(problem: JointProblem, x0: np.ndarray, *, method: str,
     prev_scales: dict[str, float] | None = None
     prev_zero = None
     nfev0 = problem.nfev
+    first = dict(options or {})
+    if rounds >= 1 and first_ftol is not None:
+        from fprlog.optimizers import get
+
+        if "ftol" in getattr(get(method), "options", dict)():
+            first["ftol"] = max(float(first.get("ftol", 0.0)), first_ftol)
     for rnd in range(rounds + 1):
         if callback is not None:
             callback(rnd)
-        res = minimize(problem, x, method=method, rng=rng, options=options)
+        res = minimize(problem, x, method=method, rng=rng,
+                       options=first if rnd == 0 else options)
         results.append(res)
         x = np.asarray(res.x, float)
         w, scales = huber_weights(problem, x, k=k, reject=reject)

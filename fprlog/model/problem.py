@@ -35,6 +35,8 @@ __all__ = ["OutputErrorProblem", "BatchedMethods", "ATTITUDE_ERROR", "ATTITUDE_E
 _logger = logging.getLogger(__name__)
 
 _COMPLEX_STEP = 1e-20
+#: forward-difference step as a fraction of each parameter's scale (its bound half-width)
+FORWARD_STEP = 1e-7
 
 #: default slow error of an autopilot EKF's roll, pitch, yaw (rad) and its correlation
 #: time (s): the UKF's defaults (docs/ukf.md), typical of an EKF's misalignment
@@ -359,13 +361,20 @@ class OutputErrorProblem(BatchedMethods):
         return np.sqrt(np.stack([R2[:, s].sum(axis=1) for s in self.output_slices], axis=1)
                        / self._n_valid)
 
-    def residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals and their exact Jacobian by complex step.
+    def residuals_and_jacobian(self, theta: np.ndarray, *, exact: bool = True
+                               ) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals and their Jacobian, exact by complex step or by forward differences.
 
-        ``J[:, k] = Im r(theta + i h e_k) / h`` with ``h = 1e-20``: no subtractive
-        cancellation, so exact to rounding (Squire & Trapp 1998). The n perturbed
-        vectors run as one complex batch; counts n simulations (the real part of any
-        of them is the residual vector, so the residuals come free).
+        ``exact``: ``J[:, k] = Im r(theta + i h e_k) / h`` with ``h = 1e-20``: no
+        subtractive cancellation, so exact to rounding (Squire & Trapp 1998). The n
+        perturbed vectors run as one complex batch; counts n simulations (the real part
+        of any of them is the residual vector, so the residuals come free).
+
+        Otherwise forward differences ``(r(theta + h_k e_k) - r(theta)) / h_k`` with
+        ``h_k`` = :data:`FORWARD_STEP` x the parameter's scale, on the real (fast-math)
+        kernel: about 1e-7 relative accuracy at a quarter of the complex batch's cost,
+        which is all an optimizer's step needs (its fixed point is where the gradient
+        vanishes, whatever the Jacobian's last digits); counts n + 1 simulations.
 
         Returns
         -------
@@ -374,21 +383,29 @@ class OutputErrorProblem(BatchedMethods):
         """
         theta = np.asarray(theta, dtype=np.float64)
         n = self.n_params
-        self.nfev += max(n, 1)
+        self.nfev += max(n, 1) + (0 if exact else 1)
         self.njev += 1
         r = np.zeros(self.n_residuals)
         J = np.zeros((self.n_residuals, n))
         owner = np.array([_segment_of(name) for name in self.param_names], dtype=np.int64)
+        h = FORWARD_STEP * self.scale
         for sd in self._segs:
             # a segment's residuals depend on the common parameters and its own initial
             # state only: simulate just those columns (block-sparse Jacobian)
             cols = np.flatnonzero((owner < 0) | (owner == sd.index))
-            Tc = np.tile(theta.astype(np.complex128), (max(cols.size, 1), 1))
-            Tc[np.arange(cols.size), cols] += 1j * _COMPLEX_STEP
-            Rc = self._simulate(self._expand(Tc), self._ymeas, self._wts, [sd])
             rows = slice(sd.row0, sd.row1)
-            r[rows] = Rc[0, rows].real
-            J[rows, cols] = Rc[: cols.size, rows].imag.T / _COMPLEX_STEP
+            if exact:
+                Tc = np.tile(theta.astype(np.complex128), (max(cols.size, 1), 1))
+                Tc[np.arange(cols.size), cols] += 1j * _COMPLEX_STEP
+                Rc = self._simulate(self._expand(Tc), self._ymeas, self._wts, [sd])
+                r[rows] = Rc[0, rows].real
+                J[rows, cols] = Rc[: cols.size, rows].imag.T / _COMPLEX_STEP
+            else:
+                T = np.tile(theta, (cols.size + 1, 1))
+                T[1 + np.arange(cols.size), cols] += h[cols]
+                R = self._simulate(self._expand(T), self._ymeas, self._wts, [sd])
+                r[rows] = R[0, rows]
+                J[rows, cols] = (R[1:, rows] - R[0, rows]).T / h[cols]
         return r, J
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:

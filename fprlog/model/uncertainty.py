@@ -22,7 +22,9 @@ effective sample count. The white-noise version (``R_g(k) = 0`` for ``k != 0``)
 is returned beside it so users can see the difference.
 
 Residuals and Jacobian rows are assumed grouped in ``output_slices``: each slice
-holds one output channel of one segment, in time order at a uniform rate.
+holds one output channel of one segment, in time order at a uniform rate. Rows in no
+slice are prior pseudo-measurements (:class:`fprlog.model.joint.JointProblem`'s
+``priors``): weighted by their known sigma, so of unit variance.
 
 Residual autocorrelation cannot see two error sources of output-error flight path
 reconstruction, because the fit absorbs what they do (section "Honest sigmas" of
@@ -250,6 +252,15 @@ class Identifiability:
 
 def _slices(m: int, output_slices: list[slice] | None) -> list[slice]:
     return list(output_slices) if output_slices else [slice(0, m)]
+
+
+def _prior_information(J: np.ndarray, groups: list[slice]) -> np.ndarray:
+    """``J_o^T J_o`` of the rows in no group (priors, unit variance by construction)."""
+    other = np.ones(J.shape[0], bool)
+    for g in groups:
+        other[g] = False
+    Jo = J[other]
+    return Jo.T @ Jo
 
 
 def correlation_length(v: np.ndarray, *, threshold: float = 0.05, max_frac: float = 0.25) -> int:
@@ -574,7 +585,7 @@ def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.n
                 continue
             visible[rb] += np.einsum("ij,ij->i", q @ (0.5 * (M + M.T)), q)
             visible[rb] += 2.0 * np.einsum("ij,ij->i", q @ (q.T @ CJ[rb]), JA[rb])
-    mid_white = np.zeros((n, n))
+    mid_white = _prior_information(J, groups)
     white_var = []
     for g in groups:
         v = r[g]
@@ -640,9 +651,10 @@ def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice
     groups = _slices(m, output_slices)
     A = J.T @ J
     Ainv = np.linalg.pinv(A, rcond=1e-15, hermitian=True)
-    mid_white = np.zeros((n, n))
-    mid_col = np.zeros((n, n))
-    fisher = np.zeros((n, n))
+    prior = _prior_information(J, groups)
+    mid_white = prior.copy()
+    mid_col = prior.copy()
+    fisher = prior.copy()
     lags, variances = [], []
     n_eff = 0.0
     for s in groups:

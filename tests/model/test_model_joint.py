@@ -137,8 +137,42 @@ def test_weighted_blocks_are_the_dense_weighted_system(three_segments):
     raw_r, dense = jp.raw_residuals_and_jacobian(jp.x_nominal)
     np.testing.assert_allclose(J.toarray(), dense[use] * w[use, None], rtol=1e-13)
     np.testing.assert_allclose(r, raw_r[use] * w[use], rtol=1e-13)
-    np.testing.assert_array_equal(jp.jacobian(jp.x_nominal), dense * w[:, None])
     assert sum(s.stop - s.start for s in slices) == J.shape[0]
+    # the optimizer's steps: forward differences by default (relative 1e-5 of the column),
+    # the complex step with exact_steps
+    steps = jp.jacobian(jp.x_nominal)
+    want = dense * w[:, None]
+    err = np.abs(steps - want).max(axis=0) / np.maximum(np.abs(want).max(axis=0), 1e-300)
+    assert err.max() < 1e-5
+    exact = JointProblem(three_segments, COMMON, local=["out.yaw.bias"], exact_steps=True)
+    exact.row_weight = w
+    np.testing.assert_array_equal(exact.jacobian(jp.x_nominal), want)
+
+
+def test_priors_add_one_row_per_segment_and_parameter(three_segments):
+    """A prior is a pseudo-measurement row after each segment's data, (theta - nominal) /
+    sigma, outside every output slice, weight 1 through the robust reweighting."""
+    jp = JointProblem(three_segments, COMMON, local=["out.roll.bias", "out.yaw.bias"],
+                      priors={"out.yaw.bias": 0.02})
+    plain = JointProblem(three_segments, COMMON, local=["out.roll.bias", "out.yaw.bias"])
+    assert jp.n_residuals == plain.n_residuals + 3
+    x = jp.x_nominal.copy()
+    k = jp.param_names.index("seg1.out.yaw.bias")
+    x[k] = 0.01
+    r = jp.raw_residuals_batch(x[None])[0]
+    assert r[jp.prior_rows].tolist() == pytest.approx([0.0, 0.5, 0.0])
+    np.testing.assert_array_equal(r[~jp.prior_rows], plain.raw_residuals_batch(x[None])[0])
+    _, J = jp.raw_residuals_and_blocks(x)
+    D = J.toarray()[jp.prior_rows]
+    assert D[1, k] == pytest.approx(50.0) and np.count_nonzero(D) == 3
+    w, _ = huber_weights(jp, x)
+    assert np.all(w[jp.prior_rows] == 1.0)
+    covered = np.zeros(jp.n_residuals, bool)
+    for s in jp.output_slices:
+        covered[s] = True
+    assert not np.any(covered & jp.prior_rows)
+    with pytest.raises(ValueError, match="not local"):
+        JointProblem(three_segments, COMMON, priors={"gyro_bias_x": 1.0})
 
 
 @pytest.mark.parametrize("errors", ["modelled", "residuals"])
@@ -150,7 +184,8 @@ def test_common_covariance_from_the_blocks_is_the_whole_systems(three_segments, 
     from fprlog.model.uncertainty import parameter_covariance
 
     jp = JointProblem(three_segments, COMMON + ["gps_time_offset"],
-                      local=["out.roll.bias", "out.pitch.bias", "out.yaw.bias"])
+                      local=["out.roll.bias", "out.pitch.bias", "out.yaw.bias"],
+                      priors={"out.yaw.bias": 0.02})
     x = jp.x_nominal
     em = jp.error_model(x, replays=4, seed=2) if errors == "modelled" else False
     got = joint_covariance(jp, x, jp.common, errors=em, seed=1)
