@@ -17,7 +17,7 @@ from fprlog.calibrate.options import CalibrationOptions
 from fprlog.errors import InsufficientDataError
 from fprlog.model.joint import JointProblem, RobustFit, robust_fit
 from fprlog.model.problem import IMU_REPLAYS
-from fprlog.model.uncertainty import identifiability
+from fprlog.model.uncertainty import ErrorModel, identifiability
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 
@@ -58,8 +58,9 @@ def screen(problem: JointProblem, x: np.ndarray, params: Sequence[str], *,
 
 def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarray, np.ndarray],
                 *, held: Sequence[str] = (), held_sigma: dict[str, float] | None = None,
-                replays: int = IMU_REPLAYS,
-                seed: int = 0) -> tuple[dict[str, dict[str, float]], list, np.ndarray]:
+                replays: int = IMU_REPLAYS, seed: int = 0,
+                errors: ErrorModel | None = None
+                ) -> tuple[dict[str, dict[str, float]], list, np.ndarray]:
     """1-sigma of every free common parameter: output errors, IMU noise and held parameters.
 
     :func:`fprlog.model.joint.joint_covariance` with the error model of
@@ -82,6 +83,9 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
       A held parameter known better than its range (a gyro bias held at its rest-window
       value) has its own 1-sigma in ``held_sigma``.
 
+    ``errors``: the problem's error model (:meth:`fprlog.model.joint.JointProblem.error_model`,
+    which can reuse the replays of an earlier round); default: new replays.
+
     Returns
     -------
     (dict, list of MarkovLevel, ndarray)
@@ -96,7 +100,8 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
 
     names = list(problem.common)
     cov = joint_covariance(problem, x, names, imu_sigma=np.concatenate(imu_sigma),
-                           replays=replays, seed=seed)
+                           replays=replays, seed=seed,
+                           errors=True if errors is None else errors)
     nc = len(names)
     parts = cov.components
     c_out = np.diag(parts["white"] + parts["markov"])[:nc]
@@ -263,10 +268,12 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
     effective: set[str] = set()
     mean_force = {f"accel_bias_{a}": float(np.mean(prep.accel[:, i])) for i, a in enumerate("xyz")}
     for _ in range(4):
+        errors = problem.error_model(x, imu_sigma=np.concatenate(imu_sigma), seed=o.seed,
+                                     reuse=True)
         good, why, cond = screen(problem, x, params)
         sig, levels, cov = uncertainty(problem, x, imu_sigma, seed=o.seed,
                                        held=[n for n in params if not ok[n]
-                                             and n not in effective])
+                                             and n not in effective], errors=errors)
         for n in good:
             if good[n] and _held_for_sigma(sig[n]) > REL_SIGMA_MAX * scale[n]:
                 good[n] = False

@@ -47,8 +47,10 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
         held_sigma = {n: float(np.hypot(v["sigma"], stab)) for n, v in from_rest.items()}
         imu_sigma = (white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel))
         held = [n for n, ok in a.identifiable.items() if not ok and n not in a.effective]
+        errors = problem.error_model(x, imu_sigma=np.concatenate(imu_sigma), seed=o.seed,
+                                     reuse=True)
         sig, levels, cov = uncertainty(problem, x, imu_sigma, seed=o.seed, held=held,
-                                       held_sigma=held_sigma)
+                                       held_sigma=held_sigma, errors=errors)
         for n, s in held_sigma.items():
             sig[n] = {"sigma": s, "sigma_output_noise": 0.0, "sigma_imu_noise": 0.0,
                       "sigma_held": 0.0, "sigma_held_same_axis": 0.0, "sigma_rest": s}

@@ -135,6 +135,7 @@ class JointProblem(BatchedMethods):
         self._layout()
         self.row_weight = np.ones(self.n_residuals)
         self._jac_cache: dict[bool, tuple[bytes, np.ndarray, BlockAngularJacobian]] = {}
+        self._errors: tuple[tuple, np.ndarray | None, dict] | None = None
         self.nfev = 0
         self.njev = 0
 
@@ -287,6 +288,7 @@ class JointProblem(BatchedMethods):
                            problems=self.problems, priors=self.priors,
                            exact_steps=self.exact_steps)
         new.row_weight = self.row_weight.copy()
+        new._errors = self._errors
         return new
 
     def local_values(self, theta: np.ndarray) -> np.ndarray:
@@ -318,7 +320,8 @@ class JointProblem(BatchedMethods):
         return J.scale_rows(w).take_rows(use), r[use] * w[use], slices
 
     def error_model(self, theta: np.ndarray, *, imu_sigma: np.ndarray | None = None,
-                    replays: int = IMU_REPLAYS, seed: int = 0) -> ErrorModel:
+                    replays: int = IMU_REPLAYS, seed: int = 0, reuse: bool = False
+                    ) -> ErrorModel:
         """The errors the residuals cannot show, over all segments, on the used rows.
 
         Each segment problem's :meth:`fprlog.model.problem.OutputErrorProblem.error_model`
@@ -337,6 +340,12 @@ class JointProblem(BatchedMethods):
         replays : int
             IMU-noise replays (0: no process-noise part).
         seed : int
+        reuse : bool
+            Take the replays and slow errors of an earlier call with the same
+            ``imu_sigma``, ``replays`` and ``seed`` (on this problem or on the one it was
+            made from by :meth:`with_common`), made at that call's ``theta``, under the
+            current robust weights: the refits of the identifiability rounds move the
+            estimate by a fraction of its sigma, and the replays are most of the cost.
 
         Returns
         -------
@@ -346,18 +355,24 @@ class JointProblem(BatchedMethods):
         w = self.row_weight
         use, _ = self.used_rows()
         new_row = np.cumsum(use) - 1
-        process = np.zeros((replays, self.n_residuals)) if replays > 0 else None
-        pieces: dict[tuple[str, float], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
-        for k, p in enumerate(self.problems):
-            em = p.error_model(self.segment_theta(theta, k)[0], replays=replays, imu_sigma=imu_sigma,
-                               seed=seed + k)
-            rows = self._rows[k].start + np.flatnonzero(p.valid)
-            if process is not None:
-                process[:, rows] = em.process
-            for mk in em.markov:
-                pieces.setdefault((mk.name, mk.tau), []).append(
-                    (rows[mk.rows], np.asarray(mk.time, float), np.asarray(mk.sigma, float)))
-        self.nfev += replays + 1 if replays > 0 else 0
+        key = (None if imu_sigma is None else np.asarray(imu_sigma, float).tobytes(),
+               int(replays), int(seed))
+        if reuse and self._errors is not None and self._errors[0] == key:
+            process, pieces = self._errors[1], self._errors[2]
+        else:
+            process = np.zeros((replays, self.n_residuals)) if replays > 0 else None
+            pieces = {}
+            for k, p in enumerate(self.problems):
+                em = p.error_model(self.segment_theta(theta, k)[0], replays=replays,
+                                   imu_sigma=imu_sigma, seed=seed + k)
+                rows = self._rows[k].start + np.flatnonzero(p.valid)
+                if process is not None:
+                    process[:, rows] = em.process
+                for mk in em.markov:
+                    pieces.setdefault((mk.name, mk.tau), []).append(
+                        (rows[mk.rows], np.asarray(mk.time, float), np.asarray(mk.sigma, float)))
+            self.nfev += replays + 1 if replays > 0 else 0
+            self._errors = (key, process, pieces)
         markov = []
         for (name, tau), parts in pieces.items():
             rows = np.concatenate([q[0] for q in parts])

@@ -481,15 +481,28 @@ def markov_levels(J: np.ndarray, r: np.ndarray, errors: ErrorModel, *,
     Jn = J / norms
     Ainv = np.linalg.pinv(Jn.T @ Jn, rcond=1e-12, hermitian=True)
 
-    def residual_of(V: np.ndarray) -> np.ndarray:
-        """(I - H) applied to the rows of V (k, m)."""
-        return _full_residual(V, Jn, Ainv, local)
+    blocks = list(zip(local.rows, local.basis)) if local is not None else []
 
-    proc = None
+    def residual_on(Vr: np.ndarray, rows: np.ndarray, PJ: np.ndarray | None = None,
+                    QtP: list[np.ndarray] | None = None) -> np.ndarray:
+        """``((I - H) V)[:, rows]`` for ``V`` zero outside ``rows`` (``Vr = V[:, rows]``),
+        or, given ``PJ = V @ Jn`` and the blocks' ``Q^T V``, for any ``V``."""
+        Jr = Jn[rows]
+        out = Vr - ((Vr @ Jr) if PJ is None else PJ) @ Ainv @ Jr.T
+        for b, (rb, q) in enumerate(blocks):
+            sel = (rows >= rb.start) & (rows < rb.stop)
+            if not sel.any() or q.shape[1] == 0:
+                continue
+            qs = q[rows[sel] - rb.start]
+            out[:, sel] -= ((Vr[:, sel] @ qs) if QtP is None else QtP[b]) @ qs.T
+        return out
+
+    P = PJ = QtP = None
     if errors.process is not None and errors.process.size:
-        proc = residual_of(np.asarray(errors.process, float))
+        P = np.asarray(errors.process, float)
+        PJ = P @ Jn
+        QtP = [P[:, rb] @ q for rb, q in blocks]
     scaled, levels = [], []
-    m = J.shape[0]
     for mk in errors.markov:
         order = np.argsort(mk.time, kind="stable")
         rows = np.asarray(mk.rows)[order]
@@ -498,19 +511,16 @@ def markov_levels(J: np.ndarray, r: np.ndarray, errors: ErrorModel, *,
         if rows.size < 8 or not np.any(sig > 0):
             scaled.append(mk)
             continue
-        E = np.zeros((draws, m))
-        E[:, rows] = _gauss_markov_draws(t, mk.tau, draws, rng) * sig
-        N = np.zeros((draws, m))
-        N[:, rows] = rng.standard_normal((draws, rows.size))
-        pe, pn = residual_of(E)[:, rows], residual_of(N)[:, rows]
+        pe = residual_on(_gauss_markov_draws(t, mk.tau, draws, rng) * sig, rows)
+        pn = residual_on(rng.standard_normal((draws, rows.size)), rows)
 
         def bands(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return (np.sum(_low_band(x, t, window_s) ** 2, axis=-1), np.sum(x * x, axis=-1))
 
         (le, ae), (ln, an) = bands(pe), bands(pn)
         lo, al = bands(r[rows])
-        if proc is not None:
-            lp, ap = bands(proc[:, rows])
+        if P is not None:
+            lp, ap = bands(residual_on(P[:, rows], rows, PJ, QtP))
             lo, al = lo - float(np.mean(lp)), al - float(np.mean(ap))
         A = np.array([[np.mean(le), np.mean(ln)], [np.mean(ae), np.mean(an)]])
         try:
