@@ -7,26 +7,15 @@ with a synthetic report through the same scoring and rendering code.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
-from pathlib import Path
 
 import pytest
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, REPO / "benchmarks" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod             # dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
+from benchmark_scripts import load
 
 
-bench = _load("bench_accuracy")
+
+bench = load("bench_accuracy")
 
 
 @pytest.fixture(scope="module")

@@ -3,25 +3,14 @@ on synthetic rows (a real run calibrates minutes of flight; ``--quick`` is the d
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from dataclasses import asdict
-from pathlib import Path
 
 import pytest
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, REPO / "benchmarks" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod             # dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
+from benchmark_scripts import load
 
 
-bench = _load("bench_scaling")
+
+bench = load("bench_scaling")
 
 
 def _row(engine, minutes, sigma, z=(1.0, 1.0, 1.0), rate=200.0, seed=5, quick=False):
