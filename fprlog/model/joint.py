@@ -89,9 +89,12 @@ class JointProblem(BatchedMethods):
         ``prior_rows``.
     exact_steps : bool
         The Jacobian the optimizer's steps use (:meth:`jacobian_blocks`,
-        :meth:`jacobian`): exact by complex step, or (default) forward differences at a
-        quarter of the cost; the covariance (:meth:`weighted_system`) always uses the
-        exact one.
+        :meth:`jacobian`): exact by complex step (default), or forward differences at a
+        quarter of the cost. Forward differences divide the fast-math kernel's last
+        digits, which depend on how LLVM vectorised a loop for the arrays' memory
+        alignment, by ``h``: the same log then gave a gyro bias differing in its 8th digit
+        between a batch's worker processes, so batch results were not reproducible. The
+        covariance (:meth:`weighted_system`) always uses the exact one.
 
     Attributes
     ----------
@@ -114,7 +117,7 @@ class JointProblem(BatchedMethods):
                  time_offset_max: float = 0.5, ranges: str = "mems",
                  problems: list[OutputErrorProblem] | None = None,
                  priors: dict[str, float] | None = None,
-                 exact_steps: bool = False) -> None:
+                 exact_steps: bool = True) -> None:
         self.common = list(common)
         self.exact_steps = bool(exact_steps)
         self.priors = dict(priors or {})
