@@ -10,7 +10,7 @@ it to :data:`MAY_IMPORT`, which has to stay free of circles.
 The layers, bottom to top (README, Architecture)::
 
     base        errors, flightlog, geodesy, atomic, timestamps, rotations, noise, threads,
-                plugins, thresholds, fprlog/__init__
+                plugins, thresholds, atmosphere, fprlog/__init__
     io          readers (registry, tlog, dataflash, ulog, csvlog, fast/)
     prepare     timestamp cleaning re-exported, outliers, gaps, GPS -> NED
     segments    segments/, faults
@@ -52,6 +52,7 @@ LAYER_OF: dict[str, str] = {
     "fprlog.plugins": "base",
     "fprlog.threads": "base",        # numba/BLAS thread limits (being added now)
     "fprlog.thresholds": "base",
+    "fprlog.atmosphere": "base",     # ISA, air density, EAS -> TAS
     "fprlog.io": "io",
     "fprlog.prepare": "prepare",
     "fprlog.segments": "segments",
