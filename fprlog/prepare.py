@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fprlog.air_density import AirDensity, airspeed_density
 from fprlog.errors import InsufficientDataError, MissingStreamError
 from fprlog.flightlog import FlightLog, Repairs, Stream
 from fprlog.geodesy import geodetic2ned, normal_gravity
@@ -188,6 +189,18 @@ class PreparedFlight:
     imu_instance: int
     log: FlightLog
     repairs: dict[str, Repairs] = field(default_factory=dict)
+    airspeed_kind: str | None = None
+    airspeed_density: AirDensity | None = None
+    t_vane: np.ndarray | None = None
+    vane: np.ndarray | None = None
+
+    @property
+    def airspeed_true(self) -> np.ndarray | None:
+        """The airspeed sensor's reading in true-airspeed units (m/s): the logged value
+        times EAS2TAS when it is indicated (:mod:`fprlog.air_density`), else as logged."""
+        if self.airspeed is None or self.airspeed_density is None:
+            return self.airspeed
+        return self.airspeed * self.airspeed_density.eas2tas
 
     @property
     def duration(self) -> float:
@@ -210,12 +223,17 @@ class PreparedFlight:
         mg = _in(self.t_gps, t0, t1)
         ma = None if self.t_att is None else _in(self.t_att, t0, t1)
         ms = None if self.t_airspeed is None else _in(self.t_airspeed, t0, t1)
+        mv = None if self.t_vane is None else _in(self.t_vane, t0, t1)
+        dens = None if self.airspeed_density is None or ms is None else AirDensity(
+            self.airspeed_density.density_kgpm3[ms], self.airspeed_density.eas2tas[ms],
+            self.airspeed_density.source)
         return PreparedFlight(
             self.t_imu[mi], self.gyro[mi], self.accel[mi], self.t_gps[mg], self.pos_ned[mg],
             _take(self.vel_ned, mg), _take(self.gps_h_acc, mg), _take(self.gps_v_acc, mg),
             _take(self.gps_s_acc, mg), _take(self.t_att, ma), _take(self.euler, ma),
             _take(self.t_airspeed, ms), _take(self.airspeed, ms), self.ref, self.gravity,
-            self.imu_instance, self.log, self.repairs)
+            self.imu_instance, self.log, self.repairs, self.airspeed_kind, dens,
+            _take(self.t_vane, mv), _take(self.vane, mv))
 
 
 def _in(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
@@ -308,6 +326,14 @@ def prepare(log: FlightLog, *, imu: int = 0, gps: int = 0,
     pos_ned, ref = gps_to_ned(gps_s, ref)
     att = _output(log.attitude, ("roll", "pitch", "yaw"))
     asp = _output(log.airspeed, ("airspeed",))
+    kind = None if asp is None else (
+        "indicated" if str(asp.notes.get("airspeed_kind", "")).startswith("indicated")
+        else "true")
+    density = None
+    if kind == "indicated":
+        density = airspeed_density(log, asp.time, gps_s.time,
+                                   np.asarray(gps_s["height"], dtype=np.float64))
+    vane = _vanes(log)
     repairs = {f"imu[{imu}]": imu_s.repairs, f"gps[{gps}]": gps_s.repairs}
     if att is not None:
         repairs["attitude"] = att.repairs
@@ -334,4 +360,23 @@ def prepare(log: FlightLog, *, imu: int = 0, gps: int = 0,
         imu_instance=imu,
         log=log,
         repairs=repairs,
+        airspeed_kind=kind,
+        airspeed_density=density,
+        t_vane=None if vane is None else vane.time,
+        vane=None if vane is None else vane.stack(("alpha", "beta")),
     )
+
+
+def _vanes(log: FlightLog) -> Stream | None:
+    """The angle-of-attack and sideslip vanes (rad), samples where neither is finite dropped;
+    None without vanes. A missing vane is an all-NaN column."""
+    s = log.extra.get("flow_angles")
+    if s is None or len(s) == 0:
+        return None
+    for c in ("alpha", "beta"):
+        if c not in s:
+            s = Stream(s.kind, s.time, {**s.columns, c: np.full(len(s), np.nan)},
+                       source=s.source, instance=s.instance, notes=dict(s.notes))
+    s = clean_timestamps(s)
+    keep = np.isfinite(s["alpha"]) | np.isfinite(s["beta"])
+    return s.select(keep) if np.any(keep) else None

@@ -12,7 +12,7 @@ The layers, bottom to top (README, Architecture)::
     base        errors, flightlog, geodesy, atomic, timestamps, rotations, noise, threads,
                 plugins, thresholds, atmosphere, fprlog/__init__
     io          readers (registry, tlog, dataflash, ulog, csvlog, fast/)
-    prepare     timestamp cleaning re-exported, outliers, gaps, GPS -> NED
+    prepare     timestamp cleaning re-exported, outliers, gaps, GPS -> NED, air density
     segments    segments/, faults
     optimizers  the plugin contract and the methods (they know nothing of the model)
     model       model/ (kernels, problem, fit, uncertainty, joint: several segments as one
@@ -55,6 +55,7 @@ LAYER_OF: dict[str, str] = {
     "fprlog.atmosphere": "base",     # ISA, air density, EAS -> TAS
     "fprlog.io": "io",
     "fprlog.prepare": "prepare",
+    "fprlog.air_density": "prepare",   # density at the airspeed samples (log, ISA)
     "fprlog.segments": "segments",
     "fprlog.faults": "segments",
     "fprlog.model": "model",

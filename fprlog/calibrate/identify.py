@@ -9,7 +9,7 @@ refits, until the free set settles; the one exception is the *effective bias*
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -21,7 +21,8 @@ from fprlog.model.uncertainty import ErrorModel, identifiability
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 
-__all__ = ["identify", "screen", "uncertainty", "Assessment", "REL_SIGMA_MAX",
+__all__ = ["identify", "screen", "uncertainty", "assess_nuisance", "nuisance_entry", "Assessment",
+           "REL_SIGMA_MAX",
            "EFFECTIVE_NOTE"]
 
 #: a sensor parameter is identifiable when its 1-sigma is at most this fraction of its range
@@ -121,6 +122,53 @@ def uncertainty(problem: JointProblem, x: np.ndarray, imu_sigma: tuple[np.ndarra
                  "sigma_held_same_axis": float(np.sqrt(max(ss, 0.0)))}
              for n, t, so, si, sh, ss in zip(names, total, c_out, c_imu, c_held, c_same)},
             cov.markov_levels, full)
+
+
+def assess_nuisance(problem: JointProblem, x: np.ndarray, assessment: "Assessment",
+                    names: Sequence[str], *, rel_sigma_max: float = REL_SIGMA_MAX) -> None:
+    """Identifiability of parameters that stay free whatever the answer (the air-data
+    sensor's gains and biases), into ``assessment.identifiable`` and ``.reasons``.
+
+    The rule is the sensor parameters' (:func:`screen`, then the 1-sigma of
+    :func:`uncertainty` at most ``rel_sigma_max`` x the range), but nothing is held: an
+    airspeed sensor's pressure scale held at 1 while the sensor reads 8 % high would put
+    that error into the wind, the trajectory and the IMU estimates (on a 130 s simulated
+    plane flight, 19 m of east position misfit), whereas left free it only widens its own
+    sigma.
+    """
+    names = [n for n in names if n in problem.common]
+    if not names:
+        return
+    good, why, _ = screen(problem, x, names, rel_sigma_max=rel_sigma_max)
+    scale = dict(zip(problem.param_names, problem.scale))
+    for n in names:
+        s = assessment.sigma.get(n, {}).get("sigma")
+        if good.get(n) and s is not None and s > rel_sigma_max * scale[n]:
+            good[n] = False
+            why[n] = (f"1-sigma is {s / scale[n]:.2g} x its range (limit {rel_sigma_max:g}): "
+                      f"estimated, not determined by this flight")
+        elif not good.get(n):
+            why[n] = why.get(n, "not identifiable") + ": estimated, not determined by this flight"
+        assessment.identifiable[n] = bool(good.get(n))
+        if not good.get(n):
+            assessment.reasons[n] = why[n]
+
+
+def nuisance_entry(name: str, value: float, sigma: float, problem: JointProblem,
+                   unit: str) -> dict[str, Any]:
+    """A free nuisance parameter's report entry: identifiable by the sensor parameters' rule
+    (its 1-sigma at most :data:`REL_SIGMA_MAX` x its range), else no sigma and the reason.
+    It is estimated either way (never held); its uncertainty is in the sensor parameters'
+    sigmas. ``unit``: the parameter's SI unit (the GPS time offset is shown in ms)."""
+    entry: dict[str, Any] = {"value": value, "sigma": sigma, "unit": unit, "identifiable": True}
+    scale = dict(zip(problem.param_names, problem.scale)).get(name)
+    if scale and not sigma <= REL_SIGMA_MAX * float(scale):
+        f, u = (1000.0, "ms") if name == "gps_time_offset" else (1.0, unit)
+        entry.update(sigma=None, identifiable=False, reason=(
+            f"1-sigma {sigma * f:.3g} {u} is {sigma / float(scale):.2g} x its range "
+            f"(+-{float(scale) * f:.3g} {u}; limit {REL_SIGMA_MAX:g}): estimated, not "
+            f"determined by this flight"))
+    return entry
 
 
 def _consider_parts(problem: JointProblem, x: np.ndarray, names: list[str],
@@ -263,6 +311,7 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
     """
     imu_sigma = (white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel))
     scale = dict(zip(problem.param_names, problem.scale))
+    nominal = dict(zip(problem.param_names, problem.x_nominal))
     ok = {n: True for n in params}
     reasons: dict[str, str] = {}
     effective: set[str] = set()
@@ -283,8 +332,7 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
                 why[n] = (f"1-sigma (mostly {_SIGMA_PARTS[part]}) is "
                           f"{_held_for_sigma(sig[n]) / scale[n]:.2g} x its range "
                           f"(limit {REL_SIGMA_MAX:g})")
-        held = {n: (1.0 if "_gain_" in n else 0.0) for n, v in good.items()
-                if not v and n not in effective}
+        held = {n: nominal[n] for n, v in good.items() if not v and n not in effective}
         for n in held:
             ok[n], reasons[n] = False, why.get(n, "not identifiable")
         for n in _effective_biases(held, ok, mean_force, prep.gravity):

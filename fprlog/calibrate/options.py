@@ -21,8 +21,9 @@ PARAM_PRESETS: dict[str, tuple[str, ...]] = {
     "gyro_bias": tuple(n for n in IMU_PARAMS if n.startswith("gyro_bias")),
     "accel_bias": tuple(n for n in IMU_PARAMS if n.startswith("accel_bias")),
 }
-#: ``--outputs`` names (as :mod:`fprlog.segments.excitation` calls them)
-OUTPUTS = ("position", "velocity", "attitude", "airspeed")
+#: ``--outputs`` names (as :mod:`fprlog.segments.excitation` calls them, and the
+#: angle-of-attack and sideslip vanes, which segment selection does not score)
+OUTPUTS = ("position", "velocity", "attitude", "airspeed", "flow_angles")
 #: the stages, in order (the keys of the report's ``timing``)
 STAGES = ("read", "prepare", "segments", "fit", "identifiability", "rest", "ukf", "onboard",
           "report")

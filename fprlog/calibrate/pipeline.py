@@ -12,9 +12,10 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from fprlog.calibrate.checks import check_duration, check_imu_rate, prepare_or_refuse
-from fprlog.calibrate.identify import identify
+from fprlog.calibrate.identify import assess_nuisance, identify
 from fprlog.calibrate.options import CalibrationOptions
-from fprlog.calibrate.problem import build_problem, decimate_imu, method_options, used_outputs
+from fprlog.calibrate.problem import (air_data_calibration, build_problem, decimate_imu,
+                                     method_options, used_outputs)
 from fprlog.calibrate.references import run_ukf_baseline, use_rest
 from fprlog.calibrate.result import Calibration
 from fprlog.faults import (detect_faults, drop_faulty_gps, excluded_spans, has_yaw_reset,
@@ -118,7 +119,11 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                                 "the GPS, the one after it does not: realigned to it")
                 prep, problem, fit, x = alt, alt_problem, alt_fit, alt_fit.x
     with clock.stage("identifiability"):
-        problem, x, a = identify(problem, x, fit, params, prep, method, mopts, o, log.path)
+        air = air_data_calibration(problem.common)
+        held_air = tuple(n for n in air if n == "out.pitot_airspeed.bias")
+        problem, x, a = identify(problem, x, fit, params + held_air, prep, method, mopts, o,
+                                 log.path)
+        assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
         free = [n for n in params if a.identifiable[n]]
         warnings += yaw_offset_warnings(problem, x, faults)
     rest, fusion = None, None

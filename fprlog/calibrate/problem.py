@@ -12,10 +12,12 @@ from fprlog.calibrate.options import OUTPUTS
 from fprlog.errors import MissingStreamError
 from fprlog.model.joint import JointProblem
 from fprlog.model.problem import ATTITUDE_ERROR
-from fprlog.model.segment import GPS_GROUP, Segment, segment_from_prepared
+from fprlog.model.segment import (GPS_GROUP, VANE_CHANNELS, Segment, airspeed_channel,
+                                  segment_from_prepared)
 from fprlog.prepare import PreparedFlight
 
-__all__ = ["decimate_imu", "used_outputs", "build_problem", "method_options"]
+__all__ = ["decimate_imu", "used_outputs", "air_data_params", "air_data_calibration",
+           "build_problem", "method_options"]
 
 def decimate_imu(prep: PreparedFlight, max_rate_hz: float) -> tuple[PreparedFlight, int]:
     """Block-average the IMU by the smallest integer factor that brings it to <= max_rate_hz.
@@ -54,6 +56,8 @@ def used_outputs(prep: PreparedFlight, outputs: str | Sequence[str]) -> tuple[st
         have.append("attitude")
     if prep.airspeed is not None and prep.vel_ned is not None:
         have.append("airspeed")
+    if prep.t_vane is not None and prep.vel_ned is not None:
+        have.append("flow_angles")
     if outputs == "auto":
         return tuple(have)
     missing = [o for o in outputs if o not in have]
@@ -63,14 +67,48 @@ def used_outputs(prep: PreparedFlight, outputs: str | Sequence[str]) -> tuple[st
     return tuple(o for o in OUTPUTS if o in outputs)
 
 
+def air_data_params(prep: PreparedFlight, outputs: Sequence[str]) -> list[str]:
+    """The air-data parameters fitted with ``outputs``: with airspeed, the horizontal wind
+    ``wind_n``, ``wind_e`` (m/s, constant over the flight) and, for an airspeed sensor
+    (indicated airspeed, the ``pitot_airspeed`` channel), its pressure scale
+    ``out.pitot_airspeed.gain`` (1) and zero offset ``out.pitot_airspeed.bias``
+    (m^2/s^2); with ``flow_angles``, each logged vane's ``out.alpha|beta.gain`` (1) and
+    ``.bias`` (rad). A true airspeed (a simulator's, the study's CSV) keeps gain 1 and bias
+    0: the wind is its only parameter."""
+    out: list[str] = []
+    if "airspeed" in outputs and prep.airspeed is not None:
+        out += ["wind_n", "wind_e"]
+        if airspeed_channel(prep) == "pitot_airspeed":
+            out += ["out.pitot_airspeed.gain", "out.pitot_airspeed.bias"]
+    if "flow_angles" in outputs and prep.vane is not None:
+        for k, ch in enumerate(VANE_CHANNELS):
+            if np.count_nonzero(np.isfinite(prep.vane[:, k])) >= 2:
+                out += [f"out.{ch}.gain", f"out.{ch}.bias"]
+    return out
+
+
+def air_data_calibration(names: Sequence[str]) -> list[str]:
+    """The air-data sensor parameters among ``names``: gains and biases of the airspeed
+    sensor and the vanes. The pipeline has the identifiability rule hold the pitot's zero
+    offset like an IMU parameter (at 0, where the autopilot's start-up zeroing leaves it,
+    its range then entering the pressure scale's sigma as a consider parameter: over a
+    narrow speed range offset and scale trade one for one) and decide on the others without
+    holding them (:func:`fprlog.calibrate.identify.assess_nuisance`): a pressure scale
+    held at 1 while the sensor reads 8 % high would push that error into the wind, the
+    trajectory and the IMU. The wind is a nuisance the fit needs wherever airspeed is
+    fitted."""
+    return [n for n in names if n.startswith("out.") and n.split(".")[1] in
+            ("pitot_airspeed", "airspeed") + VANE_CHANNELS]
+
+
 def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
                   params: Sequence[str], outputs: Sequence[str],
                   gps_time_offset: float | None, *, yaw_reset: bool = False,
                   earth_rotation: bool = True) -> JointProblem:
     """The joint problem over ``windows``: common sensor parameters, per-segment states.
 
-    Common: ``params``, ``gps_time_offset`` (unless given) and, with airspeed,
-    ``wind_n``, ``wind_e``. Per segment: the nine initial states and, with
+    Common: ``params``, ``gps_time_offset`` (unless given) and the air-data parameters
+    (:func:`air_data_params`: wind, airspeed-sensor and vane gains and biases). Per segment: the nine initial states and, with
     attitude, the roll, pitch and yaw offsets of the logged attitude
     (``out.roll.bias``, ``out.pitch.bias``, ``out.yaw.bias``): an EKF's attitude
     error is slowly varying (its heading error, from the magnetometer or from GPS
@@ -95,7 +133,8 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
     """
     segs = [_with_climb_rate(segment_from_prepared(
                 prep, a, b, use_velocity="velocity" in outputs, use_attitude="attitude" in outputs,
-                use_airspeed="airspeed" in outputs, label=f"seg{k}",
+                use_airspeed="airspeed" in outputs, use_vanes="flow_angles" in outputs,
+                label=f"seg{k}",
                 earth_rotation=earth_rotation))
             for k, (a, b) in enumerate(windows)]
     common = list(params)
@@ -104,8 +143,7 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
         common.append("gps_time_offset")
     else:
         fixed["gps_time_offset"] = float(gps_time_offset)
-    if "airspeed" in outputs:
-        common += ["wind_n", "wind_e"]
+    common += air_data_params(prep, outputs)
     local = ["out.roll.bias", "out.pitch.bias"] if "attitude" in outputs else []
     if local and yaw_reset:
         common.append("out.yaw.bias")

@@ -36,6 +36,10 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    (:func:`fprlog.calibrate.compare.rest_block`),
                    the rest windows' gyro-bias reading with the window times, or null
                    when the log has no rest window
+``air_data``       the airspeed sensor's pressure scale and offset with the
+                   autopilot parameter that carries them, the wind, the vanes
+                   (:func:`fprlog.calibrate.air_data.air_data_block`), or null
+                   without airspeed or vanes in the fit
 ``warnings``       list of one-line strings
 ``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
 =================  ==============================================================
@@ -54,6 +58,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from fprlog import __version__
+from fprlog.calibrate.identify import nuisance_entry
 from fprlog.model.channels import CHANNEL_UNITS
 
 __all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "OPTIONAL_KEYS", "build_report", "sha256_of",
@@ -63,7 +68,7 @@ SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
                   "onboard", "fit", "warnings", "timing")
 #: keys a report may have beyond TOP_LEVEL_KEYS (added in version 0.1: older reports lack them)
-OPTIONAL_KEYS = ("measurements", "error_model", "references")
+OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data")
 _UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1",
           "gyro_drift": "rad/s/s"}
 _NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
@@ -131,25 +136,9 @@ def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]
         out[n] = entry
     for n in _NUISANCE:
         if n in sig:
-            out[n] = _nuisance(n, float(values[n]), float(sig[n]["sigma"]), problem)
+            out[n] = nuisance_entry(n, float(values[n]), float(sig[n]["sigma"]), problem,
+                                    unit_of(n))
     return out
-
-
-def _nuisance(name: str, value: float, sigma: float, problem) -> dict[str, Any]:
-    """A free nuisance parameter's entry: identifiable by the sensor parameters' rule (its
-    1-sigma at most ``REL_SIGMA_MAX`` x its range), else no sigma and the reason. It is
-    estimated either way (never held); its uncertainty is in the sensor parameters' sigmas."""
-    from fprlog.calibrate.identify import REL_SIGMA_MAX
-
-    entry = {"value": value, "sigma": sigma, "unit": unit_of(name), "identifiable": True}
-    scale = dict(zip(problem.param_names, problem.scale)).get(name)
-    if scale and not sigma <= REL_SIGMA_MAX * float(scale):
-        f, u = (1000.0, "ms") if name == "gps_time_offset" else (1.0, unit_of(name))
-        entry.update(sigma=None, identifiable=False, reason=(
-            f"1-sigma {sigma * f:.3g} {u} is {sigma / float(scale):.2g} x its range "
-            f"(+-{float(scale) * f:.3g} {u}; limit {REL_SIGMA_MAX:g}): estimated, not "
-            f"determined by this flight"))
-    return entry
 
 
 def _fit(problem, x, fit) -> dict[str, Any]:
@@ -197,6 +186,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
     consistency. ``timing`` is copied (with ``total``) when this is called, so the
     report stage itself is timed by the caller.
     """
+    from fprlog.calibrate.air_data import air_data_block, air_data_warnings
     from fprlog.calibrate.compare import comparison_warnings, rest_block, rest_warnings
 
     parameters = _parameters(problem, x, assessment, params)
@@ -222,6 +212,10 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
     warns += comparison_warnings(parameters, onboard, None)
     warns += comparison_warnings({**parameters, **alone}, None,
                                  ukf.parameters if ukf else None)
+    air = air_data_block(log=log, prepared=prepared, problem=problem, x=x,
+                         assessment=assessment, fit_block=fit_block,
+                         windows=[(s.t_start, s.t_end) for s in segments if s.used])
+    warns += air_data_warnings(air)
     rest_json = rest_block(rest, fusion, parameters, options)
     warns += rest_warnings(rest_json)
     dt_imu = float(np.median(np.diff(prepared.t_imu)))
@@ -241,6 +235,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "fit": fit_block,
         "measurements": measurement_sources(log, outputs),
         "references": {"rest": rest_json},
+        "air_data": air,
         "error_model": [{"channel": lv.name, "scale_of_prior": lv.scale,
                          "variance_factor": lv.estimate, "variance_factor_sd": lv.sd}
                         for lv in getattr(assessment, "error_levels", [])],
@@ -282,7 +277,10 @@ def measurement_sources(log, outputs: Sequence[str]) -> dict[str, Any]:
                             "note": "the autopilot's attitude estimate, fitted with per-segment "
                                     "roll, pitch and yaw offsets and a slow error"}
     if "airspeed" in outputs and log.airspeed is not None:
-        used["airspeed"] = {"source": log.airspeed.source}
+        used["airspeed"] = {"source": log.airspeed.source,
+                            "kind": log.airspeed.notes.get("airspeed_kind", "true")}
+    if "flow_angles" in outputs and "flow_angles" in log.extra:
+        used["flow_angles"] = {"source": log.extra["flow_angles"].source}
     not_used = {name: _ESTIMATES[name] for name in log.extra if name in _ESTIMATES}
     return {"used": used, "not_used": not_used}
 

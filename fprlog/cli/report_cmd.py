@@ -80,7 +80,8 @@ def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
         raise FprlogError(f"the log does not say whether it is ArduPilot or PX4 (autopilot "
                           f"{ap or 'unknown'!r}): give --autopilot", flog.path)
     instance = imu_instance(result) if imu is None else imu
-    export = plan_export(result["parameters"], flog.params, ap, instance)
+    export = plan_export(result["parameters"], flog.params, ap, instance,
+                         air_data=result.get("air_data"))
     return format_params(export, _flight_info(result, flog))
 
 

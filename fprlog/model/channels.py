@@ -4,7 +4,11 @@ Each observed quantity is one *channel* with a fixed integer code the numba kern
 switches on. The study's outputs (dissertation eqs. 3.8, 5.4) map to
 ``pos_n pos_e pos_d`` (its x_e y_e z_e), ``airspeed`` (V_T), ``alpha``,
 ``beta``, ``roll pitch yaw`` (phi theta psi) and ``vel_u vel_v vel_w`` (u v w);
-real logs add GPS NED velocity and ground speed / course.
+real logs add GPS NED velocity and ground speed / course, and ``pitot_airspeed``: an
+airspeed sensor's reading in true-airspeed units (the indicated airspeed times EAS2TAS),
+modelled linear in dynamic pressure, ``sqrt(gain V_T^2 + bias)``, so that its gain is the
+pressure scale of the configured ratio (ArduPilot ``ARSPD_RATIO``) and its bias a pressure
+offset (m^2/s^2; Jategaonkar 2015, sec. 10.2).
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ CHANNELS: dict[str, tuple[int, str, bool]] = {
     "vel_u": (14, "m/s", False),
     "vel_v": (15, "m/s", False),
     "vel_w": (16, "m/s", False),
+    "pitot_airspeed": (17, "m/s", False),
 }
 CHANNEL_CODES = {name: spec[0] for name, spec in CHANNELS.items()}
 CHANNEL_UNITS = {name: spec[1] for name, spec in CHANNELS.items()}

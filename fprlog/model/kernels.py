@@ -342,6 +342,10 @@ def _channel_values(code, nav, S, k0, n, r, wn, we, wd):
         for j in range(n):
             c = _rotation(qw[j], qx[j], qy[j], qz[j])
             r[j] = _atan2_any(c[3], c[0])
+    elif code == 17:
+        for j in range(n):
+            a = _air(nav, s0[j], s1[j], s2[j], qw[j], qx[j], qy[j], qz[j], wn, we, wd)
+            r[j] = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
     elif code <= 5 or code >= 14:
         m = code - 3 if code <= 5 else code - 11
         for j in range(n):
@@ -369,10 +373,23 @@ def _channel_values(code, nav, S, k0, n, r, wn, we, wd):
             r[j] = _atan2_any(a[1], _cs_sqrt(a[0] * a[0] + a[2] * a[2]))
 
 
+#: smallest squared airspeed (m^2/s^2) the pitot channel takes the root of
+_PITOT_FLOOR = 1e-6
+
+
 @njit(inline="always")
 def _finish_channel(code, r, n, ymeas, wts, k, d):
     """Weighted residuals ``r[:n]`` from model values ``r`` (dissertation eq. 5.4 output
-    gain ``k`` and bias ``d``); angles wrapped to [-pi, pi)."""
+    gain ``k`` and bias ``d``); angles wrapped to [-pi, pi). The pitot channel (code 17)
+    holds ``V_T^2`` and is linear in pressure: ``sqrt(k V_T^2 + d)``, its argument floored
+    at :data:`_PITOT_FLOOR`."""
+    if code == 17:
+        for j in range(n):
+            q = k * r[j] + d
+            if q.real < _PITOT_FLOOR:
+                q = q * 0.0 + _PITOT_FLOOR
+            r[j] = wts[j] * (_cs_sqrt(q) - ymeas[j])
+        return
     wrap = 1.0 if (code == 9 or code == 11 or code == 13) else 0.0
     for j in range(n):
         e = k * r[j] + d - ymeas[j]

@@ -111,6 +111,13 @@ def state_names(nav: bool) -> tuple[str, ...]:
 _STATE_HALF = {"vel": 5.0, "roll": 0.2, "pitch": 0.2, "yaw": 0.3, "pos": 30.0}
 _OUT_BIAS_HALF = {"m": 20.0, "m/s": 3.0, "rad": 0.1}
 _OUT_GAIN_HALF = 0.2
+#: the pitot channel (:mod:`fprlog.model.channels`): its gain is the pressure scale of the
+#: configured airspeed ratio, which on a new airframe can be off by +-40 % (ArduPilot's
+#: default ARSPD_RATIO 2 against calibrated ratios of 1.5-3), and its bias the zero offset
+#: left after the autopilot zeroes the sensor at start-up (ArduPilot, PX4 both do): up to
+#: 5 Pa at the default ratio (m^2/s^2)
+_PITOT_GAIN_HALF = 0.4
+_PITOT_BIAS_HALF = 10.0
 
 
 def nuisance_spec(kind: str, name: str, nominal: float, *, time_offset_max: float = 0.5,
@@ -134,9 +141,13 @@ def nuisance_spec(kind: str, name: str, nominal: float, *, time_offset_max: floa
         half = _STATE_HALF["vel" if state.startswith("vel") else
                            "pos" if state.startswith("pos") else state]
         unit = "m/s" if state.startswith("vel") else "m" if state.startswith("pos") else "rad"
+    elif kind == "out_bias" and name.split(".")[1] == "pitot_airspeed":
+        unit, half = "m^2/s^2", _PITOT_BIAS_HALF
     elif kind == "out_bias":
         unit = CHANNEL_UNITS[name.split(".")[1]]
         half = _OUT_BIAS_HALF[unit]
+    elif kind == "out_gain" and name.split(".")[1] == "pitot_airspeed":
+        unit, half = "1", _PITOT_GAIN_HALF
     elif kind == "out_gain":
         unit, half = "1", _OUT_GAIN_HALF
     elif kind == "time_offset":

@@ -16,7 +16,8 @@ from fprlog.errors import InsufficientDataError, MissingStreamError
 from fprlog.geodesy import earth_rate_ned
 from fprlog.model.channels import channel_code
 
-__all__ = ["MeasurementGroup", "Segment", "segment_from_prepared", "GPS_GROUP"]
+__all__ = ["MeasurementGroup", "Segment", "segment_from_prepared", "airspeed_channel",
+           "VANE_CHANNELS", "GPS_GROUP"]
 
 #: name of the group the GPS time offset applies to
 GPS_GROUP = "gps"
@@ -133,15 +134,32 @@ def _interp_at(t: np.ndarray, y: np.ndarray, t0: float, angle: bool = False) -> 
     return float(np.interp(t0, t[ok], yy[ok]))
 
 
+#: the vane channels, in the column order of :attr:`fprlog.prepare.PreparedFlight.vane`
+VANE_CHANNELS = ("alpha", "beta")
+
+
+def airspeed_channel(prep) -> str | None:
+    """The model channel of a prepared flight's airspeed: ``pitot_airspeed`` for an
+    indicated airspeed (a pitot, modelled linear in pressure), ``airspeed`` for a true one,
+    None without airspeed (:mod:`fprlog.model.channels`)."""
+    if prep.airspeed is None:
+        return None
+    return "pitot_airspeed" if prep.airspeed_kind == "indicated" else "airspeed"
+
+
 def segment_from_prepared(prep, t0: float | None = None, t1: float | None = None, *,
                           nav: bool = True, use_velocity: bool = True, use_attitude: bool = True,
-                          use_airspeed: bool = True, attitude_sigma: float | None = None,
+                          use_airspeed: bool = True, use_vanes: bool = True,
+                          attitude_sigma: float | None = None,
                           label: str = "", earth_rotation: bool = True) -> Segment:
     """A navigation-form segment from a :class:`fprlog.prepare.PreparedFlight`.
 
     GPS position (and NED velocity when the log has it and ``use_velocity``) form
     the ``gps`` group with per-sample sigmas from the receiver's ``h_acc`` /
-    ``v_acc`` / ``s_acc`` when present; attitude and airspeed form their own groups.
+    ``v_acc`` / ``s_acc`` when present; attitude, airspeed and the flow-angle vanes form
+    their own groups. An indicated airspeed enters as the ``pitot_airspeed`` channel in
+    true-airspeed units (:attr:`fprlog.prepare.PreparedFlight.airspeed_true`), a true one as
+    ``airspeed`` (:func:`airspeed_channel`); the vanes as ``alpha`` and ``beta``.
     The nominal initial state is interpolated from GPS and attitude at ``t0``.
 
     Parameters
@@ -152,7 +170,7 @@ def segment_from_prepared(prep, t0: float | None = None, t1: float | None = None
         Window (s); default the whole flight.
     nav : bool
         Only the navigation form is supported for logs (body velocity is not measured).
-    use_velocity, use_attitude, use_airspeed : bool
+    use_velocity, use_attitude, use_airspeed, use_vanes : bool
         Which outputs to fit.
     attitude_sigma : float, optional
         Attitude noise (rad); default estimated from the data.
@@ -198,7 +216,13 @@ def segment_from_prepared(prep, t0: float | None = None, t1: float | None = None
         asig = {} if attitude_sigma is None else {k: attitude_sigma for k in av}
         groups.append(MeasurementGroup("attitude", w.t_att, av, asig))
     if use_airspeed and w.t_airspeed is not None and w.t_airspeed.size >= 2:
-        groups.append(MeasurementGroup("air", w.t_airspeed, {"airspeed": w.airspeed}))
+        groups.append(MeasurementGroup("air", w.t_airspeed,
+                                       {airspeed_channel(w): w.airspeed_true}))
+    if use_vanes and w.t_vane is not None and w.t_vane.size >= 2:
+        vv = {c: w.vane[:, k] for k, c in enumerate(VANE_CHANNELS)
+              if np.count_nonzero(np.isfinite(w.vane[:, k])) >= 2}
+        if vv:
+            groups.append(MeasurementGroup("vane", w.t_vane, vv))
     pos0 = [_interp_at(w.t_gps, w.pos_ned[:, k], t[0]) for k in range(3)]
     if have_vel and np.all(np.isfinite(w.vel_ned[:, :2])):
         vel0 = [_interp_at(w.t_gps, w.vel_ned[:, k], t[0]) if np.any(np.isfinite(w.vel_ned[:, k]))

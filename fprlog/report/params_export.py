@@ -43,6 +43,14 @@ Rotations are the MAV_SENSOR_ORIENTATION / ``enum Rotation`` values both
 firmwares share (their roll, pitch, yaw are read from pymavlink's enum names;
 the matrix is Rz(yaw) Ry(pitch) Rx(roll), as ArduPilot's ``Vector3::rotate``
 and PX4's ``get_rot_matrix``).
+
+The airspeed sensor (:mod:`fprlog.calibrate.air_data`): ArduPilot computes the indicated
+airspeed as ``sqrt(ARSPD_RATIO * dp)``, so a fitted pressure scale ``s = IAS^2 / EAS^2``
+gives ``new ARSPD_RATIO = old / s``; PX4 multiplies its indicated airspeed by
+``ASPD_SCALE_1`` (CAS = scale x IAS), so ``new ASPD_SCALE_1 = 1 / sqrt(s)`` for the
+logged indicated airspeed (before the scale). Written only when the pressure scale is
+identifiable; the header puts the logged value and the autopilot's own in-flight
+estimate (ArduPilot ``AIRSPEED_AUTOCAL``, PX4 ``airspeed_wind``) beside the new one.
 """
 
 from __future__ import annotations
@@ -143,6 +151,9 @@ class ParamsExport:
         The estimates used (the JSON report's ``parameters`` entries).
     notes : list of str
         Anything the user should know about the export.
+    air_data : list of str
+        The airspeed calibration's lines for the header (estimate, old and new value,
+        the autopilot's own in-flight estimate), empty without one.
     """
 
     old: ImuCalibration
@@ -151,6 +162,7 @@ class ParamsExport:
     skipped: dict[str, str]
     estimates: dict[str, dict[str, Any]]
     notes: list[str] = field(default_factory=list)
+    air_data: list[str] = field(default_factory=list)
 
 
 def param_names(autopilot: str, instance: int) -> dict[str, tuple[str, str, str]]:
@@ -327,8 +339,39 @@ def _estimates(parameters: Mapping[str, Mapping[str, Any]]) -> tuple[np.ndarray,
             *vec("accel_gain", 1.0))
 
 
+def _air_data_export(air_data: Mapping[str, Any] | None) -> tuple[dict[str, float], list[str]]:
+    """The airspeed-ratio parameter to write (ArduPilot ``ARSPD_RATIO``, PX4
+    ``ASPD_SCALE_1``) from the report's ``air_data`` (:mod:`fprlog.calibrate.air_data`),
+    and the header lines saying where it came from."""
+    asp = (air_data or {}).get("airspeed") or {}
+    ratio, gain = asp.get("ratio"), asp.get("pressure_scale")
+    if not ratio or not gain:
+        return {}, []
+    name = ratio["parameter"]
+    lines = [f"airspeed sensor ({asp.get('source')}, {asp.get('kind')}): pressure scale "
+             f"IAS^2/EAS^2 = {_fmt(gain['value'])}"
+             + (f" +- {_fmt(gain['sigma'])}" if gain.get("sigma") is not None else "")
+             + f"; air density from {asp['density']['source']} "
+             f"(+-{100 * asp['density']['sigma_rel']:.1f} % assumed)"]
+    onboard = ratio.get("onboard")
+    if not ratio.get("identifiable") or ratio.get("estimate") is None:
+        lines.append(f"not written: {name}: {ratio.get('reason') or 'not identifiable'}")
+        return {}, lines
+    new = float(ratio["estimate"])
+    old = ratio.get("logged")
+    lines.append(f"{name}: logged {_fmt(old) if old is not None else 'not in the log'} -> "
+                 f"{_fmt(new)}" + (f" +- {_fmt(ratio['sigma_with_density'])} (with the "
+                                   f"density's error)" if ratio.get("sigma_with_density")
+                                   is not None else ""))
+    if onboard:
+        lines.append(f"the autopilot's own in-flight estimate ({onboard['source']}, "
+                     f"{onboard['what']}): {_fmt(onboard['value'])}")
+    return {name: new}, lines
+
+
 def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str, float],
-                autopilot: str, instance: int = 0) -> ParamsExport:
+                autopilot: str, instance: int = 0, *,
+                air_data: Mapping[str, Any] | None = None) -> ParamsExport:
     """Fold the estimates into the calibration in effect: the parameters to write.
 
     Parameters
@@ -341,6 +384,9 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
     autopilot : {"ardupilot", "px4"}
     instance : int
         The IMU instance the estimate is for.
+    air_data : mapping, optional
+        The report's ``air_data``: an identifiable airspeed pressure scale adds
+        ``ARSPD_RATIO`` (ArduPilot) or ``ASPD_SCALE_1`` (PX4) to the file.
 
     Returns
     -------
@@ -387,9 +433,12 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
                 skipped[f"{kind}_{a}"] = "not identifiable from this flight"
     order = [n for kind in ("gyro_offset", "accel_offset", "accel_scale") for n in old.names[kind]]
     values = {n: values[n] for n in order if n in values}
+    air_values, air_lines = _air_data_export(air_data)
+    values.update(air_values)
     if not values:
-        raise CalibrationExportError("no identifiable gyro or accelerometer bias or "
-                                     "accelerometer gain in the estimate: nothing to write")
+        raise CalibrationExportError("no identifiable gyro or accelerometer bias, "
+                                     "accelerometer gain or airspeed ratio in the estimate: "
+                                     "nothing to write")
     notes = []
     if old.missing:
         notes.append("not in the log, firmware default used: " + ", ".join(old.missing))
@@ -403,7 +452,7 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
                      "offsets and is left unchanged")
     est = {k: dict(v) for k, v in parameters.items() if k[:-2] in
            ("gyro_bias", "gyro_gain", "accel_bias", "accel_gain")}
-    return ParamsExport(old, new, values, skipped, est, notes)
+    return ParamsExport(old, new, values, skipped, est, notes, air_lines)
 
 
 def _fmt(v: float) -> str:
@@ -440,6 +489,7 @@ def _header(export: ParamsExport, flight: Mapping[str, Any], generated: str) -> 
         lines.append(f"  {name} = {_fmt(v)}")
     for name, why in export.skipped.items():
         lines.append(f"not written: {name}: {why}")
+    lines.extend(export.air_data)
     lines.extend(export.notes)
     return lines
 

@@ -15,6 +15,7 @@ import math
 from typing import Any, Mapping
 
 __all__ = ["human_unit", "to_human", "render_table", "render_report", "render_rest",
+           "render_air_data",
            "split_warnings",
            "is_held", "fit_in_display_units", "fly_hint", "LEGEND", "FLY"]
 
@@ -180,6 +181,63 @@ def render_rest(block: Mapping[str, Any] | None) -> list[str]:
     return out
 
 
+def _pm(e: Mapping[str, Any] | None, factor: float = 1.0, offset: float = 0.0,
+        digits: int = 4) -> str:
+    """``value +- sigma`` of a JSON entry in display units, ``value (not determined)`` when
+    the flight does not identify it."""
+    if not e or e.get("value") is None:
+        return "-"
+    v = (float(e["value"]) - offset) * factor
+    if not e.get("identifiable", True):
+        return f"{v:.{digits}g} (not determined)"
+    sig = e.get("sigma")
+    return f"{v:.{digits}g}" + ("" if sig is None else f" +- {float(sig) * factor:.2g}")
+
+
+def render_air_data(block: Mapping[str, Any] | None) -> list[str]:
+    """The air-data lines under the table: airspeed sensor, ratio parameter, wind, vanes
+    (none without an ``air_data`` block); angles in deg, the scale error in %."""
+    if not block:
+        return []
+    out = ["", "air data:"]
+    asp = block.get("airspeed") or {}
+    if asp.get("pressure_scale"):
+        ps, sc = asp["pressure_scale"], asp.get("airspeed_scale") or {}
+        dens = asp.get("density") or {}
+        out.append(f"  airspeed sensor ({asp.get('source')}, {asp.get('kind')}): reads "
+                   f"{_pm(sc, 100.0, 1.0, 3)} % high (pressure scale {_pm(ps)}; density "
+                   f"{dens.get('source')}, +-{100 * float(dens.get('sigma_rel', 0)):.1f} %)")
+        off = asp.get("offset_pa") or asp.get("offset_ias2")
+        if off:
+            out.append(f"  zero offset: {_pm(off, digits=3)} {off.get('unit')}")
+        r = asp.get("ratio")
+        if r:
+            old = r.get("logged")
+            new = r.get("estimate")
+            line = (f"  {r['parameter']}: logged {old:.4g} -> " if old is not None
+                    else f"  {r['parameter']}: -> ")
+            line += ("held (" + str(r.get("reason")) + ")" if new is None else
+                     f"{new:.4g} +- {r['sigma_with_density']:.2g} (with the density's error)")
+            if r.get("onboard"):
+                line += f"; autopilot's own estimate {r['onboard']['value']:.4g}"
+            out.append(line)
+    elif asp:
+        out.append(f"  airspeed ({asp.get('source')}, {asp.get('kind')}): {asp.get('note', '')}")
+    wind = block.get("wind")
+    if wind:
+        line = (f"  wind: north {_pm(wind.get('wind_n'), digits=3)} m/s, east "
+                f"{_pm(wind.get('wind_e'), digits=3)} m/s ({wind['speed_mps']:.1f} m/s from "
+                f"{wind['from_deg']:.0f} deg, {wind.get('mode')})")
+        if wind.get("onboard"):
+            o = wind["onboard"]
+            line += f"; autopilot {o['wind_n']:.2f}, {o['wind_e']:.2f} m/s"
+        out.append(line)
+    for ch, v in (block.get("flow_angles") or {}).items():
+        out.append(f"  {ch} vane: gain error {_pm(v.get('gain'), 100.0, 1.0, 3)} %, bias "
+                   f"{_pm(v.get('bias'), 180.0 / math.pi, 0.0, 3)} deg")
+    return out
+
+
 def _rate(hz: Any) -> str:
     hz = float(hz or 0.0)
     return f"{hz:.0f}" if hz >= 20 else f"{hz:.1f}"
@@ -222,6 +280,7 @@ def render_report(report: Mapping[str, Any]) -> str:
     if onb:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
     out += render_rest((report.get("references") or {}).get("rest"))
+    out += render_air_data(report.get("air_data"))
     fit = fit_in_display_units(report.get("fit") or {})
     if fit:
         out += ["", "fit RMSE: " + ", ".join(f"{ch} {v:.3g} {u}" for ch, v, u in fit

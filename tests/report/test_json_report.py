@@ -104,14 +104,14 @@ class _Problem:
 
 def test_gps_time_offset_with_a_wide_sigma_is_not_identifiable():
     """Issue 19: 136 +- 698 ms was called identifiable."""
-    from fprlog.calibrate.summary import _nuisance
+    from fprlog.calibrate.identify import nuisance_entry
 
-    wide = _nuisance("gps_time_offset", 0.136, 0.698, _Problem())
+    wide = nuisance_entry("gps_time_offset", 0.136, 0.698, _Problem(), "s")
     assert wide["identifiable"] is False and wide["sigma"] is None
     assert "698 ms" in wide["reason"] and wide["value"] == 0.136
-    tight = _nuisance("gps_time_offset", 0.136, 0.012, _Problem())
+    tight = nuisance_entry("gps_time_offset", 0.136, 0.012, _Problem(), "s")
     assert tight["identifiable"] is True and tight["sigma"] == 0.012
-    assert _nuisance("wind_n", 3.0, 0.4, _Problem())["identifiable"] is True
+    assert nuisance_entry("wind_n", 3.0, 0.4, _Problem(), "m/s")["identifiable"] is True
     report = copy.deepcopy(simulated_calibration("plane").report)
     report["parameters"]["gps_time_offset"] = wide
     assert validate_report(report) == []
