@@ -15,7 +15,12 @@ stream kind        columns (unit)
                    NaN when not logged), fix_type (0-6, MAVLink GPS_FIX_TYPE),
                    satellites (count), h_acc, v_acc (m), s_acc (m/s)
 ``attitude``       roll, pitch, yaw (rad, ZYX Euler angles NED -> body)
-``airspeed``       airspeed (m/s, true airspeed where known)
+``airspeed``       airspeed (m/s, the value as logged); notes["airspeed_kind"]
+                   ``"indicated"`` (ArduPilot ARSP / VFR_HUD, PX4
+                   indicated_airspeed_m_s: equivalent airspeed, before any
+                   scale) or ``"true"``; optional diff_pressure (Pa, the
+                   pitot's differential pressure), temperature (degC, the
+                   airspeed sensor's), true_airspeed (m/s, PX4's)
 ``onboard_bias``   gyro_bias_x|y|z (rad/s), accel_bias_x|y|z (m/s^2), in
                    fprlog's convention measured = gain * true + bias (NaN
                    where the estimator does not give that axis)
@@ -23,7 +28,29 @@ stream kind        columns (unit)
 state"]``          air, NaN where the log does not say): one row per change,
                    the state holding until the next row; see
                    :mod:`fprlog.io._vehicle_state` for the sources per format
+``extra["baro-     pressure (Pa, static), temperature (degC, the barometer's
+meter"]``          or PX4's ambient one; NaN where not measured), density
+                   (kg/m^3, only where the autopilot logs it: PX4 rho);
+                   DataFlash BARO, tlog SCALED_PRESSURE, ULog vehicle_air_data
+``extra["flow_     alpha, beta (rad): angle of attack and sideslip measured by
+angles"]``         vanes (PX4 airflow_aoa / airflow_slip, the CSV study
+                   layout's alpha, beta); NaN where a vane is absent or did
+                   not sample
+``extra["onboard_  alpha, beta (rad) the autopilot *computed* (ArduPilot AOA,
+flow_angles"]``    AOA_SSA): a comparison, never a sensor to calibrate
+``extra["onboard_  wind_n, wind_e (m/s; tlog also wind_d): NED components of
+wind"]``           the air's velocity over the ground (the direction the wind
+                   blows toward), the autopilot's estimate; notes["source"]
+``extra["onboard_  the autopilot's in-flight airspeed calibration: ratio
+airspeed_          (ArduPilot's ARSPD_RATIO estimate, with eas2tas and
+scale"]``          diff_pressure Pa) or tas_scale (PX4's ASPD_SCALE estimate,
+                   with wind_n, wind_e); notes["what"] says which
 =================  ==========================================================
+
+Parameters (``FlightLog.params``) keep every parameter the log holds, among them the
+airspeed sensor's: ArduPilot ``ARSPD_RATIO``, ``ARSPD_OFFSET``, ``ARSPD_AUTOCAL``,
+``ARSPD_TYPE`` (``ARSPD2_*`` for a second sensor), PX4 ``ASPD_SCALE_1`` (older
+``ASPD_SCALE``).
 
 Time: every stream's ``time`` is float64 seconds on one common base, the
 autopilot's boot clock (``TimeUS``, ``time_boot_ms``, ``time_usec``, ULog
@@ -70,6 +97,9 @@ UNITS = {
     "wall_time": "s",
     "temperature": "degC",
     "armed": "1", "landed": "1",
+    "diff_pressure": "Pa", "true_airspeed": "m/s", "pressure": "Pa", "density": "kg/m^3",
+    "alpha": "rad", "beta": "rad", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s",
+    "ratio": "1", "tas_scale": "1", "eas2tas": "1",
 }
 
 

@@ -223,10 +223,10 @@ def test_ulog_damaged_version_info_keeps_the_rest(real_log, tmp_path):
 def test_ulog_damaged_field_name_skips_that_topic_only(real_log, tmp_path):
     blob = _ulog_small(real_log)
     p = tmp_path / "f.ulg"
-    p.write_bytes(_ulog_edit(blob, "F", b"true_airspeed_m_s", b"trxe_airspeed_m_s"))
+    p.write_bytes(_ulog_edit(blob, "F", b"indicated_airspeed_m_s", b"inxicated_airspeed_m_s"))
     flog = read_log(p)
     assert flog.airspeed is None and len(flog.imu[0]) > 100 and flog.attitude is not None
-    assert any("no field 'true_airspeed_m_s'" in n for n in flog.notes)
+    assert any("no field 'indicated_airspeed_m_s'" in n for n in flog.notes)
 
 
 @pytest.mark.realdata

@@ -24,6 +24,7 @@ __all__ = [
     "make_stream",
     "captured_output",
     "nearest_match",
+    "interpolate_at",
     "bias_columns",
     "DECODER_ENV",
     "DECODERS",
@@ -107,6 +108,27 @@ def nearest_match(t_ref: np.ndarray, t: np.ndarray, values: np.ndarray,
         pick = j
     close = np.abs(ts[pick] - t_ref) <= tol
     out[close] = vs[pick][close]
+    return out
+
+
+def interpolate_at(t_ref: np.ndarray, t: np.ndarray, values: np.ndarray,
+                   max_gap: float) -> np.ndarray:
+    """``values`` (sampled at ``t``, s) linearly interpolated at each ``t_ref`` (s); NaN outside
+    ``[t[0], t[-1]]`` and inside an interval between samples longer than ``max_gap`` (s).
+    Non-finite samples are left out."""
+    t_ref = np.asarray(t_ref, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    v = np.asarray(values, dtype=np.float64)
+    ok = np.isfinite(t) & np.isfinite(v)
+    order = np.argsort(t[ok], kind="stable")
+    ts, vs = t[ok][order], v[ok][order]
+    out = np.full(len(t_ref), np.nan)
+    if len(ts) == 0 or len(t_ref) == 0:
+        return out
+    out = np.interp(t_ref, ts, vs, left=np.nan, right=np.nan)
+    if len(ts) > 1:
+        j = np.clip(np.searchsorted(ts, t_ref, side="right"), 1, len(ts) - 1)
+        out[(ts[j] - ts[j - 1] > max_gap) & (t_ref != ts[j - 1]) & (t_ref != ts[j])] = np.nan
     return out
 
 

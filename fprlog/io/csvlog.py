@@ -331,7 +331,8 @@ def _fpr2007(path: pathlib.Path, table: pd.DataFrame, flags: dict[str, str]) -> 
         "gps": _gps_from_study(t, lat, lon, si["h"], flags),
         "attitude": _stream("attitude", t, {"roll": si["phi"], "pitch": si["theta"],
                                             "yaw": si["psi"]}, "csv:phi,theta,psi"),
-        "airspeed": _stream("airspeed", t, {"airspeed": si["vt"]}, "csv:vt"),
+        "airspeed": _stream("airspeed", t, {"airspeed": si["vt"]}, "csv:vt",
+                            airspeed_kind="true"),
     }
     extra = {
         "body_velocity": _stream("body_velocity", t, {k: si[k] for k in "uvw"}, "csv:u,v,w"),
@@ -391,7 +392,8 @@ def _generic(path: pathlib.Path, table: pd.DataFrame, mapping: dict[str, str]) -
         if cols and not set(required) <= set(cols):
             missing = ", ".join(sorted(set(required) - set(cols)))
             raise LogFormatError(f"{kind} columns incomplete: missing {missing}", path)
-        streams[kind] = _stream(kind, t, cols, f"csv:{kind}", required) if cols else None
+        notes = {"airspeed_kind": "true"} if kind == "airspeed" else {}
+        streams[kind] = _stream(kind, t, cols, f"csv:{kind}", required, **notes) if cols else None
     if bias_cols := _of_kind(known, "onboard_bias"):
         stream = _stream("onboard_bias", t, bias_cols, "csv:onboard_bias",
                          required=tuple(bias_cols))

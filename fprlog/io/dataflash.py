@@ -26,8 +26,18 @@ GPA / GPA2           h_acc, v_acc (HAcc, VAcc m), s_acc (SAcc m/s), vdop,
                      matched to GPS by instance and time stamp
 ATT                  attitude: Roll, Pitch, Yaw deg -> rad (yaw wrapped to
                      [-pi, pi))
-ARSP (I field), or   airspeed: Airspeed m/s (instance 0; others in extra)
-ARSP, ASP2
+ARSP (I field), or   airspeed (instance 0; others in extra["airspeed[i]"]):
+ARSP, ASP2           Airspeed m/s (ArduPilot's raw indicated airspeed,
+                     sqrt(ARSPD_RATIO * DiffPress): notes airspeed_kind
+                     "indicated"); DiffPress Pa -> diff_pressure; Temp
+                     (int16 100 * degC) -> temperature degC, 0 (logged when
+                     the sensor has none, AP_Airspeed::Log_Airspeed) -> NaN
+BARO (I field), or   extra["barometer"] (instance 0; others in
+BARO, BAR2, BAR3     extra["barometer[i]"]): Press Pa -> pressure; Temp
+                     (int16 100 * degC) -> temperature degC
+AOA                  extra["onboard_flow_angles"]: AOA, SSA deg -> alpha,
+                     beta rad; ArduPlane *computes* them from its airspeed,
+                     wind and velocity estimates (no vane): comparison only
 EV, ARM              extra["vehicle_state"] (:mod:`fprlog.io._vehicle_state`):
                      EV Id (ArduPilot LogEvent, AP_Logger.h) ARMED 10,
                      AUTO_ARMED 15 -> armed 1; DISARMED 11 -> armed 0;
@@ -36,7 +46,8 @@ EV, ARM              extra["vehicle_state"] (:mod:`fprlog.io._vehicle_state`):
                      (0/1) -> armed. Old EV records have no time field: they
                      take the time of the last timed record before them
                      (IMU, ATT, EKF...: within one IMU interval)
-PARM                 params (last value)
+PARM                 params (last value of every parameter: ARSPD_RATIO,
+                     ARSPD_OFFSET, ARSPD_AUTOCAL, ARSPD_TYPE, ARSPD2_* ...)
 MSG, VER             meta firmware ("ArduCopter V4.3.6 (0c5e999c)"), frame
 EKF1 + EKF2          onboard_bias[0] (NavEKF, Copter <= 3.3): gyro_bias from
                      EKF1 GX..GZ (deg/s -> rad/s); accel_bias_z from EKF2
@@ -46,6 +57,10 @@ NKF1 + NKF2          onboard_bias per core (EKF2; core from the C field, or
                      AZbias int8 cm/s^2 -> accel_bias_z
 XKF1 + XKF2          onboard_bias per core (EKF3): GX..GZ deg/s; AX, AY, AZ
 (XKF6 + XKF7)        (int16 of 100 * m/s^2, arriving in m/s^2) -> accel_bias
+EKF2, NKF2 / NKF7,   extra["onboard_wind"]: VWN, VWE (int16 of 100 * m/s,
+XKF2 / XKF7          arriving in m/s) -> wind_n, wind_e, the EKF's NED wind
+                     velocity (the air's velocity over the ground), of the
+                     estimator and core of onboard_bias[0]
 ===================  ========================================================
 
 Units of the EKF fields, from ArduPilot's logging code: ``gyrX =
@@ -100,6 +115,7 @@ _IMU_NAMES = {"IMU": 0, "IMU2": 1, "IMU3": 2}
 _GPS_NAMES = {"GPS": 0, "GPS2": 1}
 _GPA_NAMES = {"GPA": 0, "GPA2": 1}
 _ARSP_NAMES = {"ARSP": 0, "ASP2": 1}
+_BARO_NAMES = {"BARO": 0, "BAR2": 1, "BAR3": 2}
 # estimator message -> (generation, core for logs without a C field, role)
 _EKF_NAMES = {
     "EKF1": ("EKF1", 0, "gyro"), "EKF2": ("EKF1", 0, "accel"),
@@ -110,14 +126,16 @@ _EKF_NAMES = {
 }
 #: the DataFlash message types read
 MESSAGE_TYPES = tuple(_IMU_NAMES) + tuple(_GPS_NAMES) + tuple(_GPA_NAMES) + tuple(_ARSP_NAMES) \
-    + ("ATT", "PARM", "MSG", "VER") + tuple(_EKF_NAMES) + ("EV", "ARM")
+    + ("ATT", "PARM", "MSG", "VER") + tuple(_EKF_NAMES) + ("EV", "ARM") + tuple(_BARO_NAMES) \
+    + ("AOA",)
 _FMT_LENGTH = 89  # DFReader's length of FMT records until one says otherwise
 _IMU_F = ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ")
 # every field read from any of the types (others are not fetched)
 _FIELDS = frozenset(("TimeUS", "TimeMS", "T", "I", "Instance", "C") + _IMU_F + (
     "Status", "NSats", "HDop", "Lat", "Lng", "Alt", "Spd", "GCrs", "VZ",
     "HAcc", "VAcc", "SAcc", "VDop", "Roll", "Pitch", "Yaw", "Airspeed",
-    "GX", "GY", "GZ", "AX", "AY", "AZ", "AZbias", "AZ1bias", "Temp", "Id", "ArmState"))
+    "GX", "GY", "GZ", "AX", "AY", "AZ", "AZbias", "AZ1bias", "Temp", "Id", "ArmState",
+    "DiffPress", "Press", "VWN", "VWE", "AOA", "SSA"))
 #: ArduPilot LogEvent ids (libraries/AP_Logger/AP_Logger.h) -> (armed, landed) they set
 _EV_STATE = {10: (1.0, np.nan), 11: (0.0, np.nan), 15: (1.0, np.nan),
              18: (np.nan, 1.0), 28: (np.nan, 0.0)}
@@ -528,18 +546,89 @@ def _attitude(tables) -> Stream | None:
     return make_stream("attitude", _time("ATT", t), cols, source="ATT")
 
 
-def _airspeed(tables) -> tuple[Stream | None, list[Stream]]:
+def _instance_streams(names: dict[str, int], tables, fmt, build) -> list[Stream]:
+    """One stream per instance (lowest first) of the message types ``names`` (the I field, or
+    the name: ARSP/ASP2, BARO/BAR2/BAR3): ``build(name, t, time, mask, instance)`` each."""
     found: dict[int, Stream] = {}
-    for name in _ARSP_NAMES:
+    for name in names:
         t = tables.get(name)
-        if not t or "Airspeed" not in t:
+        if not t:
             continue
         time = _time(name, t)
-        for inst, m in _instances(name, t, _ARSP_NAMES):
-            found.setdefault(inst, make_stream("airspeed", time[m], {"airspeed": t["Airspeed"][m]},
-                                               source=f"{name}[{inst}]", instance=inst))
-    first = found.pop(min(found)) if found else None
-    return first, [found[i] for i in sorted(found)]
+        for inst, m in _instances(name, t, names):
+            if inst not in found:
+                found[inst] = build(name, t, time, m, inst)
+    return [found[i] for i in sorted(found)]
+
+
+def _temperature(fmt, name: str, t, m) -> np.ndarray:
+    """A ``Temp`` field (int16 of 100 * degC, ``c``) in degC; 0, which ArduPilot logs when the
+    sensor gives no temperature (AP_Airspeed::Log_Airspeed), is NaN."""
+    temp = t["Temp"][m] * _centi_scale(_field_info(fmt, name, "Temp")[1])
+    return np.where(temp == 0.0, np.nan, temp)
+
+
+def _airspeed(tables, fmt) -> list[Stream]:
+    """ARSP/ASP2 instances: Airspeed (m/s, indicated), DiffPress (Pa), Temp (degC)."""
+    def build(name, t, time, m, inst):
+        cols = {"airspeed": t["Airspeed"][m]}
+        if "DiffPress" in t:
+            cols["diff_pressure"] = t["DiffPress"][m]
+        if "Temp" in t:
+            cols["temperature"] = _temperature(fmt, name, t, m)
+        return make_stream("airspeed", time[m], cols, source=f"{name}[{inst}]", instance=inst,
+                           notes={"airspeed_kind": "indicated"})
+
+    usable = {n: tables[n] for n in _ARSP_NAMES if n in tables and "Airspeed" in tables[n]}
+    return _instance_streams(_ARSP_NAMES, usable, fmt, build)
+
+
+def _barometers(tables, fmt) -> list[Stream]:
+    """BARO/BAR2/BAR3 instances: Press (Pa), Temp (degC)."""
+    def build(name, t, time, m, inst):
+        n = int(m.sum())
+        cols = {"pressure": t["Press"][m],
+                "temperature": (t["Temp"][m] * _centi_scale(_field_info(fmt, name, "Temp")[1])
+                                if "Temp" in t else np.full(n, np.nan))}
+        return make_stream("barometer", time[m], cols, source=f"{name}[{inst}]", instance=inst)
+
+    usable = {n: tables[n] for n in _BARO_NAMES if n in tables and "Press" in tables[n]}
+    return _instance_streams(_BARO_NAMES, usable, fmt, build)
+
+
+def _wind(tables, fmt, estimator: str, core: int) -> Stream | None:
+    """extra["onboard_wind"]: VWN, VWE (m/s, int16 of 100 * m/s) of one EKF core, from the
+    message that holds them (EKF2 for NavEKF, NKF2/NKF7 for EKF2, XKF2/XKF7 for EKF3)."""
+    for name, (gen, core0, role) in _EKF_NAMES.items():
+        t = tables.get(name)
+        if gen != estimator or role != "accel" or not t or "VWN" not in t or "VWE" not in t:
+            continue
+        if "C" in t:
+            m = t["C"].astype(int) == core
+        elif core0 == core:
+            m = np.ones(len(t["VWN"]), bool)
+        else:
+            continue
+        if not m.any():
+            continue
+        cols = {c: t[f][m] * _centi_scale(_field_info(fmt, name, f)[1])
+                for c, f in (("wind_n", "VWN"), ("wind_e", "VWE"))}
+        return make_stream("onboard_wind", _time(name, t)[m], cols, source=f"{name}[{core}]",
+                           instance=core, notes={"source": f"{estimator} wind state, core {core}",
+                                                 "estimator": estimator})
+    return None
+
+
+def _onboard_flow_angles(tables) -> Stream | None:
+    """extra["onboard_flow_angles"]: AOA, SSA (deg -> rad), which ArduPlane computes from its
+    airspeed, wind and velocity estimates (no vane): a comparison, not a sensor."""
+    t = tables.get("AOA")
+    if not t or "AOA" not in t or "SSA" not in t:
+        return None
+    return make_stream("onboard_flow_angles", _time("AOA", t),
+                       {"alpha": np.radians(t["AOA"]), "beta": np.radians(t["SSA"])},
+                       source="AOA", notes={"what": "the autopilot's computed angle of attack and "
+                                                    "sideslip (AP_AHRS), not vane measurements"})
 
 
 def _deg_scale(unit: str | None, fmt_char: str) -> float:
@@ -551,8 +640,10 @@ def _deg_scale(unit: str | None, fmt_char: str) -> float:
     return np.pi / 180.0
 
 
-def _accel_scale(fmt_char: str) -> float:
-    """m/s^2 per logged unit of an EKF accel-bias field: int8/int16 hold 100 * m/s^2."""
+def _centi_scale(fmt_char: str) -> float:
+    """SI per logged unit of a field ArduPilot logs as an integer of 100 * value (EKF accel
+    bias and wind, temperatures): 1 where the format scales it (``c``, ``C``) or it is a
+    float, 0.01 for a plain integer."""
     return 1.0 if fmt_char in "cCfd" else 0.01
 
 
@@ -584,7 +675,7 @@ def _bias(tables, fmt, params) -> list[Stream]:
                 for col, dst in (("AX", "accel_bias_x"), ("AY", "accel_bias_y"), ("AZ", "accel_bias_z"),
                                  ("AZbias", "accel_bias_z"), ("AZ1bias", "accel_bias_z")):
                     if col in t and dst not in vals:
-                        vals[dst] = t[col][m] * _accel_scale(_field_info(fmt, name, col)[1])
+                        vals[dst] = t[col][m] * _centi_scale(_field_info(fmt, name, col)[1])
                 if vals:
                     accel[(gen, core)] = (time[m], vals, name)
     out = []
@@ -647,7 +738,8 @@ def _vehicle_state(tables) -> Stream | None:
 
 
 _NEEDED = {"GPS": ("Lat", "Lng", "Alt", "Spd", "GCrs", "Status", "NSats"),
-           "ATT": ("Roll", "Pitch", "Yaw"), "ARSP": ("Airspeed",)}
+           "ATT": ("Roll", "Pitch", "Yaw"), "ARSP": ("Airspeed",), "ASP": ("Airspeed",),
+           "BARO": ("Press",), "BAR": ("Press",), "AOA": ("AOA", "SSA")}
 
 
 def _usable(tables: dict, notes: list[str]) -> dict:
@@ -672,15 +764,24 @@ def _build(path, tables, fmt, texts, params, bad_params, damage, failed, printed
     flog.imu = _imu(tables)
     flog.gps = _gps(tables)
     flog.attitude = _attitude(tables)
-    flog.airspeed, spare = _airspeed(tables)
-    for s in spare:
+    airspeed = _airspeed(tables, fmt)
+    flog.airspeed = airspeed[0] if airspeed else None
+    for s in airspeed[1:]:
         flog.extra[f"airspeed[{s.instance}]"] = s
+    for k, s in enumerate(_barometers(tables, fmt)):
+        flog.extra["barometer" if k == 0 else f"barometer[{s.instance}]"] = s
     bias = _bias(tables, fmt, params)
     primary = bias[0].notes["estimator"] if bias else None
     flog.onboard_bias = [s for s in bias if s.notes["estimator"] == primary]
     for s in bias:
         if s.notes["estimator"] != primary:
             flog.extra[f"onboard_bias:{s.source}"] = s
+    wind = _wind(tables, fmt, primary, bias[0].instance) if bias else None
+    if wind is not None:
+        flog.extra["onboard_wind"] = wind
+    angles = _onboard_flow_angles(tables)
+    if angles is not None:
+        flog.extra["onboard_flow_angles"] = angles
     state = _vehicle_state(tables)
     if state is not None:
         flog.extra[VEHICLE_STATE] = state

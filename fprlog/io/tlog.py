@@ -26,10 +26,32 @@ GLOBAL_POSITION_INT     extra["global_position"]: lat, lon, height (MSL m),
                         relative_height (m), vel_n/e/d (vx/vy/vz cm/s -> m/s)
 ATTITUDE                attitude (rad)
 ATTITUDE_QUATERNION     attitude when ATTITUDE is absent (ZYX Euler from q)
-VFR_HUD                 airspeed (m/s, the autopilot's indicated airspeed);
-                        kept in extra["vfr_hud_airspeed"] instead when the
-                        vehicle has no airspeed sensor (a multirotor without
+VFR_HUD                 airspeed (m/s, the autopilot's indicated airspeed:
+                        notes airspeed_kind "indicated"); kept in
+                        extra["vfr_hud_airspeed"] instead when the vehicle
+                        has no airspeed sensor (a multirotor without
                         ARSPD_TYPE > 0), since it is then an estimate
+SCALED_PRESSURE         extra["barometer"]: press_abs hPa -> pressure Pa,
+                        temperature cdegC -> degC (barometer 0). ArduPilot:
+                        press_diff hPa -> airspeed column diff_pressure Pa
+                        and temperature_press_diff cdegC (0 = not sent) ->
+                        airspeed column temperature degC, interpolated onto
+                        the VFR_HUD times, only when press_diff is the
+                        airspeed sensor's (see :func:`_add_pitot_pressure`;
+                        the barometer's notes["press_diff"] says why not)
+WIND                    extra["onboard_wind"]: direction (deg, where the wind
+                        comes FROM), speed, speed_z (m/s) -> wind_n = -speed
+                        cos(direction), wind_e = -speed sin(direction)
+                        (NED, the direction it blows toward), wind_d =
+                        speed_z; ArduPilot's speed is the 3-D length, so the
+                        horizontal one is sqrt(speed^2 - speed_z^2)
+AIRSPEED_AUTOCAL        extra["onboard_airspeed_scale"]: ratio (ArduPilot's
+                        estimate of ARSPD_RATIO; sent with ARSPD_AUTOCAL 0
+                        too, then it stays the configured one), EAS2TAS ->
+                        eas2tas, diff_pressure (Pa)
+AOA_SSA                 extra["onboard_flow_angles"]: AOA, SSA deg -> alpha,
+                        beta rad, computed by the autopilot (no vane): for
+                        comparison only
 HEARTBEAT               meta vehicle_type (MAV_TYPE), autopilot (MAV_AUTOPILOT);
                         base_mode & 128 (MAV_MODE_FLAG_SAFETY_ARMED) ->
                         extra["vehicle_state"] armed (the main vehicle's
@@ -39,7 +61,8 @@ EXTENDED_SYS_STATE      landed_state -> extra["vehicle_state"] landed (1 on
                         0 undefined -> no information); see
                         :mod:`fprlog.io._vehicle_state`
 STATUSTEXT              meta firmware (e.g. "ArduPlane V3.10.0-dev (f2b4e06a)")
-PARAM_VALUE             params (last value received)
+PARAM_VALUE             params (last value received; ARSPD_RATIO,
+                        ARSPD_OFFSET, ARSPD_AUTOCAL, ARSPD_TYPE ...)
 AHRS                    onboard_bias[0]: gyro_bias = -omegaI (see below)
 SENSOR_OFFSETS          extra["sensor_offsets"]: the INS calibration offsets
                         (gyro_cal rad/s, accel_cal m/s^2) ArduPilot subtracts
@@ -56,9 +79,9 @@ so in fprlog's measured = gain * true + bias (gain 1) the bias is ``-omegaI``.
 Time: each message's own clock (``time_boot_ms`` or boot ``time_usec``) on the
 autopilot's boot clock, in seconds. ``time_usec`` given as Unix time (PX4 and
 newer ArduPilot GPS_RAW_INT) is mapped to boot time through SYSTEM_TIME; zero
-(no fix yet) or clockless messages (VFR_HUD, AHRS, SENSOR_OFFSETS, HEARTBEAT,
-EXTENDED_SYS_STATE) take the
-latest boot stamp plus the receive-time difference. A reboot (the boot clock
+(no fix yet) or clockless messages (VFR_HUD, AHRS, SENSOR_OFFSETS, HEARTBEAT, WIND,
+AIRSPEED_AUTOCAL, EXTENDED_SYS_STATE) take the latest boot stamp plus the receive-time
+difference. A reboot (the boot clock
 jumping back by more than 1 s) is bridged: later sessions are shifted so that
 time keeps running with the receive clock, and each reboot is listed in
 ``meta["reboots"]``. Every stream keeps the receive time as ``wall_time``.
@@ -96,7 +119,8 @@ import numpy as np
 from fprlog.errors import FastPathUnsupported, LogFormatError
 from fprlog.flightlog import FlightLog, Repairs, Stream
 from fprlog.io._mavlink_common import (
-    G0, RowBuffer, bias_columns, captured_output, decoder_choice, make_stream, ned_velocity,
+    G0, RowBuffer, bias_columns, captured_output, decoder_choice, interpolate_at, make_stream,
+    ned_velocity,
 )
 from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import (
@@ -140,11 +164,17 @@ MESSAGE_FIELDS: dict[str, tuple[str, ...]] = {
     "SENSOR_OFFSETS": ("gyro_cal_x", "gyro_cal_y", "gyro_cal_z",
                        "accel_cal_x", "accel_cal_y", "accel_cal_z"),
     "AHRS": ("omegaIx", "omegaIy", "omegaIz"),
+    "SCALED_PRESSURE": ("time_boot_ms", "press_abs", "press_diff", "temperature",
+                        "temperature_press_diff"),
+    "WIND": ("direction", "speed", "speed_z"),
+    "AIRSPEED_AUTOCAL": ("diff_pressure", "EAS2TAS", "ratio"),
+    "AOA_SSA": ("time_usec", "AOA", "SSA"),
 }
 _MSG_IDS = {"RAW_IMU": 27, "SCALED_IMU": 26, "SCALED_IMU2": 116, "SCALED_IMU3": 129,
             "HIGHRES_IMU": 105, "GPS_RAW_INT": 24, "GPS2_RAW": 124, "GLOBAL_POSITION_INT": 33,
             "ATTITUDE": 30, "ATTITUDE_QUATERNION": 31, "VFR_HUD": 74, "AHRS": 163,
-            "SENSOR_OFFSETS": 150, "EXTENDED_SYS_STATE": 245}
+            "SENSOR_OFFSETS": 150, "EXTENDED_SYS_STATE": 245, "SCALED_PRESSURE": 29,
+            "WIND": 168, "AIRSPEED_AUTOCAL": 174, "AOA_SSA": 11020}
 _BOOT_MS_TYPES = ("SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3", "GLOBAL_POSITION_INT",
                   "ATTITUDE", "ATTITUDE_QUATERNION", "SYSTEM_TIME")
 _BAD_ID_RE = re.compile(r"msgID (\d+)")
@@ -153,6 +183,12 @@ _MAV_TYPE_GCS = 6
 _MAV_MODE_FLAG_SAFETY_ARMED = 128
 #: EXTENDED_SYS_STATE.landed_state (MAV_LANDED_STATE) -> landed
 _LANDED = {1: 1.0, 2: 0.0, 3: 0.0, 4: 0.0}
+#: ArduPilot's default ARSPD_RATIO (AP_Airspeed), for the press_diff check without the parameter
+_ARSPD_RATIO_DEFAULT = 1.9936
+#: airspeeds (m/s) above this check that SCALED_PRESSURE.press_diff is the airspeed sensor's
+_PITOT_CHECK_MPS = 5.0
+#: press_diff is not interpolated across a gap longer than this (s)
+_PITOT_MAX_GAP_S = 2.0
 
 
 class TlogReader:
@@ -740,6 +776,111 @@ def _attitude(d, clock: _Clock, raw: _Raw) -> Stream | None:
     return None
 
 
+def _barometer(d, clock: _Clock, raw: _Raw) -> Stream | None:
+    """extra["barometer"] from SCALED_PRESSURE: press_abs hPa -> pressure Pa, temperature
+    cdegC -> degC."""
+    a = d["SCALED_PRESSURE"]
+    if not len(a["idx"]):
+        return None
+    t = clock.boot(a["idx"], a["time_boot_ms"] * 1e-3)
+    cols = {"pressure": a["press_abs"] * 100.0, "temperature": a["temperature"] * 1e-2,
+            "wall_time": a["wall"]}
+    return make_stream("barometer", t, cols, source="SCALED_PRESSURE",
+                       repairs=_repairs(raw, "SCALED_PRESSURE"))
+
+
+def _add_pitot_pressure(air: Stream, a: dict[str, np.ndarray], clock: _Clock,
+                        params: dict[str, float], notes: dict) -> None:
+    """SCALED_PRESSURE.press_diff (hPa) as the airspeed stream's ``diff_pressure`` (Pa) and
+    temperature_press_diff (cdegC, 0 = not sent) as its ``temperature`` (degC), interpolated
+    onto the VFR_HUD times, when press_diff is the airspeed sensor's; the reason is put in
+    the barometer's ``notes["press_diff"]`` either way.
+
+    ArduPilot sends its airspeed sensor's pressure there (``GCS_MAVLINK::
+    send_scaled_pressure_instance``: ``airspeed->get_differential_pressure() * 0.01f``), but
+    older firmware (ArduCopter 3.x, ArduPlane 2.x, GCS_Common until AP_Airspeed was a
+    singleton) sent the barometer's pressure minus its ground pressure. So the column is
+    kept only where an airspeed sensor is configured or not ruled out (ARSPD_TYPE /
+    ARSPD_ENABLE not 0) and the indicated airspeed agrees with it:
+    ``VFR_HUD.airspeed^2 / (ARSPD_RATIO * press_diff)`` (1 for ArduPilot's
+    ``airspeed = sqrt(ratio * pressure)``) has a median in [0.5, 2] over the samples above
+    :data:`_PITOT_CHECK_MPS`."""
+    t = clock.boot(a["idx"], a["time_boot_ms"] * 1e-3)
+    dp = interpolate_at(air.time, t, a["press_diff"] * 100.0, _PITOT_MAX_GAP_S)
+    sensor = params.get("ARSPD_TYPE", params.get("ARSPD_ENABLE"))
+    ratio = params.get("ARSPD_RATIO", _ARSPD_RATIO_DEFAULT)
+    v = np.asarray(air["airspeed"], dtype=np.float64)
+    fast = (v >= _PITOT_CHECK_MPS) & np.isfinite(dp) & (dp > 0)
+    agree = np.median(v[fast] ** 2 / (ratio * dp[fast])) if fast.sum() >= 10 else np.nan
+    if sensor is not None and sensor <= 0:
+        notes["press_diff"] = "not used: no airspeed sensor configured (ARSPD_TYPE 0)"
+    elif not 0.5 <= agree <= 2.0:
+        notes["press_diff"] = ("not used: not the airspeed sensor's (VFR_HUD airspeed^2 / "
+                               f"(ARSPD_RATIO * press_diff) median {agree:.3g}, over "
+                               f"{int(fast.sum())} samples above {_PITOT_CHECK_MPS:g} m/s)")
+    else:
+        air.columns["diff_pressure"] = dp
+        tp = np.where(a["temperature_press_diff"] == 0, np.nan, a["temperature_press_diff"] * 1e-2)
+        if np.isfinite(tp).any():
+            air.columns["temperature"] = interpolate_at(air.time, t, tp, _PITOT_MAX_GAP_S)
+        notes["press_diff"] = "the airspeed sensor's: the airspeed stream's diff_pressure"
+        air.notes["diff_pressure_source"] = ("SCALED_PRESSURE.press_diff interpolated onto the "
+                                             f"VFR_HUD times (airspeed^2 / (ratio * pressure) "
+                                             f"median {agree:.3g})")
+
+
+def _wind(d, clock: _Clock, raw: _Raw, ardupilot: bool) -> Stream | None:
+    """extra["onboard_wind"] from WIND: the direction the wind comes FROM (deg) and its speed
+    -> wind_n, wind_e (m/s), the NED components of the air's velocity over the ground.
+
+    ArduPilot sends ``degrees(atan2f(-wind.y, -wind.x))`` and ``wind.length()`` of its wind
+    estimate (``GCS_MAVLINK_Plane::send_wind``), so wind = -speed (cos dir, sin dir); its
+    speed is the 3-D length, so the horizontal one is ``sqrt(speed^2 - speed_z^2)``."""
+    a = d["WIND"]
+    if not len(a["idx"]):
+        return None
+    speed = a["speed"]
+    if ardupilot:
+        speed = np.sqrt(np.maximum(speed ** 2 - np.nan_to_num(a["speed_z"]) ** 2, 0.0))
+    rad = np.radians(a["direction"])
+    cols = {"wind_n": -speed * np.cos(rad), "wind_e": -speed * np.sin(rad),
+            "wind_d": a["speed_z"], "wall_time": a["wall"]}
+    return make_stream("onboard_wind", clock.from_wall(a["idx"], a["wall"]), cols, source="WIND",
+                       repairs=_repairs(raw, "WIND"),
+                       notes={"source": "WIND (the autopilot's wind estimate)",
+                              "time_source": "receive"})
+
+
+def _airspeed_autocal(d, clock: _Clock, raw: _Raw, params: dict[str, float]) -> Stream | None:
+    """extra["onboard_airspeed_scale"] from AIRSPEED_AUTOCAL: ratio (ArduPilot's estimate of
+    ARSPD_RATIO), EAS2TAS -> eas2tas, diff_pressure (Pa)."""
+    a = d["AIRSPEED_AUTOCAL"]
+    if not len(a["idx"]):
+        return None
+    cols = {"ratio": a["ratio"], "eas2tas": a["EAS2TAS"], "diff_pressure": a["diff_pressure"],
+            "wall_time": a["wall"]}
+    notes = {"what": "ratio: ArduPilot's in-flight estimate of ARSPD_RATIO (AIRSPEED_AUTOCAL)",
+             "time_source": "receive"}
+    if "ARSPD_AUTOCAL" in params:
+        notes["autocal_enabled"] = params["ARSPD_AUTOCAL"] > 0
+    return make_stream("onboard_airspeed_scale", clock.from_wall(a["idx"], a["wall"]), cols,
+                       source="AIRSPEED_AUTOCAL", repairs=_repairs(raw, "AIRSPEED_AUTOCAL"),
+                       notes=notes)
+
+
+def _aoa_ssa(d, clock: _Clock, raw: _Raw) -> Stream | None:
+    """extra["onboard_flow_angles"] from AOA_SSA: AOA, SSA deg -> alpha, beta rad (ArduPilot
+    computes them from airspeed, wind and velocity: a comparison, not a vane)."""
+    a = d["AOA_SSA"]
+    if not len(a["idx"]):
+        return None
+    cols = {"alpha": np.radians(a["AOA"]), "beta": np.radians(a["SSA"]), "wall_time": a["wall"]}
+    return make_stream("onboard_flow_angles", clock.any_clock(a["idx"], a["time_usec"], a["wall"]),
+                       cols, source="AOA_SSA", repairs=_repairs(raw, "AOA_SSA"),
+                       notes={"what": "the autopilot's computed angle of attack and sideslip, "
+                                      "not vane measurements"})
+
+
 def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
     sysid, comp, mav_type, autopilot = _main_source(raw, path)
     d = {t: _select(a, sysid, comp) for t, a in raw.cols.items()}
@@ -784,13 +925,24 @@ def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
         t = clock.from_wall(a["idx"], a["wall"])
         s = make_stream("airspeed", t, {"airspeed": a["airspeed"], "wall_time": a["wall"]},
                         source="VFR_HUD", repairs=_repairs(raw, "VFR_HUD"),
-                        notes={"airspeed_kind": "indicated (VFR_HUD)", "time_source": "receive"})
+                        notes={"airspeed_kind": "indicated", "time_source": "receive"})
         has_sensor = params.get("ARSPD_TYPE", 0) > 0 or params.get("ARSPD_ENABLE", 0) > 0
         if vehicle_class(vtype) in ("multirotor", "helicopter") and not has_sensor:
             s.notes["why_extra"] = "no airspeed sensor configured: VFR_HUD airspeed is an estimate"
             flog.extra["vfr_hud_airspeed"] = s
         else:
             flog.airspeed = s
+
+    baro = _barometer(d, clock, raw)
+    if baro is not None:
+        flog.extra["barometer"] = baro
+        if flog.airspeed is not None and ardupilot:
+            _add_pitot_pressure(flog.airspeed, d["SCALED_PRESSURE"], clock, params, baro.notes)
+    for key, stream in (("onboard_wind", _wind(d, clock, raw, ardupilot)),
+                        ("onboard_airspeed_scale", _airspeed_autocal(d, clock, raw, params)),
+                        ("onboard_flow_angles", _aoa_ssa(d, clock, raw))):
+        if stream is not None:
+            flog.extra[key] = stream
 
     a = d["AHRS"]
     if len(a["idx"]):

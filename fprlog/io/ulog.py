@@ -24,9 +24,39 @@ topic                      fields used (unit) -> FlightLog column
 ``vehicle_attitude``       q = [w, x, y, z] (Hamilton, body FRD -> NED) ->
                            roll, pitch, yaw (ZYX Euler, rad); time =
                            timestamp_sample where logged, else timestamp
-``airspeed``               true_airspeed_m_s (m/s) -> airspeed (the sensor's
-(else ``airspeed_          value; the validated one is kept in ``extra``)
-validated``)
+``airspeed``               indicated_airspeed_m_s (m/s, the sensor's, before
+(else ``airspeed_          ASPD_SCALE) -> airspeed, notes airspeed_kind
+validated``)               "indicated"; true_airspeed_m_s -> true_airspeed;
+                           air_temperature_celsius (PX4 <= 1.12) ->
+                           temperature; time = timestamp_sample where logged.
+                           The validated one is kept in ``extra``
+``differential_            differential_pressure_pa (PX4 >= 1.13), else
+pressure``                 differential_pressure_filtered_pa (what older PX4
+                           computed the airspeed from), else _raw_pa (Pa) ->
+                           diff_pressure; temperature (degC, -1000 / NaN =
+                           unknown -> NaN). A column of the airspeed stream
+                           when sampled with it (a sample within 2 ms of 95 %
+                           of the airspeed samples), else
+                           extra["differential_pressure"]
+``vehicle_air_data``       extra["barometer"]: baro_pressure_pa (Pa) ->
+                           pressure; baro_temp_celcius (PX4 <= 1.13) or
+                           ambient_temperature (degC; NaN where
+                           temperature_source 0 says it is the 15 degC
+                           default) -> temperature; rho (kg/m^3) -> density
+``airflow_aoa``,           extra["flow_angles"]: aoa_rad -> alpha, slip_rad ->
+``airflow_slip``           beta (rad, vane measurements); samples whose
+                           ``valid`` flag is false are dropped (counted in
+                           repairs); one row per time stamp of either topic,
+                           NaN where a vane did not sample or is absent
+``wind`` (else the         extra["onboard_wind"]: windspeed_north, _east (m/s)
+EKF's ``wind_estimate``)   -> wind_n, wind_e (NED, the air's velocity over the
+                           ground), samples whose variances are both 0 ("not
+                           estimated", Wind.msg) dropped
+``airspeed_wind`` (else    extra["onboard_airspeed_scale"]: tas_scale_validated,
+``wind_estimate``)         else tas_scale_raw (else tas_scale) -> tas_scale
+                           (the airspeed selector's estimate of ASPD_SCALE_n,
+                           CAS / IAS), windspeed_north/east -> wind_n, wind_e;
+                           samples without a scale (<= 0) dropped
 ``estimator_sensor_bias``  gyro_bias[0..2] (rad/s), accel_bias[0..2] (m/s^2),
                            one stream per EKF2 instance, NaN where the
                            ``*_bias_valid`` flag is false
@@ -57,6 +87,10 @@ VehicleAngularVelocity.cpp``, ``VehicleAngularVelocity::Run``), i.e.
 measured = true + bias, which is fprlog's convention (measured = gain * true +
 bias) with gain 1: the values are kept with their sign.
 
+Parameters: all of them, initial then changed values (ASPD_SCALE_1, older ASPD_SCALE,
+SENS_DPRES_OFF, CAL_AIR_* ...). Topics and fields that are absent are left out silently;
+a topic whose format lacks a field its stream needs is skipped and named in ``notes``.
+
 Time: the ULog ``timestamp`` (us since boot) for every stream, in seconds.
 Damage: pyulog reads up to a truncation and skips corrupt records; a scan of
 the record headers counts what was lost (``FlightLog.corrupt_packets``,
@@ -77,7 +111,8 @@ import numpy as np
 from fprlog.errors import LogFormatError
 from fprlog.flightlog import ATTITUDE_COLUMNS as _ATT_COLUMNS
 from fprlog.flightlog import IMU_COLUMNS as _IMU_COLUMNS
-from fprlog.flightlog import FlightLog, Stream
+from fprlog.flightlog import FlightLog, Repairs, Stream
+from fprlog.io._mavlink_common import nearest_match
 from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import type_from_mav_type, vehicle_class
 from fprlog.rotations import quat2euler
@@ -95,7 +130,9 @@ _RECORD_TYPES = frozenset(b"BFIMPQARDLCSO")
 _RELATIVE_TIMESTAMP_INVALID = 0x7FFFFFFF
 _TOPICS = ["sensor_combined", "vehicle_gps_position", "sensor_gps", "vehicle_attitude",
            "airspeed", "airspeed_validated", "estimator_sensor_bias", "vehicle_status",
-           "vehicle_land_detected", "sensor_selection", "sensor_gyro", "sensor_accel"]
+           "vehicle_land_detected", "sensor_selection", "sensor_gyro", "sensor_accel",
+           "differential_pressure", "vehicle_air_data", "airflow_aoa", "airflow_slip", "wind",
+           "wind_estimate", "airspeed_wind"]
 _US = 1e-6
 #: ver_sw_release type byte TT: >= 0 development, >= 64 alpha, >= 128 beta, >= 192 RC, 255 release
 _RELEASE_TYPES = ((255, ""), (192, "rc"), (128, "beta"), (64, "alpha"), (0, "dev"))
@@ -105,6 +142,14 @@ _PX4_VEHICLE_TYPES = {1: "multirotor", 2: "fixed_wing", 3: "rover", 4: "airship"
 _ARMING_STATE_ARMED = 2
 #: IMU temperature held this long (s) beyond its first and last sample
 _TEMP_HOLD_S = 5.0
+#: PX4 temperatures below this (degC) mean "unknown" (differential_pressure.temperature -1000)
+_NO_TEMPERATURE_C = -100.0
+#: a differential_pressure sample within this (s) of an airspeed sample was sampled with it
+_SAMPLED_WITH_S = 2e-3
+#: share of the airspeed samples that must have one for differential_pressure to be a column
+_SAMPLED_WITH_SHARE = 0.95
+#: vehicle_air_data.temperature_source of a default, not measured, temperature (15 degC)
+_TEMPERATURE_DEFAULT = 0
 #: logged-message starts (after the "[module] " prefix) -> (armed, landed)
 _STATE_TEXTS = (("Armed by", (1.0, np.nan)), ("Disarmed", (0.0, np.nan)),
                 ("Takeoff detected", (np.nan, 0.0)), ("Landing detected", (np.nan, 1.0)))
@@ -378,10 +423,199 @@ def _attitude_stream(d: Any) -> Stream:
                   notes={"time_field": _time_field(d, prefer_sample=True)})
 
 
+def _temperature_c(x: np.ndarray) -> np.ndarray:
+    """A PX4 temperature (degC) with its "unknown" values (NaN, -1000) as NaN."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.where(x > _NO_TEMPERATURE_C, x, np.nan)
+
+
 def _airspeed_stream(d: Any) -> Stream:
-    tas = d.data["true_airspeed_m_s"].astype(np.float64)
-    return Stream("airspeed", _time(d), {"airspeed": tas}, source=f"{d.name}[{d.multi_id}]",
-                  instance=d.multi_id, notes={"kind": "true airspeed"})
+    """airspeed (or airspeed_validated): indicated_airspeed_m_s -> airspeed (the sensor's,
+    before ASPD_SCALE), true_airspeed_m_s -> true_airspeed, air_temperature_celsius (PX4 <=
+    1.12) -> temperature."""
+    cols = {"airspeed": d.data["indicated_airspeed_m_s"].astype(np.float64)}
+    if "true_airspeed_m_s" in d.data:
+        cols["true_airspeed"] = d.data["true_airspeed_m_s"].astype(np.float64)
+    if "air_temperature_celsius" in d.data:
+        cols["temperature"] = _temperature_c(d.data["air_temperature_celsius"])
+    field = _time_field(d, prefer_sample=True)
+    return Stream("airspeed", _time(d, prefer_sample=True), cols,
+                  source=f"{d.name}[{d.multi_id}]", instance=d.multi_id,
+                  notes={"airspeed_kind": "indicated", "time_field": field})
+
+
+#: differential_pressure fields, newest PX4 first (PX4 <= 1.12 computed the airspeed from the
+#: filtered one)
+_DIFF_PRESSURE_FIELDS = ("differential_pressure_pa", "differential_pressure_filtered_pa",
+                         "differential_pressure_raw_pa")
+
+
+def _diff_pressure_stream(d: Any) -> Stream:
+    """differential_pressure: differential_pressure_pa (PX4 >= 1.13), else
+    differential_pressure_filtered_pa, else _raw_pa -> diff_pressure (Pa); temperature (degC)."""
+    field = next((f for f in _DIFF_PRESSURE_FIELDS if f in d.data), _DIFF_PRESSURE_FIELDS[0])
+    n = len(d.data["timestamp"])
+    cols = {"diff_pressure": d.data[field].astype(np.float64),
+            "temperature": _temperature_c(d.data["temperature"]) if "temperature" in d.data
+            else np.full(n, np.nan)}
+    return Stream("differential_pressure", _time(d, prefer_sample=True), cols,
+                  source=f"{d.name}[{d.multi_id}]", instance=d.multi_id,
+                  notes={"field": field, "time_field": _time_field(d, prefer_sample=True)})
+
+
+def _sampled_with(air: Stream, dp: Stream) -> dict[str, np.ndarray] | None:
+    """``dp``'s columns at the airspeed samples when it was sampled with them (a sample within
+    :data:`_SAMPLED_WITH_S` for :data:`_SAMPLED_WITH_SHARE` of them), else None."""
+    if not len(air) or not len(dp):
+        return None
+    got = {c: nearest_match(air.time, dp.time, dp[c], tol=_SAMPLED_WITH_S) for c in dp.columns}
+    matched = np.isfinite(nearest_match(air.time, dp.time, np.zeros(len(dp)), tol=_SAMPLED_WITH_S))
+    return got if matched.mean() >= _SAMPLED_WITH_SHARE else None
+
+
+def _barometer_stream(d: Any) -> Stream:
+    """vehicle_air_data: baro_pressure_pa -> pressure (Pa); baro_temp_celcius (PX4 <= 1.13) or
+    ambient_temperature (NaN where temperature_source says it is the 15 degC default) ->
+    temperature (degC); rho -> density (kg/m^3)."""
+    n = len(d.data["timestamp"])
+    cols = {"pressure": d.data["baro_pressure_pa"].astype(np.float64)}
+    notes: dict[str, Any] = {"time_field": _time_field(d, prefer_sample=True)}
+    if "baro_temp_celcius" in d.data:
+        cols["temperature"] = _temperature_c(d.data["baro_temp_celcius"])
+        notes["temperature_field"] = "baro_temp_celcius"
+    elif "ambient_temperature" in d.data:
+        temp = _temperature_c(d.data["ambient_temperature"])
+        if "temperature_source" in d.data:
+            default = d.data["temperature_source"] == _TEMPERATURE_DEFAULT
+            temp[default] = np.nan
+            if default.any():
+                notes["temperature_default_samples"] = int(default.sum())
+                notes["density_note"] = ("where temperature_source is 0, PX4 computed rho with "
+                                         "its 15 degC default temperature")
+        cols["temperature"] = temp
+        notes["temperature_field"] = "ambient_temperature"
+    else:
+        cols["temperature"] = np.full(n, np.nan)
+    if "rho" in d.data:
+        rho = d.data["rho"].astype(np.float64)
+        cols["density"] = np.where(rho > 0, rho, np.nan)
+    return Stream("barometer", _time(d, prefer_sample=True), cols,
+                  source=f"{d.name}[{d.multi_id}]", instance=d.multi_id, notes=notes)
+
+
+def _vane(d: Any, field: str) -> tuple[np.ndarray, np.ndarray, int]:
+    """(time s, angle rad, samples dropped) of an airflow_aoa / airflow_slip dataset: the
+    samples its ``valid`` flag marks invalid (out of the sensor's range) or not finite go."""
+    t, x = _time(d), d.data[field].astype(np.float64)
+    ok = np.isfinite(t) & np.isfinite(x)
+    if "valid" in d.data:
+        ok &= d.data["valid"] != 0
+    return t[ok], x[ok], int(np.count_nonzero(~ok))
+
+
+def _flow_angles(ulog: Any, skipped: list[str]) -> Stream | None:
+    """extra["flow_angles"]: airflow_aoa.aoa_rad -> alpha, airflow_slip.slip_rad -> beta (rad),
+    valid samples only, on the union of both topics' time stamps (NaN where a vane did not
+    sample or is absent)."""
+    parts = {}
+    for topic, field, col in (("airflow_aoa", "aoa_rad", "alpha"),
+                              ("airflow_slip", "slip_rad", "beta")):
+        got = _convert(lambda d, f=field: _vane(d, f), _datasets(ulog, topic)[:1], skipped)
+        if got:
+            parts[col] = (topic, got[0])
+    if not parts:
+        return None
+    t = np.unique(np.concatenate([tt for _, (tt, _, _) in parts.values()]))
+    cols = {c: np.full(len(t), np.nan) for c in ("alpha", "beta")}
+    repairs = Repairs()
+    for col, (topic, (tt, x, dropped)) in parts.items():
+        cols[col][np.searchsorted(t, tt)] = x
+        if dropped:
+            repairs.invalid_values += dropped
+            repairs.notes.append(f"{dropped} {topic} samples flagged invalid or not finite dropped")
+    return Stream("flow_angles", t, cols, source="+".join(topic for topic, _ in parts.values()),
+                  repairs=repairs, notes={"what": "vane measurements (rad)"})
+
+
+def _estimated(d: Any) -> np.ndarray:
+    """Samples of a wind topic that hold an estimate: the variances are 0 when not estimated
+    (Wind.msg, AirspeedWind.msg: ``[@invalid 0 if not estimated]``)."""
+    n = len(d.data["timestamp"])
+    if "variance_north" not in d.data or "variance_east" not in d.data:
+        return np.ones(n, bool)
+    return (d.data["variance_north"] != 0) | (d.data["variance_east"] != 0)
+
+
+def _wind_stream(d: Any) -> Stream:
+    """wind / wind_estimate: windspeed_north, windspeed_east (m/s) -> wind_n, wind_e, the
+    samples holding an estimate."""
+    keep = _estimated(d)
+    cols = {"wind_n": d.data["windspeed_north"].astype(np.float64)[keep],
+            "wind_e": d.data["windspeed_east"].astype(np.float64)[keep]}
+    return Stream("onboard_wind", _time(d, prefer_sample=True)[keep], cols,
+                  source=f"{d.name}[{d.multi_id}]", instance=d.multi_id,
+                  notes={"source": f"PX4 {d.name}[{d.multi_id}] (the EKF2 wind estimate)"})
+
+
+#: airspeed_wind / wind_estimate scale fields, preferred first
+_TAS_SCALE_FIELDS = ("tas_scale_validated", "tas_scale_raw", "tas_scale")
+
+
+def _tas_scale(d: Any) -> tuple[str, np.ndarray]:
+    """(field, values) of the first of :data:`_TAS_SCALE_FIELDS` holding an estimate (> 0)."""
+    for f in _TAS_SCALE_FIELDS:
+        if f in d.data:
+            x = d.data[f].astype(np.float64)
+            if np.any(np.isfinite(x) & (x > 0)):
+                return f, x
+    f = next((f for f in _TAS_SCALE_FIELDS if f in d.data), _TAS_SCALE_FIELDS[0])
+    return f, d.data[f].astype(np.float64)
+
+
+def _scale_stream(d: Any) -> Stream:
+    """airspeed_wind (PX4 >= 1.12; wind_estimate before): tas_scale_validated, else
+    tas_scale_raw (else tas_scale) -> tas_scale, windspeed_north/east -> wind_n, wind_e;
+    the samples with a scale estimate (> 0)."""
+    field, scale = _tas_scale(d)
+    keep = np.isfinite(scale) & (scale > 0)
+    cols = {"tas_scale": scale[keep],
+            "wind_n": d.data["windspeed_north"].astype(np.float64)[keep],
+            "wind_e": d.data["windspeed_east"].astype(np.float64)[keep]}
+    return Stream("onboard_airspeed_scale", _time(d, prefer_sample=True)[keep], cols,
+                  source=f"{d.name}[{d.multi_id}]", instance=d.multi_id,
+                  notes={"what": f"tas_scale: PX4's airspeed selector estimate of ASPD_SCALE_n "
+                                 f"(CAS / IAS), field {field}"})
+
+
+def _onboard_air(ulog: Any, skipped: list[str]) -> dict[str, Stream]:
+    """extra["onboard_wind"] and extra["onboard_airspeed_scale"].
+
+    The EKF's wind is topic ``wind`` (PX4 >= 1.12); before that EKF2 and the airspeed
+    selector both published ``wind_estimate``, the EKF's being the instance whose
+    ``tas_scale`` it never sets (0). The scale is the airspeed selector's ``airspeed_wind``
+    (else ``wind_estimate``) instance for airspeed sensor 1 (``source`` 1) where the topic
+    says, else the one with the most scale samples.
+    """
+    out: dict[str, Stream] = {}
+    old = _datasets(ulog, "wind_estimate")
+    ekf = _datasets(ulog, "wind") or [d for d in old if "tas_scale" not in d.data
+                                       or not np.any(d.data["tas_scale"] != 0)][:1]
+    wind = [s for s in _convert(_wind_stream, ekf[:1], skipped) if len(s)]
+    if wind:
+        out["onboard_wind"] = wind[0]
+    scales = [s for s in _convert(_scale_stream, _datasets(ulog, "airspeed_wind") or old, skipped)
+              if len(s)]
+    if scales:
+        first = [s for s in scales if _source_is_sensor_1(ulog, s)]
+        out["onboard_airspeed_scale"] = first[0] if first else max(scales, key=len)
+    return out
+
+
+def _source_is_sensor_1(ulog: Any, s: Stream) -> bool:
+    """The airspeed_wind instance behind ``s`` says it used airspeed sensor 1 (``source`` 1,
+    AirspeedWind.SOURCE_AS_SENSOR_1)."""
+    d = next(d for d in _datasets(ulog, s.source.split("[")[0]) if d.multi_id == s.instance)
+    return "source" in d.data and len(d.data["source"]) > 0 and int(d.data["source"][-1]) == 1
 
 
 def _bias_stream(d: Any) -> Stream:
@@ -574,6 +808,30 @@ def _convert(builder, datasets: list[Any], skipped: list[str]) -> list[Stream]:
     return out
 
 
+def _add_air_data(flight: FlightLog, ulog: Any, skipped: list[str]) -> None:
+    """Differential pressure (a column of the airspeed stream when sampled with it, else
+    extra["differential_pressure"]), barometer, vanes, the onboard wind and airspeed scale."""
+    dps = _convert(_diff_pressure_stream, _datasets(ulog, "differential_pressure"), skipped)
+    air = flight.airspeed
+    got = _sampled_with(air, dps[0]) if air is not None and dps else None
+    if got is not None:
+        air.columns["diff_pressure"] = got["diff_pressure"]
+        if "temperature" not in air.columns:
+            air.columns["temperature"] = got["temperature"]
+        air.notes["diff_pressure_source"] = f"{dps[0].source}.{dps[0].notes['field']}"
+        dps = dps[1:]
+    for k, s in enumerate(dps):
+        key = "differential_pressure" if k == 0 else f"differential_pressure[{s.instance}]"
+        flight.extra[key] = s
+    baro = _convert(_barometer_stream, _datasets(ulog, "vehicle_air_data")[:1], skipped)
+    if baro:
+        flight.extra["barometer"] = baro[0]
+    vanes = _flow_angles(ulog, skipped)
+    if vanes is not None:
+        flight.extra["flow_angles"] = vanes
+    flight.extra.update(_onboard_air(ulog, skipped))
+
+
 def _build(path: pathlib.Path, ulog: Any, scan: RecordScan, notes: list[str]) -> FlightLog:
     params, bad_params = _params(ulog)
     skipped: list[str] = []
@@ -606,6 +864,7 @@ def _build(path: pathlib.Path, ulog: Any, scan: RecordScan, notes: list[str]) ->
         flight.extra[s.source] = s
     for s in _convert(_airspeed_stream, airspeed_other, skipped):
         flight.extra[s.source] = s
+    _add_air_data(flight, ulog, skipped)
     for s in flight.imu:
         _add_temperature(s, ulog)
     state = _vehicle_state(ulog)

@@ -321,3 +321,151 @@ def test_imu_temperature_equals_dfreader(real_log, name, field, ranges):
     for imu, (lo, hi) in zip(flog.imu, ranges):
         np.testing.assert_array_equal(imu["temperature"], np.array(rows[imu.instance]))
         assert lo <= imu["temperature"].min() and imu["temperature"].max() <= hi
+
+
+# --- air data: ARSP, BARO, EKF wind, AOA, ARSPD_* parameters -------------------------------
+
+#: ArduPilot 4.3 layouts (the FMT records of the real ArduCopter 4.3.6 log, ARSP of Plane 4.3)
+_AIR_FORMATS = {
+    "PARM": (32, "QNff", "TimeUS,Name,Value,Default"),
+    "ARSP": (107, "QBffcffBBffB", "TimeUS,I,Airspeed,DiffPress,Temp,RawPress,Offset,U,H,Hp,TR,Pri"),
+    "BARO": (112, "QBffcfIffB", "TimeUS,I,Alt,Press,Temp,CRt,SMS,Offset,GndTemp,Health"),
+    "XKF1": (120, "QBccCfffffffccce",
+             "TimeUS,C,Roll,Pitch,Yaw,VN,VE,VD,dPD,PN,PE,PD,GX,GY,GZ,OH"),
+    "XKF2": (121, "QBccccchhhhhhfff",
+             "TimeUS,C,AX,AY,AZ,VWN,VWE,MN,ME,MD,MX,MY,MZ,IDX,IDY,IS"),
+    "AOA": (130, "Qff", "TimeUS,AOA,SSA"),
+}
+
+
+def _df_bin(records: list[tuple[str, tuple]]) -> bytes:
+    """A binary DataFlash log: FMT records, then ``(name, field values)`` packed as ArduPilot
+    does (fixed-point fields as integers of value / DFReader's multiplier)."""
+    import struct
+
+    def pack(fmt: str, values) -> bytes:
+        out = b""
+        for ch, v in zip(fmt, values):
+            code, mult = DFReader.FORMAT_TO_STRUCT[ch][:2]
+            if mult is not None:
+                v = int(round(v / mult))
+            elif isinstance(v, str):
+                v = v.encode()
+            out += struct.pack("<" + code, v)
+        return out
+
+    body = [b"\xa3\x95\x80" + struct.pack("<BB4s16s64s", 0x80, 89, b"FMT", b"BBnNZ",
+                                          b"Type,Length,Name,Format,Columns")]
+    for name, (mid, fmt, cols) in _AIR_FORMATS.items():
+        length = 3 + struct.calcsize("<" + "".join(DFReader.FORMAT_TO_STRUCT[c][0] for c in fmt))
+        body.append(b"\xa3\x95\x80" + struct.pack("<BB4s16s64s", mid, length, name.encode(),
+                                                  fmt.encode(), cols.encode()))
+    for name, values in records:
+        mid, fmt, _ = _AIR_FORMATS[name]
+        body.append(b"\xa3\x95" + bytes([mid]) + pack(fmt, values))
+    return b"".join(body)
+
+
+@pytest.fixture(scope="module")
+def air_bin(tmp_path_factory):
+    """Two pitots (the first without a temperature sensor half the time), two barometers,
+    EKF3 cores 0 and 1 with different winds, the computed AOA/SSA and the ARSPD_* params."""
+    recs = [("PARM", (1000, "ARSPD_RATIO", 2.05, 1.9936)), ("PARM", (1000, "ARSPD_OFFSET", 1.5, 0.0)),
+            ("PARM", (1000, "ARSPD_AUTOCAL", 0.0, 0.0)), ("PARM", (1000, "ARSPD_TYPE", 1.0, 0.0)),
+            ("PARM", (1000, "ARSPD2_RATIO", 1.9936, 1.9936))]
+    for k in range(20):
+        us = 1_000_000 + 100_000 * k
+        dp = 100.0 + 10.0 * k
+        recs += [("ARSP", (us, 0, float(np.sqrt(2.05 * dp)), dp, 0.0 if k < 10 else 21.37, dp, 1.5,
+                           1, 1, 1.0, 0.1, 0)),
+                 ("ARSP", (us, 1, 3.0, 5.0, 18.0, 5.0, 0.0, 0, 1, 1.0, 0.1, 0)),
+                 ("BARO", (us, 0, 100.0, 95000.0 - k, 31.25, 0.0, us // 1000, 0.0, 30.0, 1)),
+                 ("BARO", (us, 1, 101.0, 95010.0, 33.5, 0.0, us // 1000, 0.0, 30.0, 1)),
+                 ("XKF1", (us, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.5, -0.25, 0.125, 0)),
+                 ("XKF1", (us, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0.5, -0.25, 0.125, 0)),
+                 ("XKF2", (us, 0, 0.01, 0.02, 0.03, 3.25, -4.5, 0, 0, 0, 0, 0, 0, 0, 0, 0)),
+                 ("XKF2", (us, 1, 0.01, 0.02, 0.03, 7.0, 7.0, 0, 0, 0, 0, 0, 0, 0, 0, 0)),
+                 ("AOA", (us, 4.0, -1.5))]
+    path = tmp_path_factory.mktemp("air") / "air.bin"
+    path.write_bytes(_df_bin(recs))
+    return path
+
+
+@pytest.mark.parametrize("decoder", ["fast", "pymavlink"])
+def test_air_data_streams_and_units(air_bin, decoder):
+    flog = DataFlashReader(decoder).read(air_bin)
+    assert flog.meta["decoder"] == decoder
+    air = flog.airspeed
+    assert air.source == "ARSP[0]" and air.notes["airspeed_kind"] == "indicated" and len(air) == 20
+    dp = 100.0 + 10.0 * np.arange(20)
+    np.testing.assert_allclose(air["diff_pressure"], dp)                       # Pa, as logged
+    np.testing.assert_allclose(air["airspeed"] ** 2, 2.05 * dp, rtol=1e-6)     # sqrt(ratio dp)
+    # Temp: int16 of 100 degC; 0 is what ArduPilot logs when the sensor has no temperature
+    assert np.isnan(air["temperature"][:10]).all()
+    np.testing.assert_allclose(air["temperature"][10:], 21.37)
+    spare = flog.extra["airspeed[1]"]
+    np.testing.assert_allclose([spare["airspeed"][0], spare["diff_pressure"][0],
+                                spare["temperature"][0]], [3.0, 5.0, 18.0])
+    baro = flog.extra["barometer"]
+    assert baro.source == "BARO[0]" and "density" not in baro
+    np.testing.assert_allclose(baro["pressure"], 95000.0 - np.arange(20))
+    np.testing.assert_allclose(baro["temperature"], 31.25)
+    np.testing.assert_allclose(flog.extra["barometer[1]"]["temperature"], 33.5)
+    # the wind of the core onboard_bias[0] comes from (EKF3 core 0), int16 of 100 m/s
+    wind = flog.extra["onboard_wind"]
+    assert flog.onboard_bias[0].instance == 0 and wind.source == "XKF2[0]"
+    np.testing.assert_allclose(wind["wind_n"], 3.25)
+    np.testing.assert_allclose(wind["wind_e"], -4.5)
+    ang = flog.extra["onboard_flow_angles"]
+    np.testing.assert_allclose(ang["alpha"], np.radians(4.0))
+    np.testing.assert_allclose(ang["beta"], np.radians(-1.5))
+    assert "flow_angles" not in flog.extra            # ArduPilot's AOA is computed, not a vane
+    np.testing.assert_allclose([flog.params[k] for k in ("ARSPD_RATIO", "ARSPD_OFFSET",
+                                                         "ARSPD_AUTOCAL", "ARSPD_TYPE",
+                                                         "ARSPD2_RATIO")],
+                               [2.05, 1.5, 0.0, 1.0, 1.9936], rtol=1e-6)
+
+
+def test_air_data_both_decoders_alike(air_bin):
+    from test_fast_path_readers import flightlog_diff
+
+    assert flightlog_diff(DataFlashReader("fast").read(air_bin),
+                          DataFlashReader("pymavlink").read(air_bin)) == []
+
+
+def test_text_log_without_air_data_has_none(tmp_path):
+    text = "\n".join([
+        "FMT, 128, 89, FMT, BBnNZ, Type,Length,Name,Format,Columns",
+        "FMT, 130, 40, IMU, QBffffff, TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ",
+    ] + [f"IMU, {1_000_000 + 20_000 * k}, 0, 0, 0, 0, 0, 0, -9.8" for k in range(10)]) + "\n"
+    path = tmp_path / "imu_only.log"
+    path.write_text(text)
+    flog = read_log(path)
+    assert flog.airspeed is None
+    assert not {"barometer", "onboard_wind", "onboard_flow_angles"} & set(flog.extra)
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name, baros, estimator, wind_source", [
+    (DKLA, ("BARO[0]", "BAR2[1]"), "EKF1", "EKF2[0]"),     # Copter 3.3: BARO/BAR2, NavEKF
+    (UOB, ("BARO[0]", "BARO[1]"), "EKF3", "XKF2[0]"),      # Copter 4.3: BARO[I], EKF3
+])
+def test_real_logs_air_data(real_log, name, baros, estimator, wind_source):
+    """Both are copters without an airspeed sensor: barometers and the EKF's (zero) wind."""
+    path = real_log(name)
+    flog = _read(path)
+    assert flog.airspeed is None and "onboard_flow_angles" not in flog.extra
+    assert (flog.extra["barometer"].source, flog.extra["barometer[1]"].source) == baros
+    log = DFReader.DFReader_binary(str(path))
+    press, temp = [], []
+    while (m := log.recv_match(type=["BARO"])) is not None:
+        if getattr(m, "I", 0) == 0:
+            press.append(m.Press), temp.append(m.Temp)
+    baro = flog.extra["barometer"]
+    np.testing.assert_array_equal(baro["pressure"], press)
+    np.testing.assert_array_equal(baro["temperature"], temp)       # DFReader's 'c' / 100: degC
+    assert 9.0e4 < baro["pressure"].min() and baro["temperature"].max() < 50.0
+    wind = flog.extra["onboard_wind"]
+    assert wind.source == wind_source and wind.notes["estimator"] == estimator
+    assert len(wind) > 900 and np.all(wind["wind_n"] == 0) and np.all(wind["wind_e"] == 0)
+    assert flog.params.get("ARSPD_TYPE", 0.0) == 0.0

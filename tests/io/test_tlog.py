@@ -226,3 +226,142 @@ def test_mavlink1_imu_has_no_temperature_column(real_log, name):
     flog = _read(real_log(name))
     assert [s.source for s in flog.imu] == ["RAW_IMU", "SCALED_IMU2"]
     assert all("temperature" not in s for s in flog.imu)
+
+
+# --- air data: SCALED_PRESSURE, WIND, AIRSPEED_AUTOCAL, AOA_SSA ------------------------------
+
+def _air_tlog(path: Path, params: dict[str, float], press_diff_hpa=None, mav_type: int = 1) -> None:
+    """An ArduPlane-like tlog: 40 bursts 0.25 s apart of ATTITUDE, VFR_HUD (airspeed
+    sqrt(2 dp)), SCALED_PRESSURE stamped 0.1 s before the burst (dp = 50 + 16 t Pa, linear
+    in time), WIND, AIRSPEED_AUTOCAL and AOA_SSA."""
+    w = _Writer()
+    epoch = 1_700_000_000.0
+    w.send(epoch, 1, 1, "heartbeat", mav_type, 3, 0, 0, 0)
+    for i, (name, value) in enumerate(params.items()):
+        w.send(epoch + 0.01, 1, 1, "param_value", name.encode(), value, 9, len(params), i)
+    for k in range(40):
+        boot, wall = 10.0 + 0.25 * k, epoch + 1.0 + 0.25 * k
+        dp = 50.0 + 4.0 * k
+        w.send(wall, 1, 1, "attitude", int(round(boot * 1e3)), 0.0, 0.0, 0.0, 0, 0, 0)
+        w.send(wall, 1, 1, "vfr_hud", float(np.sqrt(2.0 * (dp + 1.6))), 12.0, 90, 50, 100.0, 0.0)
+        pd = (dp / 100.0) if press_diff_hpa is None else press_diff_hpa
+        w.send(wall, 1, 1, "scaled_pressure", int(round((boot - 0.1) * 1e3)), 950.0 - 0.01 * k, pd,
+               3125, 0 if k < 5 else 2150)
+        direction, speed, up = (90.0, 5.0, 0.0) if k < 20 else (-135.0, 5.0, 3.0)
+        w.send(wall, 1, 1, "wind", direction, speed, up)
+        w.send(wall, 1, 1, "airspeed_autocal", 12.0, 0.0, 0.0, dp, 1.05, 2.0 + 0.001 * k,
+               0, 0, 0.7, 100, 100, 0)
+        w.send(wall, 1, 1, "aoa_ssa", int(round(boot * 1e6)), 3.0, -1.0)
+    path.write_bytes(bytes(w.buf))
+
+
+def test_air_data_streams_and_units(tmp_path):
+    path = tmp_path / "plane.tlog"
+    _air_tlog(path, {"ARSPD_TYPE": 1.0, "ARSPD_RATIO": 2.0, "ARSPD_AUTOCAL": 1.0})
+    flog = read_log(path, clean=False)
+    air = flog.airspeed
+    assert air.source == "VFR_HUD" and air.notes["airspeed_kind"] == "indicated"
+    # press_diff hPa -> Pa, interpolated onto the VFR_HUD times (0.1 s after the samples):
+    # dp = 50 + 4 k at 0.25 k - 0.1 s, so 1.6 Pa more at the VFR_HUD time; none after the last
+    np.testing.assert_allclose(air["diff_pressure"][:-1], 50.0 + 4.0 * np.arange(39) + 1.6,
+                               rtol=1e-5)
+    assert np.isnan(air["diff_pressure"][-1])
+    np.testing.assert_allclose(air["airspeed"][:-1] ** 2, 2.0 * air["diff_pressure"][:-1], rtol=1e-4)
+    # temperature_press_diff cdegC, 0 = not sent
+    assert np.isnan(air["temperature"][:5]).all()
+    np.testing.assert_allclose(air["temperature"][6:-1], 21.5)
+    baro = flog.extra["barometer"]
+    np.testing.assert_allclose(baro["pressure"], 95000.0 - np.arange(40), rtol=1e-7)   # hPa -> Pa
+    np.testing.assert_allclose(baro["temperature"], 31.25)                            # cdegC
+    np.testing.assert_allclose(baro.time, 10.0 + 0.25 * np.arange(40) - 0.1, atol=1e-9)
+    assert "airspeed sensor's" in baro.notes["press_diff"]
+    # WIND: the direction it comes FROM; 90 deg (from the east) blows toward the west
+    wind = flog.extra["onboard_wind"]
+    np.testing.assert_allclose(wind["wind_n"][:20], 0.0, atol=1e-6)
+    np.testing.assert_allclose(wind["wind_e"][:20], -5.0, rtol=1e-6)
+    # -135 deg (from the south-west) toward the north-east; horizontal sqrt(5^2 - 3^2) = 4
+    np.testing.assert_allclose(wind["wind_n"][20:], 4.0 / np.sqrt(2.0), rtol=1e-6)
+    np.testing.assert_allclose(wind["wind_e"][20:], 4.0 / np.sqrt(2.0), rtol=1e-6)
+    np.testing.assert_allclose(wind["wind_d"][20:], 3.0)
+    scale = flog.extra["onboard_airspeed_scale"]
+    np.testing.assert_allclose(scale["ratio"], 2.0 + 0.001 * np.arange(40), rtol=1e-6)
+    np.testing.assert_allclose(scale["eas2tas"], 1.05, rtol=1e-6)
+    assert "ARSPD_RATIO" in scale.notes["what"] and scale.notes["autocal_enabled"] is True
+    ang = flog.extra["onboard_flow_angles"]
+    np.testing.assert_allclose(ang["alpha"], np.radians(3.0), rtol=1e-6)
+    np.testing.assert_allclose(ang["beta"], np.radians(-1.0), rtol=1e-6)
+    np.testing.assert_allclose(ang.time, flog.attitude.time, atol=1e-9)
+    assert flog.params["ARSPD_RATIO"] == 2.0
+
+
+def test_air_data_both_decoders_alike(tmp_path):
+    from test_fast_path_readers import flightlog_diff
+
+    path = tmp_path / "plane.tlog"
+    _air_tlog(path, {"ARSPD_TYPE": 1.0, "ARSPD_RATIO": 2.0})
+    assert flightlog_diff(TlogReader("fast").read(path), TlogReader("pymavlink").read(path)) == []
+
+
+@pytest.mark.parametrize("params, press_diff, why", [
+    # ArduCopter 3.x / ArduPlane 2.x sent the barometer's pressure minus its ground pressure
+    ({}, -0.5, "not the airspeed sensor's"),
+    ({"ARSPD_TYPE": 0.0}, None, "no airspeed sensor configured"),
+])
+def test_press_diff_that_is_not_the_pitot_is_left_out(tmp_path, params, press_diff, why):
+    path = tmp_path / "plane.tlog"
+    _air_tlog(path, params, press_diff_hpa=press_diff)
+    flog = read_log(path, clean=False)
+    assert flog.airspeed is not None and "diff_pressure" not in flog.airspeed
+    assert "temperature" not in flog.airspeed
+    assert why in flog.extra["barometer"].notes["press_diff"]
+
+
+def test_absent_air_data_messages_give_no_streams(tmp_path):
+    path = tmp_path / "synthetic.tlog"
+    _synthetic(path)
+    flog = read_log(path, clean=False)
+    assert not {"barometer", "onboard_wind", "onboard_airspeed_scale",
+                "onboard_flow_angles"} & set(flog.extra)
+    assert flog.extra["vfr_hud_airspeed"].notes["airspeed_kind"] == "indicated"
+
+
+@pytest.mark.realdata
+def test_sitl_vtol_air_data(real_log):
+    """ArduPlane 3.10 SITL: a pitot (ARSPD_TYPE 2) whose pressure comes in SCALED_PRESSURE,
+    WIND (no wind simulated), AIRSPEED_AUTOCAL with autocal off (the ratio stays 1.9936)."""
+    path = real_log(VTOL)
+    flog = _read(path)
+    ref = _pymavlink(path)["rows"]
+    air = flog.airspeed
+    assert air.notes["airspeed_kind"] == "indicated" and "temperature" not in air
+    sp = ref["SCALED_PRESSURE"]
+    baro = flog.extra["barometer"]
+    assert len(baro) == len(sp) == 794
+    np.testing.assert_allclose(baro["pressure"], _col(sp, "press_abs", 100.0))
+    np.testing.assert_allclose(baro["temperature"], _col(sp, "temperature", 0.01))
+    fast = air["airspeed"] > 10.0
+    assert fast.sum() > 300
+    # ArduPilot's own relation, airspeed^2 = ARSPD_RATIO * pressure, holds to a few per cent
+    rel = air["airspeed"][fast] ** 2 / (flog.params["ARSPD_RATIO"] * air["diff_pressure"][fast])
+    assert abs(np.median(rel) - 1.0) < 0.03
+    wind = flog.extra["onboard_wind"]
+    assert len(wind) == 810 and np.all(wind["wind_n"] == 0) and np.all(wind["wind_e"] == 0)
+    scale = flog.extra["onboard_airspeed_scale"]
+    assert len(scale) == 81 and scale.notes["autocal_enabled"] is False
+    np.testing.assert_allclose(scale["ratio"], 1.9936, rtol=1e-6)
+    assert "onboard_flow_angles" not in flog.extra             # MAVLink 1 log: no AOA_SSA
+    assert {k: flog.params[k] for k in ("ARSPD_TYPE", "ARSPD_RATIO", "ARSPD_AUTOCAL",
+                                        "ARSPD_USE")} == pytest.approx(
+        {"ARSPD_TYPE": 2.0, "ARSPD_RATIO": 1.9936, "ARSPD_AUTOCAL": 0.0, "ARSPD_USE": 1.0})
+    assert flog.params["ARSPD_OFFSET"] == pytest.approx(2013.47, abs=0.01)
+
+
+@pytest.mark.realdata
+def test_copter_replay_press_diff_is_not_a_pitot(real_log):
+    """ArduCopter ~3.2: SCALED_PRESSURE is the barometer (its press_diff the baro's pressure
+    minus ground pressure); VFR_HUD without a sensor is an estimate, kept aside."""
+    flog = _read(real_log(REPLAY))
+    assert flog.airspeed is None and "diff_pressure" not in flog.extra["vfr_hud_airspeed"]
+    baro = flog.extra["barometer"]
+    assert len(baro) > 2800 and 9.5e4 < baro["pressure"].min() < baro["pressure"].max() < 9.6e4
+    assert not {"onboard_wind", "onboard_airspeed_scale"} & set(flog.extra)

@@ -118,9 +118,14 @@ def test_airspeed_equals_pyulog(real_log):
     flight, ulog = _read(path), _pyulog(path)
     raw, validated = _ds(ulog, "airspeed"), _ds(ulog, "airspeed_validated")
     np.testing.assert_array_equal(flight.airspeed.time, _us(raw["timestamp"]))
-    np.testing.assert_array_equal(flight.airspeed["airspeed"], raw["true_airspeed_m_s"])
+    # the sensor's indicated airspeed (before ASPD_SCALE), the true one beside it
+    assert flight.airspeed.notes["airspeed_kind"] == "indicated"
+    np.testing.assert_array_equal(flight.airspeed["airspeed"], raw["indicated_airspeed_m_s"])
+    np.testing.assert_array_equal(flight.airspeed["true_airspeed"], raw["true_airspeed_m_s"])
+    np.testing.assert_array_equal(flight.airspeed["temperature"], raw["air_temperature_celsius"])
     kept = flight.extra["airspeed_validated[0]"]
-    np.testing.assert_array_equal(kept["airspeed"], validated["true_airspeed_m_s"])
+    np.testing.assert_array_equal(kept["airspeed"], validated["indicated_airspeed_m_s"])
+    np.testing.assert_array_equal(kept["true_airspeed"], validated["true_airspeed_m_s"])
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -306,3 +311,149 @@ def test_imu_temperature_from_the_selected_sensor(real_log, name, topic, lo, hi)
     np.testing.assert_allclose(imu["temperature"], want)
     assert not np.isnan(imu["temperature"]).any()
     assert lo <= imu["temperature"].min() and imu["temperature"].max() <= hi
+
+
+# --- air data: differential pressure, barometer, vanes, onboard wind and airspeed scale -----
+
+def _fake_ulog(*datasets):
+    """A stand-in for a pyulog.ULog holding ``datasets`` (:func:`_fake` ones)."""
+    return SimpleNamespace(data_list=list(datasets))
+
+
+def _multi(d, multi_id):
+    d.multi_id = multi_id
+    return d
+
+
+def test_barometer_temperature_fields_across_px4_versions():
+    old = _fake("vehicle_air_data", timestamp=[1_000_000, 2_000_000], baro_pressure_pa=[1e5, 1e5 - 2],
+                baro_temp_celcius=[30.0, 31.0], rho=[1.2, 0.0])
+    s = ulog_module._barometer_stream(old)
+    np.testing.assert_allclose(s["pressure"], [1e5, 1e5 - 2])
+    np.testing.assert_allclose(s["temperature"], [30.0, 31.0])
+    assert s["density"][0] == pytest.approx(1.2) and np.isnan(s["density"][1])
+    # PX4 >= 1.14: ambient_temperature, 15 degC by default when temperature_source is 0
+    new = _fake("vehicle_air_data", timestamp=[1, 2, 3], baro_pressure_pa=[9e4] * 3,
+                ambient_temperature=[15.0, 12.5, 12.0], temperature_source=[0, 2, 2], rho=[1.1] * 3)
+    s = ulog_module._barometer_stream(new)
+    assert np.isnan(s["temperature"][0]) and list(s["temperature"][1:]) == [12.5, 12.0]
+    assert s.notes["temperature_default_samples"] == 1 and "density_note" in s.notes
+    bare = ulog_module._barometer_stream(_fake("vehicle_air_data", timestamp=[1], baro_pressure_pa=[9e4]))
+    assert np.isnan(bare["temperature"]).all() and "density" not in bare
+
+
+def test_vanes_drop_invalid_samples_and_share_one_time_base():
+    aoa = _fake("airflow_aoa", timestamp=[1_000_000, 2_000_000, 3_000_000],
+                aoa_rad=[0.05, 0.5, np.nan], valid=[1, 0, 1])
+    slip = _fake("airflow_slip", timestamp=[1_000_000, 2_500_000], slip_rad=[-0.01, 0.02], valid=[1, 1])
+    s = ulog_module._flow_angles(_fake_ulog(aoa, slip), [])
+    np.testing.assert_array_equal(s.time, [1.0, 2.5])
+    np.testing.assert_allclose(s["alpha"], [0.05, np.nan])        # 0.5 flagged invalid, NaN dropped
+    np.testing.assert_allclose(s["beta"], [-0.01, 0.02])
+    assert s.repairs.invalid_values == 2 and s.source == "airflow_aoa+airflow_slip"
+    only_aoa = ulog_module._flow_angles(_fake_ulog(aoa), [])
+    assert np.isnan(only_aoa["beta"]).all() and np.isfinite(only_aoa["alpha"]).sum() == 1
+    assert ulog_module._flow_angles(_fake_ulog(), []) is None
+    skipped = []                                                   # a format without aoa_rad
+    assert ulog_module._flow_angles(_fake_ulog(_fake("airflow_aoa", timestamp=[1], valid=[1])),
+                                    skipped) is None
+    assert "airflow_aoa[0]" in skipped[0] and "aoa_rad" in skipped[0]
+
+
+def test_onboard_wind_and_airspeed_scale():
+    wind = _fake("wind", timestamp=[1_000_000, 2_000_000], windspeed_north=[0.0, 3.0],
+                 windspeed_east=[0.0, -2.0], variance_north=[0.0, 0.1], variance_east=[0.0, 0.1])
+    beta_only = _fake("airspeed_wind", timestamp=[1_000_000, 2_000_000], windspeed_north=[1.0, 1.0],
+                      windspeed_east=[1.0, 1.0], tas_scale_raw=[1.2, 1.2],
+                      tas_scale_validated=[0.0, 0.0], source=[0, 0])
+    sensor1 = _multi(_fake("airspeed_wind", timestamp=[1_500_000, 2_500_000],
+                           windspeed_north=[2.0, 2.5], windspeed_east=[0.5, 0.5],
+                           tas_scale_raw=[1.1, 1.05], tas_scale_validated=[0.0, 1.04], source=[1, 1]), 1)
+    got = ulog_module._onboard_air(_fake_ulog(wind, beta_only, sensor1), [])
+    w = got["onboard_wind"]
+    np.testing.assert_array_equal(w.time, [2.0])                   # variances 0: not estimated
+    assert (w["wind_n"][0], w["wind_e"][0]) == (3.0, -2.0) and w.source == "wind[0]"
+    sc = got["onboard_airspeed_scale"]
+    assert sc.source == "airspeed_wind[1]" and "tas_scale_validated" in sc.notes["what"]
+    np.testing.assert_array_equal(sc.time, [2.5])                  # validated 0: no estimate yet
+    assert sc["tas_scale"][0] == pytest.approx(1.04) and sc["wind_n"][0] == 2.5
+    # PX4 <= 1.11: wind_estimate from both EKF2 (tas_scale never set) and the airspeed selector
+    ekf = _fake("wind_estimate", timestamp=[1, 2], windspeed_north=[1.0, 1.5], windspeed_east=[0.0, 0.0],
+                variance_north=[0.2, 0.2], variance_east=[0.2, 0.2], tas_scale=[0.0, 0.0])
+    sel = _multi(_fake("wind_estimate", timestamp=[1, 2], windspeed_north=[9.0, 9.0],
+                       windspeed_east=[9.0, 9.0], variance_north=[0.2, 0.2],
+                       variance_east=[0.2, 0.2], tas_scale=[0.97, 0.98]), 1)
+    got = ulog_module._onboard_air(_fake_ulog(sel, ekf), [])
+    assert got["onboard_wind"].source == "wind_estimate[0]"
+    np.testing.assert_allclose(got["onboard_wind"]["wind_n"], [1.0, 1.5])
+    assert got["onboard_airspeed_scale"].source == "wind_estimate[1]"
+    np.testing.assert_allclose(got["onboard_airspeed_scale"]["tas_scale"], [0.97, 0.98], rtol=1e-6)
+    assert ulog_module._onboard_air(_fake_ulog(), []) == {}
+
+
+def _air_flight(air_t_us):
+    from fprlog.flightlog import FlightLog
+
+    d = _fake("airspeed", timestamp=air_t_us, indicated_airspeed_m_s=np.full(len(air_t_us), 20.0),
+              true_airspeed_m_s=np.full(len(air_t_us), 21.0))
+    return FlightLog(path="x.ulg", format="ulog", airspeed=ulog_module._airspeed_stream(d))
+
+
+def test_differential_pressure_is_a_column_only_when_sampled_with_the_airspeed():
+    t = np.arange(100) * 20_000 + 1_000_000
+    dp = _fake("differential_pressure", timestamp=t + 300, differential_pressure_pa=np.linspace(200, 300, 100),
+               temperature=np.full(100, np.nan))
+    flight = _air_flight(t)
+    ulog_module._add_air_data(flight, _fake_ulog(dp), [])
+    np.testing.assert_allclose(flight.airspeed["diff_pressure"], np.linspace(200, 300, 100))
+    assert np.isnan(flight.airspeed["temperature"]).all()          # NaN: unknown (PX4 >= 1.13)
+    assert flight.airspeed.notes["diff_pressure_source"] == \
+        "differential_pressure[0].differential_pressure_pa"
+    assert "differential_pressure" not in flight.extra
+    # PX4 <= 1.12 fields, logged at 1 Hz: its own stream, -1000 degC = unknown
+    old = _fake("differential_pressure", timestamp=t[::50], differential_pressure_raw_pa=[1.0, 2.0],
+                differential_pressure_filtered_pa=[1.5, 2.5], temperature=[-1000.0, 22.0])
+    flight = _air_flight(t)
+    ulog_module._add_air_data(flight, _fake_ulog(old), [])
+    assert "diff_pressure" not in flight.airspeed
+    kept = flight.extra["differential_pressure"]
+    assert kept.notes["field"] == "differential_pressure_filtered_pa"
+    np.testing.assert_allclose(kept["diff_pressure"], [1.5, 2.5])
+    assert np.isnan(kept["temperature"][0]) and kept["temperature"][1] == 22.0
+
+
+@pytest.mark.parametrize("name, temperature_field, temperature_nan, density", [
+    (SMALL, "baro_temp_celcius", False, (1.18, 1.20)),       # PX4 1.11
+    (CORRUPT, "ambient_temperature", False, (1.16, 1.18)),   # PX4 1.16: measured temperature
+    (LOCAL, "ambient_temperature", True, (1.22, 1.23)),      # temperature_source 0: default
+])
+def test_real_logs_barometer(real_log, name, temperature_field, temperature_nan, density):
+    path = real_log(name)
+    flight, ulog = _read(path), _pyulog(path)
+    baro, ref = flight.extra["barometer"], _ds(ulog, "vehicle_air_data")
+    np.testing.assert_array_equal(baro["pressure"], ref["baro_pressure_pa"])
+    np.testing.assert_array_equal(baro.time, _us(ref["timestamp_sample"]))
+    assert baro.notes["temperature_field"] == temperature_field
+    assert np.isnan(baro["temperature"]).all() == temperature_nan
+    assert density[0] < baro["density"].min() <= baro["density"].max() < density[1]
+    assert "flow_angles" not in flight.extra and "onboard_flow_angles" not in flight.extra
+
+
+def test_real_vtol_air_data(real_log):
+    """PX4 1.11 standard VTOL on a 1.2 m hop: the pitot at ~90 Hz, differential_pressure
+    logged at 1 Hz (kept apart), wind_estimate never estimated (variances 0), no scale."""
+    path = real_log(SMALL)
+    flight, ulog = _read(path), _pyulog(path)
+    assert flight.airspeed.source == "airspeed[0]" and "diff_pressure" not in flight.airspeed
+    dp, ref = flight.extra["differential_pressure"], _ds(ulog, "differential_pressure")
+    np.testing.assert_array_equal(dp["diff_pressure"], ref["differential_pressure_filtered_pa"])
+    assert "differential_pressure[1]" in flight.extra
+    assert not {"onboard_wind", "onboard_airspeed_scale"} & set(flight.extra)
+    assert flight.params["ASPD_SCALE"] == 1.0 and "ASPD_SCALE_1" not in flight.params
+
+
+@pytest.mark.parametrize("name", [CORRUPT, LOCAL])
+def test_real_quadrotors_have_no_airspeed(real_log, name):
+    flight = _read(real_log(name))
+    assert flight.airspeed is None and flight.params["ASPD_SCALE_1"] == 1.0
+    assert not {"differential_pressure", "onboard_wind", "onboard_airspeed_scale"} & set(flight.extra)
