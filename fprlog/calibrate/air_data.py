@@ -38,19 +38,21 @@ import numpy as np
 from fprlog.calibrate.identify import nuisance_entry
 from fprlog.model.segment import VANE_CHANNELS, airspeed_channel
 
-__all__ = ["air_data_block", "air_data_warnings", "AIR_DATA_PARAMS"]
+__all__ = ["air_data_block", "air_data_warnings", "ratio_parameter", "AIR_DATA_PARAMS"]
 
 #: ArduPilot's and PX4's airspeed-calibration parameters, as the export names them
 AIR_DATA_PARAMS = {"ardupilot": "ARSPD_RATIO", "px4": "ASPD_SCALE_1"}
 _PX4_SCALE_NAMES = ("ASPD_SCALE_1", "ASPD_SCALE")
 
 
-def _entry(name: str, values: Mapping[str, float], assessment, unit: str) -> dict[str, Any]:
-    """{value, sigma, unit, identifiable[, reason]} of one fitted parameter."""
+def _entry(name: str, values: Mapping[str, float], assessment, unit: str,
+           free: Sequence[str]) -> dict[str, Any]:
+    """{value, sigma, unit, identifiable, held[, reason]} of one parameter; ``held``: not
+    among the ``free`` ones (the identifiability rule held it at its nominal value)."""
     sig = assessment.sigma.get(name)
     ok = bool(assessment.identifiable.get(name, sig is not None)) and sig is not None
     out: dict[str, Any] = {"value": float(values[name]), "sigma": None, "unit": unit,
-                           "identifiable": ok}
+                           "identifiable": ok, "held": name not in free}
     if ok:
         out["sigma"] = float(sig["sigma"])
     else:
@@ -71,9 +73,17 @@ def _median_in(stream, column: str, windows: Sequence[tuple[float, float]]) -> f
     return float(np.median(x)) if x.size else None
 
 
-def _ratio_block(autopilot: str, params: Mapping[str, float], gain: dict[str, Any],
+def ratio_parameter(autopilot: str, params: Mapping[str, float], gain: dict[str, Any],
                  density_rel: float, onboard: dict[str, Any] | None) -> dict[str, Any] | None:
-    """The autopilot parameter that carries the pressure scale, old and new."""
+    """The autopilot parameter that carries the pressure scale ``gain`` (an ``air_data``
+    entry: value, sigma, identifiable[, reason]), old and new.
+
+    ArduPilot (``autopilot`` anything but ``"px4"``): ``ARSPD_RATIO = logged / gain``, None
+    when the log has no ``ARSPD_RATIO``. PX4: ``ASPD_SCALE_1`` (or the older ``ASPD_SCALE``)
+    ``= 1 / sqrt(gain)``. ``sigma`` by first-order propagation; ``sigma_with_density`` adds
+    the density's relative error ``density_rel`` to the gain's in quadrature. ``onboard``:
+    the autopilot's own estimate, passed through.
+    """
     g, sg = gain["value"], gain["sigma"]
     if autopilot == "px4":
         name = next((n for n in _PX4_SCALE_NAMES if n in params), "ASPD_SCALE_1")
@@ -98,7 +108,8 @@ def _ratio_block(autopilot: str, params: Mapping[str, float], gain: dict[str, An
     return out
 
 
-def _airspeed(log, prep, values, assessment, fit_block, windows) -> dict[str, Any] | None:
+def _airspeed(log, prep, problem, values, assessment, fit_block, windows
+              ) -> dict[str, Any] | None:
     ch = airspeed_channel(prep)
     if ch is None or f"out.{ch}.gain" not in values:
         return None
@@ -110,8 +121,9 @@ def _airspeed(log, prep, values, assessment, fit_block, windows) -> dict[str, An
                          "and offset 0, the wind its only parameter")
         return block
     dens = prep.airspeed_density
-    gain = _entry("out.pitot_airspeed.gain", values, assessment, "1")
-    bias = _entry("out.pitot_airspeed.bias", values, assessment, "m^2/s^2")
+    free = list(problem.param_names)
+    gain = _entry("out.pitot_airspeed.gain", values, assessment, "1", free)
+    bias = _entry("out.pitot_airspeed.bias", values, assessment, "m^2/s^2", free)
     f2 = float(np.mean(dens.eas2tas ** 2))
     block["density"] = {"source": dens.source, "sigma_rel": dens.sigma_rel,
                         "mean_kgpm3": float(np.mean(dens.density_kgpm3)),
@@ -141,7 +153,7 @@ def _airspeed(log, prep, values, assessment, fit_block, windows) -> dict[str, An
         if v is not None:
             onboard = {"value": v, "what": col, "source": est.source,
                        "note": est.notes.get("what", "")}
-    block["ratio"] = _ratio_block(autopilot, log.params, gain, dens.sigma_rel, onboard)
+    block["ratio"] = ratio_parameter(autopilot, log.params, gain, dens.sigma_rel, onboard)
     return block
 
 
@@ -165,12 +177,13 @@ def _wind(log, values, assessment, problem, windows) -> dict[str, Any] | None:
     return out
 
 
-def _vanes(values, assessment) -> dict[str, Any] | None:
+def _vanes(problem, values, assessment) -> dict[str, Any] | None:
     out = {}
+    free = list(problem.param_names)
     for ch in VANE_CHANNELS:
         if f"out.{ch}.gain" in values and f"out.{ch}.gain" in assessment.identifiable:
-            out[ch] = {"gain": _entry(f"out.{ch}.gain", values, assessment, "1"),
-                       "bias": _entry(f"out.{ch}.bias", values, assessment, "rad")}
+            out[ch] = {"gain": _entry(f"out.{ch}.gain", values, assessment, "1", free),
+                       "bias": _entry(f"out.{ch}.bias", values, assessment, "rad", free)}
     return out or None
 
 
@@ -190,9 +203,10 @@ def air_data_block(*, log, prepared, problem, x, assessment, fit_block: Mapping[
     bias (rad), measured = gain * true + bias.
     """
     values = problem.full_parameters(x)
-    block = {"airspeed": _airspeed(log, prepared, values, assessment, fit_block, windows),
+    block = {"airspeed": _airspeed(log, prepared, problem, values, assessment, fit_block,
+                                   windows),
              "wind": _wind(log, values, assessment, problem, windows),
-             "flow_angles": _vanes(values, assessment)}
+             "flow_angles": _vanes(problem, values, assessment)}
     return block if any(v is not None for v in block.values()) else None
 
 
@@ -205,8 +219,9 @@ def air_data_warnings(air: Mapping[str, Any] | None) -> list[str]:
     for key in ("pressure_scale", "offset_ias2"):
         e = asp.get(key)
         if e is not None and not e["identifiable"]:
+            how = "held" if e.get("held") else "estimated"
             out.append(f"airspeed sensor {key.replace('_', ' ')} not identifiable from this "
-                       f"flight, estimated at {e['value']:g}: {e.get('reason', '')}")
+                       f"flight, {how} at {e['value']:g}: {e.get('reason', '')}")
     for ch, vane in (air.get("flow_angles") or {}).items():
         for key, e in vane.items():
             if not e["identifiable"]:

@@ -47,7 +47,8 @@ def _segments(text: str):
               help="Parameters to estimate: all, biases, gyro, accel, gyro_bias, accel_bias, "
                    "or names (gyro_bias_x,...).")
 @click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
-              help="Outputs to fit: position,velocity,attitude,airspeed.")
+              help="Outputs to fit: position,velocity,attitude,airspeed,flow_angles (the "
+                   "vanes).")
 @click.option("--segments", "segments", default="auto", show_default=True,
               metavar="auto|T0:T1,...", help="Segments (s on the log's clock) or auto.")
 @click.option("--imu", default=0, show_default=True, type=click.IntRange(min=0),

@@ -188,6 +188,8 @@ def _pm(e: Mapping[str, Any] | None, factor: float = 1.0, offset: float = 0.0,
     if not e or e.get("value") is None:
         return "-"
     v = (float(e["value"]) - offset) * factor
+    if e.get("held"):
+        return f"held at {v:.{digits}g}"
     if not e.get("identifiable", True):
         return f"{v:.{digits}g} (not determined)"
     sig = e.get("sigma")

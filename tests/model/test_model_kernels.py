@@ -36,3 +36,34 @@ def test_atan2_real_axes_diagonals_and_branch_edges(y, x, expected):
     # tolerance: 2 ulp of the expected angle (rad)
     got = _atan2_loop(np.array([y]), np.array([x]))[0]
     assert abs(got - expected) <= 2 * np.spacing(max(abs(expected), np.finfo(float).tiny))
+
+
+def _air_segment(t, airspeed):
+    """A short level segment with the airspeed observed both as ``airspeed`` (V_T) and as
+    the pitot channel, at the same times."""
+    from fprlog.model.segment import MeasurementGroup, Segment
+
+    n = t.size
+    gyro, accel = np.zeros((n, 3)), np.tile([0.0, 0.0, -9.81], (n, 1))
+    gps = MeasurementGroup("gps", t, {"pos_n": 20.0 * t, "pos_e": 0 * t, "pos_d": 0 * t})
+    air = MeasurementGroup("air", t, {"airspeed": airspeed, "pitot_airspeed": airspeed})
+    x0 = np.array([20.0, 0, 0, 0, 0, 0, 0, 0, 0])
+    return Segment(t, gyro, accel, 9.81, x0, [gps, air], label="air")
+
+
+@pytest.mark.parametrize("gain, bias", [(1.0, 0.0), (1.16, 0.0), (0.86, 4.0), (1.1, -7.5)])
+def test_pitot_channel_is_linear_in_pressure(gain, bias):
+    """The pitot channel's model value is sqrt(gain V_T^2 + bias) of the airspeed channel's
+    V_T (tolerance 1e-9 m/s)."""
+    from fprlog.model.problem import OutputErrorProblem
+
+    t = np.linspace(0.0, 10.0, 101)
+    seg = _air_segment(t, np.full(t.size, 20.0))
+    prob = OutputErrorProblem(seg, estimate=["out.pitot_airspeed.gain", "out.pitot_airspeed.bias",
+                                             "wind_n", "wind_e"])
+    theta = np.array([gain, bias, 3.0, -2.0])
+    y = prob.predict(theta)
+    rows = {ch: sl for ch, _, sl in prob.output_rows()}
+    vt = y[rows["airspeed"]]
+    assert np.allclose(y[rows["pitot_airspeed"]], np.sqrt(gain * vt ** 2 + bias), atol=1e-9)
+    assert np.allclose(vt, np.hypot(20.0 - 3.0, 2.0), atol=1e-6)
