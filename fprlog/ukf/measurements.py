@@ -246,7 +246,11 @@ def build_measurements(prepared, use: tuple[str, ...], options,
         info = _attitude(prepared, t0, t1, o, out)
         if info:
             noise["attitude"] = info
-    if "airspeed" in use and prepared.airspeed is not None:
+    # a pitot's indicated airspeed carries a pressure scale the filter has no state for (a
+    # few per cent off on an uncalibrated airframe): it would pull the wind and the IMU
+    # states, so the baseline runs on GPS and attitude (the joint fit estimates the scale)
+    if ("airspeed" in use and prepared.airspeed is not None
+            and getattr(prepared, "airspeed_kind", None) != "indicated"):
         info = _airspeed(prepared, t0, t1, o, out)
         if info:
             noise["airspeed"] = info

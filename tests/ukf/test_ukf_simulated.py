@@ -1,8 +1,9 @@
 """The UKF baseline on the simulator's flights (fprlog.sim.flight), through prepare().
 
 The simulator draws random gains and biases, adds GPS white noise plus slow
-wander, an EKF-like correlated attitude error and airspeed noise, so the filter
-is checked against a world it does not share its noise model with exactly.
+wander and an EKF-like correlated attitude error, so the filter is checked against a
+world it does not share its noise model with exactly. (The plane's pitot airspeed is
+indicated, with a hidden pressure scale: the filter leaves it out.)
 All twelve sensor parameters are estimated (gains left out would bias the biases).
 """
 
@@ -46,7 +47,9 @@ def _check(result, truth, kinds):
 
 
 @pytest.mark.parametrize("profile,seed,duration,segment,kinds", [
-    ("plane", 3, 110.0, (50.0, 110.0), ("gps_pos", "gps_vel", "attitude", "airspeed")),
+    # the plane's pitot logs an indicated airspeed with a hidden pressure scale, which the
+    # filter has no state for: it runs on GPS and attitude
+    ("plane", 3, 110.0, (50.0, 110.0), ("gps_pos", "gps_vel", "attitude")),
     ("copter", 4, 195.0, (135.0, 195.0), ("gps_pos", "gps_vel", "attitude")),
 ])
 def test_one_minute_of_simulated_flight_mems_imu(profile, seed, duration, segment, kinds):
@@ -60,6 +63,6 @@ def test_one_minute_of_simulated_flight_mems_imu(profile, seed, duration, segmen
                                           ("copter", 6)])
 def test_three_minute_flights_study_noise(profile, seed):
     """Three-minute flights with the source study's IMU noise (0.07 rad/s, 0.12 m/s^2)."""
-    kinds = ("gps_pos", "gps_vel", "attitude") + (("airspeed",) if profile == "plane" else ())
+    kinds = ("gps_pos", "gps_vel", "attitude")
     result, truth, _ = _run(profile, seed, 1.0, 180.0, None)
     _check(result, truth, kinds)
