@@ -20,6 +20,7 @@ __all__ = [
     "FastPathUnsupported",
     "CalibrationExportError",
     "ExecutorError",
+    "UnsupportedOutputError",
     "exit_code_for",
 ]
 
@@ -115,6 +116,14 @@ class CalibrationExportError(FprlogError):
 class ExecutorError(FprlogError):
     """A batch cannot start its workers: dask.distributed not installed, or the Dask
     scheduler cannot be reached; the message says which."""
+
+    exit_code = 2
+
+
+class UnsupportedOutputError(FprlogError):
+    """A simulated flight cannot be written in the asked log format: the format has no
+    message for one of its sensors (e.g. flow-angle vanes in an ArduPilot log); the
+    message names the format and the sensor."""
 
     exit_code = 2
 

@@ -1,4 +1,9 @@
-"""``fprlog simulate``: write a synthetic flight log and its truth file."""
+"""``fprlog simulate``: write a synthetic flight log and its truth file.
+
+Exit codes: 0 written; 2 bad options, an unwritable output, JSBSim missing, or a sensor
+the format has no message for (``--vanes`` with .tlog or .bin,
+:class:`~fprlog.errors.UnsupportedOutputError`).
+"""
 
 from __future__ import annotations
 
@@ -30,7 +35,10 @@ def _floats(value: str | None, n: tuple[int, ...], what: str):
 
 
 def _wind(ctx, param, value: str | None):
-    return _floats(value, (3,), "N,E,D in m/s")
+    parts = _floats(value, (2, 3), "N,E[,D] in m/s")
+    if parts is not None and not all(abs(v) < float("inf") for v in parts):
+        raise click.BadParameter(f"expected finite values, got {value!r}")
+    return None if parts is None else (parts + (0.0,))[:3]
 
 
 def _rest(ctx, param, value: str | None):
@@ -88,6 +96,18 @@ def _positive(ctx, param, value):
     return value
 
 
+def _non_negative(ctx, param, value):
+    if value is not None and not value >= 0:
+        raise click.BadParameter(f"must be >= 0, got {value}")
+    return value
+
+
+def _finite(ctx, param, value):
+    if value is not None and not abs(value) < float("inf"):
+        raise click.BadParameter(f"must be finite, got {value}")
+    return value
+
+
 @click.command("simulate")
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--engine", type=click.Choice(["own", "jsbsim"], case_sensitive=False),
@@ -112,7 +132,7 @@ def _positive(ctx, param, value):
 @click.option("--gps-rate", type=float, default=5.0, show_default=True, callback=_positive,
               help="GPS rate, Hz.")
 @click.option("--att-rate", type=float, default=10.0, show_default=True, callback=_positive,
-              help="Attitude (and airspeed) rate, Hz.")
+              help="Attitude (and airspeed and barometer) rate, Hz.")
 @click.option("--errors", "errors", default="random", callback=_errors, show_default=True,
               help="Sensor gains/biases: random, none, or a JSON file (truth or report).")
 @click.option("--error-ranges", type=click.Choice(["mems", "study"]), default="mems",
@@ -122,14 +142,32 @@ def _positive(ctx, param, value):
               default=None, help="Log format [default: from OUT's extension].")
 @click.option("--duration", type=float, default=None, callback=_positive,
               help="Cut or extend the profile, s [default: the profile's; 180 with jsbsim].")
-@click.option("--wind", default=None, callback=_wind,
-              help="Constant wind N,E,D in m/s [default: none with the own engine, a seeded "
-                   "2-7 m/s (quadrotor 1-4 m/s) with jsbsim].")
+@click.option("--wind", default=None, callback=_wind, metavar="N,E[,D]",
+              help="Constant wind in m/s, NED, the direction it blows toward (D = 0 if left "
+                   "out) [default: none with the own engine, a seeded 2-7 m/s (quadrotor "
+                   "1-4 m/s) with jsbsim].")
 @click.option("--gps-latency", type=float, default=0.0, show_default=True,
               help="GPS fixes report the state this many seconds earlier.")
 @click.option("--bias-drift", is_flag=True, help="Add a bias random walk (MEMS intensities).")
 @click.option("--aux-noise", type=float, default=1.0, show_default=True,
-              help="Multiplies GPS, attitude and airspeed noise (0 = perfect).")
+              help="Multiplies GPS, attitude, pitot and vane noise (0 = noise-free; the "
+                   "hidden pitot and vane errors stay).")
+@click.option("--airspeed-ratio-error", "pressure_scale", type=float, default=None,
+              callback=_positive, metavar="S",
+              help="Fixed wing: the pitot's hidden pressure scale ARSPD_RATIO / true ratio "
+                   "(1 = a correctly configured ratio; indicated airspeed x sqrt(S)) "
+                   "[default: seeded, 0.86-1.16].")
+@click.option("--pitot-offset-pa", "offset_pa", type=float, default=None, callback=_finite,
+              metavar="PA",
+              help="Fixed wing: the pitot's hidden residual zero offset, Pa [default: seeded, "
+                   "-2..2].")
+@click.option("--pitot-noise-pa", "noise_pa", type=float, default=None, callback=_non_negative,
+              metavar="PA", help="Fixed wing: white noise on the differential pressure, Pa "
+                                 "(times --aux-noise) [default: 3].")
+@click.option("--vanes", is_flag=True,
+              help="Fixed wing: fit angle-of-attack and sideslip vanes with seeded hidden "
+                   "biases (+-1 deg) and scales (0.95-1.05); .ulg and .csv only (ArduPilot "
+                   "logs no vane angles).")
 @click.option("--rest-s", "rest_s", default=None, callback=_rest, metavar="PRE,POST",
               help="Seconds at rest on the ground before and after the flight, each "
                    "separated from it by a 30 s logging gap (taxi and take-off not logged) "
@@ -143,10 +181,11 @@ def _positive(ctx, param, value):
 def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              turbulence: str | None, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
-             rest_s, gyro_bias_ramp, imu_message) -> None:
+             pressure_scale, offset_pa, noise_pa, vanes, rest_s, gyro_bias_ramp,
+             imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
-    from fprlog.sim.aiding import GpsNoise
-    from fprlog.sim.writers import format_from_path, write_log
+    from fprlog.sim.aiding import AirspeedNoise, GpsNoise
+    from fprlog.sim.writers import check_format_holds, format_from_path, write_log
 
     engine = engine.lower()
     if engine == "own":
@@ -165,6 +204,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
         raise click.BadParameter(f"{out}: directory {out.parent} does not exist", param_hint="OUT")
     if imu_message.lower() != "raw" and fmt.lower() != "tlog":
         raise click.UsageError("--imu-message is for tlog output only")
+    check_format_holds(fmt.lower(), vanes=vanes)
     if not gps_latency >= 0 or not aux_noise >= 0:
         raise click.UsageError("--gps-latency and --aux-noise must be >= 0")
     extra = {}
@@ -172,6 +212,12 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
         extra["rest_s"] = rest_s
     if gyro_bias_ramp is not None:
         extra["gyro_bias_ramp"] = gyro_bias_ramp
+    pitot = {k: v for k, v in (("pressure_scale", pressure_scale), ("offset_pa", offset_pa))
+             if v is not None}
+    extra["pitot"] = pitot or "random"
+    extra["vanes"] = vanes
+    if noise_pa is not None:
+        extra["airspeed_noise"] = AirspeedNoise(pressure_sigma=noise_pa)
     try:
         if engine == "own":
             from fprlog.sim.flight import simulate_flight
@@ -179,7 +225,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
             flight = simulate_flight(profile, seed=seed, noise=1.0 if noise is None else noise,
                                      errors=errors, imu_rate=imu_rate, gps_rate=gps_rate,
                                      att_rate=att_rate, airspeed_rate=att_rate,
-                                     duration_s=duration,
+                                     baro_rate=att_rate, duration_s=duration,
                                      wind_ned=(0.0, 0.0, 0.0) if wind is None else wind,
                                      error_ranges=error_ranges, bias_drift=bias_drift,
                                      gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise,
@@ -192,7 +238,8 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
                     aircraft or "c172p", seed=seed, duration_s=duration or 180.0,
                     turbulence=(turbulence or "light").lower(), wind_ned=wind,
                     imu_rate=imu_rate or 50.0, gps_rate=gps_rate, att_rate=att_rate,
-                    airspeed_rate=att_rate, noise="mems" if noise is None else noise,
+                    airspeed_rate=att_rate, baro_rate=att_rate,
+                    noise="mems" if noise is None else noise,
                     errors=errors, error_ranges=error_ranges, bias_drift=bias_drift,
                     gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise, **extra)
             except JsbsimUnavailable as exc:
@@ -213,4 +260,9 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
         spans = ", ".join(f"{a:g}-{b:g} s" for a, b in t["rest_windows"])
         click.echo(f"rest on the ground at {spans} (log clock), {t['rest']['gap_s']:g} s "
                    "logging gap to the flight")
+    pit = t["air_data"]["pitot"]
+    if pit is not None:
+        click.echo(f"pitot: hidden pressure scale {pit['pressure_scale']:.4f} (indicated "
+                   f"airspeed x {pit['airspeed_scale']:.4f}), offset {pit['offset_pa']:+.2f} Pa"
+                   + (", vanes with hidden biases and scales" if t["air_data"]["vanes"] else ""))
     click.echo(f"wrote {truth_path} (true sensor errors and noise levels)")

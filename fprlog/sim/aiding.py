@@ -7,8 +7,9 @@
   ``latency`` seconds before its time stamp).
 * Attitude (an EKF output): a Gauss-Markov error (the estimator's slowly
   varying misalignment, larger in yaw) plus a little white noise.
-* Air data: white noise on the true airspeed |v_ned - wind| (pitot) and on the
-  angle of attack and sideslip (vanes, written only to the study's CSV).
+* Air data: the noise levels of the pitot's differential pressure and of the vanes'
+  angle of attack and sideslip (:class:`AirspeedNoise`); the sensors themselves, with
+  their hidden scale, offset and bias errors, are :mod:`fprlog.sim.airdata`.
 
 A first-order Gauss-Markov sequence with standard deviation sigma and time
 constant tau, sampled at times t_k, is x_0 ~ N(0, sigma^2) and
@@ -147,24 +148,25 @@ class AttitudeNoise:
 
 @dataclass
 class AirspeedNoise:
-    """Air-data errors, times ``scale`` when applied.
+    """White noise of the air-data sensors, times ``scale`` (``aux_noise``) when applied.
 
     Attributes
     ----------
-    sigma : float
-        White noise on the airspeed (m/s).
+    pressure_sigma : float
+        White noise on the pitot's differential pressure (Pa): 3 Pa is 0.06 m/s of
+        indicated airspeed at 50 m/s, 0.3 m/s at 10 m/s (``d IAS = ARSPD_RATIO dp / (2 IAS)``).
     vane_sigma : float
-        White noise on the vane angle of attack and sideslip (rad).
+        White noise on the vanes' angle of attack and sideslip (rad).
     """
 
-    sigma: float = 0.3
+    pressure_sigma: float = 3.0
     vane_sigma: float = float(np.radians(0.2))
 
-    def sample(self, rng: np.random.Generator, airspeed: np.ndarray,
-               scale: float = 1.0) -> np.ndarray:
-        """Noisy airspeed (n,) m/s, clipped at 0."""
-        return np.maximum(airspeed + scale * self.sigma * rng.standard_normal(airspeed.shape), 0.0)
+    def __post_init__(self) -> None:
+        if not (self.pressure_sigma >= 0 and self.vane_sigma >= 0):
+            raise ValueError(f"air-data noise sigmas must be >= 0, got {self.pressure_sigma} Pa "
+                             f"and {self.vane_sigma} rad")
 
     def as_dict(self) -> dict[str, float]:
-        """JSON-ready view (m/s)."""
+        """JSON-ready view (Pa, rad)."""
         return asdict(self)

@@ -6,8 +6,16 @@ rates, corrupts each signal with the models of :mod:`fprlog.sim.sensors` and
 a reader would return for it (SI units, boot-clock seconds) together with the
 truth. Randomness: one ``numpy.random.SeedSequence(seed)`` spawns independent
 streams for the profile details, sensor errors, IMU noise, GPS, attitude and
-airspeed, so changing one noise level leaves the others' draws unchanged; a
-seventh child draws the rest periods (``rest_s``, :mod:`fprlog.sim.rest`).
+air-data noise, so changing one noise level leaves the others' draws unchanged; a
+seventh child draws the rest periods (``rest_s``, :mod:`fprlog.sim.rest`) and child 9
+the hidden air-data errors (pitot scale and offset, vane biases and scales,
+:func:`fprlog.sim.airdata.resolve_air_data`).
+
+Air data (:mod:`fprlog.sim.airdata`): the air density, static pressure and
+temperature are the ISA's (:mod:`fprlog.atmosphere`) at the aircraft's ellipsoid
+height (the one its GPS reports; MSL taken as the ellipsoid); a fixed wing's pitot
+logs the indicated
+airspeed with hidden scale and offset errors, every vehicle a barometer.
 """
 
 from __future__ import annotations
@@ -18,10 +26,13 @@ from typing import Any
 import numpy as np
 
 from fprlog import __version__
+from fprlog.atmosphere import density_from_pressure_temperature, isa_pressure_temperature
 from fprlog.flightlog import FlightLog, Stream
 from fprlog.geodesy import earth_rate_ned, ned2geodetic
 from fprlog.rotations import euler2dcm
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.airdata import (AirDataErrors, PitotErrors, VaneErrors, air_data_truth,
+                                ardupilot_airspeed_params, attach_air_data, resolve_air_data)
 from fprlog.sim.profiles import make_profile
 from fprlog.sim.rest import (GroundSite, extend_flight, flight_start_offset, resolve_ramp,
                              resolve_rest)
@@ -29,12 +40,14 @@ from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
 from fprlog.sim.trajectory import Trajectory
 
 __all__ = ["SimulatedFlight", "simulate_flight", "sensor_log", "WALL_EPOCH", "TRUTH_SCHEMA",
-           "firmware_for"]
+           "firmware_for", "DENSITY_MODEL"]
 
 #: Unix time (s) of the autopilot's boot in every simulated log: 2024-01-01T00:00:00Z
 WALL_EPOCH = 1704067200.0
 #: schema tag of the truth JSON
-TRUTH_SCHEMA = "fprlog.sim_truth/1"
+TRUTH_SCHEMA = "fprlog.sim_truth/2"
+#: the own engine's air density, static pressure and temperature (truth ``air_data``)
+DENSITY_MODEL = "ISA (fprlog.atmosphere)"
 
 _FIRMWARE = {"fixed_wing": "ArduPlane V4.5.7 (00000000)",
              "quadrotor": "ArduCopter V4.5.7 (00000000)"}
@@ -53,15 +66,19 @@ class SimulatedFlight:
     ----------
     log : FlightLog
         What a reader returns for the flight, in memory (before any file
-        quantisation): streams ``imu``, ``gps``, ``attitude`` (and, for fixed
-        wings, ``airspeed`` and ``extra["flow_angles"]``: alpha, beta in rad),
-        params, meta.
+        quantisation): streams ``imu``, ``gps``, ``attitude``,
+        ``extra["barometer"]`` (pressure Pa, temperature degC), for fixed wings
+        ``airspeed`` (indicated airspeed m/s, diff_pressure Pa, temperature degC;
+        ``notes["airspeed_kind"] = "indicated"``) and, with vanes,
+        ``extra["flow_angles"]`` (alpha, beta in rad), params, meta.
     truth : dict
         The truth file content (see ``docs/simulator.md``).
     trajectory : Trajectory
         The true motion at the IMU times (``time`` on the log's boot clock).
     errors : SensorErrors
         The sensor errors applied (initial values when there is bias drift).
+    air_data : AirDataErrors
+        The hidden pitot (and vane) errors applied.
     extras : dict
         Other true series writers use: ``att_rates`` (n_att, 3) rad/s, the
         estimator's bias-corrected body rates, and ``global_position`` (a
@@ -73,6 +90,7 @@ class SimulatedFlight:
     truth: dict[str, Any]
     trajectory: Trajectory
     errors: SensorErrors
+    air_data: AirDataErrors = field(default_factory=lambda: AirDataErrors(PitotErrors(), None))
     extras: dict[str, Any] = field(default_factory=dict)
 
 
@@ -112,14 +130,17 @@ def _uniform_times(duration: float, rate: float) -> np.ndarray:
 def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 1.0,
                     errors: str | dict | SensorErrors = "random", imu_rate: float | None = None,
                     gps_rate: float = 5.0, att_rate: float = 10.0,
-                    airspeed_rate: float = 10.0, duration_s: float | None = None,
+                    airspeed_rate: float = 10.0, baro_rate: float = 10.0,
+                    duration_s: float | None = None,
                     wind_ned=(0.0, 0.0, 0.0), error_ranges: str = "mems",
                     error_scale: float = 1.0, bias_drift: bool = False,
                     gps: GpsNoise | None = None, attitude_noise: AttitudeNoise | None = None,
                     airspeed_noise: AirspeedNoise | None = None, aux_noise: float = 1.0,
                     boot_time_s: float = 10.0, earth_rotation: bool = True,
                     rest_s: tuple[float, float] = (0.0, 0.0),
-                    gyro_bias_ramp: float | tuple[float, float, float] = 0.0) -> SimulatedFlight:
+                    gyro_bias_ramp: float | tuple[float, float, float] = 0.0,
+                    pitot: str | dict | PitotErrors = "random",
+                    vanes: bool | str | dict | VaneErrors | None = False) -> SimulatedFlight:
     """Simulate a flight of ``profile`` with known sensor errors.
 
     Parameters
@@ -136,7 +157,7 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     imu_rate : float, optional
         Hz; default the profile's (20 Hz for m1-m3, the study's ~1100
         samples per maneuver; 50 Hz for plane and copter).
-    gps_rate, att_rate, airspeed_rate : float
+    gps_rate, att_rate, airspeed_rate, baro_rate : float
         Hz.
     duration_s : float, optional
         Cut or extend the profile (s).
@@ -149,9 +170,11 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     bias_drift : bool
         Add a bias random walk (the MEMS preset's intensities).
     gps, attitude_noise, airspeed_noise : optional
-        Error models of the aiding sensors (defaults of their classes).
+        Error models of the aiding sensors (defaults of their classes);
+        ``airspeed_noise`` holds the pitot's pressure noise (Pa) and the vanes' (rad).
     aux_noise : float
-        Multiplies every aiding-sensor sigma (0 = perfect GPS, attitude, airspeed).
+        Multiplies every aiding-sensor sigma (0 = noise-free GPS, attitude, air data; the
+        hidden pitot and vane errors stay: ``pitot="none"``, ``vanes="none"`` remove them).
     boot_time_s : float
         Autopilot boot-clock time (s) at the log's first sample: the profile's start, or
         the start of the pre-flight rest.
@@ -173,6 +196,16 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
         Linear gyro-bias change (rad/s per s, per axis) over the whole log, zero at the
         flight's first sample (where ``parameters`` hold); the truth gives
         ``gyro_bias_ramp``.
+    pitot : "random", "none", dict or PitotErrors
+        The fixed wing's airspeed sensor's hidden errors
+        (:func:`fprlog.sim.airdata.resolve_air_data`): drawn per seed (pressure scale
+        0.86-1.16, offset +-2 Pa), none, or some of ``pressure_scale``, ``offset_pa``,
+        ``ratio_logged`` given (the others drawn).
+    vanes : bool, "random", "none", dict or VaneErrors
+        Fit angle-of-attack and sideslip vanes (fixed wings only; default none): True or
+        ``"random"`` with hidden biases (+-1 deg) and scales (0.95-1.05), ``"none"``
+        unbiased, or some of ``alpha_bias``, ``alpha_scale``, ``beta_bias``,
+        ``beta_scale`` given.
 
     Returns
     -------
@@ -181,8 +214,8 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     Raises
     ------
     ValueError
-        Unknown profile, errors or noise; non-positive rates; bad ``rest_s`` or
-        ``gyro_bias_ramp``.
+        Unknown profile, errors or noise; non-positive rates; bad ``rest_s``,
+        ``gyro_bias_ramp``, ``pitot`` or ``vanes``; vanes on a quadrotor.
     """
     rest = resolve_rest(rest_s)
     ramp = resolve_ramp(gyro_bias_ramp)
@@ -190,6 +223,9 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     r_prof, r_err, r_imu, r_gps, r_att, r_arsp = (np.random.default_rng(s) for s in ss.spawn(6))
     prof_seed = int(r_prof.integers(0, 2**31 - 1))
     prof = make_profile(profile, seed=prof_seed, duration_s=duration_s, wind_ned=wind_ned)
+    air = resolve_air_data(seed, pitot, vanes)
+    if air.vanes is not None and prof.vehicle != "fixed_wing":
+        raise ValueError(f"vanes are fitted to fixed wings only, not to a {prof.vehicle}")
     err = _resolve_errors(errors, r_err, error_ranges, error_scale)
     imu_noise, noise_label = _resolve_noise(noise, bias_drift)
     gps = gps or GpsNoise()
@@ -223,20 +259,20 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     b = flight_start_offset(boot_time_s, rest)
     log = sensor_log(t_imu + b, gyro, accel, imu_rate, t_gps + b, (lat, lon, h), vel_g,
                      gps.accuracy(aux_noise), t_att + b, euler)
+    t_baro = _uniform_times(dur, baro_rate)
+    p_baro, temp_baro = isa_pressure_temperature(_height(prof.evaluate(t_baro).pos_ned, prof.ref))
+    as_true = None
     if prof.vehicle == "fixed_wing":
         t_as = _uniform_times(dur, airspeed_rate)
         tr_as = prof.evaluate(t_as)
-        log.airspeed = Stream("airspeed", t_as + b,
-                              {"airspeed": airspeed_noise.sample(r_arsp, tr_as.airspeed, aux_noise)},
-                              source="sim")
-        vane = aux_noise * airspeed_noise.vane_sigma
-        log.extra["flow_angles"] = Stream(
-            "flow_angles", t_as + b,
-            {"alpha": tr_as.alpha + vane * r_arsp.standard_normal(len(t_as)),
-             "beta": tr_as.beta + vane * r_arsp.standard_normal(len(t_as))}, source="sim",
-            notes={"what": "air-data vanes: angle of attack and sideslip (rad)"})
+        p_as, temp_as = isa_pressure_temperature(_height(tr_as.pos_ned, prof.ref))
+        as_true = (t_as + b, tr_as.airspeed, density_from_pressure_temperature(p_as, temp_as),
+                   temp_as, tr_as.alpha, tr_as.beta)
+    attach_air_data(log, air, airspeed_noise, aux_noise, r_arsp,
+                    barometer=(t_baro + b, p_baro, temp_baro), airspeed=as_true)
     log.params = {**calibration_params(), "AHRS_EKF_TYPE": 3.0,
-                  "ARSPD_TYPE": 2.0 if log.airspeed is not None else 0.0}
+                  "ARSPD_TYPE": 2.0 if log.airspeed is not None else 0.0,
+                  **(ardupilot_airspeed_params(air.pitot) if log.airspeed is not None else {})}
     log.meta = {"vehicle_type": prof.vehicle, "autopilot": "ardupilot",
                 "firmware": firmware_for(prof.vehicle), "system_id": 1,
                 "start_wall_time": WALL_EPOCH, "simulated": True}
@@ -246,23 +282,33 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     truth = _truth(prof, seed, err, imu_noise, noise_label, bias_drift, gdrift, adrift,
                    earth_rotation,
                    {"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
-                    "airspeed": float(airspeed_rate) if log.airspeed is not None else None},
+                    "airspeed": float(airspeed_rate) if log.airspeed is not None else None,
+                    "barometer": float(baro_rate)},
                    gps, attitude_noise, airspeed_noise, aux_noise, b, len(t_imu))
+    truth["air_data"] = air_data_truth(
+        air, noise_pa=aux_noise * airspeed_noise.pressure_sigma if log.airspeed is not None
+        else None, density_model=DENSITY_MODEL, wind_ned=prof.wind_ned)
     flight = SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
+                             air_data=air,
                              extras={"att_rates": att_rates, "global_position": gpos})
     if any(rest) or np.any(ramp != 0.0):
         down = prof.ref[2] - prof.home_height
-        sites = tuple(GroundSite(pos_ned=np.array([traj.pos_ned[k, 0], traj.pos_ned[k, 1], down]),
-                                 lat_deg=prof.ref[0], gravity=prof.gravity,
-                                 heading=float(traj.euler[k, 2])) for k in (0, -1))
+        sites = []
+        for k in (0, -1):
+            pos = np.array([traj.pos_ned[k, 0], traj.pos_ned[k, 1], down])
+            p_gnd, temp_gnd = isa_pressure_temperature(_height(pos[None, :], prof.ref))
+            sites.append(GroundSite(pos_ned=pos, lat_deg=prof.ref[0], gravity=prof.gravity,
+                                    heading=float(traj.euler[k, 2]),
+                                    pressure_pa=float(p_gnd[0]), temperature_k=float(temp_gnd[0])))
+        sites = tuple(sites)
         extend_flight(flight, rest=rest, ramp=ramp, seed_seq=ss.spawn(1)[0], sites=sites,
                       boot_time_s=float(boot_time_s), err=err, imu_noise=imu_noise,
                       gdrift_end=gdrift[-1], adrift_end=adrift[-1], gps=gps,
                       attitude_noise=attitude_noise, airspeed_noise=airspeed_noise,
-                      aux_noise=aux_noise,
+                      aux_noise=aux_noise, air_data=air,
                       rates={"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
                              "airspeed": float(airspeed_rate) if log.airspeed is not None
-                             else None},
+                             else None, "barometer": float(baro_rate)},
                       ref=prof.ref, wind=np.asarray(prof.wind_ned, dtype=np.float64),
                       earth_rotation=earth_rotation, inertial_traj_gyro=False)
     return flight
@@ -321,6 +367,12 @@ def calibration_params() -> dict[str, float]:
         p[f"INS_ACCOFFS_{ax}"] = 0.0
         p[f"INS_ACCSCAL_{ax}"] = 1.0
     return p
+
+
+def _height(pos_ned: np.ndarray, ref: tuple[float, float, float]) -> np.ndarray:
+    """Ellipsoid height (m, taken as the ISA's height above MSL) of NED positions (n, 3) m
+    about ``ref`` (lat deg, lon deg, h m): the height the GPS reports for them."""
+    return ned2geodetic(pos_ned[:, 0], pos_ned[:, 1], pos_ned[:, 2], *ref)[2]
 
 
 def _rotating_earth_imu(traj: Trajectory, lat_deg: float) -> tuple[np.ndarray, np.ndarray]:

@@ -19,16 +19,25 @@ Truth IMU (body axes forward-right-down, SI units):
   times 0.3048 -> m/s^2): every non-gravitational force of the same integration
   step (``accelerations/N*`` lag the forces by one step).
 
-Units are converted once here: ft -> m (0.3048 exactly), kt -> m/s (1852/3600).
+Air data (:mod:`fprlog.sim.airdata`) come from JSBSim's own atmosphere, not fprlog's
+ISA: the pitot sees the true airspeed ``velocities/vtrue-kts`` in air of density
+``atmosphere/rho-slugs_ft3``, the barometer reads ``atmosphere/P-psf`` and
+``atmosphere/T-R``; on the ground (rest periods) the pressure is carried down from
+the flight's first / last sample by the hydrostatic equation through JSBSim's
+temperature profile (``FGAtmosphere.get_temperature``).
+
+Units are converted once here: ft -> m (0.3048 exactly), kt -> m/s (1852/3600), slug/ft^3
+-> kg/m^3, lbf/ft^2 -> Pa, degR -> K (5/9).
 ``jsbsim`` is imported when a flight is simulated, never at module import, and
 nothing in the estimation path imports this module.
 
 Randomness: ``numpy.random.SeedSequence(seed)`` spawns the streams, children 0-5
 in the roles of :func:`~fprlog.sim.flight.simulate_flight` (schedule, sensor
-errors, IMU noise, GPS, attitude, airspeed: the same seed draws the same sensor
+errors, IMU noise, GPS, attitude, air-data noise: the same seed draws the same sensor
 errors in both engines), child 6 draws the wind, child 7 seeds JSBSim's own
-generator (``simulation/randomseed``, used by its turbulence) and child 8 the rest
-periods (``rest_s``, :mod:`fprlog.sim.rest`). Same seed and
+generator (``simulation/randomseed``, used by its turbulence), child 8 the rest
+periods (``rest_s``, :mod:`fprlog.sim.rest`) and child 9 the hidden air-data errors,
+as in the own engine (:func:`fprlog.sim.airdata.resolve_air_data`). Same seed and
 arguments -> the same flight, bit for bit.
 """
 
@@ -45,10 +54,13 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from fprlog.atmosphere import R_AIR_JPKGK
 from fprlog.flightlog import Stream
 from fprlog.geodesy import geodetic2ned, ned2geodetic, normal_gravity
 from fprlog.rotations import euler2dcm, wrap_pi
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.airdata import (PitotErrors, VaneErrors, air_data_truth,
+                                ardupilot_airspeed_params, attach_air_data, resolve_air_data)
 from fprlog.sim.autopilot import (AirState, Controls, FixedWingAutopilot, Manoeuvre,
                                   MultirotorAutopilot, make_schedule)
 from fprlog.sim.flight import (TRUTH_SCHEMA, WALL_EPOCH, SimulatedFlight, _resolve_errors,
@@ -61,12 +73,20 @@ from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
 from fprlog.sim.trajectory import Trajectory
 
 __all__ = ["simulate_jsbsim_flight", "AIRCRAFT", "TURBULENCE", "JsbsimUnavailable",
-           "jsbsim_version", "INSTALL_HINT"]
+           "jsbsim_version", "INSTALL_HINT", "DENSITY_MODEL"]
 
 _logger = logging.getLogger(__name__)
 
 FT = 0.3048
 KT = 1852.0 / 3600.0
+_LBF = 4.4482216152605                 # N
+_SLUG = _LBF / FT                      # kg (1 lbf s^2 / ft)
+SLUG_FT3 = _SLUG / FT**3               # slug/ft^3 -> kg/m^3
+PSF = _LBF / FT**2                     # lbf/ft^2 -> Pa
+RANKINE = 5.0 / 9.0                    # degR -> K
+_G0 = 9.80665                          # standard gravity of the hydrostatic equation, m/s^2
+#: the JSBSim engine's air density, static pressure and temperature (truth ``air_data``)
+DENSITY_MODEL = "JSBSim atmosphere"
 #: the one-line hint shown when JSBSim is not installed
 INSTALL_HINT = "install the jsbsim extra: pip install 'fprlog[jsbsim]'"
 
@@ -157,6 +177,8 @@ _RECORD = (
     ("beta", "aero/beta-rad", 1.0),
     ("wn", "atmosphere/total-wind-north-fps", FT), ("we", "atmosphere/total-wind-east-fps", FT),
     ("wd", "atmosphere/total-wind-down-fps", FT),
+    ("rho", "atmosphere/rho-slugs_ft3", SLUG_FT3), ("p_static", "atmosphere/P-psf", PSF),
+    ("temp", "atmosphere/T-R", RANKINE),
     ("time", "simulation/sim-time-sec", 1.0),
 )
 
@@ -314,10 +336,23 @@ def _resolve_wind(wind_ned, rng: np.random.Generator, vehicle: str) -> np.ndarra
     return w
 
 
+def _ground_air(fdm: _Fdm, p_air: float, h_air: float, h_ground: float) -> tuple[float, float]:
+    """Static pressure (Pa) and temperature (K) of JSBSim's atmosphere at ``h_ground`` (m),
+    from the pressure ``p_air`` (Pa) at ``h_air`` (m): ``dp / p = -g0 dh / (R T(h))``
+    integrated (trapezoid, 64 steps) through JSBSim's temperature ``T(h)``."""
+    atm = fdm.fdm.get_atmosphere()
+    hs = np.linspace(float(h_ground), float(h_air), 65)
+    temp = np.array([atm.get_temperature(h / FT) for h in hs]) * RANKINE
+    inv = 1.0 / temp
+    integral = float(np.sum(0.5 * (inv[1:] + inv[:-1]) * np.diff(hs)))
+    return float(p_air * math.exp(_G0 * integral / R_AIR_JPKGK)), float(temp[0])
+
+
 def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: float = 180.0,
                            turbulence: str = "light", wind_ned=None, imu_rate: float = 50.0,
                            gps_rate: float = 5.0, att_rate: float = 10.0,
-                           airspeed_rate: float = 10.0, noise: float | str | ImuNoise = "mems",
+                           airspeed_rate: float = 10.0, baro_rate: float = 10.0,
+                           noise: float | str | ImuNoise = "mems",
                            errors: str | dict | SensorErrors = "random",
                            error_ranges: str = "mems", error_scale: float = 1.0,
                            bias_drift: bool = False, gps: GpsNoise | None = None,
@@ -327,7 +362,9 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                            home: tuple[float, float, float] = SITL_REF,
                            schedule: list[Manoeuvre] | None = None,
                            rest_s: tuple[float, float] = (0.0, 0.0),
-                           gyro_bias_ramp: float | tuple[float, float, float] = 0.0
+                           gyro_bias_ramp: float | tuple[float, float, float] = 0.0,
+                           pitot: str | dict | PitotErrors = "random",
+                           vanes: bool | str | dict | VaneErrors | None = False
                            ) -> SimulatedFlight:
     """Fly ``aircraft`` in JSBSim through a seeded manoeuvre schedule; return the logged flight.
 
@@ -349,7 +386,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         Hz (50 default; 100-400 for high-rate logs). JSBSim integrates at
         ``imu_rate * ceil(sim_rate_min / imu_rate)`` Hz and the IMU is sampled
         every that many steps.
-    gps_rate, att_rate, airspeed_rate : float
+    gps_rate, att_rate, airspeed_rate, baro_rate : float
         Hz.
     noise : float, "mems" or ImuNoise
         IMU white noise, as :func:`~fprlog.sim.flight.simulate_flight` (default MEMS).
@@ -383,6 +420,9 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     gyro_bias_ramp : float or (3,) float
         Linear gyro-bias change (rad/s per s) over the whole log, zero at the flight's
         first sample.
+    pitot, vanes
+        The hidden air-data errors and whether vanes are fitted, as
+        :func:`~fprlog.sim.flight.simulate_flight` (the same seed draws the same ones).
 
     Returns
     -------
@@ -395,9 +435,10 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     JsbsimUnavailable
         ``jsbsim`` is not installed.
     ValueError
-        Unknown aircraft or turbulence, bad rates, latency, ``rest_s`` or
-        ``gyro_bias_ramp``, or the aircraft left controlled flight (height below 30 m
-        above the home or non-finite state).
+        Unknown aircraft or turbulence, bad rates, latency, ``rest_s``,
+        ``gyro_bias_ramp``, ``pitot`` or ``vanes``, vanes on the quadrotor, or the
+        aircraft left controlled flight (height below 30 m above the home or non-finite
+        state).
     """
     rest = resolve_rest(rest_s)
     ramp = resolve_ramp(gyro_bias_ramp)
@@ -410,7 +451,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         raise ValueError(f"unknown turbulence {turbulence!r}; choose {', '.join(TURBULENCE)}")
     if not duration_s > 0:
         raise ValueError(f"duration must be > 0 s, got {duration_s}")
-    for r in (imu_rate, gps_rate, att_rate, airspeed_rate, sim_rate_min):
+    for r in (imu_rate, gps_rate, att_rate, airspeed_rate, baro_rate, sim_rate_min):
         if not r > 0:
             raise ValueError(f"rates must be > 0 Hz, got {r}")
     gps = gps or GpsNoise()
@@ -423,6 +464,9 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     jsbsim = _import_jsbsim()
     spec = AIRCRAFT[aircraft]
     fixed_wing = spec.vehicle == "fixed_wing"
+    air = resolve_air_data(seed, pitot, vanes)
+    if air.vanes is not None and not fixed_wing:
+        raise ValueError(f"vanes are fitted to fixed wings only, not to the {aircraft}")
 
     ss = np.random.SeedSequence(int(seed))
     r_sched, r_err, r_imu, r_gps, r_att, r_arsp, r_wind, r_jsb = (
@@ -536,22 +580,19 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     b = flight_start_offset(boot_time_s, rest)
     log = sensor_log(t_imu + b, gyro, accel, imu_rate, t_gps + b, (lat, lon, h), vel_g,
                      gps.accuracy(aux_noise), t_att + b, euler)
+    t_baro = _uniform_times(duration_s, baro_rate)
+    as_true = None
     if fixed_wing:
         t_as = _uniform_times(duration_s, airspeed_rate)
-        tas = _interp(t_as, t_rec, cols["tas"])
-        log.airspeed = Stream("airspeed", t_as + b,
-                              {"airspeed": airspeed_noise.sample(r_arsp, tas, aux_noise)},
-                              source="sim")
-        vane = aux_noise * airspeed_noise.vane_sigma
-        log.extra["flow_angles"] = Stream(
-            "flow_angles", t_as + b,
-            {"alpha": (_interp(t_as, t_rec, cols["alpha"])
-                       + vane * r_arsp.standard_normal(len(t_as))),
-             "beta": (_interp(t_as, t_rec, cols["beta"])
-                      + vane * r_arsp.standard_normal(len(t_as)))},
-            source="sim", notes={"what": "air-data vanes: angle of attack and sideslip (rad)"})
+        as_true = (t_as + b, _interp(t_as, t_rec, cols["tas"]), _interp(t_as, t_rec, cols["rho"]),
+                   _interp(t_as, t_rec, cols["temp"]), _interp(t_as, t_rec, cols["alpha"]),
+                   _interp(t_as, t_rec, cols["beta"]))
+    attach_air_data(log, air, airspeed_noise, aux_noise, r_arsp,
+                    barometer=(t_baro + b, _interp(t_baro, t_rec, cols["p_static"]),
+                               _interp(t_baro, t_rec, cols["temp"])), airspeed=as_true)
     log.params = {**calibration_params(), "AHRS_EKF_TYPE": 3.0,
-                  "ARSPD_TYPE": 2.0 if log.airspeed is not None else 0.0}
+                  "ARSPD_TYPE": 2.0 if log.airspeed is not None else 0.0,
+                  **(ardupilot_airspeed_params(air.pitot) if log.airspeed is not None else {})}
     log.meta = {"vehicle_type": spec.vehicle, "autopilot": "ardupilot",
                 "firmware": firmware_for(spec.vehicle), "system_id": 1,
                 "start_wall_time": WALL_EPOCH, "simulated": True}
@@ -579,6 +620,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         "bias_drift": bool(bias_drift),
         "rates_hz": {"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
                      "airspeed": float(airspeed_rate) if fixed_wing else None,
+                     "barometer": float(baro_rate),
                      "jsbsim": sim_rate, "autopilot": sim_rate / ctrl_every},
         "gps_noise": gps.as_dict(),
         "attitude_noise": attitude_noise.as_dict(),
@@ -602,7 +644,13 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         "imu_model": "strapdown IMU at the CG: gyro = velocities/{pi,qi,ri}-rad_sec (inertial "
                      "rates), accel = forces/fb{x,y,z}-total-lbs / inertia/mass-slugs (specific "
                      "force), sampled every JSBSim step multiple of the IMU period",
-        "airspeed_model": "true airspeed velocities/vtrue-kts (wind and turbulence included)",
+        "airspeed_model": ("pitot (fprlog.sim.airdata) on the true airspeed velocities/vtrue-kts "
+                           "(wind and turbulence included) in JSBSim's density "
+                           "atmosphere/rho-slugs_ft3: the log holds the indicated airspeed"
+                           if fixed_wing else None),
+        "air_data": air_data_truth(
+            air, noise_pa=aux_noise * airspeed_noise.pressure_sigma if fixed_wing else None,
+            density_model=DENSITY_MODEL, wind_ned=wind),
         "manoeuvres": [m.as_dict() for m in schedule],
     }
     if bias_drift:
@@ -614,23 +662,27 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
               "wind_total_ned": np.column_stack([cols["wn"], cols["we"], cols["wd"]])[sl],
               "jsbsim_wall_s": wall}
     flight = SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
-                             extras=extras)
+                             air_data=air, extras=extras)
     if any(rest) or np.any(ramp != 0.0):
         sites = []
         for k in (n_pre_rec, n_rec - 1):
             lat_k, lon_k = float(cols["lat"][k]), float(cols["lon"][k])
             ground = np.array(geodetic2ned(lat_k, lon_k, float(home[2]), lat0, lon0, h0),
                               dtype=np.float64).reshape(3)
+            p_gnd, temp_gnd = _ground_air(fdm, float(cols["p_static"][k]), float(cols["h"][k]),
+                                          float(home[2]))
             sites.append(GroundSite(pos_ned=ground, lat_deg=lat_k,
                                     gravity=float(normal_gravity(lat_k, float(home[2]))),
-                                    heading=float(euler_rec[k, 2])))
+                                    heading=float(euler_rec[k, 2]), pressure_pa=p_gnd,
+                                    temperature_k=temp_gnd))
         extend_flight(flight, rest=rest, ramp=ramp, seed_seq=ss.spawn(1)[0], sites=tuple(sites),
                       boot_time_s=float(boot_time_s), err=err, imu_noise=imu_noise,
                       gdrift_end=gdrift[-1], adrift_end=adrift[-1], gps=gps,
                       attitude_noise=attitude_noise, airspeed_noise=airspeed_noise,
-                      aux_noise=aux_noise,
+                      aux_noise=aux_noise, air_data=air,
                       rates={"imu": imu_rate, "gps": float(gps_rate), "attitude": float(att_rate),
-                             "airspeed": float(airspeed_rate) if fixed_wing else None},
+                             "airspeed": float(airspeed_rate) if fixed_wing else None,
+                             "barometer": float(baro_rate)},
                       ref=(lat0, lon0, h0), wind=wind, earth_rotation=True,
                       inertial_traj_gyro=True)
     return flight

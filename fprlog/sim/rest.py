@@ -36,7 +36,10 @@ measured through the flight's error model: the same gains, the same bias (the
 flight's start for the pre-flight rest), white noise of the same sigma. GPS
 reads the ground position with zero velocity plus the :class:`GpsNoise` model,
 the attitude the ground attitude plus the :class:`AttitudeNoise` model, the
-airspeed (fixed wings) the wind speed plus :class:`AirspeedNoise`.
+pitot (fixed wings) the wind, through the flight's hidden pitot errors and
+:class:`AirspeedNoise` (:mod:`fprlog.sim.airdata`), the vanes (when fitted) the
+wind's flow angles through theirs, and the barometer the static pressure and
+temperature of the ground site.
 
 Randomness: the rest periods draw from their own ``SeedSequence`` child (the
 engines pass child 6 of the own engine, child 8 of JSBSim's), split into one
@@ -59,7 +62,9 @@ import numpy as np
 from fprlog.flightlog import Stream
 from fprlog.geodesy import earth_rate_ned, ned2geodetic
 from fprlog.rotations import euler2dcm, wrap_pi
+from fprlog.atmosphere import density_from_pressure_temperature
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.airdata import AirDataErrors, barometer_columns, measure_airspeed, measure_vanes
 from fprlog.sim.sensors import ImuNoise, SensorErrors
 from fprlog.sim.trajectory import Trajectory
 
@@ -90,12 +95,16 @@ class GroundSite:
         Local gravity (m/s^2).
     heading : float
         rad, the ground attitude's yaw.
+    pressure_pa, temperature_k : float
+        Static pressure (Pa) and temperature (K) of the air there (the engine's atmosphere).
     """
 
     pos_ned: np.ndarray
     lat_deg: float
     gravity: float
     heading: float
+    pressure_pa: float
+    temperature_k: float
 
 
 def resolve_rest(rest_s: Sequence[float] | None) -> tuple[float, float]:
@@ -164,9 +173,10 @@ class _Window:
     glon: float
     gh: float
     as_t: np.ndarray | None
-    airspeed: np.ndarray | None
-    alpha: np.ndarray | None
-    beta: np.ndarray | None
+    airspeed: dict[str, np.ndarray] | None
+    vanes: dict[str, np.ndarray] | None
+    baro_t: np.ndarray
+    baro: dict[str, np.ndarray]
     traj: dict[str, Any]
     detail: dict[str, Any]
 
@@ -175,8 +185,9 @@ def _rest_window(rng: np.random.Generator, t0: float, duration: float, site: Gro
                  t_anchor: float, gdrift0: np.ndarray, adrift0: np.ndarray,
                  err: SensorErrors, imu_noise: ImuNoise, gps: GpsNoise,
                  attitude_noise: AttitudeNoise, airspeed_noise: AirspeedNoise, aux_noise: float,
-                 rates: dict[str, float | None], ref: tuple[float, float, float],
-                 wind: np.ndarray, earth_rotation: bool, inertial_traj_gyro: bool) -> _Window:
+                 air_data: AirDataErrors, rates: dict[str, float | None],
+                 ref: tuple[float, float, float], wind: np.ndarray, earth_rotation: bool,
+                 inertial_traj_gyro: bool) -> _Window:
     roll = np.radians(REST_ROLL_DEG) * rng.uniform(-1.0, 1.0)
     pitch = np.radians(REST_PITCH_DEG) * rng.uniform(-1.0, 1.0)
     yaw = wrap_pi(float(site.heading))
@@ -213,13 +224,20 @@ def _rest_window(rng: np.random.Generator, t0: float, duration: float, site: Gro
     tas = float(np.linalg.norm(v_air_b))
     alpha0 = float(np.arctan2(v_air_b[2], v_air_b[0])) if tas > 1e-6 else 0.0
     beta0 = float(np.arcsin(np.clip(v_air_b[1] / tas, -1.0, 1.0))) if tas > 1e-6 else 0.0
-    as_t = airspeed = alpha = beta = None
+    as_t = airspeed = vanes = None
     if rates.get("airspeed"):
         as_t = _times(t0, duration, float(rates["airspeed"]))
-        airspeed = airspeed_noise.sample(rng, np.full(len(as_t), tas), aux_noise)
-        vane = aux_noise * airspeed_noise.vane_sigma
-        alpha = alpha0 + vane * rng.standard_normal(len(as_t))
-        beta = beta0 + vane * rng.standard_normal(len(as_t))
+        n_as = len(as_t)
+        rho = density_from_pressure_temperature(site.pressure_pa, site.temperature_k)
+        airspeed = measure_airspeed(air_data.pitot, rng, np.full(n_as, tas), np.full(n_as, rho),
+                                    np.full(n_as, site.temperature_k),
+                                    aux_noise * airspeed_noise.pressure_sigma)
+        if air_data.vanes is not None:
+            vanes = measure_vanes(air_data.vanes, rng, np.full(n_as, alpha0),
+                                  np.full(n_as, beta0), aux_noise * airspeed_noise.vane_sigma)
+    baro_t = _times(t0, duration, float(rates["barometer"]))
+    baro = barometer_columns(np.full(len(baro_t), site.pressure_pa),
+                             np.full(len(baro_t), site.temperature_k))
 
     rep = lambda v: np.repeat(np.asarray(v, dtype=np.float64)[None, ...], n, axis=0)  # noqa: E731
     traj = {"time": t, "pos_ned": rep(pos), "vel_ned": np.zeros((n, 3)), "euler": rep(euler),
@@ -232,9 +250,12 @@ def _rest_window(rng: np.random.Generator, t0: float, duration: float, site: Gro
               "earth_rate_body_radps": [float(v) for v in gyro_true],
               "specific_force_body_mps2": [float(v) for v in accel_true],
               "gravity_mps2": float(site.gravity),
+              "static_pressure_pa": float(site.pressure_pa),
+              "temperature_k": float(site.temperature_k),
               "accel_bias_mean": [float(v) for v in np.mean(err.accel_bias + adrift, axis=0)]}
     return _Window(t, gyro, accel, err.gyro_bias + gdrift, tg, lat, lon, h, vel_g, ta, eul,
-                   att_rates, glat, glon, gh, as_t, airspeed, alpha, beta, traj, detail)
+                   att_rates, glat, glon, gh, as_t, airspeed, vanes, baro_t, baro, traj,
+                   detail)
 
 
 def _cat(parts: list[np.ndarray]) -> np.ndarray:
@@ -270,7 +291,7 @@ def extend_flight(flight, *, rest: tuple[float, float], ramp: np.ndarray,
                   boot_time_s: float, err: SensorErrors, imu_noise: ImuNoise,
                   gdrift_end: np.ndarray, adrift_end: np.ndarray, gps: GpsNoise,
                   attitude_noise: AttitudeNoise, airspeed_noise: AirspeedNoise,
-                  aux_noise: float, rates: dict[str, float | None],
+                  aux_noise: float, air_data: AirDataErrors, rates: dict[str, float | None],
                   ref: tuple[float, float, float], wind: np.ndarray, earth_rotation: bool,
                   inertial_traj_gyro: bool):
     """Add rest periods and the gyro-bias ramp to a simulated flight (in place; returned).
@@ -295,8 +316,11 @@ def extend_flight(flight, *, rest: tuple[float, float], ramp: np.ndarray,
         The bias random walk at the flight's last IMU sample (rad/s, m/s^2).
     gps, attitude_noise, airspeed_noise, aux_noise
         The flight's aiding-sensor error models.
+    air_data : AirDataErrors
+        The flight's hidden pitot and vane errors.
     rates : dict
-        ``imu``, ``gps``, ``attitude``, ``airspeed`` (None without airspeed) in Hz.
+        ``imu``, ``gps``, ``attitude``, ``airspeed`` (None without airspeed), ``barometer``
+        in Hz.
     ref : (lat deg, lon deg, h m)
         The NED origin.
     wind : ndarray (3,)
@@ -317,7 +341,8 @@ def extend_flight(flight, *, rest: tuple[float, float], ramp: np.ndarray,
     t_flight0, t_flight1 = float(imu.time[0]), float(imu.time[-1])
     r_pre, r_post = (np.random.default_rng(s) for s in seed_seq.spawn(2))
     common = dict(err=err, imu_noise=imu_noise, gps=gps, attitude_noise=attitude_noise,
-                  airspeed_noise=airspeed_noise, aux_noise=aux_noise, rates=rates, ref=ref,
+                  airspeed_noise=airspeed_noise, aux_noise=aux_noise, air_data=air_data,
+                  rates=rates, ref=ref,
                   wind=wind, earth_rotation=earth_rotation, inertial_traj_gyro=inertial_traj_gyro)
     w_pre = w_post = None
     if pre > 0:
@@ -355,14 +380,16 @@ def extend_flight(flight, *, rest: tuple[float, float], ramp: np.ndarray,
         log.attitude = _joined(log.attitude, side(w_pre, att_cols), side(w_post, att_cols),
                                tside(w_pre, "att_t"), tside(w_post, "att_t"))
         if log.airspeed is not None:
-            log.airspeed = _joined(log.airspeed, side(w_pre, lambda w: {"airspeed": w.airspeed}),
-                                   side(w_post, lambda w: {"airspeed": w.airspeed}),
+            log.airspeed = _joined(log.airspeed, side(w_pre, lambda w: w.airspeed),
+                                   side(w_post, lambda w: w.airspeed),
                                    tside(w_pre, "as_t"), tside(w_post, "as_t"))
-            fa = log.extra["flow_angles"]
+        if "flow_angles" in log.extra:
             log.extra["flow_angles"] = _joined(
-                fa, side(w_pre, lambda w: {"alpha": w.alpha, "beta": w.beta}),
-                side(w_post, lambda w: {"alpha": w.alpha, "beta": w.beta}),
-                tside(w_pre, "as_t"), tside(w_post, "as_t"))
+                log.extra["flow_angles"], side(w_pre, lambda w: w.vanes),
+                side(w_post, lambda w: w.vanes), tside(w_pre, "as_t"), tside(w_post, "as_t"))
+        log.extra["barometer"] = _joined(log.extra["barometer"], side(w_pre, lambda w: w.baro),
+                                         side(w_post, lambda w: w.baro), tside(w_pre, "baro_t"),
+                                         tside(w_post, "baro_t"))
         gpos = flight.extras["global_position"]
         flight.extras["global_position"] = _joined(gpos, side(w_pre, gp_cols),
                                                    side(w_post, gp_cols), tside(w_pre, "att_t"),

@@ -6,12 +6,15 @@ file                   flight
 ``m3_plane.tlog``      fixed wing, ``plane`` profile (300 s: climb, turns both
                        ways, elevator / aileron / rudder doublets, speed changes,
                        a bank-to-bank roll sequence), RAW_IMU 50 Hz, GPS 5 Hz,
-                       ATTITUDE / VFR_HUD 5 Hz, MEMS noise and errors
+                       ATTITUDE / VFR_HUD / SCALED_PRESSURE 5 Hz, MEMS
+                       noise and errors, a pitot with seeded hidden scale
+                       and offset errors
 ``copter_quad.bin``    quadrotor, ``copter`` profile (240 s: hover, translations,
                        climbs, yaw turns, attitude steps), IMU 25 Hz, GPS 5 Hz,
-                       ATT 10 Hz, MEMS noise and errors
+                       ATT / BARO 10 Hz, MEMS noise and errors
 ``m2_study.csv``       the study's M2 (elevator doublet, 55 s, 1101 samples at
-                       20 Hz), its noise (K = 1) and instrument ranges, GPS 1 Hz
+                       20 Hz), its noise (K = 1) and instrument ranges, GPS 1 Hz,
+                       a perfect pitot and unbiased vanes (the study's air data)
 =====================  ==========================================================
 
 Each comes with ``<name>.truth.json``. The files are a pure function of the
@@ -34,11 +37,12 @@ __all__ = ["SAMPLES", "write_samples"]
 SAMPLES: dict[str, dict[str, Any]] = {
     "m3_plane.tlog": dict(profile="plane", seed=2007, noise="mems", errors="random",
                           error_ranges="mems", imu_rate=50.0, gps_rate=5.0, att_rate=5.0,
-                          airspeed_rate=5.0),
+                          airspeed_rate=5.0, baro_rate=5.0),
     "copter_quad.bin": dict(profile="copter", seed=2023, noise="mems", errors="random",
                             error_ranges="mems", imu_rate=25.0, gps_rate=5.0, att_rate=10.0),
     "m2_study.csv": dict(profile="m2", seed=2007, noise=1.0, errors="random",
-                         error_ranges="study", gps_rate=1.0, att_rate=20.0, airspeed_rate=20.0),
+                         error_ranges="study", gps_rate=1.0, att_rate=20.0, airspeed_rate=20.0,
+                         baro_rate=20.0, pitot="none", vanes="none"),
 }
 
 

@@ -5,6 +5,12 @@ were before the rest periods and the gyro-bias ramp were added; the test
 ``test_sim_rest.py::test_default_flights_unchanged`` compares today's flights to it.
 Regenerate only when a change of the default flights is intended:
 ``python tests/sim/_fingerprint.py`` (from the repository root).
+
+The air data changed on purpose with issue 22 (the pitot logs the indicated airspeed
+through hidden errors, a barometer, vanes only when asked, truth schema 2):
+:func:`without_air_data` drops those parts from a fingerprint, so that everything else
+(IMU, GPS, attitude, trajectory, the other truth keys) is still compared with the
+fingerprints of before.
 """
 
 from __future__ import annotations
@@ -52,6 +58,20 @@ def fingerprint(flight) -> dict[str, Any]:
     truth = {k: v for k, v in flight.truth.items() if k not in ("generator",)}
     truth.get("turbulence", {}).pop("rms_mps", None)
     out["truth"] = json.loads(json.dumps(truth))
+    return out
+
+
+#: logged series and truth keys of the air data (changed with issue 22)
+AIR_DATA_SERIES = ("airspeed.", "flow_angles.", "barometer.")
+AIR_DATA_TRUTH = ("schema", "air_data", "airspeed_noise", "airspeed_model")
+
+
+def without_air_data(fp: dict[str, Any]) -> dict[str, Any]:
+    """``fp`` without the air-data series and truth keys (a copy)."""
+    out = {k: v for k, v in fp.items() if not k.startswith(AIR_DATA_SERIES)}
+    truth = {k: v for k, v in fp["truth"].items() if k not in AIR_DATA_TRUTH}
+    truth["rates_hz"] = {k: v for k, v in truth["rates_hz"].items() if k != "barometer"}
+    out["truth"] = truth
     return out
 
 

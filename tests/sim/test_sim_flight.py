@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from fprlog.atmosphere import eas2tas, isa_density
 from fprlog.flightlog import FlightLog
-from fprlog.geodesy import geodetic2ned
+from fprlog.geodesy import geodetic2ned, ned2geodetic
 from fprlog.sim.aiding import GpsNoise, gauss_markov
 from fprlog.sim.flight import simulate_flight
 from fprlog.sim.sensors import ERROR_RANGES, PARAM_NAMES, SensorErrors, apply_errors
@@ -14,7 +15,7 @@ from fprlog.sim.sensors import ERROR_RANGES, PARAM_NAMES, SensorErrors, apply_er
 
 def test_noise_free_flight_is_the_truth():
     f = simulate_flight("m3", seed=4, noise=0.0, errors="none", aux_noise=0.0,
-                        earth_rotation=False)
+                        earth_rotation=False, pitot="none", vanes="none")
     assert isinstance(f.log, FlightLog)
     tr, imu = f.trajectory, f.log.imu[0]
     assert np.array_equal(imu.time, tr.time) and tr.time[0] == pytest.approx(10.0)
@@ -31,7 +32,17 @@ def test_noise_free_flight_is_the_truth():
     att = f.log.attitude.stack(("roll", "pitch", "yaw"))
     every = int(round(imu.rate_hz / f.log.attitude.rate_hz))
     assert np.abs(att - tr.euler[::every]).max() < 1e-12
-    assert np.abs(f.log.airspeed["airspeed"] - tr.airspeed[::every]).max() < 1e-12
+    # a perfect pitot indicates the equivalent airspeed (ISA density at the ellipsoid height
+    # the GPS reports), unbiased vanes the true flow angles
+    pos = tr.pos_ned[::every]
+    height = ned2geodetic(pos[:, 0], pos[:, 1], pos[:, 2], ref["lat_deg"], ref["lon_deg"],
+                          ref["height_m"])[2]
+    tas = f.log.airspeed["airspeed"] * eas2tas(isa_density(height))
+    assert np.abs(tas - tr.airspeed[::every]).max() < 1e-9
+    assert f.log.airspeed.notes["airspeed_kind"] == "indicated"
+    fa = f.log.extra["flow_angles"]
+    assert np.abs(fa["alpha"] - tr.alpha[::every]).max() < 1e-15
+    assert np.abs(fa["beta"] - tr.beta[::every]).max() < 1e-15
 
 
 def test_errors_and_noise_are_applied_as_stated():

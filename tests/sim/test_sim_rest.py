@@ -1,7 +1,7 @@
 """Rest periods on the ground and the gyro-bias ramp (fprlog/sim/rest.py, both engines).
 
 The default flights (no rest, no ramp) are compared with fingerprints taken before the
-feature existed (tests/sim/_fingerprint.py).
+feature existed (tests/sim/_fingerprint.py), less the air data that issue 22 changed.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from fprlog.rotations import euler2dcm
 from fprlog.sim.flight import simulate_flight
 from fprlog.sim.rest import REST_GAP_S
 
-from _fingerprint import CASES, DATA, fingerprint, simulate  # noqa: I001 (tests/sim on sys.path)
+from _fingerprint import (CASES, DATA, fingerprint, simulate,  # noqa: I001 (tests/sim on path)
+                          without_air_data)
 
 GYRO = ("gyro_x", "gyro_y", "gyro_z")
 ACCEL = ("accel_x", "accel_y", "accel_z")
@@ -48,7 +49,7 @@ def test_default_flights_unchanged(name):
     if engine == "jsbsim":
         pytest.importorskip("jsbsim")
     ref = json.loads(DATA.read_text(encoding="utf-8"))[name]
-    _close(fingerprint(simulate(engine, kw)), ref, name)
+    _close(without_air_data(fingerprint(simulate(engine, kw))), without_air_data(ref), name)
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +131,6 @@ def test_drift_continues_through_rest_and_ramp_is_linear():
     r = t["gyro_bias_ramp"]
     f0 = t["rest"]["flight_window"][0]
     assert r["rate"] == list(ramp) and r["t_ref_s"] == f0
-    imu = f.log.imu[0]
     _check_rest_imu(f, lambda rb: t["gravity_mps2"], lambda rb: t["reference"]["lat_deg"])
     walk = 1e-4 * math.sqrt(30.0 + 30.0)                # random-walk spread over rest + gap
     for w, rb in zip(t["rest_windows"], t["rest_gyro_bias"]):

@@ -50,6 +50,10 @@ def test_format_option_and_errors_file_round_trip(tmp_path):
     (["--profile", "m1", "--seed", "1", "--imu-rate", "0"], "--imu-rate"),
     (["--profile", "m1", "--seed", "1", "--wind", "3"], "--wind"),
     (["--profile", "m1", "--seed", "1", "--errors", "missing.json"], "missing.json"),
+    (["--profile", "m1", "--seed", "1", "--airspeed-ratio-error", "0"], "--airspeed-ratio-error"),
+    (["--profile", "m1", "--seed", "1", "--pitot-noise-pa", "-1"], "--pitot-noise-pa"),
+    (["--profile", "m1", "--seed", "1", "--pitot-offset-pa", "nan"], "--pitot-offset-pa"),
+    (["--profile", "copter", "--seed", "1", "--vanes", "--format", "ulg"], "fixed wings"),
 ])
 def test_bad_options_exit_2_with_one_message(tmp_path, capsys, args, needle):
     assert main(["simulate", str(tmp_path / "x.tlog"), *args]) == 2
@@ -73,6 +77,33 @@ def test_bad_outputs_and_bad_errors_files_exit_2(tmp_path, capsys):
                  "--errors", str(bad)]) == 2
     assert "JSON" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["e.json"]
+
+
+def test_pitot_vane_and_wind_options(tmp_path, capsys):
+    out = tmp_path / "v.ulg"
+    assert main(["simulate", str(out), "--profile", "m1", "--seed", "3", "--duration", "10",
+                 "--airspeed-ratio-error", "1.1", "--pitot-offset-pa", "0.5",
+                 "--pitot-noise-pa", "0", "--vanes", "--wind", "3,4"]) == 0
+    assert "pitot: hidden pressure scale 1.1000" in capsys.readouterr().out
+    air = json.loads((tmp_path / "v.truth.json").read_text())["air_data"]
+    assert air["pitot"]["pressure_scale"] == 1.1 and air["pitot"]["offset_pa"] == 0.5
+    assert air["pitot"]["noise_pa"] == 0.0 and air["pitot"]["airspeed_scale"] == 1.1 ** 0.5
+    assert air["wind_ned_mps"] == [3.0, 4.0, 0.0] and air["vanes"]["alpha"]["scale"] != 1.0
+    # only the offset given: the pressure scale is the seed's draw
+    assert main(["simulate", str(tmp_path / "o.csv"), "--profile", "m1", "--seed", "3",
+                 "--duration", "10", "--pitot-offset-pa", "0"]) == 0
+    other = json.loads((tmp_path / "o.truth.json").read_text())["air_data"]
+    assert other["pitot"]["offset_pa"] == 0.0 and other["pitot"]["pressure_scale"] != 1.1
+    assert other["vanes"] is None and other["pitot"]["noise_pa"] == 3.0
+
+
+@pytest.mark.parametrize("ext", ["bin", "tlog"])
+def test_vanes_in_an_ardupilot_log_exit_2_naming_the_format(ext, tmp_path, capsys):
+    assert main(["simulate", str(tmp_path / f"v.{ext}"), "--profile", "m1", "--seed", "1",
+                 "--vanes"]) == 2
+    err = capsys.readouterr().err
+    assert f"(.{ext}) has no message for flow-angle vanes" in err and "Traceback" not in err
+    assert not list(tmp_path.iterdir())
 
 
 def test_sample_logs_are_what_the_documented_command_writes(tmp_path):

@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from pymavlink import DFReader, mavutil
 
-from fprlog.errors import FprlogError
+from fprlog.atmosphere import density_from_pressure_temperature, eas2tas
+from fprlog.errors import FprlogError, UnsupportedOutputError
 from fprlog.sim.flight import WALL_EPOCH, simulate_flight
 from fprlog.sim.sensors import SensorErrors
-from fprlog.sim.writers import format_from_path, truth_path, write_log
+from fprlog.sim.writers import check_format_holds, format_from_path, truth_path, write_log
 
 G0 = 9.80665
 
@@ -30,7 +31,17 @@ def copter():
 
 @pytest.fixture(scope="module")
 def study():
-    return simulate_flight("m2", seed=13, gps_rate=1.0, att_rate=20.0, airspeed_rate=20.0)
+    return simulate_flight("m2", seed=13, gps_rate=1.0, att_rate=20.0, airspeed_rate=20.0,
+                           pitot="none", vanes="none")
+
+
+def _sensor_tas(flight):
+    """The pitot's indicated airspeed as a true airspeed (m/s): x EAS2TAS of the in-memory
+    barometer's density at the airspeed times."""
+    s, baro = flight.log.airspeed, flight.log.extra["barometer"]
+    p = np.interp(s.time, baro.time, baro["pressure"])
+    t_k = np.interp(s.time, baro.time, baro["temperature"]) + 273.15
+    return s["airspeed"] * eas2tas(density_from_pressure_temperature(p, t_k))
 
 
 def _tlog_messages(path):
@@ -155,7 +166,8 @@ def test_csv_reads_back_with_fprlog_reader(study, tmp_path):
     assert len(gps) == 56 and gps.median_rate_hz == pytest.approx(1.0)   # the study's 1 s GPS
     assert np.abs(gps["lat"] - study.log.gps[0]["lat"]).max() <= 0.5e-9 + 1e-13
     assert np.allclose(log.attitude["yaw"], study.log.attitude["yaw"], rtol=1e-9)
-    assert np.allclose(log.airspeed["airspeed"], study.log.airspeed["airspeed"], rtol=1e-9)
+    # the study's vt is a true airspeed: the pitot's indicated one x EAS2TAS
+    assert np.allclose(log.airspeed["airspeed"], _sensor_tas(study), rtol=1e-9)
     assert np.allclose(log.extra["flow_angles"]["alpha"], study.log.extra["flow_angles"]["alpha"],
                        rtol=1e-9)
 
@@ -197,3 +209,115 @@ def test_truth_file_holds_the_errors_and_writes_are_atomic(plane, tmp_path, monk
     assert format_from_path("A.BIN") == "bin"
     with pytest.raises(ValueError):
         format_from_path("a.ulog")
+
+
+# ---- air data (issue 22): read back with pymavlink directly -----------------------------
+
+
+def test_bin_air_data_messages_and_units(plane, tmp_path):
+    """ARSP: the indicated airspeed m/s, DiffPress Pa, Temp degC (0.01); BARO: Press Pa,
+    Temp degC (0.01); PARM: the configured ARSPD_RATIO, not the true one."""
+    path, tpath = write_log(plane, tmp_path / "p.bin")
+    df = DFReader.DFReader_binary(str(path))
+    rows: dict[str, list] = {}
+    while (m := df.recv_msg()) is not None:
+        rows.setdefault(m.get_type(), []).append(m)
+    fmt = {f.name: (f.format, ",".join(f.columns)) for f in df.formats.values()}
+    assert fmt["BARO"] == ("QBffcfIffB", "TimeUS,I,Alt,Press,Temp,CRt,SMS,Offset,GndTemp,Health")
+    assert fmt["ARSP"] == ("QBffcffBBffB",
+                           "TimeUS,I,Airspeed,DiffPress,Temp,RawPress,Offset,U,H,Hp,TR,Pri")
+    s, baro = plane.log.airspeed, plane.log.extra["barometer"]
+    arsp = rows["ARSP"]
+    assert len(arsp) == len(s) == 401                                     # 40 s at 10 Hz
+    f32 = lambda x: np.asarray(x).astype(np.float32).astype(np.float64)  # noqa: E731
+    np.testing.assert_array_equal([m.Airspeed for m in arsp], f32(s["airspeed"]))
+    np.testing.assert_array_equal([m.DiffPress for m in arsp], f32(s["diff_pressure"]))
+    assert np.abs(np.array([m.Temp for m in arsp]) - s["temperature"]).max() <= 0.005 + 1e-9
+    assert all(m.RawPress == m.DiffPress and m.Offset == 0.0 for m in arsp)
+    ratio = plane.air_data.pitot.ratio_logged
+    ias = np.array([m.Airspeed for m in arsp])
+    dp = np.array([m.DiffPress for m in arsp])
+    np.testing.assert_allclose(ias, np.sqrt(ratio * np.maximum(dp, 0)), rtol=1e-6)
+    bar = rows["BARO"]
+    assert len(bar) == len(baro) == 401
+    np.testing.assert_array_equal([m.Press for m in bar], f32(baro["pressure"]))
+    assert np.abs(np.array([m.Temp for m in bar]) - baro["temperature"]).max() <= 0.005 + 1e-9
+    assert 90000.0 < bar[0].Press < 95000.0 and all(m.Health == 1 for m in bar)       # Pa, 700 m
+    alt = np.array([m.Alt for m in bar])
+    gp = plane.extras["global_position"]
+    np.testing.assert_allclose(alt, np.interp(baro.time, gp.time, gp["height"])
+                               - plane.truth["home_height_m"], atol=1e-4)
+    params = {m.Name: m.Value for m in rows["PARM"]}
+    assert params["ARSPD_RATIO"] == pytest.approx(1.9936, rel=1e-7)
+    assert params["ARSPD_RATIO"] != pytest.approx(plane.air_data.pitot.ratio_true, rel=1e-3)
+    assert params["ARSPD_OFFSET"] == 0.0 and params["ARSPD_AUTOCAL"] == 0.0
+    assert params["ARSPD_TYPE"] == 2.0
+    messages = json.loads(tpath.read_text())["log"]["messages"]
+    assert messages["BARO"] == 401 and messages["ARSP"] == 401
+
+
+def test_copter_bin_has_a_barometer_and_no_airspeed(copter, tmp_path):
+    path, _ = write_log(copter, tmp_path / "c.bin")
+    df = DFReader.DFReader_binary(str(path))
+    rows: dict[str, list] = {}
+    while (m := df.recv_msg()) is not None:
+        rows.setdefault(m.get_type(), []).append(m)
+    assert "ARSP" not in rows and len(rows["BARO"]) == len(copter.log.extra["barometer"])
+    assert not any(m.Name.startswith("ARSPD_R") for m in rows["PARM"])
+
+
+def test_tlog_air_data_messages_and_units(plane, tmp_path):
+    """SCALED_PRESSURE press_abs / press_diff hPa, temperatures cdegC; VFR_HUD.airspeed the
+    indicated airspeed; PARAM_VALUE ARSPD_RATIO, ARSPD_OFFSET, ARSPD_AUTOCAL."""
+    path, tpath = write_log(plane, tmp_path / "p.tlog")
+    by: dict[str, list] = {}
+    for m in _tlog_messages(path):
+        by.setdefault(m.get_type(), []).append(m)
+    baro, s = plane.log.extra["barometer"], plane.log.airspeed
+    sp = by["SCALED_PRESSURE"]
+    assert len(sp) == len(baro) == 401
+    np.testing.assert_allclose([m.press_abs for m in sp], baro["pressure"] / 100.0, rtol=1e-7)
+    np.testing.assert_allclose([m.press_diff for m in sp], s["diff_pressure"] / 100.0,
+                               rtol=1e-6, atol=1e-7)
+    np.testing.assert_array_equal([m.temperature for m in sp],
+                                  np.rint(baro["temperature"] * 100.0))
+    np.testing.assert_array_equal([m.temperature_press_diff for m in sp],
+                                  np.rint(s["temperature"] * 100.0))
+    hud = by["VFR_HUD"]
+    t_att = plane.log.attitude.time
+    np.testing.assert_allclose([m.airspeed for m in hud], np.interp(t_att, s.time, s["airspeed"]),
+                               rtol=1e-6)
+    params = {m.param_id: m.param_value for m in by["PARAM_VALUE"]}
+    assert params["ARSPD_RATIO"] == pytest.approx(1.9936, rel=1e-7)
+    assert params["ARSPD_OFFSET"] == 0.0 and params["ARSPD_AUTOCAL"] == 0.0
+    assert json.loads(tpath.read_text())["log"]["messages"]["SCALED_PRESSURE"] == 401
+
+
+def test_csv_vt_is_the_sensors_true_airspeed_and_vanes_only_when_fitted(tmp_path):
+    plain = simulate_flight("m2", seed=13, duration_s=10.0, att_rate=20.0, airspeed_rate=20.0)
+    path, tpath = write_log(plain, tmp_path / "m2.csv")
+    rows = [r.split(",") for r in path.read_text().splitlines()[3:]]
+    head = path.read_text().splitlines()[2].split(",")
+    i_vt, i_a, i_b = head.index("vt"), head.index("alpha"), head.index("beta")
+    vt = np.array([float(r[i_vt]) for r in rows if r[i_vt]])
+    np.testing.assert_allclose(vt, _sensor_tas(plain), rtol=1e-9)
+    assert all(r[i_a] == "" and r[i_b] == "" for r in rows)              # no vanes
+    assert json.loads(tpath.read_text())["log"]["vanes"] is False
+    vaned = simulate_flight("m2", seed=13, duration_s=10.0, att_rate=20.0, airspeed_rate=20.0,
+                            vanes=True)
+    path, _ = write_log(vaned, tmp_path / "v.csv")
+    rows = [r.split(",") for r in path.read_text().splitlines()[3:]]
+    alpha = np.array([float(r[i_a]) for r in rows if r[i_a]])
+    np.testing.assert_allclose(alpha, vaned.log.extra["flow_angles"]["alpha"], rtol=1e-9)
+
+
+@pytest.mark.parametrize("ext", ["tlog", "bin"])
+def test_vanes_in_an_ardupilot_log_are_a_clean_error(ext, tmp_path):
+    vaned = simulate_flight("m1", seed=2, duration_s=5.0, vanes=True)
+    with pytest.raises(UnsupportedOutputError, match="vanes") as err:
+        write_log(vaned, tmp_path / f"v.{ext}")
+    assert err.value.exit_code == 2 and (".bin" in str(err.value) or ".tlog" in str(err.value))
+    assert os.listdir(tmp_path) == []                                     # nothing written
+    check_format_holds(ext, vanes=False)
+    for ok in ("ulg", "csv"):
+        check_format_holds(ok, vanes=True)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import pyulog
 
+from fprlog.atmosphere import RHO0_KGPM3, density_from_pressure_temperature, eas2tas
 from fprlog.cli import main
 from fprlog.io import read_log
 from fprlog.io.ulog import ULOG_MAGIC, scan_records
@@ -103,7 +104,7 @@ def test_fprlog_reader_round_trip_copter(copter, tmp_path):
     path, tpath = write_log(copter, tmp_path / "c.ulg")
     log = read_log(path)
     assert log.meta["vehicle_type"] == "quadrotor" and log.meta["vehicle_class"] == "multirotor"
-    assert log.airspeed is None and set(log.extra) <= {"vehicle_state"}
+    assert log.airspeed is None and set(log.extra) <= {"vehicle_state", "barometer"}
     assert len(log.imu[0]) == 2001 and log.imu[0].median_rate_hz == pytest.approx(100.0)
     assert log.params["SYS_AUTOSTART"] == 4001 and log.params["MAV_TYPE"] == 2
     yaw = np.angle(np.exp(1j * (log.attitude["yaw"] - copter.log.attitude["yaw"])))
@@ -128,7 +129,7 @@ def test_pyulog_parses_without_corruption(plane, plane_ulg):
     ulog, printed = _pyulog(path)
     assert printed == "" and not ulog.file_corruption and not ulog.dropouts
     names = sorted(d.name for d in ulog.data_list)
-    assert names == sorted(TOPICS)
+    assert names == sorted(set(TOPICS) - {"airflow_aoa", "airflow_slip"})   # no vanes fitted
     assert ulog.msg_info_dict["sys_name"] == "PX4" and len(ulog.msg_info_dict["ver_sw"]) == 40
     assert ulog.msg_info_dict["ver_sw_release"] == VER_SW_RELEASE
     assert ulog.get_version_info_str() == "v1.11.3"
@@ -218,3 +219,66 @@ def test_cli_simulate_and_inspect(tmp_path, capsys):
     assert main(["inspect", str(out)]) == 0
     text = capsys.readouterr().out
     assert "ulog" in text and "sensor_combined[0]" in text and "PX4 v1.11.3" in text
+
+
+# ---- air data (issue 22): read back with pyulog directly --------------------------------
+
+
+def test_air_data_topics_and_units(tmp_path):
+    """airspeed: indicated = the pitot's, true = indicated x EAS2TAS of the barometer's
+    density; differential_pressure in Pa (PX4's IAS = sqrt(2 dp / rho0)); vehicle_air_data
+    Pa, degC, kg/m^3; airflow_aoa / airflow_slip the vanes (rad); ASPD_SCALE 1."""
+    f = simulate_flight("plane", seed=5, duration_s=20.0, vanes=True)
+    path, tpath = write_log(f, tmp_path / "v.ulg")
+    ulog, printed = _pyulog(path)
+    assert printed == "" and not ulog.file_corruption
+    assert sorted(d.name for d in ulog.data_list) == sorted(TOPICS)
+    fields = {n: [(f_[0], f_[2]) for f_ in ulog.message_formats[n].fields]
+              for n in ("vehicle_air_data", "differential_pressure", "airflow_aoa")}
+    assert fields["vehicle_air_data"][:7] == [
+        ("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"),
+        ("uint32_t", "baro_device_id"), ("float", "baro_alt_meter"),
+        ("float", "baro_temp_celcius"), ("float", "baro_pressure_pa"), ("float", "rho")]
+    assert [n for _, n in fields["differential_pressure"]] == [
+        "timestamp", "error_count", "differential_pressure_raw_pa",
+        "differential_pressure_filtered_pa", "temperature", "device_id"]
+    assert fields["airflow_aoa"][:3] == [("uint64_t", "timestamp"), ("float", "aoa_rad"),
+                                         ("bool", "valid")]
+    s, baro, fa = f.log.airspeed, f.log.extra["barometer"], f.log.extra["flow_angles"]
+    asp = ulog.get_dataset("airspeed").data
+    _f32_close(asp["indicated_airspeed_m_s"].astype(float), s["airspeed"], "indicated")
+    rho = density_from_pressure_temperature(np.interp(s.time, baro.time, baro["pressure"]),
+                                            np.interp(s.time, baro.time, baro["temperature"])
+                                            + 273.15)
+    np.testing.assert_allclose(asp["true_airspeed_m_s"], s["airspeed"] * eas2tas(rho), rtol=1e-6)
+    assert np.all(asp["true_airspeed_m_s"] > asp["indicated_airspeed_m_s"])   # 700 m up
+    dp = ulog.get_dataset("differential_pressure").data
+    ratio = f.air_data.pitot.ratio_logged
+    np.testing.assert_allclose(dp["differential_pressure_raw_pa"],
+                               s["diff_pressure"] * ratio * RHO0_KGPM3 / 2.0, rtol=1e-6)
+    np.testing.assert_allclose(np.sqrt(2.0 * dp["differential_pressure_filtered_pa"] / RHO0_KGPM3),
+                               asp["indicated_airspeed_m_s"], rtol=1e-6)
+    air = ulog.get_dataset("vehicle_air_data").data
+    _f32_close(air["baro_pressure_pa"].astype(float), baro["pressure"], "pressure")
+    _f32_close(air["baro_temp_celcius"].astype(float), baro["temperature"], "temperature")
+    np.testing.assert_allclose(air["rho"], density_from_pressure_temperature(
+        baro["pressure"], baro["temperature"] + 273.15), rtol=1e-6)
+    assert 1.0 < air["rho"].min() <= air["rho"].max() < 1.225                 # kg/m^3
+    aoa, slip = ulog.get_dataset("airflow_aoa").data, ulog.get_dataset("airflow_slip").data
+    _f32_close(aoa["aoa_rad"].astype(float), fa["alpha"], "aoa")
+    _f32_close(slip["slip_rad"].astype(float), fa["beta"], "slip")
+    assert np.all(aoa["valid"] == 1) and np.all(slip["valid"] == 1)
+    p = ulog.initial_parameters
+    assert p["ASPD_SCALE"] == 1.0 and p["ASPD_SCALE_EST"] == 0 and p["SENS_DPRES_OFF"] == 0.0
+    messages = json.loads(tpath.read_text())["log"]["messages"]
+    assert messages["airflow_aoa"] == messages["airspeed"] == len(s)
+    assert messages["vehicle_air_data"] == len(baro)
+
+
+def test_copter_has_vehicle_air_data_only(copter, tmp_path):
+    path, _ = write_log(copter, tmp_path / "c.ulg")
+    ulog, _ = _pyulog(path)
+    names = {d.name for d in ulog.data_list}
+    assert "vehicle_air_data" in names
+    assert not names & {"airspeed", "differential_pressure", "airflow_aoa", "airflow_slip"}
+    assert "ASPD_SCALE" not in ulog.initial_parameters

@@ -10,6 +10,12 @@ target directory and is moved into place with ``os.replace`` only when both
 are complete, so an error never leaves a half-written log. The output is a
 pure function of the flight: no wall-clock time, host name or random state
 enters the bytes, so the same seed gives byte-identical files.
+
+Flow-angle vanes (``log.extra["flow_angles"]``) are written to ULog
+(``airflow_aoa``, ``airflow_slip``) and the CSV only: ArduPilot logs no vane
+angles (its ``AOA`` / ``AOA_SSA`` are computed from airspeed, wind and velocity), so
+a flight with vanes as tlog or .bin raises
+:class:`~fprlog.errors.UnsupportedOutputError` (:func:`check_format_holds`).
 """
 
 from __future__ import annotations
@@ -19,12 +25,39 @@ import os
 from pathlib import Path
 
 from fprlog.atomic import atomic_write_many
-from fprlog.errors import FprlogError
+from fprlog.errors import FprlogError, UnsupportedOutputError
 
-__all__ = ["FORMATS", "format_from_path", "truth_path", "write_log"]
+__all__ = ["FORMATS", "VANE_FORMATS", "format_from_path", "truth_path", "check_format_holds",
+           "write_log"]
 
 #: format name -> file extension
 FORMATS = {"tlog": ".tlog", "bin": ".bin", "ulg": ".ulg", "csv": ".csv"}
+#: the formats that hold flow-angle vanes
+VANE_FORMATS = ("ulg", "csv")
+_FORMAT_NAMES = {"tlog": "an ArduPilot MAVLink telemetry log (.tlog)",
+                 "bin": "an ArduPilot DataFlash log (.bin)", "ulg": "a PX4 ULog (.ulg)",
+                 "csv": "the study's CSV (.csv)"}
+
+
+def check_format_holds(fmt: str, *, vanes: bool) -> None:
+    """Check that format ``fmt`` has a message for every sensor of a flight.
+
+    Parameters
+    ----------
+    fmt : {"tlog", "bin", "ulg", "csv"}
+    vanes : bool
+        The flight has flow-angle vanes.
+
+    Raises
+    ------
+    UnsupportedOutputError
+        Vanes in tlog or .bin (ArduPilot logs none).
+    """
+    if vanes and fmt not in VANE_FORMATS:
+        raise UnsupportedOutputError(
+            f"{_FORMAT_NAMES.get(fmt, fmt)} has no message for flow-angle vanes (ArduPilot "
+            "logs none: its AOA is computed, not measured); write a flight with vanes as "
+            ".ulg or .csv")
 
 
 def format_from_path(path: str | os.PathLike) -> str:
@@ -76,6 +109,8 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None, *,
         Unknown format.
     FprlogError
         The directory does not exist or is not writable.
+    UnsupportedOutputError
+        The format has no message for one of the flight's sensors (vanes in tlog or .bin).
     """
     path = Path(path)
     fmt = format_from_path(path) if fmt is None else fmt.lower()
@@ -85,6 +120,7 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None, *,
         raise ValueError(f"imu_message={imu_message!r} is for tlog only, not {fmt}")
     if not path.parent.is_dir():
         raise FprlogError("directory does not exist", path.parent)
+    check_format_holds(fmt, vanes="flow_angles" in flight.log.extra)
     if fmt == "tlog":
         from fprlog.sim.writers.tlog import tlog_bytes as encode
     elif fmt == "bin":

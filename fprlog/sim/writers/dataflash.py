@@ -10,8 +10,11 @@ one FMT per message, as ArduPilot writes it; FMTU/UNIT/MULT are omitted
 (optional).
 
 Message layouts are those of ArduPilot 4.3 - 4.5 (copied from the FMT records
-of a real ArduCopter 4.3.6 log), so readers see exactly what a flight
-controller writes:
+of a real ArduCopter 4.3.6 log; later ArduPilot adds ``AltAMSL`` after ``Alt`` in
+BARO, so readers take fields by name), so readers see exactly what a flight
+controller writes. ArduPilot logs no vane angles (its ``AOA`` message is computed
+from airspeed, wind and velocity): a flight with vanes cannot be written here
+(:class:`~fprlog.errors.UnsupportedOutputError`).
 
 ====  ==================  ==============================================
 msg   format              fields used (units)
@@ -21,8 +24,15 @@ GPS   QBBIHBcLLeffffB     Status 3, GMS/GWk GPS time, NSats, HDop, Lat/Lng,
                           Alt m (cm resolution), Spd m/s, GCrs deg, VZ m/s down
 GPA   QBCCCCfBIHf         VDop, HAcc, VAcc m, SAcc m/s (cm resolution)
 ATT   QccccCCCCB          Roll, Pitch deg, Yaw deg [0, 360) (0.01 deg resolution)
-ARSP  QBffcffBBffB        Airspeed m/s, DiffPress Pa (fixed wing only)
-PARM  QNff                INS_* calibration in effect, ARSPD_TYPE
+ARSP  QBffcffBBffB        Airspeed m/s (indicated), DiffPress Pa, Temp degC
+                          (0.01 degC), RawPress = DiffPress + Offset Pa,
+                          Offset = ARSPD_OFFSET Pa (fixed wing only)
+BARO  QBffcfIffB          Alt m above the first sample's ground (the home),
+                          Press Pa (static), Temp degC (0.01 degC), CRt m/s
+                          up, SMS ms, Offset 0, GndTemp degC, Health 1
+PARM  QNff                INS_* calibration in effect, ARSPD_TYPE, and on a fixed
+                          wing ARSPD_RATIO (the configured ratio), ARSPD_OFFSET,
+                          ARSPD_AUTOCAL 0
 MSG   QZ                  firmware string, frame, simulator note
 MODE  QMBB                AUTO
 ====  ==================  ==============================================
@@ -37,6 +47,7 @@ import numpy as np
 from pymavlink.DFReader import FORMAT_TO_STRUCT
 
 from fprlog.sim.flight import WALL_EPOCH
+from fprlog.sim.writers import check_format_holds
 
 __all__ = ["dataflash_bytes", "MESSAGES", "HEAD"]
 
@@ -49,6 +60,7 @@ MESSAGES: dict[str, tuple[int, str, str]] = {
     "ATT": (68, "QccccCCCCB", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw,AEKF"),
     "GPS": (87, "QBBIHBcLLeffffB", "TimeUS,I,Status,GMS,GWk,NSats,HDop,Lat,Lng,Alt,Spd,GCrs,VZ,Yaw,U"),
     "GPA": (88, "QBCCCCfBIHf", "TimeUS,I,VDop,HAcc,VAcc,SAcc,YAcc,VV,SMS,Delta,Und"),
+    "BARO": (64, "QBffcfIffB", "TimeUS,I,Alt,Press,Temp,CRt,SMS,Offset,GndTemp,Health"),
     "ARSP": (107, "QBffcffBBffB", "TimeUS,I,Airspeed,DiffPress,Temp,RawPress,Offset,U,H,Hp,TR,Pri"),
     "MODE": (115, "QMBB", "TimeUS,Mode,ModeNum,Rsn"),
     "IMU": (162, "QBffffffIIfBBHH", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ,EG,EA,T,GH,AH,GHz,AHz"),
@@ -56,7 +68,6 @@ MESSAGES: dict[str, tuple[int, str, str]] = {
 _FMT_FORMAT, _FMT_COLUMNS = "BBnNZ", "Type,Length,Name,Format,Columns"
 _GPS_EPOCH_UNIX = 315964800.0      # 1980-01-06T00:00:00Z
 _GPS_LEAP_S = 18.0                 # GPS - UTC since 2017
-_ARSPD_RATIO = 1.9936              # ArduPilot's default ARSPD_RATIO: V^2 = ratio * dp
 _MODE_AUTO = {"fixed_wing": 10, "quadrotor": 3}
 
 
@@ -148,10 +159,23 @@ def _arsp_records(flight) -> list:
     s = flight.log.airspeed
     if s is None:
         return []
-    v = s["airspeed"]
-    dp = v * v / _ARSPD_RATIO
-    return [(int(us), 7, "ARSP", (int(us), 0, v[k], dp[k], 25.0, dp[k], 0.0, 1, 1, 1.0, 0.0, 1))
+    v, dp, temp = s["airspeed"], s["diff_pressure"], s["temperature"]
+    off = float(flight.log.params.get("ARSPD_OFFSET", 0.0))
+    return [(int(us), 7, "ARSP", (int(us), 0, v[k], dp[k], temp[k], dp[k] + off, off, 1, 1, 1.0,
+                                  0.0, 1))
             for k, us in enumerate(_us(s.time))]
+
+
+def _baro_records(flight) -> list:
+    s = flight.log.extra["barometer"]
+    gp = flight.extras["global_position"]
+    alt = np.interp(s.time, gp.time, gp["height"]) - flight.truth["home_height_m"]
+    climb = -np.interp(s.time, gp.time, gp["vel_d"])
+    temp = s["temperature"]
+    us = _us(s.time)
+    return [(int(us[k]), 8, "BARO", (int(us[k]), 0, alt[k], s["pressure"][k], temp[k], climb[k],
+                                     int(us[k] // 1000) % 2**32, 0.0, temp[0], 1))
+            for k in range(len(s))]
 
 
 def _start_records(flight) -> list:
@@ -168,10 +192,17 @@ def _start_records(flight) -> list:
 
 
 def dataflash_bytes(flight) -> tuple[bytes, dict]:
-    """Encode ``flight`` as DataFlash bytes; returns (bytes, details for the truth file)."""
+    """Encode ``flight`` as DataFlash bytes; returns (bytes, details for the truth file).
+
+    Raises
+    ------
+    UnsupportedOutputError
+        The flight has vanes (``log.extra["flow_angles"]``): ArduPilot logs none.
+    """
+    check_format_holds("bin", vanes="flow_angles" in flight.log.extra)
     enc = _Encoder()
     recs = (_start_records(flight) + _imu_records(flight) + _gps_records(flight)
-            + _att_records(flight) + _arsp_records(flight))
+            + _att_records(flight) + _arsp_records(flight) + _baro_records(flight))
     recs.sort(key=lambda r: (r[0], r[1]))
     buf = io.BytesIO()
     buf.write(enc.header())
@@ -182,6 +213,8 @@ def dataflash_bytes(flight) -> tuple[bytes, dict]:
         counts[name] = counts.get(name, 0) + 1
     details = {"messages": counts,
                "quantisation": {"IMU": "float32", "ATT": "0.01 deg", "GPS.Alt": "1 cm",
-                                "GPS.Lat/Lng": "1e-7 deg", "GPA.HAcc/VAcc/SAcc": "1 cm(/s)"},
+                                "GPS.Lat/Lng": "1e-7 deg", "GPA.HAcc/VAcc/SAcc": "1 cm(/s)",
+                                "ARSP": "float32, Temp 0.01 degC",
+                                "BARO": "float32, Temp 0.01 degC"},
                "formats": {k: v[1] for k, v in MESSAGES.items()}}
     return buf.getvalue(), details

@@ -7,8 +7,14 @@ alpha beta h lat lgt odo``. The file starts with the flag line
 vehicle=...`` so every value is SI (lat/lgt in degrees).
 
 Rows are the union of the streams' time stamps; each column group (IMU,
-attitude, airspeed + vanes, GPS) is filled on its own rows and left empty
-elsewhere, as the CSV reader expects for streams at different rates. Columns no
+attitude, airspeed, vanes, GPS) is filled on its own rows and left empty
+elsewhere, as the CSV reader expects for streams at different rates.
+
+Air data: the study's ``vt`` is a true airspeed, so it is the pitot's reading turned
+into one, indicated x EAS2TAS with the barometer's density
+(:func:`fprlog.sim.airdata.logged_density`): the pitot's hidden scale and offset
+stay in it. ``alpha`` and ``beta`` are the vanes' when the flight has vanes
+(``vanes="none"`` for the study's unbiased ones), else empty. Columns no
 sensor measures (u, v, w, the six state derivatives, odo) are written as 0,
 the study's "not available" (its helper: "fill the column with zeros").
 Numbers are written with 10 significant digits (lat/lgt with 1e-9 deg).
@@ -19,6 +25,10 @@ from __future__ import annotations
 import io
 
 import numpy as np
+
+from fprlog.atmosphere import eas2tas
+from fprlog.flightlog import Stream
+from fprlog.sim.airdata import logged_density
 
 __all__ = ["csv_bytes", "COLUMNS"]
 
@@ -41,7 +51,10 @@ def csv_bytes(flight) -> tuple[bytes, dict]:
               (log.attitude, {"phi": "roll", "theta": "pitch", "psi": "yaw"}),
               (log.gps[0], {"h": "height", "lat": "lat", "lgt": "lon"})]
     if log.airspeed is not None:
-        groups.append((log.airspeed, {"vt": "airspeed"}))
+        s = log.airspeed
+        tas = s["airspeed"] * eas2tas(logged_density(log, s.time))
+        groups.append((Stream("airspeed", s.time, {"vt": tas}), {"vt": "vt"}))
+    if "flow_angles" in log.extra:
         groups.append((log.extra["flow_angles"], {"alpha": "alpha", "beta": "beta"}))
     us_rows = np.unique(np.concatenate([_us(s.time) for s, _ in groups]))
     t_rows = us_rows * 1e-6
@@ -68,6 +81,9 @@ def csv_bytes(flight) -> tuple[bytes, dict]:
                            for col, f in zip(cols, fmts)))
         buf.write("\n")
     details = {"layout": "fpr2007", "rows": int(t_rows.shape[0]),
+               "vt": "the pitot's indicated airspeed x EAS2TAS (barometer density): true "
+                     "airspeed with the sensor's errors",
+               "vanes": "flow_angles" in log.extra,
                "zero_columns": list(_ZERO),
                "quantisation": {"all": "10 significant digits", "lat/lgt": "1e-9 deg",
                                 "time": "1 us"}}

@@ -15,7 +15,9 @@ HEARTBEAT            1 Hz         MAV_TYPE_FIXED_WING / QUADROTOR, ArduPilot, ar
                                   (disarmed, STANDBY in rest periods; none in logging gaps)
 SYSTEM_TIME          1 Hz         Unix us and boot ms
 STATUSTEXT           once         firmware string, frame, simulator note
-PARAM_VALUE          once         INS_GYROFFS_* (rad/s), INS_ACCOFFS_* (m/s^2), INS_ACCSCAL_*
+PARAM_VALUE          once         INS_GYROFFS_* (rad/s), INS_ACCOFFS_* (m/s^2), INS_ACCSCAL_*,
+                                  ARSPD_TYPE, and on a fixed wing ARSPD_RATIO (the
+                                  configured ratio), ARSPD_OFFSET (Pa), ARSPD_AUTOCAL 0
 RAW_IMU              IMU rate     acc int16 milli-g (1 g = 9.80665 m/s^2), gyro int16
                                   mrad/s, mag mGauss, time_usec = boot us
 HIGHRES_IMU          IMU rate     instead of RAW_IMU with ``imu_message="highres"``: float32
@@ -25,9 +27,19 @@ GPS_RAW_INT          GPS rate     lat/lon 1e-7 deg, alt mm (MSL = ellipsoid here
                                   h_acc/v_acc mm, vel_acc mm/s; time_usec = boot us
 ATTITUDE             att. rate    roll, pitch, yaw rad; bias-corrected body rates rad/s
 GLOBAL_POSITION_INT  att. rate    EKF-like position (the true one): 1e-7 deg, mm, cm/s
-VFR_HUD              att. rate    airspeed m/s (ground speed on copters, as ArduCopter
-                                  without an airspeed sensor), ground speed, heading deg
+VFR_HUD              att. rate    airspeed m/s: the pitot's indicated airspeed, as
+                                  ArduPlane sends it (ground speed on copters, as
+                                  ArduCopter without an airspeed sensor), ground speed,
+                                  heading deg
+SCALED_PRESSURE      baro rate    press_abs hPa (static), temperature cdegC (the
+                                  barometer's), press_diff hPa and
+                                  temperature_press_diff cdegC (the airspeed sensor's;
+                                  0 without one)
 ==================== ============ ==========================================
+
+ArduPilot streams no vane angles (``AOA_SSA`` is computed from airspeed, wind and
+velocity): a flight with vanes cannot be written as a tlog
+(:class:`~fprlog.errors.UnsupportedOutputError`).
 """
 
 from __future__ import annotations
@@ -40,6 +52,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from fprlog.sim.flight import WALL_EPOCH
 from fprlog.sim.rest import housekeeping_times
+from fprlog.sim.writers import check_format_holds
 
 __all__ = ["tlog_bytes", "GRAVITY_MSS", "EARTH_FIELD_NED_MGAUSS"]
 
@@ -144,6 +157,23 @@ def _attitude_group(flight) -> list:
     return recs
 
 
+def _scaled_pressure(flight) -> list:
+    baro, s = flight.log.extra["barometer"], flight.log.airspeed
+    ms = np.rint(baro.time * 1000.0).astype(np.int64)
+    press = baro["pressure"] * 0.01
+    temp = _i16(baro["temperature"] * 100.0)
+    if s is not None:
+        diff = np.interp(baro.time, s.time, s["diff_pressure"]) * 0.01
+        temp_diff = _i16(np.interp(baro.time, s.time, s["temperature"]) * 100.0)
+    else:
+        diff, temp_diff = np.zeros(len(baro)), np.zeros(len(baro), dtype=np.int64)
+    recs = []
+    for k in range(len(baro)):
+        args = (int(ms[k]), float(press[k]), float(diff[k]), int(temp[k]), int(temp_diff[k]))
+        recs.append((int(ms[k]) * 1000, 9, lambda mv, args=args: mv.scaled_pressure_encode(*args)))
+    return recs
+
+
 def _housekeeping(flight) -> list:
     vehicle = flight.truth["vehicle"]
     t0 = float(flight.log.imu[0].time[0])
@@ -178,11 +208,20 @@ def tlog_bytes(flight, imu_message: str = "raw") -> tuple[bytes, dict]:
 
     ``imu_message``: ``"raw"`` (RAW_IMU, milli-g and mrad/s) or ``"highres"`` (HIGHRES_IMU,
     float SI units, as PX4 and ArduPilot send it).
+
+    Raises
+    ------
+    ValueError
+        Unknown ``imu_message``.
+    UnsupportedOutputError
+        The flight has vanes (``log.extra["flow_angles"]``): ArduPilot streams none.
     """
     if imu_message not in ("raw", "highres"):
         raise ValueError(f"imu_message must be 'raw' or 'highres', got {imu_message!r}")
+    check_format_holds("tlog", vanes="flow_angles" in flight.log.extra)
     imu_recs = _raw_imu(flight) if imu_message == "raw" else _highres_imu(flight)
-    recs = _housekeeping(flight) + imu_recs + _gps_raw(flight) + _attitude_group(flight)
+    recs = (_housekeeping(flight) + imu_recs + _gps_raw(flight) + _attitude_group(flight)
+            + _scaled_pressure(flight))
     order = sorted(range(len(recs)), key=lambda i: (recs[i][0], recs[i][1], i))
     buf = io.BytesIO()
     mv = mavlink.MAVLink(buf, srcSystem=1, srcComponent=1)
@@ -200,11 +239,13 @@ def tlog_bytes(flight, imu_message: str = "raw") -> tuple[bytes, dict]:
         "messages": {imu_name: len(flight.log.imu[0]), "GPS_RAW_INT": len(flight.log.gps[0]),
                      "ATTITUDE": len(flight.log.attitude),
                      "GLOBAL_POSITION_INT": len(flight.log.attitude),
-                     "VFR_HUD": len(flight.log.attitude)},
+                     "VFR_HUD": len(flight.log.attitude),
+                     "SCALED_PRESSURE": len(flight.log.extra["barometer"])},
         "quantisation": {**imu_quant, "GPS_RAW_INT.latlon": "1e-7 deg",
-                         "GPS_RAW_INT.alt": "1 mm"},
+                         "GPS_RAW_INT.alt": "1 mm",
+                         "SCALED_PRESSURE": "float32 hPa, temperatures 0.01 degC"},
         "wall_time_epoch": WALL_EPOCH,
-        "vfr_hud_airspeed": ("airspeed sensor" if flight.log.airspeed is not None
+        "vfr_hud_airspeed": ("airspeed sensor, indicated" if flight.log.airspeed is not None
                              else "ground speed (no airspeed sensor)"),
     }
     return buf.getvalue(), details

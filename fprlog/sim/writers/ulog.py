@@ -34,11 +34,25 @@ topic                     rate          content
                                         time_utc_usec from the boot epoch
 ``vehicle_attitude``      att. rate     q[4] = [w, x, y, z] (Hamilton, body FRD ->
                                         NED, float32) of the ZYX Euler angles
-``airspeed``              airspeed      true_airspeed_m_s; indicated = TAS x
-(fixed wing only)         rate          sqrt(rho / rho0) (ISA at the GPS height),
-                                        ISA air temperature
-``airspeed_validated``    airspeed      the same speeds, sensor 1 selected
-(fixed wing only)         rate
+``airspeed``              airspeed      indicated_airspeed_m_s = the pitot's (as PX4
+(fixed wing only)         rate          computes it, ``sign(dp) sqrt(2 |dp| / rho0)``:
+                                        negative for a negative pressure),
+                                        true_airspeed_m_s = indicated x EAS2TAS, EAS2TAS
+                                        = sqrt(rho0 / rho) of the barometer's density
+                                        (ASPD_SCALE 1), air_temperature_celsius the
+                                        sensor's
+``airspeed_validated``    airspeed      the same speeds (calibrated = indicated x
+(fixed wing only)         rate          ASPD_SCALE), sensor 1 selected
+``differential_pressure`` airspeed      differential_pressure_raw_pa = _filtered_pa (Pa):
+(fixed wing only)         rate          the pressure PX4 turns into the same indicated
+                                        airspeed, ArduPilot's DiffPress x ARSPD_RATIO x
+                                        rho0 / 2; temperature degC
+``vehicle_air_data``      baro rate     baro_pressure_pa (static), baro_temp_celcius,
+                                        rho = p / (R T) kg/m^3 (as PX4 computes it),
+                                        baro_alt_meter (m above MSL)
+``airflow_aoa``,          airspeed      aoa_rad / slip_rad (the vanes, rad), valid 1
+``airflow_slip``          rate          (only for a flight with vanes; layouts of
+(with vanes only)                       PX4's msg/airflow_aoa.msg, airflow_slip.msg)
 ``vehicle_status``        1 Hz          vehicle_type (1 rotary wing, 2 fixed wing),
                                         system_type = MAV_TYPE, armed (standby in
                                         rest periods), AUTO_MISSION
@@ -47,8 +61,12 @@ topic                     rate          content
 Parameters: CAL_GYRO0_[XYZ]OFF = 0, CAL_ACC0_[XYZ]OFF = 0, CAL_ACC0_[XYZ]SCALE
 = CAL_GYRO0_[XYZ]SCALE = 1 (the logged IMU is the raw sensor, so the truth errors
 are the whole error), SYS_AUTOSTART (2100 standard plane / 4001 generic quad),
-MAV_TYPE, MAV_SYS_ID, SENS_BOARD_ROT 0. Logged strings (level INFO): the logger
-start line and a simulator note.
+MAV_TYPE, MAV_SYS_ID, SENS_BOARD_ROT 0; on a fixed wing FW_ARSP_MODE 0,
+ASPD_SCALE = 1 (v1.11's name of the later ASPD_SCALE_1: calibrated = scale x
+indicated), ASPD_SCALE_EST 0 (no in-flight scale estimate), SENS_DPRES_OFF 0 Pa.
+Logged strings (level INFO): the logger start line and a simulator note. The
+layouts of differential_pressure, vehicle_air_data and the ASPD_* names are those of
+the real v1.11.2 log too.
 """
 
 from __future__ import annotations
@@ -58,7 +76,9 @@ from typing import Any
 
 import numpy as np
 
+from fprlog.atmosphere import RHO0_KGPM3, eas2tas
 from fprlog.rotations import euler2quat
+from fprlog.sim.airdata import logged_density
 from fprlog.sim.flight import WALL_EPOCH
 from fprlog.sim.rest import housekeeping_times
 
@@ -103,6 +123,20 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
         ("float", "equivalent_ground_minus_wind_m_s"), ("float", "true_ground_minus_wind_m_s"),
         ("bool", "airspeed_sensor_measurement_valid"), ("int8_t", "selected_airspeed_index"),
         ("uint8_t[2]", "_padding0")],
+    "differential_pressure": [
+        ("uint64_t", "timestamp"), ("uint64_t", "error_count"),
+        ("float", "differential_pressure_raw_pa"), ("float", "differential_pressure_filtered_pa"),
+        ("float", "temperature"), ("uint32_t", "device_id")],
+    "vehicle_air_data": [
+        ("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"), ("uint32_t", "baro_device_id"),
+        ("float", "baro_alt_meter"), ("float", "baro_temp_celcius"), ("float", "baro_pressure_pa"),
+        ("float", "rho"), ("uint8_t[4]", "_padding0")],
+    "airflow_aoa": [
+        ("uint64_t", "timestamp"), ("float", "aoa_rad"), ("bool", "valid"),
+        ("uint8_t[3]", "_padding0")],
+    "airflow_slip": [
+        ("uint64_t", "timestamp"), ("float", "slip_rad"), ("bool", "valid"),
+        ("uint8_t[3]", "_padding0")],
     "vehicle_status": [
         ("uint64_t", "timestamp"), ("uint64_t", "nav_state_timestamp"),
         ("uint32_t", "onboard_control_sensors_present"),
@@ -133,7 +167,8 @@ _NAV_STATE_AUTO_MISSION = 3
 _ARMING_STATE_ARMED = 2
 _ARMING_STATE_STANDBY = 1                     # disarmed, ready (rest periods on the ground)
 _SENSOR_DEVICE_ID = 1310988          # a simulated IMU's PX4 device id
-_RHO0 = 1.225                        # ISA sea-level density, kg/m^3
+_BARO_DEVICE_ID = 6620172            # a simulated barometer's
+_DPRES_DEVICE_ID = 2687497           # a simulated differential-pressure sensor's
 
 
 def _split(typ: str) -> tuple[str, int]:
@@ -201,6 +236,9 @@ def px4_params(vehicle: str) -> dict[str, tuple[str, float | int]]:
               "SENS_BOARD_ROT": ("int32_t", 0), "SYS_AUTOSTART": ("int32_t", _AUTOSTART[vehicle])})
     if vehicle == "fixed_wing":
         p["FW_ARSP_MODE"] = ("int32_t", 0)        # use the airspeed sensor
+        p["ASPD_SCALE"] = ("float", 1.0)          # calibrated = ASPD_SCALE x indicated
+        p["ASPD_SCALE_EST"] = ("int32_t", 0)      # no in-flight scale estimate
+        p["SENS_DPRES_OFF"] = ("float", 0.0)      # differential-pressure zero offset, Pa
     return dict(sorted(p.items()))
 
 
@@ -230,12 +268,6 @@ def _euler_to_q(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndar
     """Hamilton [w, x, y, z] (body -> NED, :func:`fprlog.rotations.euler2quat`) with w >= 0."""
     q = euler2quat(np.column_stack([roll, pitch, yaw]))
     return np.where(q[:, :1] < 0, -q, q)
-
-
-def _isa(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(density ratio rho / rho0, temperature degC) of the ISA troposphere at ``h`` m."""
-    theta = 1.0 - 2.25577e-5 * h
-    return theta ** 4.25588, 15.0 - 6.5e-3 * h
 
 
 def _sensor_combined(flight, msg_id: int) -> np.ndarray:
@@ -287,27 +319,65 @@ def _attitude(flight, msg_id: int) -> np.ndarray:
     return arr
 
 
-def _airspeed(flight, msg_ids: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+def _px4_pressure(flight) -> np.ndarray:
+    """The differential pressure (Pa) PX4 turns into the flight's indicated airspeed:
+    ArduPilot's DiffPress x ARSPD_RATIO x rho0 / 2 (PX4: IAS = sqrt(2 dp / rho0))."""
+    return flight.log.airspeed["diff_pressure"] * (flight.air_data.pitot.ratio_logged
+                                                   * RHO0_KGPM3 / 2.0)
+
+
+def _airspeed(flight, msg_ids: tuple[int, int, int]) -> tuple[np.ndarray, ...]:
     s = flight.log.airspeed
-    gps = flight.log.gps[0]
-    sigma, temp = _isa(np.interp(s.time, gps.time, gps["height"]))
-    tas = s["airspeed"]
-    eas = tas * np.sqrt(sigma)
+    dp = _px4_pressure(flight)
+    ias = np.sign(dp) * np.sqrt(2.0 * np.abs(dp) / RHO0_KGPM3)
+    tas = ias * eas2tas(logged_density(flight.log, s.time))
     raw = _table("airspeed", msg_ids[0], len(s))
     raw["timestamp"] = _us(s.time)
-    raw["indicated_airspeed_m_s"] = eas
+    raw["indicated_airspeed_m_s"] = ias
     raw["true_airspeed_m_s"] = tas
-    raw["air_temperature_celsius"] = temp
+    raw["air_temperature_celsius"] = s["temperature"]
     raw["confidence"] = 1.0
     val = _table("airspeed_validated", msg_ids[1], len(s))
     val["timestamp"] = raw["timestamp"]
-    val["indicated_airspeed_m_s"] = val["equivalent_airspeed_m_s"] = eas
+    val["indicated_airspeed_m_s"] = val["equivalent_airspeed_m_s"] = ias      # ASPD_SCALE 1
     val["true_airspeed_m_s"] = tas
-    val["equivalent_ground_minus_wind_m_s"] = eas
+    val["equivalent_ground_minus_wind_m_s"] = ias
     val["true_ground_minus_wind_m_s"] = tas
     val["airspeed_sensor_measurement_valid"] = 1
     val["selected_airspeed_index"] = 1        # first airspeed sensor
-    return raw, val
+    diff = _table("differential_pressure", msg_ids[2], len(s))
+    diff["timestamp"] = raw["timestamp"]
+    diff["differential_pressure_raw_pa"] = diff["differential_pressure_filtered_pa"] = dp
+    diff["temperature"] = s["temperature"]
+    diff["device_id"] = _DPRES_DEVICE_ID
+    return raw, val, diff
+
+
+def _air_data(flight, msg_id: int) -> np.ndarray:
+    baro = flight.log.extra["barometer"]
+    gp = flight.extras["global_position"]
+    arr = _table("vehicle_air_data", msg_id, len(baro))
+    arr["timestamp"] = arr["timestamp_sample"] = _us(baro.time)
+    arr["baro_device_id"] = _BARO_DEVICE_ID
+    arr["baro_alt_meter"] = np.interp(baro.time, gp.time, gp["height"])
+    arr["baro_temp_celcius"] = baro["temperature"]
+    arr["baro_pressure_pa"] = baro["pressure"]
+    arr["rho"] = logged_density(flight.log, baro.time)
+    return arr
+
+
+def _vanes(flight, msg_ids: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    fa = flight.log.extra["flow_angles"]
+    out = []
+    for topic, field, col, mid in (("airflow_aoa", "aoa_rad", "alpha", msg_ids[0]),
+                                   ("airflow_slip", "slip_rad", "beta", msg_ids[1])):
+        arr = _table(topic, mid, len(fa))
+        arr["timestamp"] = _us(fa.time)
+        v = fa[col]
+        arr[field] = np.where(np.isfinite(v), v, 0.0)
+        arr["valid"] = np.isfinite(v)
+        out.append(arr)
+    return out[0], out[1]
 
 
 def _status(flight, msg_id: int, t0: float, t1: float) -> np.ndarray:
@@ -353,18 +423,27 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
         topic, quantisation, the PX4 version whose layouts are used).
     """
     vehicle = flight.truth["vehicle"]
+    vanes = "flow_angles" in flight.log.extra
     topics = ["sensor_combined", "vehicle_gps_position", "vehicle_attitude"]
     if flight.log.airspeed is not None:
-        topics += ["airspeed", "airspeed_validated"]
+        topics += ["airspeed", "airspeed_validated", "differential_pressure"]
+    topics.append("vehicle_air_data")
+    if vanes:
+        topics += ["airflow_aoa", "airflow_slip"]
     topics.append("vehicle_status")
     ids = {t: i for i, t in enumerate(topics)}
 
     tables = {"sensor_combined": _sensor_combined(flight, ids["sensor_combined"]),
               "vehicle_gps_position": _gps(flight, ids["vehicle_gps_position"]),
-              "vehicle_attitude": _attitude(flight, ids["vehicle_attitude"])}
+              "vehicle_attitude": _attitude(flight, ids["vehicle_attitude"]),
+              "vehicle_air_data": _air_data(flight, ids["vehicle_air_data"])}
     if flight.log.airspeed is not None:
-        tables["airspeed"], tables["airspeed_validated"] = _airspeed(
-            flight, (ids["airspeed"], ids["airspeed_validated"]))
+        (tables["airspeed"], tables["airspeed_validated"],
+         tables["differential_pressure"]) = _airspeed(
+            flight, (ids["airspeed"], ids["airspeed_validated"], ids["differential_pressure"]))
+    if vanes:
+        tables["airflow_aoa"], tables["airflow_slip"] = _vanes(
+            flight, (ids["airflow_aoa"], ids["airflow_slip"]))
     starts = [float(s.time[0]) for _, s in flight.log.streams() if len(s)]
     ends = [float(s.time[-1]) for _, s in flight.log.streams() if len(s)]
     t0, t1 = min(starts), max(ends)
@@ -398,11 +477,18 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
     counts["sync"] = int(len(sync_times))
     details = {"px4_version": "v1.11.3 (uORB layouts of PX4 v1.11)",
                "messages": counts,
+               "differential_pressure": ("ArduPilot's DiffPress x ARSPD_RATIO x rho0 / 2: the "
+                                         "pressure PX4 (IAS = sqrt(2 dp / rho0)) reads as the "
+                                         "same indicated airspeed; the pitot's pressure_scale "
+                                         "holds, its offset_pa scales by the same factor")
+               if flight.log.airspeed is not None else None,
                "quantisation": {"sensor_combined": "float32",
                                 "vehicle_gps_position.lat/lon": "1e-7 deg (int32)",
                                 "vehicle_gps_position.alt": "1 mm (int32, MSL = ellipsoid)",
                                 "vehicle_gps_position.vel_*": "float32",
                                 "vehicle_attitude.q": "float32",
-                                "airspeed": "float32", "timestamps": "1 us"},
+                                "airspeed": "float32", "differential_pressure": "float32",
+                                "vehicle_air_data": "float32", "airflow_aoa/slip": "float32",
+                                "timestamps": "1 us"},
                "formats": {t: _format_record(t)[3:].decode("ascii") for t in topics}}
     return head + subs + logs + data, details
