@@ -10,11 +10,23 @@ Two ways, one result type (:class:`fprlog.calibrate.result.Histories`):
 * :func:`build_histories` from a saved ``fprlog.calibration/1`` result and its log (``fprlog
   report RESULT.json``): the JSON keeps numbers, not series, so the log is read and prepared
   again, each used segment's output-error problem rebuilt with the sensor parameters held at
-  the result's estimates and its nine initial states fitted (a few model runs by the
-  default optimizer plugin); the UKF is re-run when asked.
+  the result's estimates and its nine initial states and the logged attitude's roll, pitch
+  and yaw offsets fitted (a few model runs by the default optimizer plugin; the JSON keeps
+  neither, and without the offsets a degree of EKF heading error left metres of position
+  misfit the fit itself did not have); the UKF is re-run when asked.
 
-The onboard estimator's bias histories come from the log's ``onboard_bias`` streams and the
-health notes from :func:`fprlog.inspect.summarize`.
+Where a segment has airspeed or vanes, the same path gives the model's air-relative motion
+(:class:`~fprlog.calibrate.result.AirTrace`: true airspeed, angle of attack, sideslip): the
+segment's IMU and initial state with one probe group at the air-data sample times whose
+``airspeed``, ``alpha`` and ``beta`` values are missing, so that
+:meth:`~fprlog.model.problem.OutputErrorProblem.predict` returns the model's values there,
+with the fitted wind and without any sensor's gain and bias. A saved result keeps the
+air-data sensors' gains and biases in its ``air_data`` block (the pitot's zero offset per
+indicated airspeed squared, :mod:`fprlog.calibrate.air_data`): they are taken from there.
+
+The onboard estimator's bias histories come from the log's ``onboard_bias`` streams, its
+wind from ``extra["onboard_wind"]``, and the health notes from
+:func:`fprlog.inspect.summarize`.
 """
 
 from __future__ import annotations
@@ -25,18 +37,23 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fprlog.calibrate.result import BiasTrace, Calibration, Histories, OutputTrace, SegmentWindow
+from fprlog.calibrate.result import (AirTrace, BiasTrace, Calibration, Histories, OutputTrace,
+                                     SegmentWindow)
 from fprlog.flightlog import BIAS_COLUMNS, FlightLog
 from fprlog.model.channels import ANGLE_CHANNELS, CHANNEL_UNITS
 from fprlog.model.parameters import IMU_PARAMS, state_names
 from fprlog.model.problem import OutputErrorProblem
 from fprlog.model.segment import MeasurementGroup, Segment, segment_from_prepared
 
-__all__ = ["histories_of", "build_histories", "imu_instance", "used_windows"]
+__all__ = ["histories_of", "build_histories", "imu_instance", "used_windows", "air_trace",
+           "air_output_values"]
 
 _logger = logging.getLogger(__name__)
 _STATES = state_names(True)
 _NUISANCE = ("gps_time_offset", "wind_n", "wind_e", "wind_d")
+#: the groups whose sample times the air-relative motion is evaluated at, by preference
+_AIR_GROUPS = ("air", "vane")
+_AIR_CHANNELS = ("airspeed", "alpha", "beta")
 
 
 def imu_instance(result: Mapping[str, Any]) -> int:
@@ -90,19 +107,77 @@ def _restrict(seg: Segment, channels: set[str] | None) -> Segment:
                    seg.label, earth_rate_ned=seg.earth_rate_ned)
 
 
+def air_output_values(result: Mapping[str, Any], prep) -> dict[str, float]:
+    """The air-data sensors' fitted output gains and biases of a saved result, in the fit's
+    units: ``out.pitot_airspeed.gain`` (the pressure scale), ``out.pitot_airspeed.bias``
+    (m^2/s^2 of true airspeed squared: the JSON's ``offset_ias2`` times the mean
+    EAS2TAS^2 of the prepared flight's airspeed samples, as
+    :mod:`fprlog.calibrate.air_data` divided it) and ``out.alpha|beta.gain|bias``."""
+    air = result.get("air_data") or {}
+    out: dict[str, float] = {}
+    asp = air.get("airspeed") or {}
+    if asp.get("channel") == "pitot_airspeed" and asp.get("pressure_scale"):
+        out["out.pitot_airspeed.gain"] = float(asp["pressure_scale"]["value"])
+        off = (asp.get("offset_ias2") or {}).get("value")
+        dens = getattr(prep, "airspeed_density", None)
+        if off is not None and dens is not None:
+            out["out.pitot_airspeed.bias"] = float(off) * float(np.mean(dens.eas2tas ** 2))
+    for ch, vane in (air.get("flow_angles") or {}).items():
+        for key in ("gain", "bias"):
+            v = (vane.get(key) or {}).get("value")
+            if v is not None:
+                out[f"out.{ch}.{key}"] = float(v)
+    return out
+
+
 def _segment_traces(seg: Segment, k: int, values: dict[str, float], label: int
-                    ) -> list[OutputTrace]:
-    fixed = {n: values[n] for n in (*IMU_PARAMS, *_NUISANCE) if n in values}
+                    ) -> tuple[list[OutputTrace], AirTrace | None]:
+    chans = {ch for g in seg.groups for ch in g.values}
+    fixed = {n: v for n, v in values.items() if n in (*IMU_PARAMS, *_NUISANCE)
+             or (n.startswith("out.") and n.split(".")[1] in chans)}
     given = {s: values.get(f"seg{k}.{s}") for s in _STATES}
-    prob = OutputErrorProblem(seg, estimate=[f"seg0.{s}" for s in _STATES], nominal=fixed)
+    offsets = [f"out.{c}.bias" for c in ("roll", "pitch", "yaw") if c in chans]
     if all(v is not None for v in given.values()):
+        prob = OutputErrorProblem(seg, estimate=[f"seg0.{s}" for s in _STATES], nominal=fixed)
         x = np.array([given[s] for s in _STATES])
     else:
+        prob = OutputErrorProblem(seg, estimate=[f"seg0.{s}" for s in _STATES] + offsets,
+                                  nominal=fixed)
         from fprlog.optimizers import DEFAULT_METHOD, minimize
 
         x = minimize(prob, prob.x_nominal, method=DEFAULT_METHOD,
                      options={"max_iter": 15}).x
-    return _traces(prob, x, label)
+    return _traces(prob, x, label), air_trace(prob, x, label)
+
+
+def air_trace(prob: OutputErrorProblem, x: np.ndarray, label: int) -> AirTrace | None:
+    """The model's true airspeed and flow angles of a one-segment problem at ``x``, at its
+    airspeed sensor's sample times (the vanes' without airspeed); None when the segment has
+    neither.
+
+    The segment's IMU and initial state drive a probe problem whose one group holds the
+    ``airspeed``, ``alpha`` and ``beta`` channels with every value missing: its
+    :meth:`~fprlog.model.problem.OutputErrorProblem.predict` is the model there, with the
+    wind and every other parameter of ``x`` and the output gains and biases at 1 and 0.
+    """
+    seg = prob.segments[0]
+    times = next((g.time for name in _AIR_GROUPS for g in seg.groups if g.name == name), None)
+    if times is None:
+        return None
+    times = times[(times >= seg.t[0]) & (times <= seg.t[-1])]
+    if times.size == 0:
+        return None
+    missing = np.full(times.size, np.nan)
+    probe = Segment(seg.t, seg.gyro, seg.accel, seg.gravity, seg.initial_state,
+                    [MeasurementGroup("air_model", times, {c: missing for c in _AIR_CHANNELS})],
+                    seg.label, earth_rate_ned=seg.earth_rate_ned)
+    p = OutputErrorProblem(probe, form=prob.form, estimate=[], ranges=prob.ranges)
+    values = prob.full_parameters(x)
+    p = p.with_free([], {n: v for n, v in values.items()
+                         if n in p.all_names and not n.startswith("out.")})
+    y = p.predict(np.zeros(0))
+    rows = {ch: sl for ch, _, sl in p.output_rows()}
+    return AirTrace(label, times, y[rows["airspeed"]], y[rows["alpha"]], y[rows["beta"]])
 
 
 def _traces(prob: OutputErrorProblem, x: np.ndarray, label: int) -> list[OutputTrace]:
@@ -137,6 +212,15 @@ def _onboard_traces(flog: FlightLog) -> list[BiasTrace]:
             est = s.notes.get("estimator")
             out.append(BiasTrace(f"{est} {s.source}" if est else s.source, s.time, cols))
     return out
+
+
+def _onboard_wind(flog: FlightLog) -> BiasTrace | None:
+    """The autopilot's wind estimate over time (m/s, NED toward), or None."""
+    s = flog.extra.get("onboard_wind")
+    if s is None or len(s) == 0 or "wind_n" not in s or "wind_e" not in s:
+        return None
+    return BiasTrace(str(s.notes.get("source") or s.source), s.time,
+                     {c: np.asarray(s[c], float) for c in ("wind_n", "wind_e")})
 
 
 def _rerun_ukf(prep, result: Mapping[str, Any], windows) -> BiasTrace:
@@ -196,15 +280,18 @@ def build_histories(result: Mapping[str, Any], log: FlightLog | str | os.PathLik
         flog = read_log(path, format=(result.get("log") or {}).get("format") if log is None else None)
     prep = prepared if prepared is not None else prepare(flog, imu=imu_instance(result))
     windows = _segment_windows(result)
-    values = _values(result)
+    values = {**_values(result), **air_output_values(result, prep)}
     channels = _fitted_channels(result)
     notes: list[str] = []
     outputs: list[OutputTrace] = []
+    air: list[AirTrace] = []
     for k, w in enumerate([w for w in windows if w.used]):
         try:
             seg = _restrict(segment_from_prepared(prep, w.t_start, w.t_end, label=f"seg{k}"),
                             channels)
-            outputs += _segment_traces(seg, k, values, w.index)
+            traces, air_k = _segment_traces(seg, k, values, w.index)
+            outputs += traces
+            air += [air_k] if air_k is not None else []
         except Exception as exc:  # noqa: BLE001 - one bad segment must not lose the report
             notes.append(f"segment {w.t_start:.1f}-{w.t_end:.1f} s not reconstructed: {exc}")
             _logger.warning("segment %.1f-%.1f s not reconstructed: %s", w.t_start, w.t_end, exc)
@@ -220,7 +307,8 @@ def build_histories(result: Mapping[str, Any], log: FlightLog | str | os.PathLik
         notes.append("UKF parameter histories not included (not passed in and not re-run)")
     return Histories(track_time=prep.t_gps, track_ned=prep.pos_ned, segments=windows,
                      outputs=outputs, ukf=ukf, onboard=_onboard_traces(flog),
-                     summary=summarize(flog), notes=notes)
+                     summary=summarize(flog), notes=notes, air=air,
+                     onboard_wind=_onboard_wind(flog))
 
 
 def histories_of(cal: Calibration) -> Histories:
@@ -236,14 +324,18 @@ def histories_of(cal: Calibration) -> Histories:
     used = [w for w in windows if w.used]
     theta = np.atleast_2d(np.asarray(cal.x, float))
     outputs: list[OutputTrace] = []
+    air: list[AirTrace] = []
     notes: list[str] = []
     for k, (p, w) in enumerate(zip(problem.problems, used)):
         x_k = problem.segment_theta(theta, k)[0]
         outputs += _traces(p, x_k, w.index)
+        air_k = air_trace(p, x_k, w.index)
+        air += [air_k] if air_k is not None else []
     if len(problem.problems) != len(used):
         notes.append(f"{len(used)} used segments, {len(problem.problems)} in the fit")
     ukf = _ukf_trace(cal.ukf) if cal.ukf is not None else None
     return Histories(track_time=prep.t_gps, track_ned=prep.pos_ned, segments=windows,
                      outputs=outputs, ukf=ukf, onboard=_onboard_traces(prep.log),
-                     summary=summarize(prep.log), notes=notes)
+                     summary=summarize(prep.log), notes=notes, air=air,
+                     onboard_wind=_onboard_wind(prep.log))
 

@@ -14,7 +14,7 @@ from fprlog.prepare import PreparedFlight
 from fprlog.rest import RestReference
 from fprlog.rest_fusion import RestFusion
 
-__all__ = ["Calibration", "Histories", "OutputTrace", "BiasTrace", "SegmentWindow"]
+__all__ = ["Calibration", "Histories", "OutputTrace", "BiasTrace", "SegmentWindow", "AirTrace"]
 
 
 @dataclass
@@ -93,6 +93,36 @@ class BiasTrace:
 
 
 @dataclass
+class AirTrace:
+    """The model's air-relative motion over one used segment, at the airspeed sensor's
+    sample times (the vanes' without airspeed).
+
+    From the reconstructed velocity and attitude and the fitted wind ``w``: the true
+    airspeed ``V_T = |v - w|`` and the flow angles of the air-relative body velocity
+    ``(u, v, w)``, ``alpha = atan2(w, u)``, ``beta = atan2(v, sqrt(u^2 + w^2))``
+    (:mod:`fprlog.model.channels` ``airspeed``, ``alpha``, ``beta``), before any sensor's
+    gain and bias.
+
+    Attributes
+    ----------
+    segment : int
+        The segment's index in the result's time-ordered list.
+    time : ndarray (k,)
+        s, log time base.
+    airspeed : ndarray (k,)
+        True airspeed (m/s).
+    alpha, beta : ndarray (k,)
+        Angle of attack and sideslip (rad).
+    """
+
+    segment: int
+    time: np.ndarray
+    airspeed: np.ndarray
+    alpha: np.ndarray
+    beta: np.ndarray
+
+
+@dataclass
 class SegmentWindow:
     """A segment of the result: window (s), maneuver, used or not."""
 
@@ -126,6 +156,11 @@ class Histories:
         :func:`fprlog.inspect.summarize` of the log.
     notes : list of str
         What could not be rebuilt, and why.
+    air : list of AirTrace
+        Per used segment with airspeed or vanes: the model's true airspeed and flow angles.
+    onboard_wind : BiasTrace or None
+        The autopilot's own wind estimate over time (``wind_n``, ``wind_e``, m/s toward;
+        ``FlightLog.extra["onboard_wind"]``).
     """
 
     track_time: np.ndarray
@@ -136,6 +171,8 @@ class Histories:
     onboard: list[BiasTrace]
     summary: dict[str, Any]
     notes: list[str] = field(default_factory=list)
+    air: list[AirTrace] = field(default_factory=list)
+    onboard_wind: BiasTrace | None = None
 
     def channels(self) -> list[str]:
         """Output channels present, in first-seen order."""

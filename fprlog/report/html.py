@@ -7,7 +7,12 @@ with a ``fprlog.calibration/1`` result, its rebuilt time histories
 no scripts. Sections (their ``id`` attributes, :data:`SECTION_IDS`): summary
 (the key numbers and the warnings), the parameter table (output-error estimate,
 1-sigma, identifiability with the reasons, UKF, onboard EKF) with a figure of
-the estimates beside their references, the segments with maneuver and the
+the estimates beside their references, the air data (the ``air_data`` block's
+table: the airspeed sensor's pressure scale, scale error and offset, the ratio
+parameter logged and new beside the autopilot's own estimate, the wind beside the
+autopilot's, the vanes; figures of the airspeed reading against the model, the
+wind against the autopilot's over time, and the reconstructed angle of attack and
+sideslip with the vanes' readings), the segments with maneuver and the
 excitation of every parameter, the NED track coloured by segment, measured vs
 reconstructed outputs with residuals, the UKF's
 parameter histories with 1-sigma bands, the onboard estimator's bias
@@ -24,16 +29,16 @@ from typing import Any, Mapping
 
 from fprlog.calibrate.result import Histories
 from fprlog.report import plots
-from fprlog.report.markdown import (PARAM_ORDER, fit_rows, log_info, nuisance_rows,
-                                    parameter_rows, rest_lines, segment_rows,
-                                    template_environment)
+from fprlog.report.markdown import (PARAM_ORDER, air_data_info, air_data_rows, fit_rows,
+                                    log_info, nuisance_rows, parameter_rows, rest_lines,
+                                    segment_rows, template_environment)
 from fprlog.report.text import LEGEND, is_held, split_warnings
 
 __all__ = ["SECTION_IDS", "render_html", "library_versions"]
 
 #: the ``id`` of every section of the HTML report, in page order
-SECTION_IDS = ("summary", "parameters", "segments", "track", "outputs", "ukf", "onboard",
-               "health", "versions")
+SECTION_IDS = ("summary", "parameters", "air", "segments", "track", "outputs", "ukf",
+               "onboard", "health", "versions")
 _BIAS = [f"{k}_{a}" for k in ("gyro_bias", "accel_bias") for a in "xyz"]
 _GAINS = [f"{k}_{a}" for k in ("gyro_gain", "accel_gain") for a in "xyz"]
 
@@ -69,6 +74,26 @@ def _figures(h: Histories) -> dict[str, Any]:
                else None}
     onboard = [{"uri": plots.bias_figure(t), "source": t.source} for t in h.onboard]
     return {"track": plots.track_figure(h), "outputs": outputs, "ukf": ukf, "onboard": onboard}
+
+
+def _air(result: Mapping[str, Any], h: Histories) -> dict[str, Any]:
+    """The air-data section: its table, what it rests on, and its three figures."""
+    air = result.get("air_data") or {}
+    ratio = (air.get("airspeed") or {}).get("ratio") or {}
+    scale = (air.get("airspeed") or {}).get("airspeed_scale") or {}
+    card = None
+    if ratio.get("estimate") is not None:
+        old = ratio.get("logged")
+        card = {"text": (f"{old:.4g} → " if old is not None else "") + f"{ratio['estimate']:.4g}",
+                "what": str(ratio["parameter"]),
+                "scale": (f"airspeed reads {100 * (float(scale['value']) - 1):+.1f} %"
+                          if scale.get("value") is not None else "")}
+    return {"present": bool(air), "rows": air_data_rows(result),
+            "info": air_data_info(result), "card": card,
+            "airspeed": plots.airspeed_figure(h), "wind": plots.wind_figure(h, air.get("wind")),
+            "flow": plots.flow_angle_figure(h, air.get("flow_angles")) if air else None,
+            "onboard_wind": h.onboard_wind.source if h.onboard_wind is not None else None,
+            "vanes": bool(air.get("flow_angles"))}
 
 
 def _excitation(result: Mapping[str, Any]) -> dict[str, Any]:
@@ -173,6 +198,6 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
         "ukf_json": _json({k: v for k, v in (result.get("ukf") or {}).items()
                            if k not in ("parameters",)}) if result.get("ukf") else None,
         "onboard_source": (result.get("onboard") or {}).get("source"),
-        "section_ids": SECTION_IDS, "rest": rest_lines(result),
+        "section_ids": SECTION_IDS, "rest": rest_lines(result), "air": _air(result, histories),
     }
     return template_environment(True).get_template("report.html.j2").render(**ctx)

@@ -3,6 +3,9 @@
 :func:`parameter_rows` and :func:`segment_rows` turn a ``fprlog.calibration/1``
 result into display rows (units for people: gyro biases in deg/s,
 accelerometer biases in mg, gain errors ``gain - 1`` in %; the JSON stays SI);
+:func:`air_data_rows` and :func:`air_data_info` do the same for its ``air_data`` block
+(:mod:`fprlog.calibrate.air_data`: airspeed sensor, ratio parameter, wind, vanes; flow
+angles in deg, scale errors in %);
 :func:`render_markdown` fills ``templates/report.md.j2`` with them. The HTML
 report (:mod:`fprlog.report.html`) uses the same rows.
 """
@@ -20,7 +23,8 @@ from fprlog.report.text import (fit_in_display_units, fly_hint, human_unit, is_h
 
 __all__ = ["PARAM_ORDER", "display", "parameter_rows", "segment_rows", "estimator_parameters",
            "fit_rows", "nuisance_rows", "log_info",
-           "render_markdown", "template_environment", "rest_lines"]
+           "render_markdown", "template_environment", "rest_lines", "air_data_rows",
+           "air_data_info"]
 
 #: sensor parameters in report order
 PARAM_ORDER = tuple(f"{k}_{a}" for k in ("gyro_bias", "accel_bias", "gyro_gain", "accel_gain")
@@ -151,6 +155,119 @@ def nuisance_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
     return rows
 
 
+def _air_row(name: str, unit: str, entry: Mapping[str, Any] | None, *, factor: float = 1.0,
+             offset: float = 0.0, logged: str = "–", onboard: str = "–",
+             note: str = "") -> dict[str, str]:
+    """A row of the air-data table from one ``{value, sigma, identifiable[, reason]}``
+    entry: shown = (value - offset) * factor."""
+    e = entry or {}
+    ident = bool(e.get("identifiable", e.get("sigma") is not None))
+    s = _num(e.get("sigma")) if ident else None
+    value = _fmt(e.get("value"), None, factor, offset)
+    if not ident and e.get("value") is not None:
+        value += " (not determined)"
+    reason = "" if ident else str(e.get("reason") or "")
+    return {"name": name, "unit": unit.replace("^2", "²"), "logged": logged,
+            "value": value, "sigma": f"{s * factor:.2g}" if s is not None else "–",
+            "estimate": value if s is None else _fmt(e.get("value"), s, factor, offset),
+            "identifiable": "yes" if ident else "no", "onboard": onboard,
+            "note": "; ".join(x for x in (note, reason) if x)}
+
+
+def air_data_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
+    """One row per air-data quantity of a result's ``air_data`` block (none without one):
+    the airspeed sensor's pressure scale, its airspeed scale error (%), zero offset, the
+    autopilot's ratio parameter (logged, new, the autopilot's own in-flight estimate), the
+    wind (with the autopilot's) and each vane's gain error (%) and bias (deg).
+
+    Keys: name, unit, logged, estimate (value ± 1-sigma), value, sigma, identifiable,
+    onboard (the autopilot's own estimate), note. The ratio's 1-sigma includes the
+    air density's assumed error (``sigma_with_density``); the pressure scale's too.
+    """
+    air = result.get("air_data") or {}
+    rows: list[dict[str, str]] = []
+    asp = air.get("airspeed") or {}
+    ps = asp.get("pressure_scale")
+    if ps:
+        dens = asp.get("density") or {}
+        rel = _num(dens.get("sigma_rel"))
+        rows.append(_air_row("pressure scale (IAS² / EAS²)", "1",
+                             {**ps, "sigma": ps.get("sigma_with_density", ps.get("sigma"))},
+                             note=(f"1σ with the air density's ±{100 * rel:.1f} %; the fit "
+                                   f"alone ±{_num(ps['sigma']):.2g}" if rel is not None
+                                   and _num(ps.get("sigma")) is not None else "")))
+        sc = asp.get("airspeed_scale")
+        if sc:
+            # the square root of the pressure scale: half its relative 1-sigma
+            v, sw = _num(sc.get("value")), _num(ps.get("sigma_with_density"))
+            sig = sw / (2.0 * math.sqrt(_num(ps["value"]))) if sw is not None else \
+                sc.get("sigma")
+            rows.append(_air_row("airspeed scale error (IAS / EAS − 1)", "%",
+                                 {**sc, "sigma": sig}, factor=100.0, offset=1.0,
+                                 note="" if v is None else
+                                 f"the sensor reads {'high' if v > 1 else 'low'}"))
+        off = asp.get("offset_pa") or asp.get("offset_ias2")
+        if off:
+            rows.append(_air_row("zero offset", str(off.get("unit", "")), off))
+        r = asp.get("ratio")
+        if r:
+            o = r.get("onboard") or {}
+            entry = {"value": r.get("estimate"), "identifiable": r.get("identifiable"),
+                     "sigma": r.get("sigma_with_density"), "reason": r.get("reason")}
+            rows.append(_air_row(str(r["parameter"]), "1", entry,
+                                 logged=_fmt(r.get("logged")),
+                                 onboard=_fmt(o.get("value")) if o else "–",
+                                 note=(f"autopilot's: {o.get('what')} from {o.get('source')}"
+                                       if o else "")))
+    elif asp:
+        rows.append({"name": "airspeed (true)", "unit": "m/s", "logged": "–", "value": "–",
+                     "sigma": "–", "estimate": "–", "identifiable": "–", "onboard": "–",
+                     "note": str(asp.get("note") or "")})
+    wind = air.get("wind")
+    if wind:
+        o = wind.get("onboard") or {}
+        for key, axis in (("wind_n", "north"), ("wind_e", "east")):
+            rows.append(_air_row(f"wind {axis} (toward)", "m/s", wind.get(key),
+                                 onboard=_fmt(o.get(key)) if o else "–",
+                                 note=str(wind.get("mode") or "") if key == "wind_n" else
+                                 (f"autopilot's: {o.get('source')}" if o else "")))
+        speed = _num(wind.get("speed_mps"))
+        frm = _num(wind.get("from_deg"))
+        if speed is not None and frm is not None:
+            rows.append({"name": "wind speed, from", "unit": "m/s, deg", "logged": "–",
+                         "value": f"{speed:.3g} from {frm:.0f}", "sigma": "–",
+                         "estimate": f"{speed:.3g} from {frm:.0f}", "identifiable": "–",
+                         "onboard": "–", "note": "direction the wind blows from"})
+    for ch, vane in (air.get("flow_angles") or {}).items():
+        label = {"alpha": "angle-of-attack", "beta": "sideslip"}.get(ch, ch)
+        rows.append(_air_row(f"{label} vane gain error", "%", vane.get("gain"), factor=100.0,
+                             offset=1.0))
+        rows.append(_air_row(f"{label} vane bias", "deg", vane.get("bias"),
+                             factor=180.0 / math.pi))
+    return rows
+
+
+def air_data_info(result: Mapping[str, Any]) -> list[str]:
+    """What the air-data table rests on, a line each: the airspeed sensor and its kind, the
+    air density's source, the airspeed fit's RMS residual (none without an ``air_data``
+    block)."""
+    asp = (result.get("air_data") or {}).get("airspeed") or {}
+    if not asp:
+        return []
+    out = [f"airspeed sensor {asp.get('source')} ({asp.get('kind')} airspeed), fitted as "
+           f"channel {asp.get('channel')}"]
+    dens = asp.get("density") or {}
+    if dens:
+        out.append(f"air density from {dens.get('source')} (assumed ±"
+                   f"{100 * float(dens.get('sigma_rel') or 0):.1f} %): mean "
+                   f"{float(dens['mean_kgpm3']):.4g} kg/m³, EAS to TAS factor "
+                   f"{float(dens['eas2tas_mean']):.4g}")
+    rmse = _num(asp.get("rmse_mps"))
+    if rmse is not None:
+        out.append(f"airspeed fit RMS residual {rmse:.3g} m/s (true-airspeed units)")
+    return out
+
+
 def log_info(result: Mapping[str, Any]) -> dict[str, str]:
     log = result.get("log") or {}
     dur = _num(log.get("duration_s"))
@@ -178,7 +295,7 @@ def render_markdown(result: Mapping[str, Any], *, html_link: str | None = None) 
         fit=fit_rows(result), warnings=warnings, reasons=reasons,
         method=str(method.get("name", method) if isinstance(method, Mapping) else method),
         version=str(result.get("fprlog_version", "?")), html_link=html_link,
-        rest=rest_lines(result))
+        rest=rest_lines(result), air=air_data_rows(result), air_info=air_data_info(result))
 
 
 def rest_lines(result: Mapping[str, Any]) -> list[str]:

@@ -5,7 +5,9 @@ traces) and returns ``data:image/png;base64,...``, so the HTML report needs no
 other file and no network. Figures are built on ``matplotlib.figure.Figure``
 directly (no pyplot state), so report generation is safe in library code.
 Display units are for people: angles and rates in degrees, positions in m;
-the data stay SI.
+the data stay SI. The air-data figures (:func:`airspeed_figure`, :func:`wind_figure`,
+:func:`flow_angle_figure`) also take the result's ``air_data`` block
+(:mod:`fprlog.calibrate.air_data`) for the fitted constants.
 """
 
 from __future__ import annotations
@@ -15,10 +17,16 @@ import io
 
 import numpy as np
 
+from typing import Any, Mapping
+
 from fprlog.calibrate.result import BiasTrace, Histories
 
 __all__ = ["to_data_uri", "track_figure", "output_figure", "bias_figure", "comparison_figure",
+           "airspeed_figure", "wind_figure", "flow_angle_figure", "AIRSPEED_CHANNELS",
            "DISPLAY"]
+
+#: the airspeed channels of the fit (a pitot's reading, a true airspeed)
+AIRSPEED_CHANNELS = ("pitot_airspeed", "airspeed")
 
 #: SI unit -> (display unit, factor)
 DISPLAY = {"rad": ("deg", 180.0 / np.pi), "rad/s": ("deg/s", 180.0 / np.pi),
@@ -196,4 +204,101 @@ def comparison_figure(result) -> str | None:
     if handles:
         fig.legend(handles, labels, loc="outside upper right", ncols=len(handles), fontsize=8)
     fig.suptitle("references minus fprlog's estimate (0 = agreement)", fontsize=10, x=0.3)
+    return to_data_uri(fig)
+
+
+def airspeed_figure(h: Histories) -> str | None:
+    """The airspeed sensor over the used segments: its reading in true-airspeed units
+    (dots), the model of that reading (lines: ``sqrt(gain V_T^2 + bias)`` for a pitot), the
+    reconstructed true airspeed ``V_T`` (dashed) and the residual below (model - reading);
+    None without an airspeed channel in the fit."""
+    traces = [o for o in h.outputs if o.channel in AIRSPEED_CHANNELS]
+    if not traces:
+        return None
+    fig, ax = _figure(10, 4.0, 2, 1, sharex=True, height_ratios=[2, 1])
+    colors = dict(zip(sorted({o.segment for o in traces}), _colors(len(traces))))
+    true = {a.segment: a for a in h.air}
+    for o in traces:
+        c = colors[o.segment]
+        ax[0, 0].plot(o.time, o.measured, ".", color="0.35", ms=2.5)
+        ax[0, 0].plot(o.time, o.model, "-", color=c, lw=1.4, label=f"seg {o.segment}")
+        a = true.get(o.segment)
+        if a is not None and o.channel == "pitot_airspeed":
+            ax[0, 0].plot(a.time, a.airspeed, "--", color=c, lw=1.0)
+        ax[1, 0].plot(o.time, o.residual, "-", color=c, lw=0.9)
+    what = ("the sensor's reading (dots, TAS units), the model of the reading (lines), "
+            "the true airspeed (dashed)" if traces[0].channel == "pitot_airspeed" else
+            "measured (dots) and reconstructed (lines) true airspeed")
+    ax[0, 0].set(ylabel="airspeed (m/s)", title=f"airspeed: {what}")
+    ax[0, 0].title.set_fontsize(9)
+    ax[1, 0].axhline(0.0, color="k", lw=0.6)
+    ax[1, 0].set(xlabel="time (s)", ylabel="residual (m/s)")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
+    return to_data_uri(fig)
+
+
+def wind_figure(h: Histories, wind: Mapping[str, Any] | None) -> str | None:
+    """The fitted wind (north and east, m/s toward; constant over the flight: a line with
+    its 1-sigma band over the used segments) beside the autopilot's own wind estimate over
+    time where the log has it; None without a fitted wind."""
+    if not wind or "wind_n" not in wind or "wind_e" not in wind:
+        return None
+    used = [w for w in h.segments if w.used]
+    span = ((min(w.t_start for w in used), max(w.t_end for w in used)) if used else
+            (float(h.track_time[0]), float(h.track_time[-1])) if h.track_time.size else (0, 1))
+    fig, ax = _figure(10, 3.8, 2, 1, sharex=True)
+    onb = h.onboard_wind
+    for a, key, axis in ((ax[0, 0], "wind_n", "north"), (ax[1, 0], "wind_e", "east")):
+        e = wind[key]
+        v, sig = float(e["value"]), e.get("sigma")
+        a.plot(span, [v, v], "-", color="C0", lw=2, label="fprlog (constant)")
+        if sig is not None:
+            a.fill_between(span, v - float(sig), v + float(sig), color="C0", alpha=0.25, lw=0,
+                           label="±1σ")
+        if onb is not None and key in onb.values:
+            a.plot(onb.time, onb.values[key], "-", color="C2", lw=1.0,
+                   label=f"autopilot ({onb.source})")
+        a.set_ylabel(f"wind {axis} (m/s)")
+        a.grid(alpha=0.3)
+    ax[0, 0].legend(fontsize=7, loc="best")
+    ax[0, 0].set_title("wind (NED components, the direction it blows toward): fprlog's over "
+                       "the used segments, the autopilot's over time", fontsize=9)
+    ax[1, 0].set_xlabel("time (s)")
+    return to_data_uri(fig)
+
+
+def flow_angle_figure(h: Histories, vanes: Mapping[str, Any] | None = None) -> str | None:
+    """The reconstructed angle of attack and sideslip (deg) over the used segments (lines:
+    the model's air-relative body velocity), with the vanes' readings where logged (grey
+    dots) and, where the fit calibrated a vane, its reading corrected by the fitted gain and
+    bias, ``(reading - bias) / gain`` (coloured dots); None without
+    :attr:`Histories.air`."""
+    if not h.air:
+        return None
+    f = 180.0 / np.pi
+    fig, ax = _figure(10, 4.2, 2, 1, sharex=True)
+    colors = dict(zip(sorted({a.segment for a in h.air}), _colors(len(h.air))))
+    for a in h.air:
+        c = colors[a.segment]
+        ax[0, 0].plot(a.time, a.alpha * f, "-", color=c, lw=1.3, label=f"seg {a.segment}")
+        ax[1, 0].plot(a.time, a.beta * f, "-", color=c, lw=1.3)
+    for k, ch in enumerate(("alpha", "beta")):
+        cal = (vanes or {}).get(ch) or {}
+        gain = float((cal.get("gain") or {}).get("value", 1.0))
+        bias = float((cal.get("bias") or {}).get("value", 0.0))
+        for o in (o for o in h.outputs if o.channel == ch):
+            c = colors.get(o.segment, "C0")
+            ax[k, 0].plot(o.time, o.measured * f, ".", color="0.55", ms=2.0)
+            if cal:
+                ax[k, 0].plot(o.time, (o.measured - bias) / gain * f, ".", color=c, ms=2.0)
+    ax[0, 0].set(ylabel="angle of attack (deg)")
+    ax[1, 0].set(ylabel="sideslip (deg)", xlabel="time (s)")
+    vane = any(o.channel in ("alpha", "beta") for o in h.outputs)
+    ax[0, 0].set_title("reconstructed flow angles (lines)" + (
+        "; vane readings (grey dots), corrected by the fitted gain and bias (coloured dots)"
+        if vane else "; no vanes logged"), fontsize=9)
+    ax[0, 0].legend(fontsize=7, loc="best")
+    for a in ax.flat:
+        a.grid(alpha=0.3)
     return to_data_uri(fig)

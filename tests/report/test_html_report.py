@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import base64
+import dataclasses
+import json
 import shutil
 import subprocess
 
@@ -10,7 +12,9 @@ import html5lib
 import numpy as np
 import pytest
 
-from fprlog.calibrate.histories import build_histories
+from fprlog.calibrate.histories import build_histories, histories_of
+from fprlog.calibrate.result import AirTrace, BiasTrace, Histories, OutputTrace, SegmentWindow
+from fprlog.report import plots
 from fprlog.report.html import SECTION_IDS, render_html
 from report_fixtures import fit_result, shared_dir, simulated_log
 
@@ -53,12 +57,14 @@ def test_simulated_flight_report_has_every_section_and_image(sim_report):
     assert _section_ids(doc) == list(SECTION_IDS)
     images = _images(doc)
     channels = hist.channels()
-    assert {"pos_n", "pos_e", "pos_d", "roll", "pitch", "yaw", "airspeed"} <= set(channels)
+    assert {"pos_n", "pos_e", "pos_d", "roll", "pitch", "yaw"} <= set(channels)
     # track + the references-vs-estimates comparison + one per output channel + UKF biases
-    # (+ UKF gains when the UKF estimated any: it estimates what the flight identified);
-    # the simulator logs no onboard EKF
+    # (+ UKF gains when the UKF estimated any: it estimates what the flight identified)
+    # + the air data's airspeed, wind and flow-angle figures (the simulated plane has a
+    # pitot); the simulator logs no onboard EKF
     gains = any("_gain_" in n for n in hist.ukf.values)
-    assert len(images) == 2 + len(channels) + 1 + gains
+    assert "pitot_airspeed" in channels and result["air_data"]["wind"]
+    assert len(images) == 2 + len(channels) + 1 + gains + 3
     assert "The log holds no onboard IMU bias estimates" in page
     assert "http://" not in page.replace("http://www.w3.org", "") and "<script" not in page
 
@@ -99,9 +105,12 @@ def test_real_log_report(real_log):
     doc = _parse(page)
     assert _section_ids(doc) == list(SECTION_IDS)
     images = _images(doc)
-    # track + comparison + outputs + one per EKF3 core (XKF1/XKF2 bias histories); no UKF
+    # track + comparison + outputs + one per EKF3 core (XKF1/XKF2 bias histories); no UKF,
+    # and a quadrotor without airspeed has no air-data figure
     assert len(hist.onboard) == 3
     assert len(images) == 2 + len(hist.channels()) + 3
+    assert result.get("air_data") is None and hist.air == []
+    assert "This result has no air-data block" in page
     health = next(s for s in doc.iter(f"{NS}section") if s.get("id") == "health")
     assert len(list(health.iter(f"{NS}tr"))) - 1 == len(hist.summary["streams"])
 
@@ -125,3 +134,111 @@ def test_headless_chromium_renders_everything(sim_report, tmp_path):
     im = np.asarray(Image.open(shot).convert("L"), dtype=float)
     assert im.shape == (3000, 1200)
     assert im.std() > 10          # not a blank page
+
+
+# ------------------------------------------------------------------ air data
+def test_older_result_without_air_data_still_renders(sim_report):
+    """A result of fprlog before air data (no ``air_data`` key, histories without air
+    traces) renders with the air section saying so and none of its figures."""
+    result, hist, page = sim_report
+    old = {k: v for k, v in result.items() if k != "air_data"}
+    bare = dataclasses.replace(hist, air=[], onboard_wind=None)
+    doc = _parse(render_html(old, bare))
+    assert _section_ids(doc) == list(SECTION_IDS)
+    air = next(s for s in doc.iter(f"{NS}section") if s.get("id") == "air")
+    assert "no air-data block" in "".join(air.itertext())
+    assert list(air.iter(f"{NS}img")) == []
+    assert len(_images(doc)) == len(_images(_parse(page))) - 3
+
+
+def _synthetic_histories(onboard_wind: bool) -> Histories:
+    t = np.linspace(10.0, 40.0, 301)
+    alpha, beta = np.radians(3.0 + np.sin(t / 3)), np.radians(0.5 * np.cos(t / 5))
+    reading = 1.02 * alpha + np.radians(0.4)
+    outputs = [OutputTrace("alpha", "rad", 0, t, reading, reading + 1e-3, np.full(t.size, 1e-3)),
+               OutputTrace("pitot_airspeed", "m/s", 0, t, np.full(t.size, 25.5),
+                           np.full(t.size, 25.4), np.full(t.size, -0.1))]
+    wind = BiasTrace("WIND", t, {"wind_n": np.full(t.size, 2.9), "wind_e": np.full(t.size, -4.1)})
+    return Histories(track_time=t, track_ned=np.zeros((t.size, 3)),
+                     segments=[SegmentWindow(0, 10.0, 40.0, "turn", True)], outputs=outputs,
+                     ukf=None, onboard=[], summary={}, air=[AirTrace(0, t, np.full(t.size, 24.0),
+                                                                     alpha, beta)],
+                     onboard_wind=wind if onboard_wind else None)
+
+
+def _png(uri: str | None) -> bytes:
+    assert uri is not None and uri.startswith("data:image/png;base64,")
+    raw = base64.b64decode(uri.split(",", 1)[1])
+    assert raw.startswith(b"\x89PNG")
+    return raw
+
+
+def test_air_figures_on_synthetic_histories():
+    h = _synthetic_histories(onboard_wind=True)
+    wind = {"wind_n": {"value": 3.0, "sigma": 0.05}, "wind_e": {"value": -4.0, "sigma": None}}
+    vanes = {"alpha": {"gain": {"value": 1.02}, "bias": {"value": float(np.radians(0.4))}}}
+    with_onboard = _png(plots.wind_figure(h, wind))
+    without = _png(plots.wind_figure(_synthetic_histories(onboard_wind=False), wind))
+    assert with_onboard != without
+    assert plots.wind_figure(h, None) is None
+    _png(plots.flow_angle_figure(h, vanes))
+    _png(plots.airspeed_figure(h))
+    bare = dataclasses.replace(h, air=[], outputs=[o for o in h.outputs if o.channel == "alpha"])
+    assert plots.flow_angle_figure(bare, vanes) is None and plots.airspeed_figure(bare) is None
+
+
+@pytest.fixture(scope="module")
+def vane_flight():
+    """A 100 s simulated plane ULog with wind, a pitot and vanes, calibrated here."""
+    from fprlog.calibrate import CalibrationOptions, calibrate
+    from fprlog.sim import simulate_flight
+    from fprlog.sim.writers import write_log
+
+    flight = simulate_flight("plane", seed=7, noise="mems", duration_s=100.0,
+                             wind_ned=(4.0, -3.0, 0.0), vanes=True)
+    path, tpath = write_log(flight, shared_dir() / "plane_vanes_7.ulg")
+    cal = calibrate(str(path), CalibrationOptions(max_segments=3, ukf=False))
+    return cal, json.loads(tpath.read_text())
+
+
+def test_air_traces_follow_the_sensors(vane_flight):
+    """The model's true airspeed and flow angles agree with the calibrated sensors: the pitot
+    reading inverted through the fitted pressure scale and offset, the vane readings
+    through the fitted gain and bias; the rebuild from the JSON result gives the same."""
+    cal, truth = vane_flight
+    hist = histories_of(cal)
+    air = cal.report["air_data"]
+    assert [a.segment for a in hist.air] == [w.index for w in hist.segments if w.used]
+    vals = cal.problem.full_parameters(np.atleast_2d(cal.x)[0])
+    g, b = vals["out.pitot_airspeed.gain"], vals["out.pitot_airspeed.bias"]
+    by_seg = {a.segment: a for a in hist.air}
+    for o in hist.outputs:
+        a = by_seg[o.segment]
+        if o.channel == "pitot_airspeed":
+            v = np.sqrt((o.measured ** 2 - b) / g)
+            assert np.sqrt(np.mean((np.interp(o.time, a.time, a.airspeed) - v) ** 2)) < 0.3
+        elif o.channel in ("alpha", "beta"):
+            cal_ch = air["flow_angles"][o.channel]
+            true = (o.measured - cal_ch["bias"]["value"]) / cal_ch["gain"]["value"]
+            model = np.interp(o.time, a.time, getattr(a, o.channel))
+            assert np.degrees(np.sqrt(np.mean((model - true) ** 2))) < 0.5, o.channel
+    rebuilt = build_histories(json.loads(json.dumps(cal.report)), prepared=cal.prepared)
+    for a, r in zip(hist.air, rebuilt.air):
+        assert np.sqrt(np.mean((a.airspeed - r.airspeed) ** 2)) < 0.3
+        assert np.degrees(np.sqrt(np.mean((a.alpha - r.alpha) ** 2))) < 0.3
+        assert np.degrees(np.sqrt(np.mean((a.beta - r.beta) ** 2))) < 0.3
+    # the fitted wind is the simulated one
+    assert air["wind"]["wind_n"]["value"] == pytest.approx(truth["air_data"]["wind_ned_mps"][0],
+                                                           abs=0.3)
+
+
+def test_air_section_with_vanes(vane_flight):
+    cal, _ = vane_flight
+    page = render_html(cal.report, histories_of(cal))
+    doc = _parse(page)
+    air = next(s for s in doc.iter(f"{NS}section") if s.get("id") == "air")
+    text = " ".join(air.itertext())
+    assert len(list(air.iter(f"{NS}img"))) == 3
+    assert "ASPD_SCALE" in text and "sideslip vane bias" in text
+    assert "corrected by the fitted gain and bias" in text
+    assert "the log holds no onboard wind estimate" in text

@@ -47,8 +47,9 @@ def test_parameters_in_si_with_sigma_parts(report):
 
 def test_fit_block_per_channel(report):
     fit = report["fit"]
-    assert set(fit) >= {"pos_n", "pos_e", "pos_d", "vel_n", "vel_e", "roll", "pitch", "yaw",
-                        "airspeed"}
+    assert set(fit) >= {"pos_n", "pos_e", "pos_d", "vel_n", "vel_e", "roll", "pitch", "yaw"}
+    # the simulated plane logs a pitot's indicated airspeed (a true one is channel airspeed)
+    assert "pitot_airspeed" in fit and fit["pitot_airspeed"]["unit"] == "m/s"
     assert fit["roll"]["unit"] == "rad" and fit["pos_d"]["unit"] == "m"
     assert all(f["samples"] > 100 for f in fit.values())
 

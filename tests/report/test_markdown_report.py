@@ -5,8 +5,9 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pytest
 
-from fprlog.report.markdown import parameter_rows, render_markdown
+from fprlog.report.markdown import air_data_rows, parameter_rows, render_markdown
 from report_fixtures import fit_result, shared_dir, simulated_log
 
 
@@ -34,11 +35,12 @@ def test_markdown_tables_are_well_formed():
     result = _result()
     text = render_markdown(result, html_link="report.html")
     tables = _tables(text)
-    assert len(tables) == 3                     # parameters, segments, fit
+    assert len(tables) == 4                     # parameters, air data, segments, fit
     for t in tables:
         assert {_cells(line) for line in t} == {_cells(t[0])}
         assert set(t[1].replace("|", "")) == {"-"}
-    params, segments, fit = tables
+    params, air, segments, fit = tables
+    assert len(air) - 2 == len(air_data_rows(result)) >= 6
     assert len(params) - 2 == 12
     assert len(segments) - 2 == len(result["segments"])
     assert len(fit) - 2 == len(result["fit"])
@@ -78,3 +80,71 @@ def test_each_not_identifiable_reason_is_its_own_list_item():
     text = render_markdown(result)
     items = [line for line in text.splitlines() if line.startswith("- `accel_gain_")]
     assert len(items) == len(held) and all(line.count("- `") == 1 for line in items), items
+
+
+def _air_block() -> dict:
+    """An ArduPilot-style ``air_data`` block as fprlog.calibrate.air_data writes it."""
+    return {
+        "airspeed": {
+            "source": "ARSP[0]", "kind": "indicated", "channel": "pitot_airspeed",
+            "rmse_mps": 0.09,
+            "density": {"source": "barometer", "sigma_rel": 0.01, "mean_kgpm3": 1.1,
+                        "eas2tas_mean": 1.055},
+            "pressure_scale": {"value": 1.08, "sigma": 0.002, "sigma_with_density": 0.0110,
+                               "unit": "1", "identifiable": True},
+            "airspeed_scale": {"value": 1.0392, "sigma": 0.001, "unit": "1",
+                               "identifiable": True},
+            "offset_ias2": {"value": 0.0, "sigma": None, "unit": "m^2/s^2",
+                            "identifiable": False, "reason": "held: 8 x its range"},
+            "offset_pa": {"value": 0.0, "sigma": None, "unit": "Pa", "identifiable": False,
+                          "reason": "held: 8 x its range"},
+            "ratio": {"parameter": "ARSPD_RATIO", "logged": 2.0, "estimate": 1.85185,
+                      "sigma": 0.0034, "sigma_with_density": 0.0189, "identifiable": True,
+                      "onboard": {"value": 1.93, "what": "ratio", "source": "AIRSPEED_AUTOCAL",
+                                  "note": ""}}},
+        "wind": {"mode": "constant over the flight",
+                 "wind_n": {"value": 3.0, "sigma": 0.02, "unit": "m/s", "identifiable": True},
+                 "wind_e": {"value": -4.0, "sigma": 0.03, "unit": "m/s", "identifiable": True},
+                 "speed_mps": 5.0, "from_deg": 126.87,
+                 "onboard": {"wind_n": 2.8, "wind_e": -4.1, "source": "WIND"}},
+        "flow_angles": {"alpha": {
+            "gain": {"value": 1.02, "sigma": 0.005, "unit": "1", "identifiable": True},
+            "bias": {"value": np.radians(0.5), "sigma": np.radians(0.05), "unit": "rad",
+                     "identifiable": True}}},
+    }
+
+
+def test_air_data_rows_in_display_units():
+    rows = {r["name"]: r for r in air_data_rows({"air_data": _air_block()})}
+    ps = rows["pressure scale (IAS² / EAS²)"]
+    assert ps["value"] == "1.08" and ps["sigma"] == "0.011"           # with the density's error
+    sc = rows["airspeed scale error (IAS / EAS − 1)"]
+    assert sc["unit"] == "%" and sc["value"] == "3.92" and "reads high" in sc["note"]
+    # the square root of the pressure scale: half its relative sigma
+    assert float(sc["sigma"]) == pytest.approx(100 * 0.011 / (2 * np.sqrt(1.08)), rel=0.01)
+    off = rows["zero offset"]
+    assert off["unit"] == "Pa" and off["identifiable"] == "no"
+    assert "not determined" in off["value"] and "held: 8 x its range" in off["note"]
+    r = rows["ARSPD_RATIO"]
+    assert (r["logged"], r["value"], r["sigma"], r["onboard"]) == ("2", "1.852", "0.019", "1.93")
+    assert "AIRSPEED_AUTOCAL" in r["note"]
+    assert rows["wind north (toward)"]["estimate"] == "3 ± 0.02"
+    assert rows["wind east (toward)"]["onboard"] == "-4.1"
+    assert rows["wind speed, from"]["value"] == "5 from 127"
+    assert rows["angle-of-attack vane gain error"]["value"] == "2"
+    assert rows["angle-of-attack vane bias"]["estimate"] == "0.5 ± 0.05"
+    assert "sideslip vane bias" not in rows
+
+
+def test_air_data_table_in_the_markdown_and_older_results_without_it():
+    result = copy.deepcopy(_result())
+    result["air_data"] = _air_block()
+    text = render_markdown(result)
+    assert "### Air data" in text and "| ARSPD_RATIO | 1 | 2 | 1.852 ± 0.019 | 1.93 |" in text
+    assert "- air density from barometer (assumed ±1.0 %)" in text
+    for t in _tables(text):
+        assert {_cells(line) for line in t} == {_cells(t[0])}
+    del result["air_data"]                         # a result of fprlog before air data
+    old = render_markdown(result)
+    assert "### Air data" not in old and len(_tables(old)) == 3
+    assert air_data_rows(result) == []
