@@ -24,6 +24,17 @@ source hash). Both are scored against the truth JSON:
   white and wander together, ``sqrt(white^2 + wander^2)``), median over the group's flights;
 * wall and CPU time per flight.
 
+Air data (issue 22), on every flight whose truth file has the simulator's ``air_data`` block
+(a pitot with a hidden pressure scale, offset and noise; the wind; vanes on request): the
+estimated ratio parameter (``air_data.airspeed.ratio.estimate``: ArduPilot ``ARSPD_RATIO``; for a
+PX4 log its ARSPD_RATIO equivalent, the logged ratio over the pressure scale, and its
+``ASPD_SCALE`` against ``1 / airspeed_scale``) against ``ratio_true`` in %, the pressure scale's
+error in sigmas (the fit's and with the density's error), the wind error (m/s, the horizontal
+vector against ``wind_ned_mps``) and each vane's bias and scale error. The targets (|ratio
+error| <= 1 %, wind error <= 0.3 m/s) count the flights with at least two full turns: 720 deg
+of cumulative heading change of the GPS ground track (1 s means, ground speed >= 3 m/s), read
+from the log. A flight without the block says "no air-data truth".
+
 The issue's target row (3-minute JSBSim fixed wing, 50 Hz RAW_IMU tlog, light turbulence) is
 checked with pass / fail. Results go to ``benchmarks/results/bench_accuracy.md`` (``--quick``: into
 the out dir), per-flight rows to ``--json``.
@@ -33,7 +44,6 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
-import datetime
 import hashlib
 import json
 import math
@@ -60,6 +70,9 @@ OUTPUTS = ("roll", "pitch", "yaw", "vel_n", "vel_e", "vel_d", "pos_n", "pos_e", 
 #: issue 17's target, 95th percentile of |error| per class (gains as fractions)
 TARGET = {"gyro_bias": 1e-4, "gyro_gain": 0.003, "accel_bias": 0.02, "accel_gain": 0.005}
 TARGET_FLAGGED, TARGET_COVERAGE, TARGET_RMSE = 2, (0.90, 0.98), 1.5
+#: issue 22's air-data targets on flights with at least AIR_MIN_TURNS full turns: |ratio error|
+#: (%) and the horizontal wind error (m/s)
+AIR_TARGET_RATIO_PCT, AIR_TARGET_WIND_MPS, AIR_MIN_TURNS = 1.0, 0.3, 2.0
 SIM_TIMEOUT_S, CAL_TIMEOUT_S = 1800, 3600
 THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                                "NUMBA_NUM_THREADS")}
@@ -356,7 +369,39 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run", *, tag: str =
             "cpu_s": cpu, "commit": commit,
             "reasons": {n: params[n].get("reason", "") for n in flagged},
             "rest_s": sum(w["duration_s"] for w in rest.get("windows") or []),
-            "drift": drift}
+            "drift": drift, "air": fprlog_air(rep)}
+
+
+def fprlog_air(rep: dict) -> dict | None:
+    """The air-data estimates of a ``fprlog calibrate`` result (its ``air_data`` block), flat:
+    pressure_scale {value, sigma, sigma_with_density, identifiable}, ratio {parameter, logged,
+    estimate, sigma, sigma_with_density, identifiable, onboard}, wind {n, e, sigma_n, sigma_e}
+    (m/s toward) and identifiable, vanes {alpha|beta: {gain, gain_sigma, bias, bias_sigma}}
+    (rad); None without any."""
+    air = rep.get("air_data") or {}
+    asp = air.get("airspeed") or {}
+    out: dict = {}
+    ps = asp.get("pressure_scale")
+    if ps:
+        out["pressure_scale"] = {k: ps.get(k) for k in ("value", "sigma", "sigma_with_density",
+                                                        "identifiable")}
+    r = asp.get("ratio")
+    if r:
+        out["ratio"] = {**{k: r.get(k) for k in ("parameter", "logged", "estimate", "sigma",
+                                                 "sigma_with_density", "identifiable")},
+                        "onboard": (r.get("onboard") or {}).get("value")}
+    w = air.get("wind")
+    if w:
+        out["wind"] = {"n": w["wind_n"]["value"], "e": w["wind_e"]["value"],
+                       "sigma_n": w["wind_n"].get("sigma"), "sigma_e": w["wind_e"].get("sigma"),
+                       "identifiable": bool(w["wind_n"].get("identifiable")
+                                            and w["wind_e"].get("identifiable"))}
+    vanes = {ch: {"gain": v["gain"]["value"], "gain_sigma": v["gain"].get("sigma"),
+                  "bias": v["bias"]["value"], "bias_sigma": v["bias"].get("sigma")}
+             for ch, v in (air.get("flow_angles") or {}).items()}
+    if vanes:
+        out["vanes"] = vanes
+    return out or None
 
 
 def _baseline_sha() -> str:
@@ -402,6 +447,7 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
     if f.ramp:
         truth = truth_with_ramp(f, log, truth)
     row["truth"], row["noise"] = truth, noise
+    row["air_truth"] = air_truth_of(log)
     runs = [("fprlog", lambda *a: run_fprlog(*a, mode=fprlog_mode)), ("baseline", run_baseline)]
     if f.rest:
         runs.insert(1, ("fprlog_norest", lambda *a: run_fprlog(
@@ -412,8 +458,118 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
             if "estimates" in r:
                 r["errors"] = {n: r["estimates"][n] - truth[n] for n in NAMES
                                if n in truth and n in r["estimates"]}
+            if r.get("air") and row["air_truth"]:
+                r["air_errors"] = air_errors(r["air"], row["air_truth"])
             row[est] = r
+    if row["air_truth"] and any((row.get(e) or {}).get("air") for e in ("fprlog",
+                                                                       "fprlog_norest")):
+        row["turns"] = track_turns(log)
     return row
+
+
+def air_truth_of(log: Path) -> dict | None:
+    """The truth file's ``air_data`` block (the simulator's pitot, wind, vanes), or None: also
+    when it has neither a pitot nor vanes (a multirotor's)."""
+    p = log.with_name(log.stem + ".truth.json")
+    if not p.is_file():
+        return None
+    air = json.loads(p.read_text()).get("air_data") or {}
+    return air if air.get("pitot") or air.get("vanes") else None
+
+
+def heading_turns(t: np.ndarray, vel_n: np.ndarray, vel_e: np.ndarray, *,
+                  min_speed: float = 3.0, block_s: float = 1.0) -> float:
+    """Full turns of a ground track: the cumulative |change| of the course (deg) over 360.
+
+    The course is that of the mean ground velocity (m/s, NED) over ``block_s`` blocks with a
+    ground speed of at least ``min_speed`` (on the ground the course is noise); a change
+    counts between neighbouring blocks only, so gaps and the ground do not.
+    """
+    t, vn, ve = (np.asarray(a, float) for a in (t, vel_n, vel_e))
+    ok = np.isfinite(t) & np.isfinite(vn) & np.isfinite(ve)
+    t, vn, ve = t[ok], vn[ok], ve[ok]
+    if t.size < 2:
+        return 0.0
+    k = np.floor((t - t[0]) / block_s).astype(np.int64)
+    blocks, inv = np.unique(k, return_inverse=True)
+    mn = np.bincount(inv, vn) / np.bincount(inv)
+    me = np.bincount(inv, ve) / np.bincount(inv)
+    fast = np.hypot(mn, me) >= min_speed
+    course = np.arctan2(me, mn)
+    d = (np.diff(course) + np.pi) % (2 * np.pi) - np.pi
+    pair = fast[1:] & fast[:-1] & (np.diff(blocks) == 1)
+    return float(np.degrees(np.sum(np.abs(d[pair]))) / 360.0)
+
+
+def track_turns(log: Path) -> float | None:
+    """:func:`heading_turns` of the log's first GPS (its NED velocity, else the velocity of its
+    positions), read with fprlog's reader; None when it cannot be read."""
+    from fprlog.errors import FprlogError
+    from fprlog.geodesy import geodetic2ned
+    from fprlog.io import read_log
+
+    try:
+        gps = read_log(str(log)).gps[0]
+    except (FprlogError, IndexError):
+        return None
+    t = gps.time
+    vn, ve = (np.asarray(gps[c], float) if c in gps else np.full(t.size, np.nan)
+              for c in ("vel_n", "vel_e"))
+    if not (np.any(np.isfinite(vn)) and np.any(np.isfinite(ve))):
+        lat, lon, h = (np.asarray(gps[c], float) for c in ("lat", "lon", "height"))
+        n, e, _ = geodetic2ned(lat, lon, h, lat[0], lon[0], h[0])
+        vn, ve = np.gradient(n, t), np.gradient(e, t)
+    return heading_turns(t, vn, ve)
+
+
+def air_errors(est: dict, truth: dict) -> dict:
+    """fprlog's air-data errors against the simulator's truth block (pure).
+
+    ``ratio_err_pct``: the ratio parameter against ``ratio_true`` in % (ArduPilot's estimate
+    itself; a PX4 log's ARSPD_RATIO equivalent, the logged ratio over the pressure scale, and
+    ``param_err_pct`` of its ``ASPD_SCALE`` against ``1 / airspeed_scale``), with
+    ``ratio_sigma_pct`` its 1-sigma with the density's error; ``ps_err``, ``ps_z`` and
+    ``ps_z_density``: the pressure scale's error and that over its two sigmas;
+    ``wind_err_mps``: the horizontal wind vector's error (``wind_identifiable`` whether the fit
+    determined it); ``vanes``: per vane ``bias_err`` (rad), ``gain_err`` and their z.
+    """
+    out: dict = {}
+    pit = truth.get("pitot") or {}
+    ps = est.get("pressure_scale") or {}
+    if ps.get("value") is not None and pit.get("pressure_scale"):
+        d = ps["value"] - pit["pressure_scale"]
+        out["ps_err"] = d
+        out["ps_identifiable"] = bool(ps.get("identifiable"))
+        out["ps_z"] = d / ps["sigma"] if ps.get("sigma") else None
+        out["ps_z_density"] = d / ps["sigma_with_density"] if ps.get("sigma_with_density") \
+            else None
+    r = est.get("ratio") or {}
+    if r.get("estimate") is not None and pit.get("ratio_true") and ps.get("value"):
+        if r.get("parameter") == "ARSPD_RATIO":
+            ratio, sig = r["estimate"], r.get("sigma_with_density")
+        else:
+            ratio = pit["ratio_logged"] / ps["value"]
+            sw = ps.get("sigma_with_density")
+            sig = None if sw is None else ratio * sw / ps["value"]
+            out["param_err_pct"] = 100.0 * (r["estimate"] * pit["airspeed_scale"] - 1.0)
+        out["ratio_err_pct"] = 100.0 * (ratio / pit["ratio_true"] - 1.0)
+        out["ratio_sigma_pct"] = None if sig is None else 100.0 * sig / pit["ratio_true"]
+    w, tw = est.get("wind"), truth.get("wind_ned_mps")
+    if w and tw is not None:
+        out["wind_err_mps"] = math.hypot(w["n"] - float(tw[0]), w["e"] - float(tw[1]))
+        out["wind_identifiable"] = bool(w.get("identifiable", True))
+    vt = truth.get("vanes") or {}
+    vanes = {}
+    for ch, v in (est.get("vanes") or {}).items():
+        if ch not in vt:
+            continue
+        db, dg = v["bias"] - vt[ch]["bias_rad"], v["gain"] - vt[ch]["scale"]
+        vanes[ch] = {"bias_err": db, "gain_err": dg,
+                     "bias_z": db / v["bias_sigma"] if v.get("bias_sigma") else None,
+                     "gain_z": dg / v["gain_sigma"] if v.get("gain_sigma") else None}
+    if vanes:
+        out["vanes"] = vanes
+    return out
 
 
 # ---------------------------------------------------------------- scoring
@@ -553,6 +709,101 @@ def render_rest(rows: list[dict]) -> list[str]:
     return L
 
 
+def _opt(v, fmt: str) -> str:
+    return "-" if v is None or not math.isfinite(v) else format(v, fmt)
+
+
+def air_check(rows: list[dict]) -> list[tuple[str, str, bool | None]]:
+    """(criterion, value, passed) of issue 22's air-data targets over the flights with air-data
+    truth, fprlog's air-data result and at least AIR_MIN_TURNS full turns (passed None: no such
+    flight)."""
+    counted = [r for r in rows if r.get("air_truth") and (r.get("fprlog") or {}).get("air_errors")
+               and (r.get("turns") or 0.0) >= AIR_MIN_TURNS]
+    out = []
+    ratio = [abs(r["fprlog"]["air_errors"]["ratio_err_pct"]) for r in counted
+             if r["fprlog"]["air_errors"].get("ratio_err_pct") is not None]
+    wind = [r["fprlog"]["air_errors"]["wind_err_mps"] for r in counted
+            if r["fprlog"]["air_errors"].get("wind_err_mps") is not None
+            and r["fprlog"]["air_errors"].get("wind_identifiable", True)]
+    for name, v, lim, unit, fmt in (
+            (f"ratio |error| <= {AIR_TARGET_RATIO_PCT:g} %", ratio, AIR_TARGET_RATIO_PCT, " %",
+             ".2f"),
+            (f"wind error <= {AIR_TARGET_WIND_MPS:g} m/s", wind, AIR_TARGET_WIND_MPS, " m/s",
+             ".2f")):
+        # a flight that could not give the ratio (not identifiable) fails the ratio target
+        n_missing = len(counted) - len(v)
+        label = f"{name} (every flight with >= {AIR_MIN_TURNS:g} full turns)"
+        if not counted:
+            out.append((label, "no such flight", None))
+            continue
+        worst = max(v) if v else math.nan
+        text = (f"worst {worst:{fmt}}{unit} of {len(v)}" if v else "none estimated") + (
+            f"; {n_missing} not determined" if n_missing else "")
+        out.append((label, text, bool(v) and not n_missing and worst <= lim))
+    return out
+
+
+def render_air(rows: list[dict]) -> list[str]:
+    """Issue 22's section: air-data estimates against the simulator's truth, per flight, and
+    the targets."""
+    truth = [r for r in rows if r.get("air_truth")]
+    L = ["", "## Air data (issue 22)", ""]
+    if not truth:
+        return L + ["No flight has air-data truth (its truth file has no `air_data` block): "
+                    "no air-data truth, nothing scored."]
+    L += ["Per flight with the simulator's air-data truth: the ratio parameter fprlog estimates "
+          "(ArduPilot ARSPD_RATIO; a PX4 log's ARSPD_RATIO equivalent, its ASPD_SCALE error "
+          "beside it) against the true ratio, its error in % with the 1-sigma (density's error "
+          "included); the pressure scale's error over its sigma (the fit's / with the density's "
+          "error); the horizontal wind error; the vanes' bias (deg) and scale (%) errors. "
+          f"turns = cumulative GPS-track heading change / 360 deg; the targets count flights "
+          f"with >= {AIR_MIN_TURNS:g}.", "",
+          "| flight | turns | parameter | logged | estimate | truth | error % (1σ) "
+          "| ps err / σ (fit / density) | wind err m/s | vane bias err deg | vane scale err % "
+          "| status |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in truth:
+        f = r.get("fprlog") or {}
+        air, err, pit = f.get("air") or {}, f.get("air_errors") or {}, r["air_truth"].get("pitot") or {}
+        ratio = air.get("ratio") or {}
+        turns = _opt(r.get("turns"), ".1f")
+        if not err:
+            status = (f.get("status") or "fprlog not run")[:60] + (
+                "; no air_data in the result" if f.get("status", "").startswith("ok") else "")
+            L.append(f"| {r['flight']} | {turns} | - | {_opt(pit.get('ratio_logged'), '.4g')} | - "
+                     f"| {_opt(pit.get('ratio_true'), '.4g')} | - | - | - | - | - | {status} |")
+            continue
+        par = ratio.get("parameter") or "-"
+        est = ("not identifiable" if ratio and ratio.get("estimate") is None else
+               _opt(ratio.get("estimate"), ".4g"))
+        e = err.get("ratio_err_pct")
+        etext = "-" if e is None else f"{e:+.2f} ({_opt(err.get('ratio_sigma_pct'), '.2f')})"
+        if err.get("param_err_pct") is not None:
+            etext += f"; {par} {err['param_err_pct']:+.2f}"
+        vb = "; ".join(f"{ch} {math.degrees(v['bias_err']):+.2f}"
+                       for ch, v in (err.get("vanes") or {}).items()) or "-"
+        vg = "; ".join(f"{ch} {100 * v['gain_err']:+.2f}"
+                       for ch, v in (err.get("vanes") or {}).items()) or "-"
+        counted = (r.get("turns") or 0.0) >= AIR_MIN_TURNS
+        L.append(f"| {r['flight']} | {turns} | {par} | {_opt(ratio.get('logged'), '.4g')} "
+                 f"| {est} | {_opt(pit.get('ratio_true'), '.4g')} | {etext} "
+                 f"| {_opt(err.get('ps_z'), '+.1f')} / {_opt(err.get('ps_z_density'), '+.1f')} "
+                 f"| {_opt(err.get('wind_err_mps'), '.2f')}"
+                 f"{'' if err.get('wind_identifiable', True) else ' (not identifiable)'} "
+                 f"| {vb} | {vg} "
+                 f"| {'counted' if counted else 'fewer than 2 turns: not counted'} |")
+    zs = [r["fprlog"]["air_errors"]["ps_z_density"] for r in truth
+          if ((r.get("fprlog") or {}).get("air_errors") or {}).get("ps_z_density") is not None]
+    L += ["", "| criterion | fprlog | pass |", "|---|---|---|"]
+    word = {True: "PASS", False: "FAIL", None: "-"}
+    for name, v, ok in air_check(rows):
+        L.append(f"| {name} | {v} | {word[ok]} |")
+    if zs:
+        inside = float(np.mean([abs(z) <= 2 for z in zs]))
+        L.append(f"| pressure scale within 2 sigma (with the density's error; all flights, "
+                 f"informative) | {_share(inside)} of {len(zs)} | |")
+    return L
+
+
 def target_check(s: dict) -> list[tuple[str, str, bool]]:
     """(criterion, value, passed) for one estimator's target-group statistics (passed None: no data)."""
     out = []
@@ -625,6 +876,7 @@ def render(rows: list[dict], header: list[str]) -> str:
             L.append(f"| fprlog p95 ahead of the baseline on every class | "
                      f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
     L += render_rest(rows)
+    L += render_air(rows)
     used = {}
     for r in rows:
         u = (r.get("baseline") or {}).get("used")

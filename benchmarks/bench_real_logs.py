@@ -22,6 +22,15 @@ sigma the combined 1-sigma of fprlog's estimate and the rest reading, and
 ``|fprlog - rest| <= |onboard - rest|``. The same is printed for ``flight`` (which holds no
 rest information), where the second part is not asked.
 
+Air data (issue 22): every log with an airspeed sensor (a fixed wing's or VTOL's: the reader
+finds an airspeed stream) gets a row: the ratio parameter the log is configured with
+(ArduPilot ``ARSPD_RATIO``, PX4 ``ASPD_SCALE_1`` / older ``ASPD_SCALE``, from the log's
+parameters as fprlog's reader gives them), fprlog's estimate with its 1-sigma (the air density's
+error included), the autopilot's own in-flight estimate where logged (MAVLink
+``AIRSPEED_AUTOCAL.ratio``, PX4 ``airspeed_wind.tas_scale``), and the fitted wind beside the
+autopilot's (its median over the used segments; over the whole log when the calibration
+refused the log, whose row then gives the refusal's reason).
+
 The results file records date, machine and load.
 """
 
@@ -84,6 +93,120 @@ def rest_only(path: str) -> str:
         f"{math.degrees(v):+.3f}" for v in w.gyro_bias) + " deg/s)" for w in ref.windows)
 
 
+def log_air(path: str) -> dict | None:
+    """What the log itself says about its airspeed sensor, read with fprlog's reader: vehicle,
+    autopilot, the airspeed stream's source and kind, the configured ratio parameter, the
+    autopilot's own ratio estimate and wind (medians over the log); None without an airspeed
+    sensor or when the log cannot be read."""
+    import numpy as np
+
+    from fprlog.calibrate.air_data import AIR_DATA_PARAMS
+    from fprlog.errors import FprlogError
+    from fprlog.io import read_log
+
+    try:
+        flog = read_log(path)
+    except FprlogError:
+        return None
+    if flog.airspeed is None or len(flog.airspeed) == 0:
+        return None
+    autopilot = "px4" if flog.format == "ulog" else "ardupilot"
+    names = (AIR_DATA_PARAMS["px4"], "ASPD_SCALE") if autopilot == "px4" else \
+        (AIR_DATA_PARAMS["ardupilot"],)
+    name = next((n for n in names if n in flog.params), names[0])
+    out = {"vehicle": flog.meta.get("vehicle_type"), "autopilot": autopilot,
+           "source": flog.airspeed.source, "kind": flog.airspeed.notes.get("airspeed_kind"),
+           "parameter": name, "configured": flog.params.get(name), "onboard": None,
+           "onboard_wind": None}
+
+    def median(stream, col):
+        x = np.asarray(stream[col], float) if col in stream else np.zeros(0)
+        x = x[np.isfinite(x)]
+        return float(np.median(x)) if x.size else None
+
+    est = flog.extra.get("onboard_airspeed_scale")
+    if est is not None and len(est):
+        col = "ratio" if "ratio" in est else "tas_scale"
+        v = median(est, col)
+        if v is not None:
+            out["onboard"] = {"value": v, "what": col, "source": est.source,
+                              "enabled": est.notes.get("autocal_enabled")}
+    w = flog.extra.get("onboard_wind")
+    if w is not None and len(w):
+        n, e = median(w, "wind_n"), median(w, "wind_e")
+        if n is not None and e is not None:
+            out["onboard_wind"] = {"wind_n": n, "wind_e": e, "source": w.source}
+    return out
+
+
+def air_row(report: dict | None, air: dict | None, error: str = "") -> dict | None:
+    """A log's air-data row (pure): the configured ratio parameter, fprlog's estimate and
+    1-sigma (or why there is none), the autopilot's estimate, the wind beside the autopilot's.
+    ``air`` is :func:`log_air`'s (None: no airspeed sensor, no row); ``report`` the
+    calibration's JSON, None when it refused the log (``error`` its reason)."""
+    if air is None:
+        return None
+    row = {"parameter": air["parameter"], "configured": air["configured"],
+           "kind": air["kind"], "source": air["source"], "vehicle": air["vehicle"],
+           "estimate": None, "sigma": None, "onboard": air["onboard"], "wind": None,
+           "onboard_wind": air["onboard_wind"], "over": "log", "note": ""}
+    if report is None:
+        # the error line is "fprlog: error: PATH: reason"
+        why = error.split(": ", 3)[-1] if error.startswith("fprlog: error: ") else error
+        row["note"] = f"refused: {why}" if why else "refused"
+        return row
+    block = report.get("air_data") or {}
+    asp = block.get("airspeed") or {}
+    r = asp.get("ratio")
+    if r:
+        row["parameter"] = r["parameter"]
+        row["configured"] = r.get("logged", row["configured"])
+        row["estimate"], row["sigma"] = r.get("estimate"), r.get("sigma_with_density")
+        if r.get("estimate") is None:
+            row["note"] = f"not identifiable: {r.get('reason')}"
+        if r.get("onboard"):
+            row["onboard"] = {**r["onboard"], "enabled": (air["onboard"] or {}).get("enabled")}
+    elif asp:
+        row["note"] = asp.get("note") or "no ratio parameter"
+    else:
+        row["note"] = "airspeed not in the fit"
+    w = block.get("wind")
+    if w:
+        row["wind"] = {k: {"value": w[k]["value"], "sigma": w[k].get("sigma")}
+                       for k in ("wind_n", "wind_e")}
+        if w.get("onboard"):
+            row["onboard_wind"] = w["onboard"]
+        row["over"] = "used segments"
+    return row
+
+
+def air_table(scores: list[dict]) -> list[str]:
+    """The Markdown air-data rows, one per log with an airspeed sensor."""
+    rows = [(s["log"], s["air"]) for s in scores if s.get("air")]
+    if not rows:
+        return ["No log has an airspeed sensor."]
+    out = ["| log | sensor | parameter | configured | fprlog ± 1σ | autopilot's estimate "
+           "| wind N, E (m/s) | autopilot's wind N, E | note |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for name, a in rows:
+        est = "-" if a["estimate"] is None else (
+            f"{a['estimate']:.4g}" + ("" if a["sigma"] is None else f" ± {a['sigma']:.2g}"))
+        o = a["onboard"]
+        onb = "-" if not o else f"{o['value']:.4g} ({o['source']}" + (
+            ", autocal off)" if o.get("enabled") is False else ")")
+        w = a["wind"]
+        wind = "-" if not w else ", ".join(
+            f"{w[k]['value']:+.2f}" + ("" if w[k]["sigma"] is None else f" ± {w[k]['sigma']:.2f}")
+            for k in ("wind_n", "wind_e"))
+        ow = a["onboard_wind"]
+        owind = "-" if not ow else (f"{ow['wind_n']:+.2f}, {ow['wind_e']:+.2f} ({ow['source']}, "
+                                    f"median over the {a['over']})")
+        conf = "-" if a["configured"] is None else f"{a['configured']:.4g}"
+        out.append(f"| {name} | {a['source']} ({a['kind']}) | {a['parameter']} | {conf} | {est} "
+                   f"| {onb} | {wind} | {owind} | {a['note'].replace('|', '/')} |")
+    return out
+
+
 def _deg(v) -> float | None:
     return None if v is None else math.degrees(float(v))
 
@@ -92,7 +215,8 @@ def score(run: dict) -> dict:
     """Per axis values, differences from rest and the target's verdict for one log."""
     r = run["report"]
     out = {"log": run["log"], "exit": run["exit"], "wall_s": run["wall_s"],
-           "error": run["error"], "axes": {}, "counts": False, "rest_s": 0.0, "flight_s": 0.0}
+           "error": run["error"], "axes": {}, "counts": False, "rest_s": 0.0, "flight_s": 0.0,
+           "air": air_row(r, log_air(run["path"]), run["error"])}
     if r is None:
         out["rest_only"] = rest_only(run["path"])
         return out
@@ -223,7 +347,12 @@ def main(argv: list[str] | None = None) -> int:
              f"rest window >= {MIN_REST_S:g} s and >= {MIN_FLIGHT_S:g} s of flight): |fprlog - "
              f"rest| <= max({ABS_LIMIT_DEG_S} deg/s, 2 combined sigmas) and no further from "
              "rest than the onboard EKF.", "", *table(scores), "", *notes(scores), "",
-             f"Target met on {len(met)} of {len(counted)} logs that count."]
+             f"Target met on {len(met)} of {len(counted)} logs that count.", "",
+             "## Air data", "",
+             "Every log with an airspeed sensor: the ratio parameter it is configured with, "
+             "fprlog's estimate (1σ with the air density's error), the autopilot's own "
+             "in-flight estimate, the fitted wind (NED, toward) beside the autopilot's.", "",
+             *air_table(scores)]
     text = "\n".join(lines)
     print(text)
     if args.out:

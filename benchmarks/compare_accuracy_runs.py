@@ -4,7 +4,9 @@ Run: ``python benchmarks/compare_accuracy_runs.py BEFORE.json AFTER.json``
 
 For every flight both runs calibrated, the largest change of an estimate in units of the
 after run's sigma (the absolute change where it has none), and whether the sets of parameters
-flagged not identifiable are the same. A refactoring that keeps behaviour gives zeros.
+flagged not identifiable are the same. The IMU estimates count, and the air-data ones where
+both runs have them (``fprlog.air``: the airspeed sensor's pressure scale, the wind, the vanes'
+gains and biases). A refactoring that keeps behaviour gives zeros.
 """
 
 from __future__ import annotations
@@ -12,6 +14,24 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+
+def air_estimates(run: dict) -> dict[str, tuple[float, float | None]]:
+    """name -> (value, sigma) of a bench_accuracy fprlog row's air-data estimates (none in the
+    runs from before issue 22)."""
+    air = run.get("air") or {}
+    out = {}
+    ps = air.get("pressure_scale") or {}
+    if ps.get("value") is not None:
+        out["pressure_scale"] = (ps["value"], ps.get("sigma"))
+    w = air.get("wind") or {}
+    for a in ("n", "e"):
+        if w.get(a) is not None:
+            out[f"wind_{a}"] = (w[a], w.get(f"sigma_{a}"))
+    for ch, v in (air.get("vanes") or {}).items():
+        for k in ("gain", "bias"):
+            out[f"{ch}_{k}"] = (v[k], v.get(f"{k}_sigma"))
+    return out
 
 
 def changes(before: dict, after: dict) -> list[tuple[str, float | None, bool | None, str]]:
@@ -31,6 +51,11 @@ def changes(before: dict, after: dict) -> list[tuple[str, float | None, bool | N
             s = a["sigmas"].get(n)
             d = abs(v - b["estimates"][n])
             worst = max(worst, d / s if s else d)
+        air_b = air_estimates(b)
+        for n, (v, s) in air_estimates(a).items():
+            if n in air_b:
+                d = abs(v - air_b[n][0])
+                worst = max(worst, d / s if s else d)
         out.append((r["flight"], worst, set(a["flagged"]) == set(b["flagged"]), ""))
     return out
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from benchmark_scripts import load
 
@@ -80,3 +81,89 @@ def test_scoring_and_target_check_on_synthetic_rows():
     md = bench.render([row], ["# t"])
     assert "## Issue 17 target" in md and "| gyro_bias p95 <= 1.00e-04 | 1.00e-05 | PASS |" in md
     assert "every output RMSE <= 1.5x noise (worst flight) | pos_d 1.20x | PASS | pos_d 2.00x | FAIL" in md
+
+
+def test_heading_turns_counts_full_turns_of_the_track():
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 120.0, 0.2)
+    course = np.radians(6.0 * t)                           # 6 deg/s for 120 s: 720 deg
+    vn = 25 * np.cos(course) + rng.normal(0, 0.08, t.size)
+    ve = 25 * np.sin(course) + rng.normal(0, 0.08, t.size)
+    assert bench.heading_turns(t, vn, ve) == pytest.approx(2.0, abs=0.02)
+    # a left and a right turn both count (the 1 s block holding the reversal averages a
+    # few degrees away); straight flight and the ground do not
+    back = np.where(t < 60, course, np.radians(720.0) - course)
+    assert bench.heading_turns(t, 25 * np.cos(back), 25 * np.sin(back)) == pytest.approx(2.0,
+                                                                                       abs=0.05)
+    straight = bench.heading_turns(t, 25 + rng.normal(0, 0.08, t.size),
+                                   rng.normal(0, 0.08, t.size))
+    assert straight < 0.05
+    assert bench.heading_turns(t, rng.normal(0, 0.3, t.size), rng.normal(0, 0.3, t.size)) == 0
+
+
+def _air_truth(vanes=True):
+    return {"pitot": {"ratio_logged": 2.0, "ratio_true": 1.8, "pressure_scale": 2.0 / 1.8,
+                      "airspeed_scale": (2.0 / 1.8) ** 0.5, "offset_pa": -1.0, "noise_pa": 3.0},
+            "density_model": "ISA", "wind_ned_mps": [4.0, -3.0, 0.0],
+            "vanes": {"alpha": {"bias_rad": 0.01, "scale": 1.02}} if vanes else None}
+
+
+def _air_est(ps, parameter="ARSPD_RATIO", wind=(4.1, -3.0), identifiable=True):
+    est = 2.0 / ps if parameter == "ARSPD_RATIO" else ps ** -0.5
+    return {"pressure_scale": {"value": ps, "sigma": 0.002, "sigma_with_density": 0.011,
+                               "identifiable": identifiable},
+            "ratio": {"parameter": parameter, "logged": 2.0 if parameter == "ARSPD_RATIO" else 1.0,
+                      "estimate": est if identifiable else None, "sigma": 0.004,
+                      "sigma_with_density": 0.018, "identifiable": identifiable, "onboard": None},
+            "wind": {"n": wind[0], "e": wind[1], "sigma_n": 0.02, "sigma_e": 0.02,
+                     "identifiable": True},
+            "vanes": {"alpha": {"gain": 1.025, "gain_sigma": 0.005, "bias": 0.012,
+                                "bias_sigma": 0.001}}}
+
+
+def test_air_errors_against_the_truth_block():
+    truth = _air_truth()
+    ps = 2.0 / 1.8 * 1.005                                  # reads 0.5 % high in pressure
+    e = bench.air_errors(_air_est(ps), truth)
+    assert e["ratio_err_pct"] == pytest.approx(100 * (1 / 1.005 - 1))
+    assert e["ratio_sigma_pct"] == pytest.approx(100 * 0.018 / 1.8)
+    assert e["ps_z"] == pytest.approx((ps - 2.0 / 1.8) / 0.002)
+    assert e["ps_z_density"] == pytest.approx((ps - 2.0 / 1.8) / 0.011)
+    assert e["wind_err_mps"] == pytest.approx(0.1)
+    assert e["vanes"]["alpha"]["bias_err"] == pytest.approx(0.002)
+    assert e["vanes"]["alpha"]["gain_z"] == pytest.approx(1.0)
+    # PX4: the ARSPD_RATIO equivalent, and ASPD_SCALE against 1 / airspeed_scale
+    px4 = bench.air_errors(_air_est(ps, "ASPD_SCALE_1"), truth)
+    assert px4["ratio_err_pct"] == pytest.approx(e["ratio_err_pct"])
+    assert px4["param_err_pct"] == pytest.approx(100 * (1.005 ** -0.5 - 1))
+    assert "ratio_err_pct" not in bench.air_errors(_air_est(ps, identifiable=False), truth)
+
+
+def _air_row(name, turns, est, truth):
+    row = {"flight": name, "turns": turns, "air_truth": truth,
+           "fprlog": {"status": "ok", "air": est}}
+    if est and truth:
+        row["fprlog"]["air_errors"] = bench.air_errors(est, truth)
+    return row
+
+
+def test_air_section_and_targets():
+    truth = _air_truth()
+    good = _air_row("good", 2.4, _air_est(2.0 / 1.8 * 1.003), truth)
+    few = _air_row("straight", 0.3, _air_est(2.0 / 1.8 * 1.05, wind=(9.0, 0.0)), truth)
+    checks = {name.split(" (")[0]: (v, ok) for name, v, ok in bench.air_check([good, few])}
+    assert checks["ratio |error| <= 1 %"][1] is True       # the straight flight is not counted
+    assert checks["wind error <= 0.3 m/s"] == ("worst 0.10 m/s of 1", True)
+    bad = _air_row("bad", 3.0, _air_est(2.0 / 1.8 * 1.02), truth)
+    held = _air_row("held", 2.0, _air_est(1.1, identifiable=False), truth)
+    checks = {name.split(" (")[0]: (v, ok) for name, v, ok in
+              bench.air_check([good, bad, held])}
+    assert checks["ratio |error| <= 1 %"] == ("worst 1.96 % of 2; 1 not determined", False)
+    md = "\n".join(bench.render_air([good, few, {"flight": "copter", "air_truth": None}]))
+    assert "## Air data (issue 22)" in md and "| good | 2.4 | ARSPD_RATIO | 2 |" in md
+    assert "fewer than 2 turns: not counted" in md and "copter" not in md
+    assert "| pressure scale within 2 sigma" in md
+    none = "\n".join(bench.render_air([{"flight": "x", "air_truth": None}]))
+    assert "no air-data truth" in none
+    # a flight with truth that fprlog did not run on
+    assert "fprlog not run" in "\n".join(bench.render_air([{"flight": "b", "air_truth": truth}]))

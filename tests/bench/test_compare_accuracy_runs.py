@@ -27,3 +27,15 @@ def test_identical_runs_give_zero():
 def test_a_change_is_measured_in_sigmas_and_flags_compared():
     rows = dict((r[0], r) for r in compare.changes(_run(1e-3), _run(1.2e-3, ())))
     assert abs(rows["f1"][1] - 2.0) < 1e-9 and rows["f1"][2] is False
+
+
+def test_air_data_estimates_count_where_both_runs_have_them():
+    before, after = _run(1e-3), _run(1e-3)
+    after["rows"][0]["fprlog"]["air"] = {"pressure_scale": {"value": 1.08, "sigma": 0.002},
+                                         "wind": {"n": 3.0, "e": -4.0, "sigma_n": 0.02,
+                                                  "sigma_e": 0.02}}
+    # the run before air data has none: nothing to compare, still zero
+    assert dict((r[0], r) for r in compare.changes(before, after))["f1"][1] == 0.0
+    before["rows"][0]["fprlog"]["air"] = {"pressure_scale": {"value": 1.083, "sigma": 0.002},
+                                          "wind": {"n": 3.0, "e": -4.0}}
+    assert abs(dict((r[0], r) for r in compare.changes(before, after))["f1"][1] - 1.5) < 1e-9

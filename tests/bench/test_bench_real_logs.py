@@ -1,0 +1,65 @@
+"""``benchmarks/bench_real_logs.py``: the air-data rows of the real-log scoreboard (pure row
+builder and table; the log reading on the one real fixed-wing log with an airspeed sensor)."""
+
+from __future__ import annotations
+
+import pytest
+from benchmark_scripts import load
+
+bench = load("bench_real_logs")
+
+_LOG_AIR = {"vehicle": "vtol", "autopilot": "ardupilot", "source": "VFR_HUD",
+            "kind": "indicated", "parameter": "ARSPD_RATIO", "configured": 1.9936,
+            "onboard": {"value": 1.9936, "what": "ratio", "source": "AIRSPEED_AUTOCAL",
+                        "enabled": False},
+            "onboard_wind": {"wind_n": 0.1, "wind_e": -0.2, "source": "WIND"}}
+
+
+def _report(estimate=1.85, reason=None):
+    return {"air_data": {
+        "airspeed": {"source": "ARSP[0]", "kind": "indicated", "channel": "pitot_airspeed",
+                     "ratio": {"parameter": "ARSPD_RATIO", "logged": 1.9936,
+                               "estimate": estimate, "sigma": 0.004,
+                               "sigma_with_density": 0.019 if estimate else None,
+                               "identifiable": estimate is not None, "reason": reason,
+                               "onboard": {"value": 1.9, "what": "ratio",
+                                           "source": "AIRSPEED_AUTOCAL", "note": ""}}},
+        "wind": {"wind_n": {"value": 3.0, "sigma": 0.05}, "wind_e": {"value": -4.0, "sigma": None},
+                 "onboard": {"wind_n": 2.9, "wind_e": -4.2, "source": "XKF2[0]"}},
+        "flow_angles": None}}
+
+
+def test_air_row_of_a_calibrated_log():
+    row = bench.air_row(_report(), _LOG_AIR)
+    assert (row["parameter"], row["configured"], row["estimate"], row["sigma"]) == (
+        "ARSPD_RATIO", 1.9936, 1.85, 0.019)
+    assert row["onboard"]["value"] == 1.9 and row["onboard"]["enabled"] is False
+    assert row["wind"]["wind_n"] == {"value": 3.0, "sigma": 0.05}
+    assert row["onboard_wind"]["source"] == "XKF2[0]" and row["over"] == "used segments"
+    held = bench.air_row(_report(None, "1-sigma is 0.3 x its range"), _LOG_AIR)
+    assert held["estimate"] is None and "not identifiable: 1-sigma" in held["note"]
+    assert bench.air_row(_report(), None) is None            # no airspeed sensor: no row
+
+
+def test_air_row_of_a_refused_log_keeps_the_configured_ratio_and_the_reason():
+    err = ("fprlog: error: /x/arduplane_sitl_vtol.tlog: IMU RAW_IMU is logged at 4.2 Hz, "
+           "too slow to integrate: need >= 20 Hz")
+    row = bench.air_row(None, _LOG_AIR, err)
+    assert row["configured"] == 1.9936 and row["estimate"] is None
+    assert row["note"] == "refused: IMU RAW_IMU is logged at 4.2 Hz, too slow to integrate: need >= 20 Hz"
+    assert row["onboard_wind"]["wind_n"] == 0.1 and row["over"] == "log"
+    lines = bench.air_table([{"log": "a.tlog", "air": row}, {"log": "copter.bin", "air": None},
+                             {"log": "b.bin", "air": bench.air_row(_report(), _LOG_AIR)}])
+    assert len(lines) == 4 and all(line.count("|") == lines[0].count("|") for line in lines)
+    assert "| a.tlog | VFR_HUD (indicated) | ARSPD_RATIO | 1.994 | - | 1.994 (AIRSPEED_AUTOCAL, " \
+           "autocal off) | - | +0.10, -0.20 (WIND, median over the log) | refused: IMU" in lines[2]
+    assert "| 1.85 ± 0.019 |" in lines[3] and "+3.00 ± 0.05, -4.00" in lines[3]
+    assert bench.air_table([{"log": "c", "air": None}]) == ["No log has an airspeed sensor."]
+
+
+@pytest.mark.realdata
+def test_log_air_of_the_arduplane_log(real_log):
+    air = bench.log_air(str(real_log("arduplane_sitl_vtol.tlog")))
+    assert air["parameter"] == "ARSPD_RATIO" and air["configured"] == pytest.approx(1.9936)
+    assert air["kind"] == "indicated" and air["onboard_wind"] is not None
+    assert bench.log_air(str(real_log("uob_2023-07-06_10-12-18.bin"))) is None   # a quadrotor
