@@ -36,7 +36,8 @@ def test_every_held_parameter_has_its_reason_and_the_free_set_is_the_problem(m1)
     _, cal = m1
     a = cal.assessment
     held = [n for n in IMU_PARAMS if not a.identifiable[n]]
-    assert held and set(held) == set(a.reasons) - set(a.sources)
+    # reasons also name the air-data parameters the flight does not determine
+    assert held and set(held) == {n for n in a.reasons if n in IMU_PARAMS} - set(a.sources)
     free = [n for n in IMU_PARAMS if a.identifiable[n]]
     effective = set(a.effective)
     assert set(free) | effective == {n for n in cal.problem.param_names if n in IMU_PARAMS}

@@ -160,10 +160,23 @@ def _airspeed(log, prep, problem, values, assessment, fit_block, windows
 def _wind(log, values, assessment, problem, windows) -> dict[str, Any] | None:
     if "wind_n" not in values or "wind_n" not in assessment.sigma:
         return None
-    out: dict[str, Any] = {"mode": "constant over the flight"}
+    drift = "wind_n_rate" in assessment.sigma and "wind_e_rate" in assessment.sigma
+    out: dict[str, Any] = {"mode": "linear drift over the flight, constant within each segment"
+                           if drift else "constant over the flight"}
     for n in ("wind_n", "wind_e"):
         out[n] = nuisance_entry(n, float(values[n]), float(assessment.sigma[n]["sigma"]),
                                 problem, "m/s")
+    if drift:
+        epoch = float(problem.problems[0].wind_epoch)
+        out["epoch_s"] = epoch
+        for n in ("wind_n_rate", "wind_e_rate"):
+            out[n] = nuisance_entry(n, float(values[n]), float(assessment.sigma[n]["sigma"]),
+                                    problem, "m/s^2")
+        out["segments"] = [
+            {"t_mid": 0.5 * (a + b),
+             "wind_n": values["wind_n"] + values["wind_n_rate"] * (0.5 * (a + b) - epoch),
+             "wind_e": values["wind_e"] + values["wind_e_rate"] * (0.5 * (a + b) - epoch)}
+            for a, b in windows]
     wn, we = out["wind_n"]["value"], out["wind_e"]["value"]
     out["speed_mps"] = math.hypot(wn, we)
     out["from_deg"] = math.degrees(math.atan2(-we, -wn)) % 360.0
@@ -200,7 +213,10 @@ def air_data_block(*, log, prepared, problem, x, assessment, fit_block: Mapping[
     parameter: parameter, logged, estimate, sigma, sigma_with_density, onboard: the
     autopilot's own in-flight estimate over the used segments). ``wind``: wind_n, wind_e
     (m/s, toward), speed_mps, from_deg, onboard. ``flow_angles``: per vane its gain (1) and
-    bias (rad), measured = gain * true + bias.
+    bias (rad), measured = gain * true + bias. With a drifting wind (flights spanning 10
+    minutes or more, :data:`fprlog.calibrate.problem.WIND_DRIFT_SPAN_S`) ``wind`` also has
+    ``epoch_s`` (the time wind_n|e refer to), ``wind_n_rate``, ``wind_e_rate`` (m/s^2) and
+    ``segments`` (t_mid, wind_n, wind_e of each used segment).
     """
     values = problem.full_parameters(x)
     block = {"airspeed": _airspeed(log, prepared, problem, values, assessment, fit_block,

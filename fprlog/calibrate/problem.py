@@ -17,6 +17,7 @@ from fprlog.model.segment import (GPS_GROUP, VANE_CHANNELS, Segment, airspeed_ch
 from fprlog.prepare import PreparedFlight
 
 __all__ = ["decimate_imu", "used_outputs", "air_data_params", "air_data_calibration",
+           "WIND_DRIFT_SPAN_S",
            "build_problem", "method_options"]
 
 def decimate_imu(prep: PreparedFlight, max_rate_hz: float) -> tuple[PreparedFlight, int]:
@@ -67,9 +68,17 @@ def used_outputs(prep: PreparedFlight, outputs: str | Sequence[str]) -> tuple[st
     return tuple(o for o in OUTPUTS if o in outputs)
 
 
-def air_data_params(prep: PreparedFlight, outputs: Sequence[str]) -> list[str]:
+#: flights whose used segments span at least this long (s) fit a drifting wind
+WIND_DRIFT_SPAN_S = 600.0
+
+
+def air_data_params(prep: PreparedFlight, outputs: Sequence[str],
+                    span_s: float = 0.0) -> list[str]:
     """The air-data parameters fitted with ``outputs``: with airspeed, the horizontal wind
-    ``wind_n``, ``wind_e`` (m/s, constant over the flight) and, for an airspeed sensor
+    ``wind_n``, ``wind_e`` (m/s; constant over a flight whose segments span less than
+    :data:`WIND_DRIFT_SPAN_S`, ``span_s``, else at the middle of the span, with a linear
+    drift ``wind_n_rate``, ``wind_e_rate`` (m/s^2), constant within each segment: over
+    tens of minutes the wind changes by metres per second) and, for an airspeed sensor
     (indicated airspeed, the ``pitot_airspeed`` channel), its pressure scale
     ``out.pitot_airspeed.gain`` (1) and zero offset ``out.pitot_airspeed.bias``
     (m^2/s^2); with ``flow_angles``, each logged vane's ``out.alpha|beta.gain`` (1) and
@@ -78,6 +87,8 @@ def air_data_params(prep: PreparedFlight, outputs: Sequence[str]) -> list[str]:
     out: list[str] = []
     if "airspeed" in outputs and prep.airspeed is not None:
         out += ["wind_n", "wind_e"]
+        if span_s >= WIND_DRIFT_SPAN_S:
+            out += ["wind_n_rate", "wind_e_rate"]
         if airspeed_channel(prep) == "pitot_airspeed":
             out += ["out.pitot_airspeed.gain", "out.pitot_airspeed.bias"]
     if "flow_angles" in outputs and prep.vane is not None:
@@ -143,7 +154,8 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
         common.append("gps_time_offset")
     else:
         fixed["gps_time_offset"] = float(gps_time_offset)
-    common += air_data_params(prep, outputs)
+    span = max(b for _, b in windows) - min(a for a, _ in windows) if windows else 0.0
+    common += air_data_params(prep, outputs, span)
     local = ["out.roll.bias", "out.pitch.bias"] if "attitude" in outputs else []
     if local and yaw_reset:
         common.append("out.yaw.bias")

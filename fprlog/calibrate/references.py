@@ -46,7 +46,10 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
         x = refit.x
         held_sigma = {n: float(np.hypot(v["sigma"], stab)) for n, v in from_rest.items()}
         imu_sigma = (white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel))
-        held = [n for n, ok in a.identifiable.items() if not ok and n not in a.effective]
+        # the held ones: not identifiable and not free (an air-data nuisance such as the
+        # pitot's pressure scale may be undetermined yet free)
+        held = [n for n, ok in a.identifiable.items()
+                if not ok and n not in a.effective and n not in problem.common]
         errors = problem.error_model(x, imu_sigma=np.concatenate(imu_sigma), seed=o.seed,
                                      reuse=True)
         sig, levels, cov = uncertainty(problem, x, imu_sigma, seed=o.seed, held=held,

@@ -67,7 +67,8 @@ class JointProblem(BatchedMethods):
         The windows fitted together (navigation form).
     common : sequence of str
         Free parameters shared by all segments (IMU parameters, ``gps_time_offset``,
-        ``wind_n|e|d``, output gains/biases).
+        ``wind_n|e|d`` and the drift ``wind_n_rate``, ``wind_e_rate`` about the middle of
+        the flight the segments span, output gains/biases).
     fixed : dict of str -> float, optional
         Values for common parameters that are not free (default: their nominal).
     time_offset_max : float
@@ -131,8 +132,11 @@ class JointProblem(BatchedMethods):
         if problems is None:
             estimate = seg_free + (["gps_time_offset"] if "gps_time_offset" not in seg_free
                                    else [])
+            # one wind epoch for all segments: the middle of the flight they span
+            epoch = (0.5 * (min(float(g.t[0]) for g in segments)
+                            + max(float(g.t[-1]) for g in segments)) if segments else 0.0)
             problems = [OutputErrorProblem(seg, estimate=estimate, ranges=ranges,
-                                           time_offset_max=time_offset_max)
+                                           time_offset_max=time_offset_max, wind_epoch=epoch)
                         for seg in segments]
         self.problems = [p.with_free(seg_free, self.fixed) for p in problems]
         self._layout()

@@ -6,7 +6,8 @@ generalise this to the observed outputs (eq. 5.4): ``y_model = k * y + d``.
 Parameter names follow ARCHITECTURE.md: the 12 IMU parameters
 ``gyro_bias_x|y|z`` (rad/s), ``gyro_gain_x|y|z`` (1), ``accel_bias_x|y|z``
 (m/s^2), ``accel_gain_x|y|z`` (1); nuisance parameters get prefixes:
-``gps_time_offset`` (s), ``wind_n|e|d`` (m/s), ``out.<channel>.gain`` /
+``gps_time_offset`` (s), ``wind_n|e|d`` (m/s), its drift ``wind_n_rate``, ``wind_e_rate``
+(m/s^2), ``out.<channel>.gain`` /
 ``out.<channel>.bias`` and per-segment initial states ``seg<k>.<state>``.
 """
 
@@ -111,6 +112,8 @@ def state_names(nav: bool) -> tuple[str, ...]:
 _STATE_HALF = {"vel": 5.0, "roll": 0.2, "pitch": 0.2, "yaw": 0.3, "pos": 30.0}
 _OUT_BIAS_HALF = {"m": 20.0, "m/s": 3.0, "rad": 0.1}
 _OUT_GAIN_HALF = 0.2
+#: a wind drifting by up to 36 m/s over an hour (m/s^2)
+_WIND_RATE_HALF = 0.01
 #: the pitot channel (:mod:`fprlog.model.channels`): its gain is the pressure scale of the
 #: configured airspeed ratio, which on a new airframe can be off by +-40 % (ArduPilot's
 #: default ARSPD_RATIO 2 against calibrated ratios of 1.5-3), and its bias the zero offset
@@ -126,7 +129,7 @@ def nuisance_spec(kind: str, name: str, nominal: float, *, time_offset_max: floa
 
     Parameters
     ----------
-    kind : {"state", "out_gain", "out_bias", "time_offset", "wind"}
+    kind : {"state", "out_gain", "out_bias", "time_offset", "wind", "wind_rate"}
         The family.
     name : str
         Full parameter name (e.g. ``seg0.vel_n``, ``out.yaw.bias``).
@@ -154,6 +157,8 @@ def nuisance_spec(kind: str, name: str, nominal: float, *, time_offset_max: floa
         unit, half = "s", time_offset_max
     elif kind == "wind":
         unit, half = "m/s", wind_max
+    elif kind == "wind_rate":
+        unit, half = "m/s^2", _WIND_RATE_HALF
     else:
         raise ValueError(f"unknown parameter kind {kind!r}")
     return ParameterSpec(name, float(nominal), float(nominal) - half, float(nominal) + half,

@@ -146,6 +146,10 @@ class OutputErrorProblem(BatchedMethods):
     time_offset_max : float
         Bound (s) of ``gps_time_offset``; GPS samples closer than this to a
         segment's ends are left out when the offset is free.
+    wind_epoch : float, optional
+        Time (s) at which the wind is ``wind_n|e|d``: a segment whose middle is at ``t``
+        sees ``wind_n + wind_n_rate (t - wind_epoch)`` (and east alike), constant over the
+        segment. Default: the mean of the segments' middles.
 
     Attributes
     ----------
@@ -161,7 +165,7 @@ class OutputErrorProblem(BatchedMethods):
     def __init__(self, segments: Segment | Sequence[Segment], *, form: str = "nav",
                  estimate: Iterable[str] = IMU_PARAMS, ranges: str | InstrumentRanges = "mems",
                  nominal: dict[str, float] | None = None, sigma: dict[str, float] | None = None,
-                 time_offset_max: float = 0.5) -> None:
+                 time_offset_max: float = 0.5, wind_epoch: float | None = None) -> None:
         if isinstance(segments, Segment):
             segments = [segments]
         if form not in ("nav", "body"):
@@ -178,6 +182,8 @@ class OutputErrorProblem(BatchedMethods):
             row = sd.row1
             self._segs.append(sd)
         self.n_residuals = row
+        self.wind_epoch = (float(np.mean([0.5 * (sd.t[0] + sd.t[-1]) for sd in self._segs]))
+                           if wind_epoch is None else float(wind_epoch))
         self._build_table(time_offset_max, nominal or {})
         self._build_outputs(sigma or {})
         self.nfev = 0
@@ -190,6 +196,7 @@ class OutputErrorProblem(BatchedMethods):
         specs.append(nuisance_spec("time_offset", "gps_time_offset", 0.0,
                                    time_offset_max=time_offset_max))
         specs += [nuisance_spec("wind", f"wind_{a}", 0.0) for a in "ned"]
+        specs += [nuisance_spec("wind_rate", f"wind_{a}_rate", 0.0) for a in "ne"]
         chans = list(dict.fromkeys(ch for sd in self._segs for ch, _, _ in sd.channels))
         for ch in chans:
             specs.append(nuisance_spec("out_gain", f"out.{ch}.gain", 1.0))
@@ -212,6 +219,7 @@ class OutputErrorProblem(BatchedMethods):
         self.nominal_full = np.array([s.nominal for s in specs])
         self._i_dt = self._index["gps_time_offset"]
         self._i_wind = [self._index[f"wind_{a}"] for a in "ned"]
+        self._i_wind_rate = [self._index[f"wind_{a}_rate"] for a in "ne"]
         for sd in self._segs:
             sd.gain_idx = np.array([self._index[f"out.{ch}.gain"] for ch, _, _ in sd.channels],
                                    dtype=np.int64)
@@ -325,7 +333,7 @@ class OutputErrorProblem(BatchedMethods):
         B = P.shape[0]
         R = np.empty((B, self.n_residuals), dtype=P.dtype)
         imu = np.ascontiguousarray(P[:, :12])
-        wind = np.ascontiguousarray(P[:, self._i_wind])
+        wind0, rate = P[:, self._i_wind], P[:, self._i_wind_rate]
         dt = np.ascontiguousarray(P[:, self._i_dt])
         if P.dtype == np.complex128:
             kernel = sweep_complex
@@ -334,6 +342,9 @@ class OutputErrorProblem(BatchedMethods):
         for sd in self._segs if segs is None else segs:
             if sd.chan_code.size == 0:
                 continue
+            # the wind drifts linearly over the flight, constant within a segment
+            wind = wind0.copy()
+            wind[:, :2] += rate * (0.5 * (sd.t[0] + sd.t[-1]) - self.wind_epoch)
             kernel(sd.t, sd.um, sd.umid, sd.earth, self.nav, imu, self._initial_states(P, sd),
                    wind, dt, sd.grp_start, sd.grp_shift, sd.ev_t, sd.grp_chan_start,
                    sd.chan_code, sd.chan_row0, np.ascontiguousarray(P[:, sd.gain_idx]),

@@ -230,6 +230,9 @@ def render_air_data(block: Mapping[str, Any] | None) -> list[str]:
         line = (f"  wind: north {_pm(wind.get('wind_n'), digits=3)} m/s, east "
                 f"{_pm(wind.get('wind_e'), digits=3)} m/s ({wind['speed_mps']:.1f} m/s from "
                 f"{wind['from_deg']:.0f} deg, {wind.get('mode')})")
+        if wind.get("wind_n_rate"):
+            line += (f"; drift north {_pm(wind['wind_n_rate'], 60.0, 0.0, 2)}, east "
+                     f"{_pm(wind['wind_e_rate'], 60.0, 0.0, 2)} m/s per minute")
         if wind.get("onboard"):
             o = wind["onboard"]
             line += f"; autopilot {o['wind_n']:.2f}, {o['wind_e']:.2f} m/s"

@@ -40,7 +40,10 @@ def test_html_report_and_params_file(result_json, capsys):
     # the simulator's log has INS_GYROFFS_* = 0: the new offset is the estimated bias
     assert values["INS_GYROFFS_X"] == pytest.approx(result["parameters"]["gyro_bias_x"]["value"],
                                                     rel=1e-7)
-    assert all(n.startswith("INS_") for n in values)
+    assert all(n.startswith("INS_") for n in values if n != "ARSPD_RATIO")
+    # the plane's pitot: the new ARSPD_RATIO is the air-data estimate
+    ratio = result["air_data"]["airspeed"]["ratio"]
+    assert values["ARSPD_RATIO"] == pytest.approx(ratio["estimate"], rel=1e-7)
     head = params.read_text().splitlines()[:6]
     assert any(result["log"]["sha256"] in line for line in head)
     err = capsys.readouterr().err

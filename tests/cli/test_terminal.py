@@ -88,7 +88,7 @@ def test_live_progress_resize_then_a_clean_table(out):
             live = [ln for ln in narrow.splitlines() if ln.strip()]
             assert len(live) == 1 and live[0].startswith("fprlog calibrate ["), narrow
             assert len(live[0]) <= 59                               # redrawn to the new width
-        term.resize(120, 45)
+        term.resize(120, 75)             # the whole report, air data included
         screen = term.wait_for("EXIT=", timeout=600)
     finally:
         term.close()

@@ -209,3 +209,23 @@ def test_common_covariance_from_the_blocks_is_the_whole_systems(three_segments, 
         assert got.markov_levels
     with pytest.raises(ValueError, match="seg0.vel_n"):
         joint_covariance(jp, x, ["seg0.vel_n"], errors=False)
+
+
+def test_drifting_wind_is_constant_per_segment_and_linear_across(three_segments):
+    """``wind_n_rate``: each segment sees the wind at its middle, ``wind_n + rate (t_mid -
+    epoch)``; the epoch is the middle of the span of all segments, and a segment at the epoch
+    sees ``wind_n`` itself (tolerance 1e-9 m/s of airspeed)."""
+    names = ["wind_n", "wind_e", "wind_n_rate", "wind_e_rate", "out.pitot_airspeed.gain"]
+    jp = JointProblem(three_segments, names)
+    t0, t1 = three_segments[0].t[0], three_segments[-1].t[-1]
+    assert [p.wind_epoch for p in jp.problems] == [pytest.approx(0.5 * (t0 + t1))] * 3
+    x = jp.x_nominal.copy()
+    x[:5] = [2.0, -1.0, 0.01, -0.005, 1.1]
+    for k, seg in enumerate(three_segments):
+        tm = 0.5 * (seg.t[0] + seg.t[-1]) - jp.problems[k].wind_epoch
+        one = OutputErrorProblem(seg, estimate=["wind_n", "wind_e", "out.pitot_airspeed.gain"])
+        y_const = one.predict(np.array([2.0 + 0.01 * tm, -1.0 - 0.005 * tm, 1.1]))
+        y_drift = jp.problems[k].predict(jp.segment_theta(x[None], k)[0])
+        a1 = [sl for ch, _, sl in one.output_rows() if ch == "pitot_airspeed"][0]
+        a2 = [sl for ch, _, sl in jp.problems[k].output_rows() if ch == "pitot_airspeed"][0]
+        assert np.allclose(y_drift[a2], y_const[a1], atol=1e-9)
