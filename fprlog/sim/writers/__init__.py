@@ -15,7 +15,8 @@ Flow-angle vanes (``log.extra["flow_angles"]``) are written to ULog
 (``airflow_aoa``, ``airflow_slip``) and the CSV only: ArduPilot logs no vane
 angles (its ``AOA`` / ``AOA_SSA`` are computed from airspeed, wind and velocity), so
 a flight with vanes as tlog or .bin raises
-:class:`~fprlog.errors.UnsupportedOutputError` (:func:`check_format_holds`).
+:class:`~fprlog.errors.UnsupportedOutputError`
+(:func:`~fprlog.sim.writers.formats.check_format_holds`).
 """
 
 from __future__ import annotations
@@ -25,56 +26,12 @@ import os
 from pathlib import Path
 
 from fprlog.atomic import atomic_write_many
-from fprlog.errors import FprlogError, UnsupportedOutputError
+from fprlog.errors import FprlogError
+from fprlog.sim.writers.formats import (FORMATS, VANE_FORMATS, check_format_holds,
+                                        format_from_path)
 
 __all__ = ["FORMATS", "VANE_FORMATS", "format_from_path", "truth_path", "check_format_holds",
            "write_log"]
-
-#: format name -> file extension
-FORMATS = {"tlog": ".tlog", "bin": ".bin", "ulg": ".ulg", "csv": ".csv"}
-#: the formats that hold flow-angle vanes
-VANE_FORMATS = ("ulg", "csv")
-_FORMAT_NAMES = {"tlog": "an ArduPilot MAVLink telemetry log (.tlog)",
-                 "bin": "an ArduPilot DataFlash log (.bin)", "ulg": "a PX4 ULog (.ulg)",
-                 "csv": "the study's CSV (.csv)"}
-
-
-def check_format_holds(fmt: str, *, vanes: bool) -> None:
-    """Check that format ``fmt`` has a message for every sensor of a flight.
-
-    Parameters
-    ----------
-    fmt : {"tlog", "bin", "ulg", "csv"}
-    vanes : bool
-        The flight has flow-angle vanes.
-
-    Raises
-    ------
-    UnsupportedOutputError
-        Vanes in tlog or .bin (ArduPilot logs none).
-    """
-    if vanes and fmt not in VANE_FORMATS:
-        raise UnsupportedOutputError(
-            f"{_FORMAT_NAMES.get(fmt, fmt)} has no message for flow-angle vanes (ArduPilot "
-            "logs none: its AOA is computed, not measured); write a flight with vanes as "
-            ".ulg or .csv")
-
-
-def format_from_path(path: str | os.PathLike) -> str:
-    """The format implied by ``path``'s extension (``.tlog``, ``.bin``, ``.ulg``, ``.csv``).
-
-    Raises
-    ------
-    ValueError
-        For any other extension.
-    """
-    ext = Path(path).suffix.lower()
-    for name, e in FORMATS.items():
-        if ext == e:
-            return name
-    raise ValueError(f"cannot tell the log format from extension {ext or '(none)'!r}; "
-                     f"use .tlog, .bin, .ulg or .csv, or give the format")
-
 
 def truth_path(path: str | os.PathLike) -> Path:
     """``dir/NAME.truth.json`` for the log ``dir/NAME.ext``."""

@@ -47,7 +47,7 @@ import numpy as np
 from pymavlink.DFReader import FORMAT_TO_STRUCT
 
 from fprlog.sim.flight import WALL_EPOCH
-from fprlog.sim.writers import check_format_holds
+from fprlog.sim.writers.formats import check_format_holds
 
 __all__ = ["dataflash_bytes", "MESSAGES", "HEAD"]
 

@@ -52,7 +52,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from fprlog.sim.flight import WALL_EPOCH
 from fprlog.sim.rest import housekeeping_times
-from fprlog.sim.writers import check_format_holds
+from fprlog.sim.writers.formats import check_format_holds
 
 __all__ = ["tlog_bytes", "GRAVITY_MSS", "EARTH_FIELD_NED_MGAUSS"]
 
