@@ -5,11 +5,15 @@
   copter_cal);
 * :mod:`fprlog.sim.sensors` -- :class:`SensorErrors`, :func:`apply_errors` (measured =
   gain * true + bias), IMU noise and bias drift;
-* :mod:`fprlog.sim.aiding` -- GPS, attitude-estimate and airspeed error models;
+* :mod:`fprlog.sim.aiding` -- GPS, attitude-estimate and air-data noise models;
+* :mod:`fprlog.sim.airdata` -- the air-data sensors with hidden errors: a pitot logging the
+  indicated airspeed (scale and zero offset), flow-angle vanes (bias and scale, when asked),
+  a barometer;
 * :mod:`fprlog.sim.flight` -- :func:`simulate_flight` -> :class:`SimulatedFlight`
   (an in-memory FlightLog and its truth);
 * :mod:`fprlog.sim.writers` -- :func:`write_log`: tlog, DataFlash .bin, PX4 ULog .ulg, the
-  study's CSV, each with ``<name>.truth.json``;
+  study's CSV, each with ``<name>.truth.json`` (:mod:`fprlog.sim.writers.formats`: which
+  format holds which sensor);
 * :mod:`fprlog.sim.samples` -- regenerates ``sample_logs/``;
 * :mod:`fprlog.sim.jsbsim_engine` -- :func:`~fprlog.sim.jsbsim_engine.simulate_jsbsim_flight`:
   the independent engine, JSBSim 6-DoF physics on a rotating WGS-84 Earth flown by the PID
