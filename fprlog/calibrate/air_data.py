@@ -38,7 +38,8 @@ import numpy as np
 from fprlog.calibrate.identify import nuisance_entry
 from fprlog.model.segment import VANE_CHANNELS, airspeed_channel
 
-__all__ = ["air_data_block", "air_data_warnings", "ratio_parameter", "AIR_DATA_PARAMS"]
+__all__ = ["air_data_block", "air_data_warnings", "ratio_parameter", "baseline_block",
+           "AIR_DATA_PARAMS"]
 
 #: ArduPilot's and PX4's airspeed-calibration parameters, as the export names them
 AIR_DATA_PARAMS = {"ardupilot": "ARSPD_RATIO", "px4": "ASPD_SCALE_1"}
@@ -154,7 +155,32 @@ def _airspeed(log, prep, problem, values, assessment, fit_block, windows
             onboard = {"value": v, "what": col, "source": est.source,
                        "note": est.notes.get("what", "")}
     block["ratio"] = ratio_parameter(autopilot, log.params, gain, dens.sigma_rel, onboard)
+    block["baseline"] = baseline_block(prep, windows, autopilot, log.params)
     return block
+
+
+def baseline_block(prep, windows: Sequence[tuple[float, float]] | None, autopilot: str,
+                   params: Mapping[str, float]) -> dict[str, Any] | None:
+    """The plain baseline beside the estimate: :func:`fprlog.wind_triangle.wind_triangle`
+    over ``windows`` (pressure scale, wind, their sigmas) and the ratio parameter it gives
+    (:func:`ratio_parameter`); None where it cannot run."""
+    from fprlog.calibrate.identify import REL_SIGMA_MAX
+    from fprlog.model.parameters import nuisance_spec
+    from fprlog.wind_triangle import wind_triangle
+
+    tri = wind_triangle(prep, windows)
+    if tri is None:
+        return None
+    half = nuisance_spec("out_gain", "out.pitot_airspeed.gain", 1.0).scale
+    ok = tri.pressure_scale_sigma <= REL_SIGMA_MAX * half
+    gain = {"value": tri.pressure_scale, "sigma": tri.pressure_scale_sigma if ok else None,
+            "identifiable": ok}
+    if not ok:
+        gain["reason"] = (f"1-sigma is {tri.pressure_scale_sigma / half:.2g} x its range "
+                          f"(limit {REL_SIGMA_MAX:g})")
+    dens = prep.airspeed_density
+    return {**tri.as_json(), "ratio": ratio_parameter(autopilot, params, gain,
+                                                       dens.sigma_rel if dens else 0.0, None)}
 
 
 def _wind(log, values, assessment, problem, windows) -> dict[str, Any] | None:
@@ -211,7 +237,8 @@ def air_data_block(*, log, prepared, problem, x, assessment, fit_block: Mapping[
     IAS/EAS at zero offset), ``offset_ias2`` (m^2/s^2 of indicated airspeed squared),
     ``offset_pa`` (ArduPilot: Pa at the logged ratio) and ``ratio`` (the autopilot
     parameter: parameter, logged, estimate, sigma, sigma_with_density, onboard: the
-    autopilot's own in-flight estimate over the used segments). ``wind``: wind_n, wind_e
+    autopilot's own in-flight estimate over the used segments) and ``baseline`` (the plain
+    GPS wind triangle over the same segments, :func:`baseline_block`). ``wind``: wind_n, wind_e
     (m/s, toward), speed_mps, from_deg, onboard. ``flow_angles``: per vane its gain (1) and
     bias (rad), measured = gain * true + bias. With a drifting wind (flights spanning 10
     minutes or more, :data:`fprlog.calibrate.problem.WIND_DRIFT_SPAN_S`) ``wind`` also has
