@@ -726,7 +726,7 @@ def air_check(rows: list[dict]) -> list[tuple[str, str, bool | None]]:
             if r["fprlog"]["air_errors"].get("wind_err_mps") is not None
             and r["fprlog"]["air_errors"].get("wind_identifiable", True)]
     for name, v, lim, unit, fmt in (
-            (f"ratio |error| <= {AIR_TARGET_RATIO_PCT:g} %", ratio, AIR_TARGET_RATIO_PCT, " %",
+            (f"ratio abs(error) <= {AIR_TARGET_RATIO_PCT:g} %", ratio, AIR_TARGET_RATIO_PCT, " %",
              ".2f"),
             (f"wind error <= {AIR_TARGET_WIND_MPS:g} m/s", wind, AIR_TARGET_WIND_MPS, " m/s",
              ".2f")):
@@ -767,7 +767,7 @@ def render_air(rows: list[dict]) -> list[str]:
         ratio = air.get("ratio") or {}
         turns = _opt(r.get("turns"), ".1f")
         if not err:
-            status = (f.get("status") or "fprlog not run")[:60] + (
+            status = (f.get("status") or "fprlog not run")[:60].replace("|", "/") + (
                 "; no air_data in the result" if f.get("status", "").startswith("ok") else "")
             L.append(f"| {r['flight']} | {turns} | - | {_opt(pit.get('ratio_logged'), '.4g')} | - "
                      f"| {_opt(pit.get('ratio_true'), '.4g')} | - | - | - | - | - | {status} |")

@@ -152,13 +152,13 @@ def test_air_section_and_targets():
     good = _air_row("good", 2.4, _air_est(2.0 / 1.8 * 1.003), truth)
     few = _air_row("straight", 0.3, _air_est(2.0 / 1.8 * 1.05, wind=(9.0, 0.0)), truth)
     checks = {name.split(" (")[0]: (v, ok) for name, v, ok in bench.air_check([good, few])}
-    assert checks["ratio |error| <= 1 %"][1] is True       # the straight flight is not counted
+    assert checks["ratio abs(error) <= 1 %"][1] is True       # the straight flight is not counted
     assert checks["wind error <= 0.3 m/s"] == ("worst 0.10 m/s of 1", True)
     bad = _air_row("bad", 3.0, _air_est(2.0 / 1.8 * 1.02), truth)
     held = _air_row("held", 2.0, _air_est(1.1, identifiable=False), truth)
     checks = {name.split(" (")[0]: (v, ok) for name, v, ok in
               bench.air_check([good, bad, held])}
-    assert checks["ratio |error| <= 1 %"] == ("worst 1.96 % of 2; 1 not determined", False)
+    assert checks["ratio abs(error) <= 1 %"] == ("worst 1.96 % of 2; 1 not determined", False)
     md = "\n".join(bench.render_air([good, few, {"flight": "copter", "air_truth": None}]))
     assert "## Air data (issue 22)" in md and "| good | 2.4 | ARSPD_RATIO | 2 |" in md
     assert "fewer than 2 turns: not counted" in md and "copter" not in md
@@ -167,3 +167,15 @@ def test_air_section_and_targets():
     assert "no air-data truth" in none
     # a flight with truth that fprlog did not run on
     assert "fprlog not run" in "\n".join(bench.render_air([{"flight": "b", "air_truth": truth}]))
+
+
+def test_air_section_tables_are_well_formed():
+    truth = _air_truth()
+    rows = [_air_row("good", 2.4, _air_est(2.0 / 1.8 * 1.003), truth),
+            _air_row("px4", 3.1, _air_est(2.0 / 1.8, "ASPD_SCALE_1"), truth),
+            {"flight": "b", "air_truth": truth}]
+    table = [line for line in bench.render_air(rows) if line.startswith("|")]
+    head = [line for line in table if line.startswith("| flight")][0]
+    for line in table:
+        n = line.count("|")
+        assert n == head.count("|") or n == 4, line       # the flights table or the targets
