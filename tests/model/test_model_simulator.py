@@ -3,7 +3,9 @@
 IMU rate 50 Hz for fixed wings (a usual logged rate): the 4th-order integration
 error is then ~1e-5 m in position over a minute (table in docs/model.md), below
 1e-6 of the signals, while 20 Hz leaves ~3e-4 m. The multirotor's attitude steps
-are faster and need 100 Hz for the same margin (ArduCopter logs 400 Hz).
+are faster and need 100 Hz for the same margin (ArduCopter logs 400 Hz). The fixed
+wings fly a perfect pitot (``pitot="none"``: indicated airspeed without scale or offset
+error), since the kinematics are under test here, not the air-data calibration.
 """
 
 import numpy as np
@@ -55,7 +57,7 @@ def _relative_errors(problem, theta):
 @pytest.fixture(scope="module")
 def plane_flight():
     return simulate_flight("plane", seed=3, noise=0.0, aux_noise=0.0, imu_rate=RATE,
-                           duration_s=60.0, errors="random")
+                           duration_s=60.0, errors="random", pitot="none")
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +70,7 @@ def copter_flight():
 def test_nav_form_true_parameters_fit_noise_free_flight(which, request):
     flight = request.getfixturevalue(which)
     (seg,) = nav_segments(flight, exact_initial_state=True, attitude_sigma=0.01)
-    prob = OutputErrorProblem(seg, form="nav", sigma={"airspeed": 0.1})
+    prob = OutputErrorProblem(seg, form="nav", sigma={"pitot_airspeed": 0.1})
     rel = _relative_errors(prob, _truth(flight))
     assert set(rel) >= {"pos_n", "pos_e", "pos_d", "vel_n", "vel_e", "roll", "pitch", "yaw"}
     assert max(rel.values()) < 1e-6, rel
@@ -92,14 +94,14 @@ def test_body_form_true_parameters_fit_noise_free_flight():
 @pytest.fixture(scope="module")
 def m3_flight():
     return simulate_flight("m3", seed=3, noise=0.0, aux_noise=0.0, imu_rate=RATE,
-                           errors="random")
+                           errors="random", pitot="none")
 
 
 def test_gauss_newton_returns_twelve_parameters(m3_flight):
     """M3 excites all 12 (the first minute of ``plane`` leaves gyro_gain_x almost unseen,
     and a multirotor's thrust-only specific force never shows accel_gain_x|y)."""
     (seg,) = nav_segments(m3_flight, exact_initial_state=True, attitude_sigma=0.01)
-    prob = OutputErrorProblem(seg, form="nav", sigma={"airspeed": 0.1})
+    prob = OutputErrorProblem(seg, form="nav", sigma={"pitot_airspeed": 0.1})
     truth = _truth(m3_flight)
     rng = np.random.default_rng(0)
     # plain Gauss-Newton from 5 % of the MEMS ranges away ...
@@ -115,10 +117,10 @@ def test_gauss_newton_returns_twelve_parameters(m3_flight):
 
 def test_gps_latency_is_recovered_as_time_offset():
     flight = simulate_flight("m3", seed=6, noise=0.0, aux_noise=0.0, imu_rate=RATE,
-                             errors="random", gps=GpsNoise(latency=0.12))
+                             errors="random", gps=GpsNoise(latency=0.12), pitot="none")
     (seg,) = nav_segments(flight, exact_initial_state=True, attitude_sigma=0.01)
     names = list(IMU_PARAMS) + ["gps_time_offset"]
-    prob = OutputErrorProblem(seg, form="nav", estimate=names, sigma={"airspeed": 0.1})
+    prob = OutputErrorProblem(seg, form="nav", estimate=names, sigma={"pitot_airspeed": 0.1})
     truth = np.append(_truth(flight), 0.12)
     start = truth.copy()
     start[-1] = 0.0
@@ -130,9 +132,9 @@ def test_gps_latency_is_recovered_as_time_offset():
 def test_wind_is_recovered_from_airspeed():
     wind = (4.0, -3.0, 0.0)
     flight = simulate_flight("m3", seed=7, noise=0.0, aux_noise=0.0, imu_rate=RATE,
-                             errors="none", wind_ned=wind)
+                             errors="none", wind_ned=wind, pitot="none")
     (seg,) = nav_segments(flight, exact_initial_state=True, attitude_sigma=0.01)
     prob = OutputErrorProblem(seg, form="nav", estimate=["wind_n", "wind_e"],
-                              sigma={"airspeed": 0.1})
+                              sigma={"pitot_airspeed": 0.1})
     x = minimize(prob, np.zeros(2), method="gauss-newton", options={"max_iter": 10}).x
     np.testing.assert_allclose(x, wind[:2], atol=1e-6)
