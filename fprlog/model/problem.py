@@ -30,6 +30,7 @@ from fprlog.noise import white_noise_sigma
 from fprlog.rotations import euler2quat
 
 __all__ = ["OutputErrorProblem", "BatchedMethods", "ATTITUDE_ERROR", "ATTITUDE_ERROR_TAU",
+           "AIR_DATA_ERROR", "AIR_DATA_ERROR_TAU",
            "GPS_WANDER_DEFAULT", "GPS_WANDER_TAU", "IMU_REPLAYS"]
 
 _logger = logging.getLogger(__name__)
@@ -43,6 +44,13 @@ FORWARD_STEP = 1e-7
 ATTITUDE_ERROR = {"roll": float(np.radians(0.2)), "pitch": float(np.radians(0.2)),
                   "yaw": float(np.radians(1.0))}
 ATTITUDE_ERROR_TAU = 30.0
+#: slow error of the air data (m/s of airspeed, rad of angle of attack and sideslip) and its
+#: correlation time (s): turbulence (the wind's gusts about the fitted wind; JSBSim's light
+#: Dryden turbulence is 2 m/s rms on each axis, correlated over the time the aircraft
+#: takes to cross its scale length, 533 m) and a pitot's lag, which no constant wind and
+#: scale absorb
+AIR_DATA_ERROR = {"pitot_airspeed": 1.0, "airspeed": 1.0, "alpha": 0.02, "beta": 0.02}
+AIR_DATA_ERROR_TAU = 15.0
 #: GPS position wander (m) when the receiver reports no accuracy, and its correlation time (s)
 GPS_WANDER_DEFAULT = {"pos_n": 2.0, "pos_e": 2.0, "pos_d": 3.0}
 GPS_WANDER_TAU = 100.0
@@ -559,7 +567,9 @@ class OutputErrorProblem(BatchedMethods):
         * process noise: :meth:`imu_replays` (``replays`` of them; none if 0);
         * navigation form only (the study's body-form outputs are exact): a
           Gauss-Markov error on each attitude channel, ``attitude_error`` (rad,
-          per channel, default :data:`ATTITUDE_ERROR`) with ``attitude_tau``, and
+          per channel, default :data:`ATTITUDE_ERROR`) with ``attitude_tau``, one on
+          each air-data channel (:data:`AIR_DATA_ERROR`, :data:`AIR_DATA_ERROR_TAU`:
+          turbulence about the fitted wind), and
           a GPS wander on each GPS position channel with ``gps_wander_tau``: of
           ``gps_wander[channel]`` (m) when given, else of the receiver's own
           ``h_acc`` / ``v_acc`` when the data carry them, else of
@@ -585,12 +595,14 @@ class OutputErrorProblem(BatchedMethods):
             for sd in self._segs:
                 for c, (ch, vals, given) in enumerate(sd.channels):
                     is_gps_pos = sd.group_of_channel[c] == GPS_GROUP and ch in GPS_WANDER_DEFAULT
-                    if ch not in att and not is_gps_pos:
+                    if ch not in att and ch not in AIR_DATA_ERROR and not is_gps_pos:
                         continue
                     r0 = int(sd.chan_row0[c])
                     idx = np.arange(r0, r0 + vals.size)[v[r0:r0 + vals.size]]
                     if ch in att:
                         s = np.full(idx.size, att[ch])
+                    elif ch in AIR_DATA_ERROR:
+                        s = np.full(idx.size, AIR_DATA_ERROR[ch])
                     elif ch in gps_given:
                         s = np.full(idx.size, gps_given[ch])
                     elif given is not None:
@@ -603,8 +615,10 @@ class OutputErrorProblem(BatchedMethods):
                 idx = np.concatenate(parts)
                 if not np.any(np.concatenate(sig[ch]) > 0):
                     continue
+                tau = (attitude_tau if ch in att else AIR_DATA_ERROR_TAU
+                       if ch in AIR_DATA_ERROR else gps_wander_tau)
                 markov.append(MarkovError(new_row[idx], t_row[idx], np.concatenate(sig[ch]),
-                                          attitude_tau if ch in att else gps_wander_tau, ch))
+                                          tau, ch))
         return ErrorModel(process, markov)
 
     def covariance(self, theta: np.ndarray, *, colored: bool = True,

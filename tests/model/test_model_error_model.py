@@ -5,7 +5,8 @@ import pytest
 
 from fprlog.optimizers import minimize
 from fprlog.model.parameters import IMU_PARAMS, state_names
-from fprlog.model.problem import ATTITUDE_ERROR, ATTITUDE_ERROR_TAU, GPS_WANDER_TAU, \
+from fprlog.model.problem import AIR_DATA_ERROR, AIR_DATA_ERROR_TAU, ATTITUDE_ERROR, \
+    ATTITUDE_ERROR_TAU, GPS_WANDER_TAU, \
     OutputErrorProblem
 from fprlog.sim.flight import simulate_flight
 from fprlog.sim.simdata import nav_segments
@@ -53,7 +54,12 @@ def test_markov_errors_span_the_segments_with_the_documented_defaults(m3_problem
     model = prob.error_model(theta, replays=0)
     assert model.process is None
     by = {mk.name: mk for mk in model.markov}
-    assert set(by) == {"roll", "pitch", "yaw", "pos_n", "pos_e", "pos_d"}
+    assert set(by) == {"roll", "pitch", "yaw", "pos_n", "pos_e", "pos_d", "pitot_airspeed"}
+    # the air data's turbulence error, in the channel's unit
+    air = by["pitot_airspeed"]
+    assert air.tau == AIR_DATA_ERROR_TAU
+    np.testing.assert_allclose(air.sigma, AIR_DATA_ERROR["pitot_airspeed"]
+                               / prob.sigmas()[prob.valid][air.rows])
     yaw = by["yaw"]
     t = prob.row_times()[prob.valid]
     assert yaw.tau == ATTITUDE_ERROR_TAU and by["pos_n"].tau == GPS_WANDER_TAU
@@ -67,7 +73,8 @@ def test_markov_errors_span_the_segments_with_the_documented_defaults(m3_problem
     np.testing.assert_allclose(by["pos_n"].sigma / w[by["pos_n"].rows], np.max(h_acc))
     given = prob.error_model(theta, replays=0, gps_wander={"pos_n": 0.0},
                              attitude_error={"roll": 0.0})
-    assert {mk.name for mk in given.markov} == {"pitch", "yaw", "pos_e", "pos_d"}
+    assert {mk.name for mk in given.markov} == {"pitch", "yaw", "pos_e", "pos_d",
+                                                "pitot_airspeed"}
 
 
 def test_covariance_adds_what_the_residuals_cannot_show(m3_problem):
