@@ -377,7 +377,7 @@ def fprlog_air(rep: dict) -> dict | None:
     pressure_scale {value, sigma, sigma_with_density, identifiable}, ratio {parameter, logged,
     estimate, sigma, sigma_with_density, identifiable, onboard}, wind {n, e, sigma_n, sigma_e}
     (m/s toward) and identifiable, vanes {alpha|beta: {gain, gain_sigma, bias, bias_sigma}}
-    (rad); None without any."""
+    (rad), baseline (the plain wind triangle's, :func:`baseline_air`); None without any."""
     air = rep.get("air_data") or {}
     asp = air.get("airspeed") or {}
     out: dict = {}
@@ -401,7 +401,25 @@ def fprlog_air(rep: dict) -> dict | None:
              for ch, v in (air.get("flow_angles") or {}).items()}
     if vanes:
         out["vanes"] = vanes
+    base = asp.get("baseline")
+    if base:
+        out["baseline"] = baseline_air(base)
     return out or None
+
+
+def baseline_air(base: dict) -> dict:
+    """The plain GPS wind triangle's estimates (``air_data.airspeed.baseline``,
+    :mod:`fprlog.wind_triangle`) in :func:`fprlog_air`'s layout."""
+    br = base.get("ratio") or {}
+    return {"pressure_scale": {"value": base["pressure_scale"],
+                               "sigma": base.get("pressure_scale_sigma"),
+                               "sigma_with_density": None, "identifiable": br.get("identifiable",
+                                                                                   True)},
+            "ratio": {k: br.get(k) for k in ("parameter", "logged", "estimate", "sigma",
+                                             "sigma_with_density", "identifiable")},
+            "wind": {"n": base["wind_n"], "e": base["wind_e"], "sigma_n": base.get("wind_n_sigma"),
+                     "sigma_e": base.get("wind_e_sigma"), "identifiable": True},
+            "heading_change_deg": base.get("heading_change_deg")}
 
 
 def _baseline_sha() -> str:
@@ -460,6 +478,8 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
                                if n in truth and n in r["estimates"]}
             if r.get("air") and row["air_truth"]:
                 r["air_errors"] = air_errors(r["air"], row["air_truth"])
+                if r["air"].get("baseline"):
+                    r["air_errors_baseline"] = air_errors(r["air"]["baseline"], row["air_truth"])
             row[est] = r
     if row["air_truth"] and any((row.get(e) or {}).get("air") for e in ("fprlog",
                                                                        "fprlog_norest")):
@@ -713,18 +733,18 @@ def _opt(v, fmt: str) -> str:
     return "-" if v is None or not math.isfinite(v) else format(v, fmt)
 
 
-def air_check(rows: list[dict]) -> list[tuple[str, str, bool | None]]:
+def air_check(rows: list[dict], key: str = "air_errors") -> list[tuple[str, str, bool | None]]:
     """(criterion, value, passed) of issue 22's air-data targets over the flights with air-data
     truth, fprlog's air-data result and at least AIR_MIN_TURNS full turns (passed None: no such
-    flight)."""
+    flight); ``key`` ``air_errors`` scores fprlog, ``air_errors_baseline`` the plain wind
+    triangle on the same flights."""
     counted = [r for r in rows if r.get("air_truth") and (r.get("fprlog") or {}).get("air_errors")
                and (r.get("turns") or 0.0) >= AIR_MIN_TURNS]
     out = []
-    ratio = [abs(r["fprlog"]["air_errors"]["ratio_err_pct"]) for r in counted
-             if r["fprlog"]["air_errors"].get("ratio_err_pct") is not None]
-    wind = [r["fprlog"]["air_errors"]["wind_err_mps"] for r in counted
-            if r["fprlog"]["air_errors"].get("wind_err_mps") is not None
-            and r["fprlog"]["air_errors"].get("wind_identifiable", True)]
+    errs = [r["fprlog"].get(key) or {} for r in counted]
+    ratio = [abs(e["ratio_err_pct"]) for e in errs if e.get("ratio_err_pct") is not None]
+    wind = [e["wind_err_mps"] for e in errs if e.get("wind_err_mps") is not None
+            and e.get("wind_identifiable", True)]
     for name, v, lim, unit, fmt in (
             (f"ratio abs(error) <= {AIR_TARGET_RATIO_PCT:g} %", ratio, AIR_TARGET_RATIO_PCT, " %",
              ".2f"),
@@ -755,12 +775,15 @@ def render_air(rows: list[dict]) -> list[str]:
           "(ArduPilot ARSPD_RATIO; a PX4 log's ARSPD_RATIO equivalent, its ASPD_SCALE error "
           "beside it) against the true ratio, its error in % with the 1-sigma (density's error "
           "included); the pressure scale's error over its sigma (the fit's / with the density's "
-          "error); the horizontal wind error; the vanes' bias (deg) and scale (%) errors. "
+          "error); the horizontal wind error; the ratio and wind errors of the plain GPS wind "
+          "triangle (no IMU, `fprlog.wind_triangle`) over the same segments; the vanes' bias "
+          "(deg) and scale (%) errors. "
           f"turns = cumulative GPS-track heading change / 360 deg; the targets count flights "
           f"with >= {AIR_MIN_TURNS:g}.", "",
           "| flight | turns | parameter | logged | estimate | truth | error % (1σ) "
-          "| ps err / σ (fit / density) | wind err m/s | vane bias err deg | vane scale err % "
-          "| status |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| ps err / σ (fit / density) | wind err m/s | wind triangle: error %, wind err m/s "
+          "| vane bias err deg | vane scale err % | status |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in truth:
         f = r.get("fprlog") or {}
         air, err, pit = f.get("air") or {}, f.get("air_errors") or {}, r["air_truth"].get("pitot") or {}
@@ -770,7 +793,8 @@ def render_air(rows: list[dict]) -> list[str]:
             status = (f.get("status") or "fprlog not run")[:60].replace("|", "/") + (
                 "; no air_data in the result" if f.get("status", "").startswith("ok") else "")
             L.append(f"| {r['flight']} | {turns} | - | {_opt(pit.get('ratio_logged'), '.4g')} | - "
-                     f"| {_opt(pit.get('ratio_true'), '.4g')} | - | - | - | - | - | {status} |")
+                     f"| {_opt(pit.get('ratio_true'), '.4g')} | - | - | - | - | - | - "
+                     f"| {status} |")
             continue
         par = ratio.get("parameter") or "-"
         est = ("not identifiable" if ratio and ratio.get("estimate") is None else
@@ -784,23 +808,27 @@ def render_air(rows: list[dict]) -> list[str]:
         vg = "; ".join(f"{ch} {100 * v['gain_err']:+.2f}"
                        for ch, v in (err.get("vanes") or {}).items()) or "-"
         counted = (r.get("turns") or 0.0) >= AIR_MIN_TURNS
+        be = f.get("air_errors_baseline") or {}
+        btext = "-" if not be else (f"{_opt(be.get('ratio_err_pct'), '+.2f')}, "
+                                    f"{_opt(be.get('wind_err_mps'), '.2f')}")
         L.append(f"| {r['flight']} | {turns} | {par} | {_opt(ratio.get('logged'), '.4g')} "
                  f"| {est} | {_opt(pit.get('ratio_true'), '.4g')} | {etext} "
                  f"| {_opt(err.get('ps_z'), '+.1f')} / {_opt(err.get('ps_z_density'), '+.1f')} "
                  f"| {_opt(err.get('wind_err_mps'), '.2f')}"
                  f"{'' if err.get('wind_identifiable', True) else ' (not identifiable)'} "
-                 f"| {vb} | {vg} "
+                 f"| {btext} | {vb} | {vg} "
                  f"| {'counted' if counted else 'fewer than 2 turns: not counted'} |")
     zs = [r["fprlog"]["air_errors"]["ps_z_density"] for r in truth
           if ((r.get("fprlog") or {}).get("air_errors") or {}).get("ps_z_density") is not None]
-    L += ["", "| criterion | fprlog | pass |", "|---|---|---|"]
+    L += ["", "| criterion | fprlog | pass | wind triangle | pass |", "|---|---|---|---|---|"]
     word = {True: "PASS", False: "FAIL", None: "-"}
-    for name, v, ok in air_check(rows):
-        L.append(f"| {name} | {v} | {word[ok]} |")
+    for (name, v, ok), (_, bv, bok) in zip(air_check(rows),
+                                          air_check(rows, "air_errors_baseline")):
+        L.append(f"| {name} | {v} | {word[ok]} | {bv} | {word[bok]} |")
     if zs:
         inside = float(np.mean([abs(z) <= 2 for z in zs]))
         L.append(f"| pressure scale within 2 sigma (with the density's error; all flights, "
-                 f"informative) | {_share(inside)} of {len(zs)} | |")
+                 f"informative) | {_share(inside)} of {len(zs)} | | | |")
     return L
 
 

@@ -29,7 +29,9 @@ parameters as fprlog's reader gives them), fprlog's estimate with its 1-sigma (t
 error included), the autopilot's own in-flight estimate where logged (MAVLink
 ``AIRSPEED_AUTOCAL.ratio``, PX4 ``airspeed_wind.tas_scale``), and the fitted wind beside the
 autopilot's (its median over the used segments; over the whole log when the calibration
-refused the log, whose row then gives the refusal's reason).
+refused the log, whose row then gives the refusal's reason), and the plain GPS wind triangle's
+ratio and wind (``air_data.airspeed.baseline``, :mod:`fprlog.wind_triangle`: no IMU, so a
+refused log whose IMU is too slow still gets it, over its whole flight).
 
 The results file records date, machine and load.
 """
@@ -96,13 +98,15 @@ def rest_only(path: str) -> str:
 def log_air(path: str) -> dict | None:
     """What the log itself says about its airspeed sensor, read with fprlog's reader: vehicle,
     autopilot, the airspeed stream's source and kind, the configured ratio parameter, the
-    autopilot's own ratio estimate and wind (medians over the log); None without an airspeed
-    sensor or when the log cannot be read."""
+    autopilot's own ratio estimate and wind (medians over the log) and the plain wind
+    triangle over the whole flight (``baseline``, None where it cannot run); None without an
+    airspeed sensor or when the log cannot be read."""
     import numpy as np
 
-    from fprlog.calibrate.air_data import AIR_DATA_PARAMS
+    from fprlog.calibrate.air_data import AIR_DATA_PARAMS, baseline_block
     from fprlog.errors import FprlogError
     from fprlog.io import read_log
+    from fprlog.prepare import prepare
 
     try:
         flog = read_log(path)
@@ -117,7 +121,11 @@ def log_air(path: str) -> dict | None:
     out = {"vehicle": flog.meta.get("vehicle_type"), "autopilot": autopilot,
            "source": flog.airspeed.source, "kind": flog.airspeed.notes.get("airspeed_kind"),
            "parameter": name, "configured": flog.params.get(name), "onboard": None,
-           "onboard_wind": None}
+           "onboard_wind": None, "baseline": None}
+    try:
+        out["baseline"] = baseline_block(prepare(flog), None, autopilot, flog.params)
+    except FprlogError:
+        pass
 
     def median(stream, col):
         x = np.asarray(stream[col], float) if col in stream else np.zeros(0)
@@ -149,7 +157,8 @@ def air_row(report: dict | None, air: dict | None, error: str = "") -> dict | No
     row = {"parameter": air["parameter"], "configured": air["configured"],
            "kind": air["kind"], "source": air["source"], "vehicle": air["vehicle"],
            "estimate": None, "sigma": None, "onboard": air["onboard"], "wind": None,
-           "onboard_wind": air["onboard_wind"], "over": "log", "note": ""}
+           "onboard_wind": air["onboard_wind"], "over": "log", "note": "",
+           "baseline": air.get("baseline"), "baseline_over": "flight"}
     if report is None:
         # the error line is "fprlog: error: PATH: reason"
         why = error.split(": ", 3)[-1] if error.startswith("fprlog: error: ") else error
@@ -157,6 +166,8 @@ def air_row(report: dict | None, air: dict | None, error: str = "") -> dict | No
         return row
     block = report.get("air_data") or {}
     asp = block.get("airspeed") or {}
+    if asp.get("baseline"):
+        row["baseline"], row["baseline_over"] = asp["baseline"], "used segments"
     r = asp.get("ratio")
     if r:
         row["parameter"] = r["parameter"]
@@ -186,8 +197,8 @@ def air_table(scores: list[dict]) -> list[str]:
     if not rows:
         return ["No log has an airspeed sensor."]
     out = ["| log | sensor | parameter | configured | fprlog ± 1σ | autopilot's estimate "
-           "| wind N, E (m/s) | autopilot's wind N, E | note |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "| wind N, E (m/s) | autopilot's wind N, E | wind triangle: ratio ± 1σ; wind N, E "
+           "| note |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name, a in rows:
         est = "-" if a["estimate"] is None else (
             f"{a['estimate']:.4g}" + ("" if a["sigma"] is None else f" ± {a['sigma']:.2g}"))
@@ -202,8 +213,16 @@ def air_table(scores: list[dict]) -> list[str]:
         owind = "-" if not ow else (f"{ow['wind_n']:+.2f}, {ow['wind_e']:+.2f} ({ow['source']}, "
                                     f"median over the {a['over']})")
         conf = "-" if a["configured"] is None else f"{a['configured']:.4g}"
+        b = a.get("baseline") or {}
+        br = b.get("ratio") or {}
+        tri = "-" if not b else (
+            ("not determined" if br.get("estimate") is None else
+             f"{br['estimate']:.4g}" + ("" if br.get("sigma_with_density") is None else
+                                        f" ± {br['sigma_with_density']:.2g}"))
+            + f"; {b['wind_n']:+.2f}, {b['wind_e']:+.2f} (over the {a['baseline_over']}, "
+            f"{b.get('heading_change_deg', 0):.0f} deg of turns)")
         out.append(f"| {name} | {a['source']} ({a['kind']}) | {a['parameter']} | {conf} | {est} "
-                   f"| {onb} | {wind} | {owind} | {a['note'].replace('|', '/')} |")
+                   f"| {onb} | {wind} | {owind} | {tri} | {a['note'].replace('|', '/')} |")
     return out
 
 
@@ -351,7 +370,8 @@ def main(argv: list[str] | None = None) -> int:
              "## Air data", "",
              "Every log with an airspeed sensor: the ratio parameter it is configured with, "
              "fprlog's estimate (1σ with the air density's error), the autopilot's own "
-             "in-flight estimate, the fitted wind (NED, toward) beside the autopilot's.", "",
+             "in-flight estimate, the fitted wind (NED, toward) beside the autopilot's, the "
+             "plain GPS wind triangle (no IMU).", "",
              *air_table(scores)]
     text = "\n".join(lines)
     print(text)

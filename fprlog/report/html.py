@@ -93,7 +93,8 @@ def _air(result: Mapping[str, Any], h: Histories) -> dict[str, Any]:
             "airspeed": plots.airspeed_figure(h), "wind": plots.wind_figure(h, air.get("wind")),
             "flow": plots.flow_angle_figure(h, air.get("flow_angles")) if air else None,
             "onboard_wind": h.onboard_wind.source if h.onboard_wind is not None else None,
-            "vanes": bool(air.get("flow_angles"))}
+            "vanes": bool(air.get("flow_angles")),
+            "drift": bool((air.get("wind") or {}).get("wind_n_rate"))}
 
 
 def _excitation(result: Mapping[str, Any]) -> dict[str, Any]:

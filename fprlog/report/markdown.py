@@ -156,7 +156,7 @@ def nuisance_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
 
 
 def _air_row(name: str, unit: str, entry: Mapping[str, Any] | None, *, factor: float = 1.0,
-             offset: float = 0.0, logged: str = "–", onboard: str = "–",
+             offset: float = 0.0, logged: str = "–", onboard: str = "–", baseline: str = "–",
              note: str = "") -> dict[str, str]:
     """A row of the air-data table from one ``{value, sigma, identifiable[, reason]}``
     entry: shown = (value - offset) * factor."""
@@ -170,74 +170,106 @@ def _air_row(name: str, unit: str, entry: Mapping[str, Any] | None, *, factor: f
     return {"name": name, "unit": unit.replace("^2", "²"), "logged": logged,
             "value": value, "sigma": f"{s * factor:.2g}" if s is not None else "–",
             "estimate": value if s is None else _fmt(e.get("value"), s, factor, offset),
-            "identifiable": "yes" if ident else "no", "onboard": onboard,
+            "identifiable": "yes" if ident else "no", "onboard": onboard, "baseline": baseline,
             "note": "; ".join(x for x in (note, reason) if x)}
+
+
+def _text_row(name: str, unit: str, value: str, note: str = "") -> dict[str, str]:
+    return {"name": name, "unit": unit, "logged": "–", "value": value, "sigma": "–",
+            "estimate": value, "identifiable": "–", "onboard": "–", "baseline": "–",
+            "note": note}
+
+
+def _airspeed_rows(asp: Mapping[str, Any]) -> list[dict[str, str]]:
+    """The airspeed sensor's rows: pressure scale, airspeed scale error, offset, ratio."""
+    rows: list[dict[str, str]] = []
+    ps = asp["pressure_scale"]
+    base = asp.get("baseline") or {}
+    bps, bsig = _num(base.get("pressure_scale")), _num(base.get("pressure_scale_sigma"))
+    dens = asp.get("density") or {}
+    rel = _num(dens.get("sigma_rel"))
+    rows.append(_air_row("pressure scale (IAS² / EAS²)", "1",
+                         {**ps, "sigma": ps.get("sigma_with_density", ps.get("sigma"))},
+                         baseline=_fmt(bps, bsig),
+                         note=(f"1σ with the air density's ±{100 * rel:.1f} %; the fit "
+                               f"alone ±{_num(ps['sigma']):.2g}" if rel is not None
+                               and _num(ps.get("sigma")) is not None else "")))
+    sc = asp.get("airspeed_scale")
+    if sc:
+        # the square root of the pressure scale: half its relative 1-sigma
+        v, sw = _num(sc.get("value")), _num(ps.get("sigma_with_density"))
+        sig = sw / (2.0 * math.sqrt(_num(ps["value"]))) if sw is not None else sc.get("sigma")
+        rows.append(_air_row("airspeed scale error (IAS / EAS − 1)", "%",
+                             {**sc, "sigma": sig}, factor=100.0, offset=1.0,
+                             baseline="–" if bps is None or bps <= 0 else
+                             f"{100 * (math.sqrt(bps) - 1):.4g}",
+                             note="" if v is None else
+                             f"the sensor reads {'high' if v > 1 else 'low'}"))
+    off = asp.get("offset_pa") or asp.get("offset_ias2")
+    if off:
+        rows.append(_air_row("zero offset", str(off.get("unit", "")), off))
+    r = asp.get("ratio")
+    if r:
+        o = r.get("onboard") or {}
+        br = base.get("ratio") or {}
+        entry = {"value": r.get("estimate"), "identifiable": r.get("identifiable"),
+                 "sigma": r.get("sigma_with_density"), "reason": r.get("reason")}
+        rows.append(_air_row(str(r["parameter"]), "1", entry, logged=_fmt(r.get("logged")),
+                             onboard=_fmt(o.get("value")) if o else "–",
+                             baseline=("–" if not br else "not determined"
+                                       if br.get("estimate") is None else
+                                       _fmt(br["estimate"], br.get("sigma_with_density"))),
+                             note=(f"autopilot's: {o.get('what')} from {o.get('source')}"
+                                   if o else "")))
+    return rows
+
+
+def _wind_rows(wind: Mapping[str, Any], base: Mapping[str, Any]) -> list[dict[str, str]]:
+    """The wind's rows: north, east (m/s toward), with a drifting wind their rates (m/s per
+    minute), the speed and the direction it blows from."""
+    o = wind.get("onboard") or {}
+    epoch = _num(wind.get("epoch_s"))
+    at = f" at t = {epoch:.0f} s" if epoch is not None else ""
+    rows = []
+    for key, axis in (("wind_n", "north"), ("wind_e", "east")):
+        rows.append(_air_row(f"wind {axis} (toward)", "m/s", wind.get(key),
+                             onboard=_fmt(o.get(key)) if o else "–",
+                             baseline=_fmt(base.get(key), base.get(f"{key}_sigma"))
+                             if base else "–",
+                             note=str(wind.get("mode") or "") + at if key == "wind_n" else
+                             (f"autopilot's: {o.get('source')}" if o else "")))
+    for key, axis in (("wind_n_rate", "north"), ("wind_e_rate", "east")):
+        if wind.get(key):
+            rows.append(_air_row(f"wind {axis} drift", "m/s per min", wind[key], factor=60.0))
+    speed, frm = _num(wind.get("speed_mps")), _num(wind.get("from_deg"))
+    if speed is not None and frm is not None:
+        rows.append(_text_row("wind speed, from", "m/s, deg", f"{speed:.3g} from {frm:.0f}",
+                              "direction the wind blows from" + at))
+    return rows
 
 
 def air_data_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
     """One row per air-data quantity of a result's ``air_data`` block (none without one):
     the airspeed sensor's pressure scale, its airspeed scale error (%), zero offset, the
     autopilot's ratio parameter (logged, new, the autopilot's own in-flight estimate), the
-    wind (with the autopilot's) and each vane's gain error (%) and bias (deg).
+    wind (with the autopilot's; a drifting wind's rates in m/s per minute) and each vane's
+    gain error (%) and bias (deg).
 
     Keys: name, unit, logged, estimate (value ± 1-sigma), value, sigma, identifiable,
-    onboard (the autopilot's own estimate), note. The ratio's 1-sigma includes the
-    air density's assumed error (``sigma_with_density``); the pressure scale's too.
+    onboard (the autopilot's own estimate), baseline (the plain GPS wind triangle's,
+    ``air_data.airspeed.baseline``: :mod:`fprlog.wind_triangle`), note. The ratio's 1-sigma
+    includes the air density's assumed error (``sigma_with_density``); the pressure
+    scale's too.
     """
     air = result.get("air_data") or {}
     rows: list[dict[str, str]] = []
     asp = air.get("airspeed") or {}
-    ps = asp.get("pressure_scale")
-    if ps:
-        dens = asp.get("density") or {}
-        rel = _num(dens.get("sigma_rel"))
-        rows.append(_air_row("pressure scale (IAS² / EAS²)", "1",
-                             {**ps, "sigma": ps.get("sigma_with_density", ps.get("sigma"))},
-                             note=(f"1σ with the air density's ±{100 * rel:.1f} %; the fit "
-                                   f"alone ±{_num(ps['sigma']):.2g}" if rel is not None
-                                   and _num(ps.get("sigma")) is not None else "")))
-        sc = asp.get("airspeed_scale")
-        if sc:
-            # the square root of the pressure scale: half its relative 1-sigma
-            v, sw = _num(sc.get("value")), _num(ps.get("sigma_with_density"))
-            sig = sw / (2.0 * math.sqrt(_num(ps["value"]))) if sw is not None else \
-                sc.get("sigma")
-            rows.append(_air_row("airspeed scale error (IAS / EAS − 1)", "%",
-                                 {**sc, "sigma": sig}, factor=100.0, offset=1.0,
-                                 note="" if v is None else
-                                 f"the sensor reads {'high' if v > 1 else 'low'}"))
-        off = asp.get("offset_pa") or asp.get("offset_ias2")
-        if off:
-            rows.append(_air_row("zero offset", str(off.get("unit", "")), off))
-        r = asp.get("ratio")
-        if r:
-            o = r.get("onboard") or {}
-            entry = {"value": r.get("estimate"), "identifiable": r.get("identifiable"),
-                     "sigma": r.get("sigma_with_density"), "reason": r.get("reason")}
-            rows.append(_air_row(str(r["parameter"]), "1", entry,
-                                 logged=_fmt(r.get("logged")),
-                                 onboard=_fmt(o.get("value")) if o else "–",
-                                 note=(f"autopilot's: {o.get('what')} from {o.get('source')}"
-                                       if o else "")))
+    if asp.get("pressure_scale"):
+        rows += _airspeed_rows(asp)
     elif asp:
-        rows.append({"name": "airspeed (true)", "unit": "m/s", "logged": "–", "value": "–",
-                     "sigma": "–", "estimate": "–", "identifiable": "–", "onboard": "–",
-                     "note": str(asp.get("note") or "")})
-    wind = air.get("wind")
-    if wind:
-        o = wind.get("onboard") or {}
-        for key, axis in (("wind_n", "north"), ("wind_e", "east")):
-            rows.append(_air_row(f"wind {axis} (toward)", "m/s", wind.get(key),
-                                 onboard=_fmt(o.get(key)) if o else "–",
-                                 note=str(wind.get("mode") or "") if key == "wind_n" else
-                                 (f"autopilot's: {o.get('source')}" if o else "")))
-        speed = _num(wind.get("speed_mps"))
-        frm = _num(wind.get("from_deg"))
-        if speed is not None and frm is not None:
-            rows.append({"name": "wind speed, from", "unit": "m/s, deg", "logged": "–",
-                         "value": f"{speed:.3g} from {frm:.0f}", "sigma": "–",
-                         "estimate": f"{speed:.3g} from {frm:.0f}", "identifiable": "–",
-                         "onboard": "–", "note": "direction the wind blows from"})
+        rows.append(_text_row("airspeed (true)", "m/s", "–", str(asp.get("note") or "")))
+    if air.get("wind"):
+        rows += _wind_rows(air["wind"], asp.get("baseline") or {})
     for ch, vane in (air.get("flow_angles") or {}).items():
         label = {"alpha": "angle-of-attack", "beta": "sideslip"}.get(ch, ch)
         rows.append(_air_row(f"{label} vane gain error", "%", vane.get("gain"), factor=100.0,
@@ -249,8 +281,8 @@ def air_data_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
 
 def air_data_info(result: Mapping[str, Any]) -> list[str]:
     """What the air-data table rests on, a line each: the airspeed sensor and its kind, the
-    air density's source, the airspeed fit's RMS residual (none without an ``air_data``
-    block)."""
+    air density's source, the airspeed fit's RMS residual, the plain baseline's samples
+    (none without an ``air_data`` block)."""
     asp = (result.get("air_data") or {}).get("airspeed") or {}
     if not asp:
         return []
@@ -265,6 +297,12 @@ def air_data_info(result: Mapping[str, Any]) -> list[str]:
     rmse = _num(asp.get("rmse_mps"))
     if rmse is not None:
         out.append(f"airspeed fit RMS residual {rmse:.3g} m/s (true-airspeed units)")
+    base = asp.get("baseline") or {}
+    if base:
+        out.append(f"baseline: {base.get('method', 'GPS wind triangle')} over the used "
+                   f"segments, {base.get('samples')} samples, heading change "
+                   f"{float(base.get('heading_change_deg') or 0):.0f} deg, RMS residual "
+                   f"{float(base.get('rmse_mps') or 0):.3g} m/s")
     return out
 
 

@@ -239,23 +239,37 @@ def airspeed_figure(h: Histories) -> str | None:
 
 
 def wind_figure(h: Histories, wind: Mapping[str, Any] | None) -> str | None:
-    """The fitted wind (north and east, m/s toward; constant over the flight: a line with
-    its 1-sigma band over the used segments) beside the autopilot's own wind estimate over
-    time where the log has it; None without a fitted wind."""
+    """The fitted wind (north and east, m/s toward) beside the autopilot's own wind estimate
+    over time where the log has it; None without a fitted wind.
+
+    A constant wind is a line with its 1-sigma band over the used segments; a drifting one
+    (``wind_n_rate``, ``wind_e_rate`` about ``epoch_s``, :mod:`fprlog.calibrate.air_data`)
+    its linear drift (dashed, the band its 1-sigma at the epoch) and the constant value each
+    used segment was fitted with (solid steps)."""
     if not wind or "wind_n" not in wind or "wind_e" not in wind:
         return None
     used = [w for w in h.segments if w.used]
     span = ((min(w.t_start for w in used), max(w.t_end for w in used)) if used else
             (float(h.track_time[0]), float(h.track_time[-1])) if h.track_time.size else (0, 1))
+    tt = np.linspace(span[0], span[1], 50)
+    epoch = wind.get("epoch_s")
     fig, ax = _figure(10, 3.8, 2, 1, sharex=True)
     onb = h.onboard_wind
     for a, key, axis in ((ax[0, 0], "wind_n", "north"), (ax[1, 0], "wind_e", "east")):
         e = wind[key]
         v, sig = float(e["value"]), e.get("sigma")
-        a.plot(span, [v, v], "-", color="C0", lw=2, label="fprlog (constant)")
+        rate = (wind.get(f"{key}_rate") or {}).get("value")
+        drift = rate is not None and epoch is not None
+        line = v + float(rate) * (tt - float(epoch)) if drift else np.full(tt.size, v)
+        a.plot(tt, line, "--" if drift else "-", color="C0", lw=1.4 if drift else 2,
+               label="fprlog (linear drift)" if drift else "fprlog (constant)")
         if sig is not None:
-            a.fill_between(span, v - float(sig), v + float(sig), color="C0", alpha=0.25, lw=0,
-                           label="±1σ")
+            a.fill_between(tt, line - float(sig), line + float(sig), color="C0", alpha=0.25,
+                           lw=0, label="±1σ" + (" at the epoch" if drift else ""))
+        if drift:
+            for w, sv in zip(used, wind.get("segments") or []):
+                a.plot([w.t_start, w.t_end], [sv[key]] * 2, "-", color="C0", lw=2.2,
+                       label="per segment" if w is used[0] else None)
         if onb is not None and key in onb.values:
             a.plot(onb.time, onb.values[key], "-", color="C2", lw=1.0,
                    label=f"autopilot ({onb.source})")

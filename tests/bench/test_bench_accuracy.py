@@ -178,4 +178,27 @@ def test_air_section_tables_are_well_formed():
     head = [line for line in table if line.startswith("| flight")][0]
     for line in table:
         n = line.count("|")
-        assert n == head.count("|") or n == 4, line       # the flights table or the targets
+        assert n == head.count("|") or n == 6, line       # the flights table or the targets
+
+
+def test_the_wind_triangle_baseline_is_scored_beside_fprlog():
+    truth = _air_truth(vanes=False)
+    base = {"method": "GPS wind triangle (no IMU)", "pressure_scale": 2.0 / 1.8 * 1.03,
+            "pressure_scale_sigma": 0.01, "wind_n": 4.5, "wind_e": -3.0, "wind_n_sigma": 0.1,
+            "wind_e_sigma": 0.1, "samples": 900, "heading_change_deg": 800.0, "rmse_mps": 0.3,
+            "inflation": 4.0, "ratio": {"parameter": "ARSPD_RATIO", "logged": 2.0,
+                                        "estimate": 1.8 / 1.03, "sigma": 0.02,
+                                        "sigma_with_density": 0.03, "identifiable": True}}
+    est = {**_air_est(2.0 / 1.8 * 1.003), "baseline": bench.baseline_air(base)}
+    row = _air_row("good", 2.4, est, truth)
+    row["fprlog"]["air_errors_baseline"] = bench.air_errors(est["baseline"], truth)
+    b = row["fprlog"]["air_errors_baseline"]
+    assert b["ratio_err_pct"] == pytest.approx(100 * (1 / 1.03 - 1))
+    assert b["wind_err_mps"] == pytest.approx(0.5) and b["ps_z_density"] is None
+    checks = {name.split(" (")[0]: ok for name, _, ok in
+              bench.air_check([row], "air_errors_baseline")}
+    assert checks == {"ratio abs(error) <= 1 %": False, "wind error <= 0.3 m/s": False}
+    md = "\n".join(bench.render_air([row]))
+    assert "| -2.91, 0.50 |" in md
+    assert "| ratio abs(error) <= 1 % (every flight with >= 2 full turns) | worst 0.30 % of 1 " \
+           "| PASS | worst 2.91 % of 1 | FAIL |" in md

@@ -12,7 +12,12 @@ _LOG_AIR = {"vehicle": "vtol", "autopilot": "ardupilot", "source": "VFR_HUD",
             "kind": "indicated", "parameter": "ARSPD_RATIO", "configured": 1.9936,
             "onboard": {"value": 1.9936, "what": "ratio", "source": "AIRSPEED_AUTOCAL",
                         "enabled": False},
-            "onboard_wind": {"wind_n": 0.1, "wind_e": -0.2, "source": "WIND"}}
+            "onboard_wind": {"wind_n": 0.1, "wind_e": -0.2, "source": "WIND"},
+            "baseline": {"method": "GPS wind triangle (no IMU)", "pressure_scale": 1.157,
+                         "pressure_scale_sigma": 0.0085, "wind_n": 0.16, "wind_e": 0.02,
+                         "heading_change_deg": 1165.0,
+                         "ratio": {"parameter": "ARSPD_RATIO", "logged": 1.9936,
+                                   "estimate": 1.7229, "sigma_with_density": 0.053}}}
 
 
 def _report(estimate=1.85, reason=None):
@@ -51,8 +56,12 @@ def test_air_row_of_a_refused_log_keeps_the_configured_ratio_and_the_reason():
     lines = bench.air_table([{"log": "a.tlog", "air": row}, {"log": "copter.bin", "air": None},
                              {"log": "b.bin", "air": bench.air_row(_report(), _LOG_AIR)}])
     assert len(lines) == 4 and all(line.count("|") == lines[0].count("|") for line in lines)
+    # the wind triangle needs no IMU: the refused log has it over its whole flight
+    assert "| 1.723 ± 0.053; +0.16, +0.02 (over the flight, 1165 deg of turns) |" in lines[2]
     assert "| a.tlog | VFR_HUD (indicated) | ARSPD_RATIO | 1.994 | - | 1.994 (AIRSPEED_AUTOCAL, " \
-           "autocal off) | - | +0.10, -0.20 (WIND, median over the log) | refused: IMU" in lines[2]
+           "autocal off) | - | +0.10, -0.20 (WIND, median over the log) |" in lines[2]
+    assert lines[2].endswith("| refused: IMU RAW_IMU is logged at 4.2 Hz, too slow to "
+                             "integrate: need >= 20 Hz |")
     assert "| 1.85 ± 0.019 |" in lines[3] and "+3.00 ± 0.05, -4.00" in lines[3]
     assert bench.air_table([{"log": "c", "air": None}]) == ["No log has an airspeed sensor."]
 
@@ -62,4 +71,6 @@ def test_log_air_of_the_arduplane_log(real_log):
     air = bench.log_air(str(real_log("arduplane_sitl_vtol.tlog")))
     assert air["parameter"] == "ARSPD_RATIO" and air["configured"] == pytest.approx(1.9936)
     assert air["kind"] == "indicated" and air["onboard_wind"] is not None
+    # SITL's pitot reads true airspeed: the wind triangle's scale is near EAS2TAS^2 (1.15)
+    assert air["baseline"]["pressure_scale"] == pytest.approx(1.15, abs=0.03)
     assert bench.log_air(str(real_log("uob_2023-07-06_10-12-18.bin"))) is None   # a quadrotor

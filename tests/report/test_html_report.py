@@ -181,6 +181,10 @@ def test_air_figures_on_synthetic_histories():
     without = _png(plots.wind_figure(_synthetic_histories(onboard_wind=False), wind))
     assert with_onboard != without
     assert plots.wind_figure(h, None) is None
+    drift = {**wind, "epoch_s": 25.0, "wind_n_rate": {"value": 0.01, "sigma": 0.001},
+             "wind_e_rate": {"value": 0.0, "sigma": 0.001},
+             "segments": [{"t_mid": 25.0, "wind_n": 3.0, "wind_e": -4.0}]}
+    assert _png(plots.wind_figure(h, drift)) != with_onboard
     _png(plots.flow_angle_figure(h, vanes))
     _png(plots.airspeed_figure(h))
     bare = dataclasses.replace(h, air=[], outputs=[o for o in h.outputs if o.channel == "alpha"])

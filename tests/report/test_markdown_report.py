@@ -101,7 +101,14 @@ def _air_block() -> dict:
             "ratio": {"parameter": "ARSPD_RATIO", "logged": 2.0, "estimate": 1.85185,
                       "sigma": 0.0034, "sigma_with_density": 0.0189, "identifiable": True,
                       "onboard": {"value": 1.93, "what": "ratio", "source": "AIRSPEED_AUTOCAL",
-                                  "note": ""}}},
+                                  "note": ""}},
+            "baseline": {"method": "GPS wind triangle (no IMU)", "pressure_scale": 1.21,
+                         "pressure_scale_sigma": 0.01, "wind_n": 3.1, "wind_e": -4.2,
+                         "wind_n_sigma": 0.1, "wind_e_sigma": 0.1, "samples": 900,
+                         "heading_change_deg": 800.0, "rmse_mps": 0.3, "inflation": 4.0,
+                         "ratio": {"parameter": "ARSPD_RATIO", "logged": 2.0,
+                                   "estimate": 2.0 / 1.21, "sigma": 0.014,
+                                   "sigma_with_density": 0.02, "identifiable": True}}},
         "wind": {"mode": "constant over the flight",
                  "wind_n": {"value": 3.0, "sigma": 0.02, "unit": "m/s", "identifiable": True},
                  "wind_e": {"value": -4.0, "sigma": 0.03, "unit": "m/s", "identifiable": True},
@@ -131,6 +138,10 @@ def test_air_data_rows_in_display_units():
     assert rows["wind north (toward)"]["estimate"] == "3 ± 0.02"
     assert rows["wind east (toward)"]["onboard"] == "-4.1"
     assert rows["wind speed, from"]["value"] == "5 from 127"
+    # the plain wind triangle beside the estimate
+    assert ps["baseline"] == "1.21 ± 0.01" and r["baseline"] == "1.653 ± 0.02"
+    assert sc["baseline"] == "10" and rows["wind east (toward)"]["baseline"] == "-4.2 ± 0.1"
+    assert "wind north drift" not in rows
     assert rows["angle-of-attack vane gain error"]["value"] == "2"
     assert rows["angle-of-attack vane bias"]["estimate"] == "0.5 ± 0.05"
     assert "sideslip vane bias" not in rows
@@ -148,3 +159,19 @@ def test_air_data_table_in_the_markdown_and_older_results_without_it():
     old = render_markdown(result)
     assert "### Air data" not in old and len(_tables(old)) == 3
     assert air_data_rows(result) == []
+
+
+def test_air_data_rows_of_a_drifting_wind():
+    block = _air_block()
+    block["wind"].update(epoch_s=400.0, mode="linear drift over the flight, constant within "
+                         "each segment",
+                         wind_n_rate={"value": 0.001, "sigma": 2e-4, "unit": "m/s^2",
+                                      "identifiable": True},
+                         wind_e_rate={"value": -0.0005, "sigma": None, "unit": "m/s^2",
+                                      "identifiable": False, "reason": "too short"})
+    rows = {r["name"]: r for r in air_data_rows({"air_data": block})}
+    assert rows["wind north drift"]["unit"] == "m/s per min"
+    assert rows["wind north drift"]["estimate"] == "0.06 ± 0.012"
+    assert rows["wind east drift"]["identifiable"] == "no" and "too short" in \
+        rows["wind east drift"]["note"]
+    assert rows["wind north (toward)"]["note"].endswith("at t = 400 s")
