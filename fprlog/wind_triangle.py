@@ -22,7 +22,11 @@ still gets its airspeed ratio. Its 1-sigma comes from the Gauss-Newton covarianc
 residuals, inflated for their correlation in time by the AR(1) factor
 ``(1 + rho) / (1 - rho)`` of their lag-one autocorrelation ``rho`` (the effective number of
 independent samples, e.g. Bretherton et al. 1999, J. Climate 12, eq. 31): the GPS
-velocity's errors and turbulence are correlated over seconds.
+velocity's errors and turbulence are correlated over seconds. That sigma is statistical
+only: a timing offset between the airspeed and the GPS velocity (a telemetry log stamps
+VFR_HUD on receipt) or an error in the vertical speed biases the estimate beyond it (on the
+3-minute simulated plane tlog of ``sample_logs``, 0.16 % against a sigma of 0.017 %, where
+the joint fit, which models the GPS time offset, is 0.2 sigma off).
 """
 
 from __future__ import annotations
@@ -82,7 +86,7 @@ class WindTriangle:
 
     def as_json(self) -> dict[str, float | int | str]:
         """JSON-ready view (SI)."""
-        return {"method": "GPS wind triangle (no IMU)", **{k: getattr(self, k) for k in (
+        return {"method": "GPS wind triangle, no IMU", **{k: getattr(self, k) for k in (
             "pressure_scale", "pressure_scale_sigma", "wind_n", "wind_e", "wind_n_sigma",
             "wind_e_sigma", "samples", "heading_change_deg", "rmse_mps", "inflation")}}
 

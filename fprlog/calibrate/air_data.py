@@ -259,12 +259,12 @@ def air_data_warnings(air: Mapping[str, Any] | None) -> list[str]:
         return []
     out = []
     asp = air.get("airspeed") or {}
-    for key in ("pressure_scale", "offset_ias2"):
+    for key, what in (("pressure_scale", "pressure scale"), ("offset_ias2", "zero offset")):
         e = asp.get(key)
         if e is not None and not e["identifiable"]:
             how = "held" if e.get("held") else "estimated"
-            out.append(f"airspeed sensor {key.replace('_', ' ')} not identifiable from this "
-                       f"flight, {how} at {e['value']:g}: {e.get('reason', '')}")
+            out.append(f"airspeed sensor {what} not identifiable from this flight, {how} at "
+                       f"{e['value']:g}: {e.get('reason', '')}")
     for ch, vane in (air.get("flow_angles") or {}).items():
         for key, e in vane.items():
             if not e["identifiable"]:

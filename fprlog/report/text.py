@@ -206,9 +206,12 @@ def render_air_data(block: Mapping[str, Any] | None) -> list[str]:
     if asp.get("pressure_scale"):
         ps, sc = asp["pressure_scale"], asp.get("airspeed_scale") or {}
         dens = asp.get("density") or {}
+        high = float(sc.get("value", 1.0)) >= 1.0
+        shown = {**sc, "value": sc["value"] if high else 2.0 - sc["value"]}
         out.append(f"  airspeed sensor ({asp.get('source')}, {asp.get('kind')}): reads "
-                   f"{_pm(sc, 100.0, 1.0, 3)} % high (pressure scale {_pm(ps)}; density "
-                   f"{dens.get('source')}, +-{100 * float(dens.get('sigma_rel', 0)):.1f} %)")
+                   f"{_pm(shown, 100.0, 1.0, 3)} % {'high' if high else 'low'} (pressure scale "
+                   f"{_pm(ps)}; density {dens.get('source')}, "
+                   f"+-{100 * float(dens.get('sigma_rel', 0)):.1f} %)")
         off = asp.get("offset_pa") or asp.get("offset_ias2")
         if off:
             out.append(f"  zero offset: {_pm(off, digits=3)} {off.get('unit')}")
@@ -223,6 +226,13 @@ def render_air_data(block: Mapping[str, Any] | None) -> list[str]:
             if r.get("onboard"):
                 line += f"; autopilot's own estimate {r['onboard']['value']:.4g}"
             out.append(line)
+        base = asp.get("baseline")
+        if base:
+            out.append(f"  baseline ({base['method']}): pressure scale "
+                       f"{base['pressure_scale']:.4g} +- {base['pressure_scale_sigma']:.2g} "
+                       f"(statistical only), wind "
+                       f"{base['wind_n']:.2f}, {base['wind_e']:.2f} m/s "
+                       f"({base['heading_change_deg']:.0f} deg of turns)")
     elif asp:
         out.append(f"  airspeed ({asp.get('source')}, {asp.get('kind')}): {asp.get('note', '')}")
     wind = block.get("wind")
