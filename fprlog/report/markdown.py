@@ -299,7 +299,7 @@ def air_data_info(result: Mapping[str, Any]) -> list[str]:
         out.append(f"airspeed fit RMS residual {rmse:.3g} m/s (true-airspeed units)")
     base = asp.get("baseline") or {}
     if base:
-        out.append(f"baseline: {base.get('method', 'GPS wind triangle')} over the used "
+        out.append(f"baseline ({base.get('method', 'GPS wind triangle')}): over the used "
                    f"segments, {base.get('samples')} samples, heading change "
                    f"{float(base.get('heading_change_deg') or 0):.0f} deg, RMS residual "
                    f"{float(base.get('rmse_mps') or 0):.3g} m/s")
