@@ -93,6 +93,8 @@ class Flight:
     rest: str = ""              # "PRE,POST" s on the ground (fprlog simulate --rest-s)
     ramp: str = ""              # "X,Y,Z" rad/s per s gyro-bias ramp (--gyro-bias-ramp)
     cal_args: str = ""          # extra fprlog calibrate arguments (e.g. --bias-drift)
+    wind: str = ""              # "N,E" m/s steady wind (fprlog simulate --wind)
+    vanes: bool = False         # angle-of-attack and sideslip vanes (ulg only)
 
     @property
     def name(self) -> str:
@@ -102,8 +104,10 @@ class Flight:
         imu = "-hr" if self.fmt == "tlog" and self.imu == "highres" else ""
         rest = f"-rest{self.rest.replace(',', '-')}" if self.rest else ""
         ramp = "-ramp" if self.ramp else ""
+        wind = f"-wind{self.wind.replace(',', '_')}" if self.wind else ""
+        vanes = "-vanes" if self.vanes else ""
         return (f"{self.engine}-{self.model}-s{self.seed}-{self.fmt}{imu}-{self.rate:g}hz"
-                f"-lat{self.latency:g}-{self.duration:g}s{turb}{rest}{ramp}")
+                f"-lat{self.latency:g}-{self.duration:g}s{turb}{rest}{ramp}{wind}{vanes}")
 
     @property
     def log_kind(self) -> str:
@@ -131,6 +135,10 @@ class Flight:
             a += ["--rest-s", self.rest]
         if self.ramp:
             a += ["--gyro-bias-ramp", self.ramp]
+        if self.wind:
+            a += ["--wind", self.wind]
+        if self.vanes:
+            a += ["--vanes"]
         return a
 
 
@@ -166,6 +174,7 @@ def full_flights() -> list[Flight]:
          Flight(**f450, seed=42, duration=600)],
         [Flight(engine="jsbsim", model="J3Cub", vehicle="fixed_wing", turbulence="light", seed=51)],
         rest_flights(),
+        air_data_flights(),
     ]
     out = []
     for i in range(max(map(len, kinds))):
@@ -188,6 +197,20 @@ def rest_flights() -> list[Flight]:
             Flight(**f450, seed=64), Flight(**own_c, seed=64),
             Flight(**own_p, seed=65, ramp="2e-6,-1.5e-6,1e-6", cal_args="--bias-drift"),
             Flight(**c172, seed=65, ramp="2e-6,-1.5e-6,1e-6", cal_args="--bias-drift")]
+
+
+def air_data_flights() -> list[Flight]:
+    """Issue 22: fixed-wing flights long enough for at least two full turns (the air-data
+    targets count those only), in a steady wind, with and without turbulence, two of them
+    with vanes (ULog)."""
+    own_p = dict(engine="own", model="plane", vehicle="fixed_wing", duration=900)
+    c172 = dict(engine="jsbsim", model="c172x", vehicle="fixed_wing", duration=480)
+    return [Flight(**c172, turbulence="none", seed=71, wind="5,-3"),
+            Flight(**own_p, seed=71, wind="4,-3"),
+            Flight(**c172, turbulence="light", seed=72, wind="-3,4"),
+            Flight(**own_p, seed=72, fmt="ulg", wind="-2,5", vanes=True),
+            Flight(**c172, turbulence="none", seed=73, fmt="ulg", wind="3,3", vanes=True),
+            Flight(**c172, turbulence="light", seed=74, wind="0,-6")]
 
 
 def quick_flights() -> list[Flight]:
@@ -497,28 +520,11 @@ def air_truth_of(log: Path) -> dict | None:
     return air if air.get("pitot") or air.get("vanes") else None
 
 
-def heading_turns(t: np.ndarray, vel_n: np.ndarray, vel_e: np.ndarray, *,
-                  min_speed: float = 3.0, block_s: float = 1.0) -> float:
-    """Full turns of a ground track: the cumulative |change| of the course (deg) over 360.
+def heading_turns(t: np.ndarray, vel_n: np.ndarray, vel_e: np.ndarray) -> float:
+    """Full turns of a ground track: :func:`fprlog.wind_triangle.heading_change_deg` / 360."""
+    from fprlog.wind_triangle import heading_change_deg
 
-    The course is that of the mean ground velocity (m/s, NED) over ``block_s`` blocks with a
-    ground speed of at least ``min_speed`` (on the ground the course is noise); a change
-    counts between neighbouring blocks only, so gaps and the ground do not.
-    """
-    t, vn, ve = (np.asarray(a, float) for a in (t, vel_n, vel_e))
-    ok = np.isfinite(t) & np.isfinite(vn) & np.isfinite(ve)
-    t, vn, ve = t[ok], vn[ok], ve[ok]
-    if t.size < 2:
-        return 0.0
-    k = np.floor((t - t[0]) / block_s).astype(np.int64)
-    blocks, inv = np.unique(k, return_inverse=True)
-    mn = np.bincount(inv, vn) / np.bincount(inv)
-    me = np.bincount(inv, ve) / np.bincount(inv)
-    fast = np.hypot(mn, me) >= min_speed
-    course = np.arctan2(me, mn)
-    d = (np.diff(course) + np.pi) % (2 * np.pi) - np.pi
-    pair = fast[1:] & fast[:-1] & (np.diff(blocks) == 1)
-    return float(np.degrees(np.sum(np.abs(d[pair]))) / 360.0)
+    return heading_change_deg(t, vel_n, vel_e) / 360.0
 
 
 def track_turns(log: Path) -> float | None:

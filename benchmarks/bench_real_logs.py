@@ -103,7 +103,7 @@ def log_air(path: str) -> dict | None:
     airspeed sensor or when the log cannot be read."""
     import numpy as np
 
-    from fprlog.calibrate.air_data import AIR_DATA_PARAMS, baseline_block
+    from fprlog.calibrate.air_data import AIR_DATA_PARAMS, PX4_SCALE_NAMES, baseline_block
     from fprlog.errors import FprlogError
     from fprlog.io import read_log
     from fprlog.prepare import prepare
@@ -115,8 +115,7 @@ def log_air(path: str) -> dict | None:
     if flog.airspeed is None or len(flog.airspeed) == 0:
         return None
     autopilot = "px4" if flog.format == "ulog" else "ardupilot"
-    names = (AIR_DATA_PARAMS["px4"], "ASPD_SCALE") if autopilot == "px4" else \
-        (AIR_DATA_PARAMS["ardupilot"],)
+    names = PX4_SCALE_NAMES if autopilot == "px4" else (AIR_DATA_PARAMS["ardupilot"],)
     name = next((n for n in names if n in flog.params), names[0])
     out = {"vehicle": flog.meta.get("vehicle_type"), "autopilot": autopilot,
            "source": flog.airspeed.source, "kind": flog.airspeed.notes.get("airspeed_kind"),

@@ -37,7 +37,7 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
-__all__ = ["WindTriangle", "wind_triangle", "MIN_SAMPLES"]
+__all__ = ["WindTriangle", "wind_triangle", "heading_change_deg", "MIN_SAMPLES"]
 
 #: fewer airborne samples than this give no estimate
 MIN_SAMPLES = 30
@@ -89,6 +89,29 @@ class WindTriangle:
         return {"method": "GPS wind triangle, no IMU", **{k: getattr(self, k) for k in (
             "pressure_scale", "pressure_scale_sigma", "wind_n", "wind_e", "wind_n_sigma",
             "wind_e_sigma", "samples", "heading_change_deg", "rmse_mps", "inflation")}}
+
+
+def heading_change_deg(t: np.ndarray, vel_n: np.ndarray, vel_e: np.ndarray, *,
+                       min_speed: float = 3.0, block_s: float = 1.0) -> float:
+    """Cumulative |change| of a ground track's course (deg): 720 is two full turns.
+
+    The course is that of the mean ground velocity (m/s, NED) over ``block_s`` blocks (s)
+    with a ground speed of at least ``min_speed`` (m/s; on the ground the course is noise);
+    a change counts between neighbouring blocks only, so gaps and the ground do not.
+    """
+    t, vn, ve = (np.asarray(a, float) for a in (t, vel_n, vel_e))
+    ok = np.isfinite(t) & np.isfinite(vn) & np.isfinite(ve)
+    t, vn, ve = t[ok], vn[ok], ve[ok]
+    if t.size < 2:
+        return 0.0
+    k = np.floor((t - t[0]) / block_s).astype(np.int64)
+    blocks, inv = np.unique(k, return_inverse=True)
+    mn = np.bincount(inv, vn) / np.bincount(inv)
+    me = np.bincount(inv, ve) / np.bincount(inv)
+    fast = np.hypot(mn, me) >= min_speed
+    d = (np.diff(np.arctan2(me, mn)) + np.pi) % (2 * np.pi) - np.pi
+    pair = fast[1:] & fast[:-1] & (np.diff(blocks) == 1)
+    return float(np.degrees(np.sum(np.abs(d[pair]))))
 
 
 def _gps_velocity_at(prep, t: np.ndarray) -> np.ndarray | None:
@@ -166,10 +189,7 @@ def wind_triangle(prep, windows: Sequence[tuple[float, float]] | None = None
     s2 = float(r @ r) / max(n - 3, 1)
     cov = np.linalg.pinv(J.T @ J) * s2 * inflation
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    # heading change on a 2 s grid, so that the course's noise between samples adds nothing
-    grid = np.arange(t[0], t[-1], 2.0)
-    course = np.unwrap(np.arctan2(np.interp(grid, t, v[:, 1]), np.interp(grid, t, v[:, 0])))
     return WindTriangle(float(sol.x[0]), float(sd[0]), float(sol.x[1]), float(sol.x[2]),
                         float(sd[1]), float(sd[2]), int(n),
-                        float(np.degrees(np.sum(np.abs(np.diff(course))))),
+                        heading_change_deg(t, v[:, 0], v[:, 1]),
                         float(np.sqrt(np.mean(r * r))), float(inflation))

@@ -39,11 +39,12 @@ from fprlog.calibrate.identify import nuisance_entry
 from fprlog.model.segment import VANE_CHANNELS, airspeed_channel
 
 __all__ = ["air_data_block", "air_data_warnings", "ratio_parameter", "baseline_block",
-           "AIR_DATA_PARAMS"]
+           "AIR_DATA_PARAMS", "PX4_SCALE_NAMES"]
 
 #: ArduPilot's and PX4's airspeed-calibration parameters, as the export names them
 AIR_DATA_PARAMS = {"ardupilot": "ARSPD_RATIO", "px4": "ASPD_SCALE_1"}
-_PX4_SCALE_NAMES = ("ASPD_SCALE_1", "ASPD_SCALE")
+#: PX4's airspeed-scale parameter, newest name first (``ASPD_SCALE`` before PX4 1.13)
+PX4_SCALE_NAMES = ("ASPD_SCALE_1", "ASPD_SCALE")
 
 
 def _entry(name: str, values: Mapping[str, float], assessment, unit: str,
@@ -87,7 +88,7 @@ def ratio_parameter(autopilot: str, params: Mapping[str, float], gain: dict[str,
     """
     g, sg = gain["value"], gain["sigma"]
     if autopilot == "px4":
-        name = next((n for n in _PX4_SCALE_NAMES if n in params), "ASPD_SCALE_1")
+        name = next((n for n in PX4_SCALE_NAMES if n in params), "ASPD_SCALE_1")
         new = 1.0 / math.sqrt(g)
         dnew = 0.5 * new / g            # d(g^-1/2)/dg
         out = {"parameter": name, "logged": params.get(name), "estimate": new}
@@ -178,9 +179,11 @@ def baseline_block(prep, windows: Sequence[tuple[float, float]] | None, autopilo
     if not ok:
         gain["reason"] = (f"1-sigma is {tri.pressure_scale_sigma / half:.2g} x its range "
                           f"(limit {REL_SIGMA_MAX:g})")
-    dens = prep.airspeed_density
-    return {**tri.as_json(), "ratio": ratio_parameter(autopilot, params, gain,
-                                                       dens.sigma_rel if dens else 0.0, None)}
+    rel = prep.airspeed_density.sigma_rel if prep.airspeed_density else 0.0
+    return {**tri.as_json(),
+            "pressure_scale_sigma_with_density": math.hypot(tri.pressure_scale_sigma,
+                                                            rel * tri.pressure_scale),
+            "ratio": ratio_parameter(autopilot, params, gain, rel, None)}
 
 
 def _wind(log, values, assessment, problem, windows) -> dict[str, Any] | None:
