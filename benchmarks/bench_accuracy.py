@@ -30,7 +30,9 @@ estimated ratio parameter (``air_data.airspeed.ratio.estimate``: ArduPilot ``ARS
 PX4 log its ARSPD_RATIO equivalent, the logged ratio over the pressure scale, and its
 ``ASPD_SCALE`` against ``1 / airspeed_scale``) against ``ratio_true`` in %, the pressure scale's
 error in sigmas (the fit's and with the density's error), the wind error (m/s, the horizontal
-vector against ``wind_ned_mps``) and each vane's bias and scale error. The targets (|ratio
+vector against the flight's mean wind ``wind_mean_ned_mps``, gusts included, which is all a
+wind constant over the flight can be; the error against the steady ``wind_ned_mps`` is in the
+JSON as ``wind_err_steady_mps``) and each vane's bias and scale error. The targets (|ratio
 error| <= 1 %, wind error <= 0.3 m/s) count the flights with at least two full turns: 720 deg
 of cumulative heading change of the GPS ground track (1 s means, ground speed >= 3 m/s), read
 from the log. A flight without the block says "no air-data truth".
@@ -580,10 +582,14 @@ def air_errors(est: dict, truth: dict) -> dict:
             out["param_err_pct"] = 100.0 * (r["estimate"] * pit["airspeed_scale"] - 1.0)
         out["ratio_err_pct"] = 100.0 * (ratio / pit["ratio_true"] - 1.0)
         out["ratio_sigma_pct"] = None if sig is None else 100.0 * sig / pit["ratio_true"]
-    w, tw = est.get("wind"), truth.get("wind_ned_mps")
+    # against the flight's mean wind, gusts included, where the truth has it: a wind
+    # constant over the flight can be no more; the steady wind beside it
+    w, tw = est.get("wind"), truth.get("wind_mean_ned_mps") or truth.get("wind_ned_mps")
     if w and tw is not None:
         out["wind_err_mps"] = math.hypot(w["n"] - float(tw[0]), w["e"] - float(tw[1]))
         out["wind_identifiable"] = bool(w.get("identifiable", True))
+        ts = truth.get("wind_ned_mps")
+        out["wind_err_steady_mps"] = math.hypot(w["n"] - float(ts[0]), w["e"] - float(ts[1]))
     vt = truth.get("vanes") or {}
     vanes = {}
     for ch, v in (est.get("vanes") or {}).items():
@@ -781,7 +787,8 @@ def render_air(rows: list[dict]) -> list[str]:
           "(ArduPilot ARSPD_RATIO; a PX4 log's ARSPD_RATIO equivalent, its ASPD_SCALE error "
           "beside it) against the true ratio, its error in % with the 1-sigma (density's error "
           "included); the pressure scale's error over its sigma (the fit's / with the density's "
-          "error); the horizontal wind error; the ratio and wind errors of the plain GPS wind "
+          "error); the horizontal wind error (against the flight's mean wind, gusts "
+          "included); the ratio and wind errors of the plain GPS wind "
           "triangle (no IMU, `fprlog.wind_triangle`) over the same segments; the vanes' bias "
           "(deg) and scale (%) errors. "
           f"turns = cumulative GPS-track heading change / 360 deg; the targets count flights "

@@ -361,7 +361,8 @@ def ardupilot_airspeed_params(pitot: PitotErrors) -> dict[str, float]:
 
 
 def air_data_truth(errors: AirDataErrors, *, noise_pa: float | None, density_model: str,
-                   wind_ned: np.ndarray) -> dict[str, Any]:
+                   wind_ned: np.ndarray, wind_mean_ned: np.ndarray | None = None
+                   ) -> dict[str, Any]:
     """The truth file's ``air_data`` block.
 
     Parameters
@@ -375,10 +376,15 @@ def air_data_truth(errors: AirDataErrors, *, noise_pa: float | None, density_mod
         ``"JSBSim atmosphere"``).
     wind_ned : ndarray (3,)
         The steady wind (m/s, NED, the direction it blows toward).
+    wind_mean_ned : ndarray (3,), optional
+        The mean over the flight of the total wind, gusts included (m/s): what a wind
+        constant over the flight can be; default the steady wind (no turbulence).
     """
     return {"pitot": None if noise_pa is None else errors.pitot.as_dict(noise_pa),
             "density_model": density_model,
             "wind_ned_mps": [float(v) for v in np.asarray(wind_ned, dtype=np.float64)],
+            "wind_mean_ned_mps": [float(v) for v in np.asarray(
+                wind_ned if wind_mean_ned is None else wind_mean_ned, dtype=np.float64)],
             "vanes": None if errors.vanes is None or noise_pa is None else errors.vanes.as_dict(),
             "model": "dp = EAS^2 / ratio_true + offset_pa + noise; IAS = sqrt(ratio_logged * "
                      "max(dp, 0)); EAS = TAS sqrt(rho / 1.225); vanes: scale * true + bias "

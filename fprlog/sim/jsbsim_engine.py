@@ -650,7 +650,9 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                            if fixed_wing else None),
         "air_data": air_data_truth(
             air, noise_pa=aux_noise * airspeed_noise.pressure_sigma if fixed_wing else None,
-            density_model=DENSITY_MODEL, wind_ned=wind),
+            density_model=DENSITY_MODEL, wind_ned=wind,
+            wind_mean_ned=np.mean(np.column_stack([cols["wn"], cols["we"], cols["wd"]])[sl],
+                                  axis=0)),
         "manoeuvres": [m.as_dict() for m in schedule],
     }
     if bias_drift:

@@ -236,3 +236,22 @@ def test_jsbsim_pitot_uses_jsbsims_atmosphere():
     # the ground rest: the hydrostatic pressure below the flight, the same pitot on the wind
     rest = f.truth["rest_gyro_bias"][0]
     assert rest["static_pressure_pa"] > baro["pressure"][baro.time > t[0]].max()
+
+
+def test_truth_mean_wind_is_the_flights_total_wind():
+    """``wind_mean_ned_mps``: the steady wind without turbulence (both engines); with JSBSim's
+    turbulence the mean of its total wind, gusts included (m/s)."""
+    f = simulate_flight("plane", seed=2, duration_s=30.0, wind_ned=(4.0, -3.0, 0.0))
+    air = f.truth["air_data"]
+    assert air["wind_mean_ned_mps"] == air["wind_ned_mps"] == [4.0, -3.0, 0.0]
+    pytest.importorskip("jsbsim")
+    from fprlog.sim.jsbsim_engine import simulate_jsbsim_flight
+
+    calm = simulate_jsbsim_flight("c172p", seed=3, duration_s=20.0, turbulence="none",
+                                  wind_ned=(2.0, 1.0, 0.0)).truth["air_data"]
+    np.testing.assert_allclose(calm["wind_mean_ned_mps"], [2.0, 1.0, 0.0], atol=1e-9)
+    gusty = simulate_jsbsim_flight("c172p", seed=3, duration_s=20.0, turbulence="light",
+                                   wind_ned=(2.0, 1.0, 0.0))
+    total = gusty.extras["wind_total_ned"]
+    np.testing.assert_allclose(gusty.truth["air_data"]["wind_mean_ned_mps"], total.mean(axis=0),
+                               atol=1e-9)
