@@ -169,6 +169,11 @@ class PreparedFlight:
     NED positions are about ``ref`` (lat deg, lon deg, height m), which also gives
     ``gravity`` (WGS-84 normal gravity, m/s^2). ``repairs`` holds what cleaning
     did per stream label (``imu[0]``, ``gps[0]``, ``attitude``, ``airspeed``).
+    ``airspeed`` is as logged (m/s); ``airspeed_kind`` says whether it is ``"indicated"``
+    (an airspeed sensor's equivalent airspeed, then ``airspeed_density`` holds the air
+    density and EAS2TAS at its samples, :mod:`fprlog.air_density`) or ``"true"``;
+    ``airspeed_true`` is it in true-airspeed units. ``t_vane``, ``vane`` (k, 2): the
+    angle-of-attack and sideslip vanes (rad, NaN where one is missing), None without.
     """
 
     t_imu: np.ndarray

@@ -17,8 +17,7 @@ from fprlog.model.segment import (GPS_GROUP, VANE_CHANNELS, Segment, airspeed_ch
 from fprlog.prepare import PreparedFlight
 
 __all__ = ["decimate_imu", "used_outputs", "air_data_params", "air_data_calibration",
-           "WIND_DRIFT_SPAN_S",
-           "build_problem", "method_options"]
+           "WIND_DRIFT_SPAN_S", "build_problem", "method_options"]
 
 def decimate_imu(prep: PreparedFlight, max_rate_hz: float) -> tuple[PreparedFlight, int]:
     """Block-average the IMU by the smallest integer factor that brings it to <= max_rate_hz.
@@ -119,8 +118,8 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
     """The joint problem over ``windows``: common sensor parameters, per-segment states.
 
     Common: ``params``, ``gps_time_offset`` (unless given) and the air-data parameters
-    (:func:`air_data_params`: wind, airspeed-sensor and vane gains and biases). Per segment: the nine initial states and, with
-    attitude, the roll, pitch and yaw offsets of the logged attitude
+    (:func:`air_data_params`: wind, airspeed-sensor and vane gains and biases). Per
+    segment: the nine initial states and, with attitude, the roll, pitch and yaw offsets of the logged attitude
     (``out.roll.bias``, ``out.pitch.bias``, ``out.yaw.bias``): an EKF's attitude
     error is slowly varying (its heading error, from the magnetometer or from GPS
     course alignment, a degree or more), so a constant per segment absorbs it and
