@@ -164,7 +164,9 @@ def _air_row(name: str, unit: str, entry: Mapping[str, Any] | None, *, factor: f
     ident = bool(e.get("identifiable", e.get("sigma") is not None))
     s = _num(e.get("sigma")) if ident else None
     value = _fmt(e.get("value"), None, factor, offset)
-    if not ident and e.get("value") is not None:
+    if e.get("held") and e.get("value") is not None:
+        value = "held at " + value
+    elif not ident and e.get("value") is not None:
         value += " (not determined)"
     reason = "" if ident else str(e.get("reason") or "")
     return {"name": name, "unit": unit.replace("^2", "²"), "logged": logged,
