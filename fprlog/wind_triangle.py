@@ -23,10 +23,14 @@ residuals, inflated for their correlation in time by the AR(1) factor
 ``(1 + rho) / (1 - rho)`` of their lag-one autocorrelation ``rho`` (the effective number of
 independent samples, e.g. Bretherton et al. 1999, J. Climate 12, eq. 31): the GPS
 velocity's errors and turbulence are correlated over seconds. That sigma is statistical
-only: a timing offset between the airspeed and the GPS velocity (a telemetry log stamps
-VFR_HUD on receipt) or an error in the vertical speed biases the estimate beyond it (on the
-3-minute simulated plane tlog of ``sample_logs``, 0.16 % against a sigma of 0.017 %, where
-the joint fit, which models the GPS time offset, is 0.2 sigma off).
+only: a timing offset between the airspeed and the GPS velocity or an error in the climb
+rate biases the estimate beyond it (on the 3-minute simulated plane tlog of
+``sample_logs``, 0.03 % against a sigma of 0.014 %).
+
+A log without GPS vertical velocity (MAVLink ``GPS_RAW_INT``) gets the climb rate from the
+GPS height's difference over 5 s: from one fix to the next, the height's noise made a climb
+rate so noisy that its square biased the pressure scale by -1.2 % on the shared independent
+fixed-wing flight (now +0.03 %).
 """
 
 from __future__ import annotations
@@ -50,6 +54,8 @@ _MIN_SPEED_MPS = 5.0
 #: to absurd values without them
 _SCALE_HALF = 0.4
 _WIND_MAX_MPS = 30.0
+#: half-span (s) of the height difference that gives the climb rate when the GPS has none
+_CLIMB_HALF_S = 2.5
 
 
 @dataclass(frozen=True)
@@ -129,8 +135,12 @@ def _gps_velocity_at(prep, t: np.ndarray) -> np.ndarray | None:
     if np.count_nonzero(ok) >= 2:
         v[:, 2] = np.interp(t, tg[ok], prep.vel_ned[ok, 2])
     else:
-        vd = np.gradient(prep.pos_ned[:, 2], tg) if tg.size >= 3 else np.zeros(tg.size)
-        v[:, 2] = np.interp(t, tg, vd)
+        # the height's difference over +-_CLIMB_HALF_S: a sample-to-sample difference of a
+        # GPS height with 0.8 m of noise at 5 Hz has 2.8 m/s of noise, whose square adds
+        # 1.3 % to |v|^2 at 22 m/s and pulls the pressure scale down as much
+        d = prep.pos_ned[:, 2]
+        v[:, 2] = (np.interp(t + _CLIMB_HALF_S, tg, d)
+                   - np.interp(t - _CLIMB_HALF_S, tg, d)) / (2.0 * _CLIMB_HALF_S)
     return v
 
 

@@ -63,3 +63,16 @@ def test_arduplane_sitl_telemetry_log_gets_a_ratio_without_its_imu(real_log):
     assert tri.samples > 200 and tri.heading_change_deg > 720.0
     assert abs(tri.pressure_scale - f2) < 0.03
     assert np.hypot(tri.wind_n, tri.wind_e) < 0.5                  # SITL wind 0, m/s
+
+
+def test_climb_rate_from_a_noisy_gps_height_does_not_bias_the_scale():
+    """GPS_RAW_INT has no vertical velocity: the climb rate comes from the height, whose 0.8 m
+    of noise at 5 Hz once made a climb rate noisy enough to pull the scale down by 1.3 %."""
+    rng = np.random.default_rng(9)
+    f = _flight(6.0)
+    f.vel_ned = f.vel_ned.copy()
+    f.vel_ned[:, 2] = np.nan
+    f.pos_ned = f.pos_ned.copy()
+    f.pos_ned[:, 2] = 0.8 * rng.standard_normal(f.pos_ned.shape[0])      # level, noisy, m
+    tri = wind_triangle(f)
+    assert abs(tri.pressure_scale - 1.12) < 0.003                          # 0.3 %, 1
