@@ -108,7 +108,7 @@ def air_data_calibration(names: Sequence[str]) -> list[str]:
     trajectory and the IMU. The wind is a nuisance the fit needs wherever airspeed is
     fitted."""
     return [n for n in names if n.startswith("out.") and n.split(".")[1] in
-            ("pitot_airspeed", "airspeed") + VANE_CHANNELS]
+            ("pitot_airspeed",) + VANE_CHANNELS]
 
 
 def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
