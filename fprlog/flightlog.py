@@ -1,6 +1,9 @@
 """FlightLog: one typed container of a flight's streams, independent of the autopilot.
 
-Units are SI throughout and stated once here; readers convert on the way in.
+Units are SI throughout and stated once here; readers convert on the way in. One
+exception: the magnetic field is in milligauss (mGauss; 1 mGauss = 0.1 uT = 1e-7 T), the
+unit of ArduPilot's COMPASS_OFS parameters, so that offsets read and written need no
+conversion.
 
 =================  ==========================================================
 stream kind        columns (unit)
@@ -21,6 +24,20 @@ stream kind        columns (unit)
                    scale) or ``"true"``; optional diff_pressure (Pa, the
                    pitot's differential pressure), temperature (degC, the
                    airspeed sensor's), true_airspeed (m/s, PX4's)
+``mag``            mag_x, mag_y, mag_z (mGauss, not SI: see above; body FRD):
+                   the RAW field, with the calibration that was in effect
+                   during the flight undone (``notes["calibration_in_effect"]``
+                   the logged parameters applied, ``notes["undone"]`` True
+                   when the reader converted a corrected field back,
+                   ``notes["logged_units"]``, ``notes["saturated"]``...; see
+                   docs/readers.md); one stream per compass in
+                   ``FlightLog.mag``
+``extra["motor_    throttle (1, 0..1) and/or current (A, battery current):
+load"]``           what drives the compass's motor interference (tlog
+                   VFR_HUD.throttle / 100, SYS_STATUS.current_battery;
+                   DataFlash CTUN.ThO, BAT/CURR.Curr; ULog actuator
+                   outputs, battery_status.current_a); columns the log
+                   lacks are omitted
 ``onboard_bias``   gyro_bias_x|y|z (rad/s), accel_bias_x|y|z (m/s^2), in
                    fprlog's convention measured = gain * true + bias (NaN
                    where the estimator does not give that axis)
@@ -75,6 +92,8 @@ __all__ = [
     "ATTITUDE_COLUMNS",
     "AIRSPEED_COLUMNS",
     "BIAS_COLUMNS",
+    "MAG_COLUMNS",
+    "MAG_UNIT",
 ]
 
 IMU_COLUMNS = ("gyro_x", "gyro_y", "gyro_z", "accel_x", "accel_y", "accel_z")
@@ -84,6 +103,9 @@ ATTITUDE_COLUMNS = ("roll", "pitch", "yaw")
 AIRSPEED_COLUMNS = ("airspeed",)
 BIAS_COLUMNS = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
                 "accel_bias_x", "accel_bias_y", "accel_bias_z")
+MAG_COLUMNS = ("mag_x", "mag_y", "mag_z")
+#: the magnetic field's unit, the one exception to SI (ArduPilot's COMPASS_OFS unit)
+MAG_UNIT = "mGauss"
 
 UNITS = {
     **{c: "rad/s" for c in IMU_COLUMNS[:3]},
@@ -100,6 +122,8 @@ UNITS = {
     "diff_pressure": "Pa", "true_airspeed": "m/s", "pressure": "Pa", "density": "kg/m^3",
     "alpha": "rad", "beta": "rad", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s",
     "ratio": "1", "tas_scale": "1", "eas2tas": "1",
+    **{c: MAG_UNIT for c in MAG_COLUMNS},
+    "throttle": "1", "current": "A",
 }
 
 
@@ -153,7 +177,7 @@ class Stream:
     Parameters
     ----------
     kind : str
-        ``imu``, ``gps``, ``attitude``, ``airspeed``, ``onboard_bias`` or any other
+        ``imu``, ``gps``, ``attitude``, ``airspeed``, ``onboard_bias``, ``mag`` or any other
         name for extra streams.
     time : ndarray, shape (n,)
         Seconds on the log's common time base.
@@ -263,6 +287,9 @@ class FlightLog:
         Airspeed (m/s).
     onboard_bias : list of Stream
         The autopilot's own IMU bias estimates, one stream per estimator core.
+    mag : list of Stream
+        One ``mag`` stream per compass instance, instance 0 first: the raw field
+        (mGauss, body FRD), the calibration in effect recorded in its notes.
     params : dict of str -> float
         Autopilot parameters (last value logged).
     meta : dict
@@ -286,6 +313,7 @@ class FlightLog:
     attitude: Stream | None = None
     airspeed: Stream | None = None
     onboard_bias: list[Stream] = field(default_factory=list)
+    mag: list[Stream] = field(default_factory=list)
     params: dict[str, float] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Stream] = field(default_factory=dict)
@@ -304,6 +332,8 @@ class FlightLog:
             yield "airspeed", self.airspeed
         for i, s in enumerate(self.onboard_bias):
             yield f"onboard_bias[{i}]", s
+        for i, s in enumerate(self.mag):
+            yield f"mag[{i}]", s
         for k, s in self.extra.items():
             yield k, s
 

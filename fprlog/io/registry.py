@@ -198,6 +198,7 @@ def clean_log(flog: FlightLog) -> FlightLog:
     flog.attitude = _clean(flog.attitude) if flog.attitude is not None else None
     flog.airspeed = _clean(flog.airspeed) if flog.airspeed is not None else None
     flog.onboard_bias = [_clean(s) for s in flog.onboard_bias]
+    flog.mag = [_clean(s) for s in flog.mag]
     flog.extra = {k: s if s.kind in EVENT_KINDS else _clean(s) for k, s in flog.extra.items()}
     return flog
 

@@ -17,6 +17,18 @@ SCALED_IMU, _2, _3      imu instances (mG and mrad/s as above)
                         (MAVLink spec: an IMU at 0 degC sends 1) -> NaN; the
                         column exists only when some message sent one
 HIGHRES_IMU             imu (m/s^2, rad/s); temperature (degC) likewise
+RAW_IMU, SCALED_IMU     mag[0] (ArduPilot only, as for the IMU), SCALED_IMU2
+  xmag, ymag, zmag      mag[1], SCALED_IMU3 mag[2]: mGauss, int16; ArduPilot
+                        sends ``compass.get_field(i)``, the CORRECTED field,
+                        so the COMPASS_* correction (PARAM_VALUE, last value;
+                        the motor term from extra["motor_load"]) is undone
+                        (:mod:`fprlog.io._compass`); (0, 0, 0) = no compass
+HIGHRES_IMU xmag..      mag[id]: gauss -> mGauss; only the samples whose
+                        fields_updated has the xmag..zmag bits (64|128|256),
+                        when any has; PX4's CAL_MAG{id}_* undone
+VFR_HUD throttle,       extra["motor_load"]: throttle % / 100 -> throttle
+SYS_STATUS              (0..1); current_battery cA -> current A (-1 = not
+  current_battery       measured -> NaN), interpolated onto the VFR_HUD times
 GPS_RAW_INT, GPS2_RAW   gps[0], gps[1]: lat/lon 1e-7 deg; alt mm MSL, or
                         alt_ellipsoid mm when given; vel cm/s and cog cdeg ->
                         vel_n, vel_e (vel_d NaN: not sent); eph/epv /100 ->
@@ -118,6 +130,10 @@ import numpy as np
 
 from fprlog.errors import FastPathUnsupported, LogFormatError
 from fprlog.flightlog import FlightLog, Repairs, Stream
+from fprlog.io._compass import (
+    MGAUSS_PER_GAUSS, MOTOR_LOAD, ardupilot_calibration, load_at, mag_stream, motor_load_stream,
+    px4_calibration, undo_ardupilot, undo_px4,
+)
 from fprlog.io._mavlink_common import (
     G0, RowBuffer, bias_columns, captured_output, decoder_choice, interpolate_at, make_stream,
     ned_velocity,
@@ -139,30 +155,37 @@ _STALE_S = 0.5  # a boot stamp older than this (receive time) no longer dates a 
 _EPOCH_US = 1e15  # time_usec above this (year 2001 on) is Unix time, not boot time
 _MAV_AUTOPILOT_INVALID = 8
 _MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+_MAV_AUTOPILOT_PX4 = 12
+#: HIGHRES_IMU.fields_updated bits of xmag, ymag, zmag (HIGHRES_IMU_UPDATED_XMAG..)
+_HIGHRES_MAG_BITS = 64 | 128 | 256
 _AUTOPILOT_NAMES = {0: "generic", 3: "ardupilot", 12: "px4", 8: "invalid"}
 
 _IMU_FIELDS = ("xacc", "yacc", "zacc", "xgyro", "ygyro", "zgyro")
+_MAG_FIELDS = ("xmag", "ymag", "zmag")
 _GPS_FIELDS = ("time_usec", "fix_type", "lat", "lon", "alt", "eph", "epv", "vel", "cog",
                "satellites_visible", "alt_ellipsoid", "h_acc", "v_acc", "vel_acc")
 
 #: message type -> the numeric fields read from it (in order)
 MESSAGE_FIELDS: dict[str, tuple[str, ...]] = {
-    "RAW_IMU": ("time_usec",) + _IMU_FIELDS + ("temperature",),
-    "SCALED_IMU": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",),
-    "SCALED_IMU2": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",),
-    "SCALED_IMU3": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",),
-    "HIGHRES_IMU": ("time_usec",) + _IMU_FIELDS + ("id", "temperature"),
+    "RAW_IMU": ("time_usec",) + _IMU_FIELDS + ("temperature",) + _MAG_FIELDS,
+    "SCALED_IMU": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",) + _MAG_FIELDS,
+    "SCALED_IMU2": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",) + _MAG_FIELDS,
+    "SCALED_IMU3": ("time_boot_ms",) + _IMU_FIELDS + ("temperature",) + _MAG_FIELDS,
+    "HIGHRES_IMU": ("time_usec",) + _IMU_FIELDS + ("id", "temperature") + _MAG_FIELDS
+                   + ("fields_updated",),
     "GPS_RAW_INT": _GPS_FIELDS,
     "GPS2_RAW": _GPS_FIELDS,
     "GLOBAL_POSITION_INT": ("time_boot_ms", "lat", "lon", "alt", "relative_alt", "vx", "vy", "vz"),
     "ATTITUDE": ("time_boot_ms", "roll", "pitch", "yaw"),
     "ATTITUDE_QUATERNION": ("time_boot_ms", "q1", "q2", "q3", "q4"),
-    "VFR_HUD": ("airspeed",),
+    "VFR_HUD": ("airspeed", "throttle"),
+    "SYS_STATUS": ("current_battery",),
     "HEARTBEAT": ("type", "autopilot", "base_mode"),
     "EXTENDED_SYS_STATE": ("landed_state",),
     "SYSTEM_TIME": ("time_unix_usec", "time_boot_ms"),
     "SENSOR_OFFSETS": ("gyro_cal_x", "gyro_cal_y", "gyro_cal_z",
-                       "accel_cal_x", "accel_cal_y", "accel_cal_z"),
+                       "accel_cal_x", "accel_cal_y", "accel_cal_z",
+                       "mag_ofs_x", "mag_ofs_y", "mag_ofs_z"),
     "AHRS": ("omegaIx", "omegaIy", "omegaIz"),
     "SCALED_PRESSURE": ("time_boot_ms", "press_abs", "press_diff", "temperature",
                         "temperature_press_diff"),
@@ -174,7 +197,7 @@ _MSG_IDS = {"RAW_IMU": 27, "SCALED_IMU": 26, "SCALED_IMU2": 116, "SCALED_IMU3": 
             "HIGHRES_IMU": 105, "GPS_RAW_INT": 24, "GPS2_RAW": 124, "GLOBAL_POSITION_INT": 33,
             "ATTITUDE": 30, "ATTITUDE_QUATERNION": 31, "VFR_HUD": 74, "AHRS": 163,
             "SENSOR_OFFSETS": 150, "EXTENDED_SYS_STATE": 245, "SCALED_PRESSURE": 29,
-            "WIND": 168, "AIRSPEED_AUTOCAL": 174, "AOA_SSA": 11020}
+            "WIND": 168, "AIRSPEED_AUTOCAL": 174, "AOA_SSA": 11020, "SYS_STATUS": 1}
 _BOOT_MS_TYPES = ("SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3", "GLOBAL_POSITION_INT",
                   "ATTITUDE", "ATTITUDE_QUATERNION", "SYSTEM_TIME")
 _BAD_ID_RE = re.compile(r"msgID (\d+)")
@@ -683,6 +706,103 @@ def _vehicle_state(d, clock: _Clock) -> Stream | None:
                                "armed": "HEARTBEAT.base_mode & MAV_MODE_FLAG_SAFETY_ARMED"})
 
 
+def _motor_load(d, clock: _Clock, raw: _Raw) -> Stream | None:
+    """extra["motor_load"]: VFR_HUD.throttle (%) / 100 -> throttle, SYS_STATUS.current_battery
+    (cA, -1 = not measured) / 100 -> current (A), interpolated onto the VFR_HUD times; the
+    SYS_STATUS times when there is no VFR_HUD. Both messages are clockless: receive time."""
+    hud, st = d["VFR_HUD"], d["SYS_STATUS"]
+    t_st = clock.from_wall(st["idx"], st["wall"])
+    amps = np.where(st["current_battery"] < 0, np.nan, st["current_battery"] * 1e-2)
+    if len(hud["idx"]):
+        t = clock.from_wall(hud["idx"], hud["wall"])
+        cols = {"throttle": hud["throttle"] * 1e-2,
+                "current": interpolate_at(t, t_st, amps, 2.0) if len(t_st) else np.full(len(t), np.nan)}
+        source = "VFR_HUD" + ("+SYS_STATUS" if np.isfinite(cols["current"]).any() else "")
+    else:
+        t, cols, source = t_st, {"current": amps}, "SYS_STATUS"
+    return motor_load_stream(t, cols, source=source,
+                             notes={"time_source": "receive",
+                                    "what": "throttle: VFR_HUD.throttle / 100; current: "
+                                            "SYS_STATUS.current_battery (A)"})
+
+
+def _mag_streams(d, clock: _Clock, raw: _Raw, autopilot: int, params: dict[str, float],
+                 load: Stream | None, notes: list[str]) -> list[Stream]:
+    """One ``mag`` stream per compass: RAW_IMU or SCALED_IMU (compass 0), SCALED_IMU2 (1),
+    SCALED_IMU3 (2) xmag.. (mGauss), HIGHRES_IMU xmag.. (gauss, instance by ``id``; only the
+    samples whose fields_updated marks the compass, when it marks any), the longest per
+    instance; the autopilot's correction undone (:mod:`fprlog.io._compass`)."""
+    found: list[Stream] = []
+    for mtype, inst, tfield in (("RAW_IMU", 0, "time_usec"), ("SCALED_IMU", 0, "time_boot_ms"),
+                                ("SCALED_IMU2", 1, "time_boot_ms"),
+                                ("SCALED_IMU3", 2, "time_boot_ms")):
+        a = d[mtype]
+        if not len(a["idx"]) or (mtype == "RAW_IMU" and autopilot != _MAV_AUTOPILOT_ARDUPILOTMEGA):
+            continue
+        t = (clock.boot(a["idx"], a["time_boot_ms"] * 1e-3) if tfield == "time_boot_ms"
+             else clock.any_clock(a["idx"], a["time_usec"], a["wall"]))
+        logged = np.column_stack([a[f] for f in _MAG_FIELDS])
+        s = _mag_one(t, logged, "mGauss", mtype, inst, autopilot, params, load, raw, a["wall"])
+        if s is not None:
+            found.append(s)
+    a = d["HIGHRES_IMU"]
+    if len(a["idx"]):
+        fu = np.nan_to_num(a["fields_updated"], nan=0.0).astype(np.int64)
+        marked = (fu & _HIGHRES_MAG_BITS) != 0
+        ids = np.nan_to_num(a["id"], nan=0.0).astype(int)
+        for inst in np.unique(ids):
+            m = (ids == inst) & (marked if marked.any() else True)
+            t = clock.any_clock(a["idx"][m], a["time_usec"][m], a["wall"][m])
+            logged = np.column_stack([a[f][m] for f in _MAG_FIELDS]) * MGAUSS_PER_GAUSS
+            s = _mag_one(t, logged, "gauss", "HIGHRES_IMU", int(inst), autopilot, params, load,
+                         raw, a["wall"][m])
+            if s is not None:
+                s.notes["samples_not_updated"] = int(((ids == inst) & ~m).sum())
+                found.append(s)
+    chosen: dict[int, Stream] = {}
+    for s in sorted(found, key=lambda s: (s.instance, -len(s))):
+        chosen.setdefault(s.instance, s)
+    for s in found:
+        if chosen[s.instance] is not s:
+            notes.append(f"compass {s.instance}: {s.source} not used ({chosen[s.instance].source} "
+                         "has more samples)")
+    return [chosen[i] for i in sorted(chosen)]
+
+
+def _mag_one(t: np.ndarray, logged: np.ndarray, units: str, mtype: str, inst: int,
+             autopilot: int, params: dict[str, float], load: Stream | None, raw: _Raw,
+             wall: np.ndarray) -> Stream | None:
+    """The raw field of one message's compass (``logged`` in mGauss) with the calibration in
+    effect undone: ArduPilot's COMPASS_* (the motor term from the motor-load stream) or PX4's
+    CAL_MAG{n}_*; as logged when the log holds no such parameters."""
+    notes: dict = {"logged_units": units}
+    field = logged
+    if autopilot == _MAV_AUTOPILOT_ARDUPILOTMEGA:
+        cal = ardupilot_calibration(params, inst)
+        if cal:
+            field, why = undo_ardupilot(logged, cal, inst, load=load_at(load, t))
+            notes["undo_notes"] = why
+            if inst == 0 and params.get("COMPASS_PMOT_EN", 0) > 0:
+                why.append("per-motor compensation (COMPASS_PMOT_EN 1) not undone")
+        notes["correction"] = "ArduPilot: corrected = M (s (raw + OFS)) + MOT * thr_or_current"
+    elif autopilot == _MAV_AUTOPILOT_PX4:
+        cal = px4_calibration(params, inst)
+        if cal:
+            field = undo_px4(logged, cal, inst)
+        notes["correction"] = "PX4: corrected = S (raw - OFF)"
+    else:
+        cal = {}
+        notes["correction"] = "unknown autopilot: taken as logged"
+    notes["calibration_in_effect"] = cal
+    notes["undone"] = bool(cal) and autopilot in (_MAV_AUTOPILOT_ARDUPILOTMEGA, _MAV_AUTOPILOT_PX4)
+    if not cal:
+        notes["undo_notes"] = ["the log holds no compass calibration parameters: the field is "
+                               "taken as raw"]
+    return mag_stream(t, field, source=mtype, instance=inst, logged=logged,
+                      int16=units == "mGauss", repairs=_repairs(raw, mtype), notes=notes,
+                      carry={"wall_time": wall})
+
+
 def _imu_streams(d, clock: _Clock, raw: _Raw, ardupilot: bool,
                  notes: list[str]) -> tuple[list[Stream], list[Stream]]:
     """(one stream per instance, the other candidates) from RAW/SCALED/HIGHRES_IMU."""
@@ -955,6 +1075,11 @@ def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
             notes={"sign": "gyro_bias = -AHRS.omegaI (ArduPilot's gyro drift)",
                    "time_source": "receive", "applies_to": "RAW_IMU (IMU 0) rates"}))
 
+    load = _motor_load(d, clock, raw)
+    if load is not None:
+        flog.extra[MOTOR_LOAD] = load
+    flog.mag = _mag_streams(d, clock, raw, autopilot, params, load, notes)
+
     a = d["GLOBAL_POSITION_INT"]
     if len(a["idx"]):
         t = clock.boot(a["idx"], a["time_boot_ms"] * 1e-3)
@@ -969,7 +1094,7 @@ def _build(path: pathlib.Path, raw: _Raw) -> FlightLog:
     a = d["SENSOR_OFFSETS"]
     if len(a["idx"]):
         t = clock.from_wall(a["idx"], a["wall"])
-        cols = {k: a[k] for k in MESSAGE_FIELDS["SENSOR_OFFSETS"]}
+        cols = {k: a[k] for k in MESSAGE_FIELDS["SENSOR_OFFSETS"] if "_cal_" in k}
         cols["wall_time"] = a["wall"]
         flog.extra["sensor_offsets"] = make_stream(
             "sensor_offsets", t, cols, source="SENSOR_OFFSETS",
