@@ -36,6 +36,7 @@ from fprlog.io._mavlink_common import interpolate_at
 __all__ = [
     "MGAUSS_PER_GAUSS",
     "SATURATION_MGAUSS",
+    "ardupilot_state_index",
     "ardupilot_calibration",
     "ardupilot_matrix",
     "undo_ardupilot",
@@ -72,6 +73,21 @@ def _suffix(index: int) -> str:
     return "" if index == 0 else str(index + 1)
 
 
+def ardupilot_state_index(params: dict[str, float], index: int) -> int:
+    """The parameter set (0-based: COMPASS_OFS, OFS2, OFS3...) of the compass logged as
+    instance ``index``: ArduPilot logs and sends compasses in priority order
+    (``COMPASS_PRIO{index+1}_ID``), its parameters follow the device
+    (``COMPASS_DEV_ID``, ``DEV_ID2``..); ``index`` itself without priority parameters or when
+    the priority's device id is not found."""
+    prio = params.get(f"COMPASS_PRIO{index + 1}_ID")
+    if not prio:
+        return index
+    for k in range(8):
+        if params.get(f"COMPASS_DEV_ID{_suffix(k)}") == prio:
+            return k
+    return index
+
+
 def ardupilot_calibration(params: dict[str, float], index: int) -> dict[str, float]:
     """The logged ArduPilot parameters of compass ``index`` (0-based) that its correction
     applies: ``COMPASS_OFS|DIA|ODI|MOT{n}_X|Y|Z``, ``COMPASS_SCALE{n}``, ``COMPASS_MOTCT``
@@ -102,7 +118,8 @@ def ardupilot_matrix(cal: dict[str, float], index: int) -> np.ndarray:
 
 def undo_ardupilot(corrected: np.ndarray, cal: dict[str, float], index: int, *,
                    motor_offset: np.ndarray | None = None,
-                   load: dict[str, np.ndarray] | None = None) -> tuple[np.ndarray, list[str]]:
+                   load: dict[str, np.ndarray] | None = None,
+                   offsets: np.ndarray | None = None) -> tuple[np.ndarray, list[str]]:
     """The raw field (n, 3) (mGauss) under ArduPilot's corrected one: raw = M^-1 (corrected -
     MO) / s - OFS (see the module docstring).
 
@@ -119,6 +136,9 @@ def undo_ardupilot(corrected: np.ndarray, cal: dict[str, float], index: int, *,
         each sample, kind by ``COMPASS_MOTCT``.
     load : dict, optional
         ``throttle`` (0..1) and/or ``current`` (A) at each sample.
+    offsets : ndarray, shape (n, 3), optional
+        OFS per sample (DataFlash MAG OfsX.., when they changed in flight); default the
+        ``COMPASS_OFS`` parameters.
 
     Returns
     -------
@@ -144,7 +164,8 @@ def undo_ardupilot(corrected: np.ndarray, cal: dict[str, float], index: int, *,
     scale = cal.get(f"COMPASS_SCALE{_suffix(index)}", 0.0)
     if _SCALE_LIMITS[0] <= scale <= _SCALE_LIMITS[1]:
         y = y / scale
-    return y - _vec(cal, "OFS", index, 0.0), notes
+    ofs = _vec(cal, "OFS", index, 0.0) if offsets is None else np.asarray(offsets, dtype=float)
+    return y - ofs, notes
 
 
 def px4_calibration(params: dict[str, float], index: int) -> dict[str, float]:
@@ -176,12 +197,14 @@ def _running_median(x: np.ndarray, width: int) -> np.ndarray:
 
 def mag_stream(time: np.ndarray, raw: np.ndarray, *, source: str, instance: int,
                logged: np.ndarray | None = None, int16: bool = False,
+               unhealthy: np.ndarray | None = None,
                repairs: Repairs | None = None, notes: dict | None = None,
                carry: dict[str, np.ndarray] | None = None) -> Stream | None:
     """A ``mag`` stream of the raw field ``raw`` (n, 3) (mGauss) at ``time`` (s), screened.
 
     Dropped, counted in ``repairs.invalid_values`` and in ``notes``: samples whose time or
-    field is not finite; samples whose logged field is exactly (0, 0, 0) (``not_sent``: what
+    field is not finite; ``unhealthy`` ones (the autopilot's health flag 0, DataFlash MAG
+    Health); samples whose logged field is exactly (0, 0, 0) (``not_sent``: what
     ArduPilot sends without a compass); ``saturated`` ones (a logged component at the int16
     limit when ``int16``, or a raw one beyond :data:`SATURATION_MGAUSS`); ``spikes`` (the field
     length off the running median of 9 samples by more than half of it and 100 mGauss).
@@ -202,7 +225,9 @@ def mag_stream(time: np.ndarray, raw: np.ndarray, *, source: str, instance: int,
     limit = INT16_LIMIT if int16 else np.inf
     sat = finite & ~zero & ((np.abs(logged) >= limit).any(axis=1)
                             | (np.abs(raw) > SATURATION_MGAUSS).any(axis=1))
-    ok = finite & ~zero & ~sat
+    sick = np.zeros(len(t), bool) if unhealthy is None else np.asarray(unhealthy, bool) & ~zero
+    sat &= ~sick
+    ok = finite & ~zero & ~sat & ~sick
     spike = np.zeros(len(t), bool)
     if ok.sum() >= _SPIKE_WINDOW:
         length = np.linalg.norm(raw[ok], axis=1)
@@ -212,6 +237,8 @@ def mag_stream(time: np.ndarray, raw: np.ndarray, *, source: str, instance: int,
     ok &= ~spike
     counts = {"not_finite": int((~finite).sum()), "not_sent": int((finite & zero).sum()),
               "saturated": int(sat.sum()), "spikes": int(spike.sum())}
+    if unhealthy is not None:
+        counts["unhealthy"] = int(sick.sum())
     notes.update(counts)
     for what, n in counts.items():
         if n:

@@ -38,6 +38,16 @@ BARO, BAR2, BAR3     extra["barometer[i]"]): Press Pa -> pressure; Temp
 AOA                  extra["onboard_flow_angles"]: AOA, SSA deg -> alpha,
                      beta rad; ArduPlane *computes* them from its airspeed,
                      wind and velocity estimates (no vane): comparison only
+MAG (I field), or    mag instances (int16 mGauss): MagX..Z is ArduPilot's
+MAG, MAG2, MAG3      CORRECTED field (compass.get_field(i)); the correction
+                     is undone (:mod:`fprlog.io._compass`) with PARM
+                     COMPASS_DIA/ODI/SCALE/OFS{n} and the logged motor offset
+                     MOX..Z (MOfsX..Z in old logs); OfsX..Z replace
+                     COMPASS_OFS per sample where they moved in flight
+                     (learning); Health 0 samples dropped and counted
+CTUN, BAT (or CURR)  extra["motor_load"]: CTUN ThO (Copter 0..1, Plane %) or
+                     old ThrOut (0..1000) -> throttle 0..1; BAT Curr A (old
+                     CURR Curr int16 cA) -> current A, onto the CTUN times
 EV, ARM              extra["vehicle_state"] (:mod:`fprlog.io._vehicle_state`):
                      EV Id (ArduPilot LogEvent, AP_Logger.h) ARMED 10,
                      AUTO_ARMED 15 -> armed 1; DISARMED 11 -> armed 0;
@@ -97,9 +107,14 @@ from collections import defaultdict
 import numpy as np
 
 from fprlog.errors import FastPathUnsupported
-from fprlog.flightlog import FlightLog, Stream
+from fprlog.flightlog import FlightLog, Repairs, Stream
+from fprlog.io._compass import (
+    MOTOR_LOAD, ardupilot_calibration, ardupilot_state_index, load_at, mag_stream,
+    motor_load_stream, undo_ardupilot,
+)
 from fprlog.io._mavlink_common import (
-    bias_columns, captured_output, decoder_choice, make_stream, ned_velocity, nearest_match,
+    bias_columns, captured_output, decoder_choice, interpolate_at, make_stream, ned_velocity,
+    nearest_match,
 )
 from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import (
@@ -116,6 +131,7 @@ _GPS_NAMES = {"GPS": 0, "GPS2": 1}
 _GPA_NAMES = {"GPA": 0, "GPA2": 1}
 _ARSP_NAMES = {"ARSP": 0, "ASP2": 1}
 _BARO_NAMES = {"BARO": 0, "BAR2": 1, "BAR3": 2}
+_MAG_NAMES = {"MAG": 0, "MAG2": 1, "MAG3": 2}
 # estimator message -> (generation, core for logs without a C field, role)
 _EKF_NAMES = {
     "EKF1": ("EKF1", 0, "gyro"), "EKF2": ("EKF1", 0, "accel"),
@@ -127,7 +143,7 @@ _EKF_NAMES = {
 #: the DataFlash message types read
 MESSAGE_TYPES = tuple(_IMU_NAMES) + tuple(_GPS_NAMES) + tuple(_GPA_NAMES) + tuple(_ARSP_NAMES) \
     + ("ATT", "PARM", "MSG", "VER") + tuple(_EKF_NAMES) + ("EV", "ARM") + tuple(_BARO_NAMES) \
-    + ("AOA",)
+    + ("AOA",) + tuple(_MAG_NAMES) + ("CTUN", "BAT", "CURR")
 _FMT_LENGTH = 89  # DFReader's length of FMT records until one says otherwise
 _IMU_F = ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ")
 # every field read from any of the types (others are not fetched)
@@ -135,7 +151,9 @@ _FIELDS = frozenset(("TimeUS", "TimeMS", "T", "I", "Instance", "C") + _IMU_F + (
     "Status", "NSats", "HDop", "Lat", "Lng", "Alt", "Spd", "GCrs", "VZ",
     "HAcc", "VAcc", "SAcc", "VDop", "Roll", "Pitch", "Yaw", "Airspeed",
     "GX", "GY", "GZ", "AX", "AY", "AZ", "AZbias", "AZ1bias", "Temp", "Id", "ArmState",
-    "DiffPress", "Press", "VWN", "VWE", "AOA", "SSA"))
+    "DiffPress", "Press", "VWN", "VWE", "AOA", "SSA",
+    "MagX", "MagY", "MagZ", "OfsX", "OfsY", "OfsZ", "MOX", "MOY", "MOZ", "MOfsX", "MOfsY",
+    "MOfsZ", "Health", "ThO", "ThrOut", "Curr"))
 #: ArduPilot LogEvent ids (libraries/AP_Logger/AP_Logger.h) -> (armed, landed) they set
 _EV_STATE = {10: (1.0, np.nan), 11: (0.0, np.nan), 15: (1.0, np.nan),
              18: (np.nan, 1.0), 28: (np.nan, 0.0)}
@@ -712,6 +730,87 @@ def _bias(tables, fmt, params) -> list[Stream]:
     return out
 
 
+def _throttle(t: dict[str, np.ndarray]) -> np.ndarray | None:
+    """CTUN's throttle output as 0..1: ThO (Copter 0..1, Plane percent) or the old ThrOut
+    (Copter int16 0..1000); the scale is told from the largest value (<= 1.5: as is, <= 150:
+    percent, else per mille)."""
+    col = "ThO" if "ThO" in t else "ThrOut" if "ThrOut" in t else None
+    if col is None:
+        return None
+    x = np.abs(t[col])
+    top = np.nanmax(x) if np.isfinite(x).any() else 0.0
+    return x if top <= 1.5 else x * 1e-2 if top <= 150.0 else x * 1e-3
+
+
+def _motor_load(tables, fmt) -> Stream | None:
+    """extra["motor_load"]: CTUN throttle (0..1, :func:`_throttle`) and battery 0's current
+    (BAT.Curr A; the old CURR.Curr int16 cA), the current interpolated onto the CTUN times
+    (its own times without CTUN)."""
+    ctun = tables.get("CTUN")
+    thr = _throttle(ctun) if ctun else None
+    t_thr = _time("CTUN", ctun) if thr is not None else None
+    t_cur = cur = None
+    for name in ("BAT", "CURR"):
+        b = tables.get(name)
+        if b and "Curr" in b and _time(name, b) is not None:
+            m = _instances(name, b, {name: 0})[0][1]
+            t_cur = _time(name, b)[m]
+            cur = b["Curr"][m] * _centi_scale(_field_info(fmt, name, "Curr")[1])
+            src_cur = name
+            break
+    if thr is not None:
+        cols = {"throttle": thr}
+        if cur is not None:
+            cols["current"] = interpolate_at(t_thr, t_cur, cur, 2.0)
+        source = "CTUN" + (f"+{src_cur}" if cur is not None else "")
+        return motor_load_stream(t_thr, cols, source=source)
+    if cur is not None:
+        return motor_load_stream(t_cur, {"current": cur}, source=src_cur)
+    return None
+
+
+def _mags(tables, params: dict[str, float], load: Stream | None) -> list[Stream]:
+    """One ``mag`` stream per compass from MAG (I field) or MAG/MAG2/MAG3: MagX.. is ArduPilot's
+    corrected field (``compass.get_field(i)``, int16 mGauss), undone with COMPASS_DIA/ODI/SCALE
+    from PARM, the logged motor offset MOX.. (MOfsX.. in old logs) and the offsets: the PARM
+    COMPASS_OFS values, or the logged OfsX.. per sample where those moved in flight (learning)
+    by more than their 1 mGauss rounding. Health 0 samples are dropped and counted."""
+    def build(name, t, time, m, inst):
+        logged = np.column_stack([t[f"Mag{a}"][m] for a in "XYZ"])
+        state = ardupilot_state_index(params, inst)
+        cal = ardupilot_calibration(params, state)
+        mo_cols = [c for c in (("MOX", "MOY", "MOZ"), ("MOfsX", "MOfsY", "MOfsZ"))
+                   if all(f in t for f in c)]
+        mo = np.column_stack([t[f][m] for f in mo_cols[0]]) if mo_cols else None
+        notes: dict = {"logged_units": "mGauss", "calibration_in_effect": cal,
+                       "correction": "ArduPilot: corrected = M (s (raw + OFS)) + MO (MAG MOX..)"}
+        if state != inst:
+            notes["parameter_set"] = state
+        ofs = None
+        if all(f"Ofs{a}" in t for a in "XYZ"):
+            logged_ofs = np.column_stack([t[f"Ofs{a}"][m] for a in "XYZ"])
+            param_ofs = np.array([cal.get(f"COMPASS_OFS{'' if state == 0 else state + 1}_{a}",
+                                          0.0) for a in "XYZ"])
+            if np.any(np.abs(logged_ofs - param_ofs) > 1.0):
+                ofs = logged_ofs
+                notes["offsets"] = "logged OfsX.. per sample (they differ from COMPASS_OFS)"
+        raw, why = logged, []
+        if cal or ofs is not None:
+            raw, why = undo_ardupilot(logged, cal, state, motor_offset=mo,
+                                      load=load_at(load, time[m]) if mo is None else None,
+                                      offsets=ofs)
+        else:
+            why = ["the log holds no compass calibration parameters: the field is taken as raw"]
+        notes["undone"] = bool(cal) or ofs is not None
+        notes["undo_notes"] = why
+        sick = t["Health"][m] == 0 if "Health" in t else None
+        return mag_stream(time[m], raw, source=f"{name}[{inst}]", instance=inst, logged=logged,
+                          int16=True, unhealthy=sick, repairs=Repairs(), notes=notes)
+
+    usable = {n: tables[n] for n in _MAG_NAMES if n in tables}
+    return [s for s in _instance_streams(_MAG_NAMES, usable, None, build) if s is not None]
+
+
 def _vehicle_state(tables) -> Stream | None:
     """extra["vehicle_state"] from EV and ARM records (see the module docstring)."""
     times, armed, landed, used = [], [], [], []
@@ -739,7 +838,8 @@ def _vehicle_state(tables) -> Stream | None:
 
 _NEEDED = {"GPS": ("Lat", "Lng", "Alt", "Spd", "GCrs", "Status", "NSats"),
            "ATT": ("Roll", "Pitch", "Yaw"), "ARSP": ("Airspeed",), "ASP": ("Airspeed",),
-           "BARO": ("Press",), "BAR": ("Press",), "AOA": ("AOA", "SSA")}
+           "BARO": ("Press",), "BAR": ("Press",), "AOA": ("AOA", "SSA"),
+           "MAG": ("MagX", "MagY", "MagZ")}
 
 
 def _usable(tables: dict, notes: list[str]) -> dict:
@@ -785,6 +885,10 @@ def _build(path, tables, fmt, texts, params, bad_params, damage, failed, printed
     state = _vehicle_state(tables)
     if state is not None:
         flog.extra[VEHICLE_STATE] = state
+    load = _motor_load(tables, fmt)
+    if load is not None:
+        flog.extra[MOTOR_LOAD] = load
+    flog.mag = _mags(tables, params, load)
     flog.params = params
     fw = next((p for p in map(parse_ardupilot_firmware, texts) if p), None)
     firmware = next((tx for tx in texts if parse_ardupilot_firmware(tx)), None)

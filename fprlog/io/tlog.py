@@ -131,7 +131,7 @@ import numpy as np
 from fprlog.errors import FastPathUnsupported, LogFormatError
 from fprlog.flightlog import FlightLog, Repairs, Stream
 from fprlog.io._compass import (
-    MGAUSS_PER_GAUSS, MOTOR_LOAD, ardupilot_calibration, load_at, mag_stream, motor_load_stream,
+    MGAUSS_PER_GAUSS, MOTOR_LOAD, ardupilot_calibration, ardupilot_state_index, load_at, mag_stream, motor_load_stream,
     px4_calibration, undo_ardupilot, undo_px4,
 )
 from fprlog.io._mavlink_common import (
@@ -778,9 +778,12 @@ def _mag_one(t: np.ndarray, logged: np.ndarray, units: str, mtype: str, inst: in
     notes: dict = {"logged_units": units}
     field = logged
     if autopilot == _MAV_AUTOPILOT_ARDUPILOTMEGA:
-        cal = ardupilot_calibration(params, inst)
+        state = ardupilot_state_index(params, inst)
+        cal = ardupilot_calibration(params, state)
+        if state != inst:
+            notes["parameter_set"] = state
         if cal:
-            field, why = undo_ardupilot(logged, cal, inst, load=load_at(load, t))
+            field, why = undo_ardupilot(logged, cal, state, load=load_at(load, t))
             notes["undo_notes"] = why
             if inst == 0 and params.get("COMPASS_PMOT_EN", 0) > 0:
                 why.append("per-motor compensation (COMPASS_PMOT_EN 1) not undone")
