@@ -42,6 +42,7 @@ __all__ = [
     "undo_ardupilot",
     "px4_calibration",
     "undo_px4",
+    "px4_rotation",
     "mag_stream",
     "motor_load_stream",
     "MOTOR_LOAD",
@@ -185,6 +186,43 @@ def undo_px4(corrected_mgauss: np.ndarray, cal: dict[str, float], index: int) ->
     s = np.array([[dia[0], odi[0], odi[1]], [odi[0], dia[1], odi[2]], [odi[1], odi[2], dia[2]]])
     off = np.array([cal.get(f"{p}{a}OFF", 0.0) for a in "XYZ"]) * MGAUSS_PER_GAUSS
     return np.linalg.solve(s, np.asarray(corrected_mgauss, dtype=np.float64).T).T + off
+
+
+#: PX4's (and MAVLink's MAV_SENSOR_ORIENTATION) rotations 0..41: (roll, pitch, yaw) in deg
+_PX4_ROTATIONS = (
+    [(0, 0, 45 * k) for k in range(8)] + [(180, 0, 45 * k) for k in range(4)] + [(0, 180, 0)]
+    + [(180, 0, 45 * k) for k in range(5, 8)] + [(90, 0, 45 * k) for k in range(4)]
+    + [(270, 0, 45 * k) for k in range(4)]
+    + [(0, 90, 0), (0, 270, 0), (0, 180, 90), (0, 180, 270), (90, 90, 0), (180, 90, 0),
+       (270, 90, 0), (90, 180, 0), (270, 180, 0), (90, 270, 0), (180, 270, 0), (270, 270, 0),
+       (90, 180, 90), (90, 0, 270), (90, 68, 293), (0, 315, 0), (90, 315, 0), (270, 0, 180)])
+
+
+def px4_rotation(params: dict[str, float], slot: int | None) -> tuple[np.ndarray | None, str]:
+    """The rotation (3x3, sensor -> body FRD) PX4 applies to ``sensor_mag`` of calibration
+    slot ``slot`` in ``vehicle_magnetometer``: ``CAL_MAG{slot}_ROT`` (an external compass's,
+    the enum of :data:`_PX4_ROTATIONS`), or for an internal one (ROT -1) the board's,
+    ``SENS_BOARD_X|Y|Z_OFF`` (deg) after ``SENS_BOARD_ROT``; (None, why) when it cannot be
+    told (no parameters, a custom rotation)."""
+    from fprlog.rotations import euler2dcm
+
+    def dcm(rpy_deg) -> np.ndarray:
+        return euler2dcm(np.radians(np.asarray(rpy_deg, dtype=float)))[0]
+
+    rot = params.get(f"CAL_MAG{slot}_ROT") if slot is not None else None
+    if rot is None:
+        return None, "no CAL_MAG{n}_ROT for this compass: left in the sensor frame"
+    rot = int(rot)
+    if rot >= 0:
+        if rot >= len(_PX4_ROTATIONS):
+            return None, f"CAL_MAG{slot}_ROT {rot} (custom) not applied: left in the sensor frame"
+        return dcm(_PX4_ROTATIONS[rot]), f"CAL_MAG{slot}_ROT {rot} (external)"
+    board = int(params.get("SENS_BOARD_ROT", 0))
+    if board >= len(_PX4_ROTATIONS):
+        return None, f"SENS_BOARD_ROT {board} not applied: left in the sensor frame"
+    trim = [params.get(f"SENS_BOARD_{a}_OFF", 0.0) for a in "XYZ"]
+    return dcm(trim) @ dcm(_PX4_ROTATIONS[board]), (
+        f"internal: SENS_BOARD_ROT {board}, SENS_BOARD_X|Y|Z_OFF {trim} deg")
 
 
 def _running_median(x: np.ndarray, width: int) -> np.ndarray:

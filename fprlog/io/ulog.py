@@ -60,6 +60,15 @@ EKF's ``wind_estimate``)   -> wind_n, wind_e (NED, the air's velocity over the
 ``estimator_sensor_bias``  gyro_bias[0..2] (rad/s), accel_bias[0..2] (m/s^2),
                            one stream per EKF2 instance, NaN where the
                            ``*_bias_valid`` flag is false
+``sensor_mag``             mag instances: x, y, z (gauss, RAW: PX4 applies
+                           CAL_MAG{n}_* only in vehicle_magnetometer) -> mGauss,
+                           rotated into the body frame by CAL_MAG{n}_ROT (or the
+                           board rotation for an internal one); n the slot whose
+                           CAL_MAG{n}_ID is the device_id; time = timestamp_sample
+``actuator_controls_0``,   extra["motor_load"]: control[3] (PX4 <= 1.13), else
+``actuator_motors``,       the mean of the finite actuator_motors control[i]
+``battery_status``         -> throttle (0..1); current_a (A, -1 = unknown) ->
+                           current, onto the throttle's times
 ``sensor_gyro``,           temperature (degC) -> imu column temperature,
 ``sensor_accel``,          interpolated onto the sensor_combined time stamps
 ``sensor_selection``       (see below)
@@ -112,7 +121,10 @@ from fprlog.errors import LogFormatError
 from fprlog.flightlog import ATTITUDE_COLUMNS as _ATT_COLUMNS
 from fprlog.flightlog import IMU_COLUMNS as _IMU_COLUMNS
 from fprlog.flightlog import FlightLog, Repairs, Stream
-from fprlog.io._mavlink_common import nearest_match
+from fprlog.io._compass import (
+    MGAUSS_PER_GAUSS, MOTOR_LOAD, mag_stream, motor_load_stream, px4_calibration, px4_rotation,
+)
+from fprlog.io._mavlink_common import interpolate_at, nearest_match
 from fprlog.io._vehicle_state import VEHICLE_STATE, state_stream
 from fprlog.io.vehicle import type_from_mav_type, vehicle_class
 from fprlog.rotations import quat2euler
@@ -132,7 +144,8 @@ _TOPICS = ["sensor_combined", "vehicle_gps_position", "sensor_gps", "vehicle_att
            "airspeed", "airspeed_validated", "estimator_sensor_bias", "vehicle_status",
            "vehicle_land_detected", "sensor_selection", "sensor_gyro", "sensor_accel",
            "differential_pressure", "vehicle_air_data", "airflow_aoa", "airflow_slip", "wind",
-           "wind_estimate", "airspeed_wind"]
+           "wind_estimate", "airspeed_wind", "sensor_mag", "actuator_controls_0",
+           "actuator_motors", "battery_status"]
 _US = 1e-6
 #: ver_sw_release type byte TT: >= 0 development, >= 64 alpha, >= 128 beta, >= 192 RC, 255 release
 _RELEASE_TYPES = ((255, ""), (192, "rc"), (128, "beta"), (64, "alpha"), (0, "dev"))
@@ -634,6 +647,110 @@ def _bias_stream(d: Any) -> Stream:
                   source=f"estimator_sensor_bias[{d.multi_id}]", instance=d.multi_id, notes=notes)
 
 
+def _px4_version(ulog: Any) -> tuple[int, int] | None:
+    """(major, minor) from ver_sw_release (0xAABBCCTT), None when absent or 0."""
+    v = ulog.msg_info_dict.get("ver_sw_release")
+    if not isinstance(v, (int, np.integer)) or not int(v) >> 16:
+        return None
+    return int(v) >> 24 & 0xFF, int(v) >> 16 & 0xFF
+
+
+def _cal_slot(params: dict[str, float], device_id: int, multi_id: int) -> tuple[int | None, str]:
+    """The CAL_MAG{n} slot of a compass: the one whose CAL_MAG{n}_ID is its device id (PX4
+    matches calibrations by device), else its multi_id when that slot has no ID."""
+    for n in range(4):
+        if device_id and params.get(f"CAL_MAG{n}_ID") == device_id:
+            return n, f"CAL_MAG{n}_ID = device_id {device_id}"
+    if f"CAL_MAG{multi_id}_ID" not in params:
+        return (multi_id if any(k.startswith(f"CAL_MAG{multi_id}_") for k in params) else None,
+                f"no CAL_MAG{{n}}_ID holds device_id {device_id}: slot by instance")
+    return None, f"no CAL_MAG{{n}}_ID holds device_id {device_id}: not calibrated"
+
+
+def _mag_streams(ulog: Any, params: dict[str, float], skipped: list[str]) -> list[Stream]:
+    """One ``mag`` stream per ``sensor_mag`` instance: x, y, z (gauss, raw: PX4 applies its
+    CAL_MAG{n}_* calibration only when it makes vehicle_magnetometer) -> mGauss, rotated into
+    the body frame as vehicle_magnetometer does (:func:`~fprlog.io._compass.px4_rotation`);
+    time = timestamp_sample where logged. calibration_in_effect: the CAL_MAG{n}_* parameters
+    of the compass's slot (by device_id). PX4 before 1.12 calibrated in the driver, so its
+    sensor_mag is (raw - OFF) .* SCALE (the v1.11.2 sample log's sensor_mag equals its
+    vehicle_magnetometer): that is undone."""
+    version = _px4_version(ulog)
+    old = version is not None and version < (1, 12)
+
+    def build(d) -> Stream | None:
+        logged = np.column_stack([d.data[a].astype(np.float64) for a in "xyz"]) * MGAUSS_PER_GAUSS
+        dev = int(d.data["device_id"][0]) if "device_id" in d.data and len(d.data["device_id"]) else 0
+        slot, why_slot = _cal_slot(params, dev, d.multi_id)
+        cal = px4_calibration(params, slot) if slot is not None else {}
+        rot, why_rot = px4_rotation(params, slot)
+        notes = {"logged_units": "gauss", "undone": False, "calibration_in_effect": cal,
+                 "device_id": dev, "calibration_slot": slot, "calibration_match": why_slot,
+                 "frame": "body FRD (" + why_rot + ")" if rot is not None else why_rot,
+                 "time_field": _time_field(d, prefer_sample=True),
+                 "correction": "PX4: vehicle_magnetometer = R S (raw - OFF); sensor_mag is raw"}
+        if rot is not None:
+            cal.update({k: params[k] for k in ("SENS_BOARD_ROT", "SENS_BOARD_X_OFF",
+                                               "SENS_BOARD_Y_OFF", "SENS_BOARD_Z_OFF")
+                        if k in params and cal.get(f"CAL_MAG{slot}_ROT", 0) < 0})
+        if "error_count" in d.data and len(d.data["error_count"]):
+            notes["error_count"] = int(np.max(d.data["error_count"]))
+        field = logged
+        if old:
+            # the driver applied offsets and scales: corrected = (raw - OFF) .* SCALE
+            p = f"CAL_MAG{slot}_"
+            scale = np.array([cal.get(f"{p}{a}SCALE", 1.0) or 1.0 for a in "XYZ"])
+            off = np.array([cal.get(f"{p}{a}OFF", 0.0) for a in "XYZ"]) * MGAUSS_PER_GAUSS
+            field = field / scale + off
+            notes["undone"] = bool(cal)
+            notes["correction"] = ("PX4 < 1.12: the driver corrected sensor_mag, (raw - OFF) .* "
+                                   "SCALE; undone")
+        if rot is not None:
+            field = field @ rot.T
+        return mag_stream(_time(d, prefer_sample=True), field, source=f"sensor_mag[{d.multi_id}]",
+                          instance=d.multi_id, logged=logged, notes=notes)
+
+    return [s for s in _convert(build, _datasets(ulog, "sensor_mag"), skipped) if s is not None]
+
+
+def _motor_load(ulog: Any, skipped: list[str]) -> Stream | None:
+    """extra["motor_load"]: throttle from actuator_controls_0 control[3] (0..1, PX4 <= 1.13),
+    else the mean of the finite actuator_motors control[i] (0..1, NaN = no motor); current
+    from battery_status[0] current_a (A, -1 = unknown -> NaN), interpolated onto the
+    throttle's times (its own without a throttle)."""
+    thr_t = thr = None
+    src = []
+    ac = [d for d in _datasets(ulog, "actuator_controls_0") if "control[3]" in d.data][:1]
+    am = [d for d in _datasets(ulog, "actuator_motors") if "control[0]" in d.data][:1]
+    if ac:
+        thr_t, thr = _time(ac[0]), ac[0].data["control[3]"].astype(np.float64)
+        src.append("actuator_controls_0.control[3]")
+    elif am:
+        m = np.column_stack([am[0].data[k].astype(np.float64) for k in am[0].data
+                             if k.startswith("control[")])
+        with np.errstate(all="ignore"):
+            thr = np.where(np.isfinite(m).any(axis=1), np.nanmean(np.where(np.isfinite(m), m,
+                                                                           np.nan), axis=1),
+                           np.nan) if m.size else None
+        thr_t = _time(am[0])
+        src.append("actuator_motors (mean)")
+    bat = [d for d in _datasets(ulog, "battery_status") if "current_a" in d.data][:1]
+    cur_t = cur = None
+    if bat:
+        cur_t = _time(bat[0])
+        cur = bat[0].data["current_a"].astype(np.float64)
+        cur = np.where(cur < 0, np.nan, cur)
+        src.append("battery_status.current_a")
+    if thr is not None:
+        cols = {"throttle": thr}
+        if cur is not None:
+            cols["current"] = interpolate_at(thr_t, cur_t, cur, 2.0)
+        return motor_load_stream(thr_t, cols, source=" + ".join(src))
+    if cur is not None:
+        return motor_load_stream(cur_t, {"current": cur}, source=" + ".join(src))
+    return None
+
+
 def _params(ulog: Any) -> tuple[dict[str, float], int]:
     """(parameters, count of values that were not finite numbers): a damaged type string
     in a parameter record makes pyulog hand back the raw bytes; those, NaN and inf are
@@ -870,6 +987,10 @@ def _build(path: pathlib.Path, ulog: Any, scan: RecordScan, notes: list[str]) ->
     state = _vehicle_state(ulog)
     if state is not None:
         flight.extra[VEHICLE_STATE] = state
+    load = _motor_load(ulog, skipped)
+    if load is not None:
+        flight.extra[MOTOR_LOAD] = load
+    flight.mag = _mag_streams(ulog, params, skipped)
     flight.notes.extend(skipped)
     _logger.debug("read %s: %d streams, %d damaged records", path, len(list(flight.streams())),
                   scan.damaged)
