@@ -26,6 +26,15 @@ JSON-ready dict (schema ``"fprlog.inspect/1"``). Its keys:
                       ``has_3d_fix``
 ``onboard_bias``      null, or ``source`` (e.g. ``"EKF3 XKF1+XKF2"``),
                       ``cores``, ``axes`` (the bias columns with data)
+``mag``               list, one per compass (``FlightLog.mag``): ``name``
+                      (``mag[0]``), ``source``, ``instance``, ``count``,
+                      ``median_rate_hz``, ``gaps``, ``largest_gap_s``,
+                      ``field_median_mgauss`` (median length of the raw
+                      field), ``logged_units``, ``undone``, ``saturated``,
+                      ``spikes``, ``not_sent``, ``unhealthy`` (dropped
+                      sample counts, null where not counted),
+                      ``calibration_in_effect`` (the logged parameters)
+``motor_load``        null, or ``source`` and ``columns`` (throttle, current)
 ``repairs``           totals over all streams: ``duplicate_timestamps``,
                       ``backward_timestamps``, ``invalid_values``,
                       ``corrupt_packets`` (the log's count), ``gaps``
@@ -43,11 +52,12 @@ from typing import Any
 
 import numpy as np
 
-from fprlog.flightlog import BIAS_COLUMNS, FlightLog, Stream
+from fprlog.flightlog import BIAS_COLUMNS, MAG_COLUMNS, FlightLog, Stream
 from fprlog.io import read_log
 from fprlog.io.vehicle import vehicle_class
 
-__all__ = ["SCHEMA", "FIX_NAMES", "inspect_log", "summarize", "stream_summary", "gps_summary"]
+__all__ = ["SCHEMA", "FIX_NAMES", "inspect_log", "summarize", "stream_summary", "gps_summary",
+           "mag_summary"]
 
 SCHEMA = "fprlog.inspect/1"
 #: MAVLink GPS_FIX_TYPE names
@@ -113,6 +123,27 @@ def _bias_summary(flog: FlightLog) -> dict[str, Any] | None:
             "axes": axes}
 
 
+def mag_summary(flog: FlightLog) -> list[dict[str, Any]]:
+    """Per compass: rate, gaps, the raw field's median length (mGauss), the dropped-sample
+    counts and the calibration that was in effect (see the module docstring)."""
+    out = []
+    for i, s in enumerate(flog.mag):
+        field = np.linalg.norm(s.stack(MAG_COLUMNS), axis=1) if len(s) else np.empty(0)
+        n = s.notes
+        out.append({
+            "name": f"mag[{i}]", "source": s.source, "instance": int(s.instance), "count": len(s),
+            "median_rate_hz": _num(s.median_rate_hz), "gaps": len(s.repairs.gaps),
+            "largest_gap_s": _num(s.largest_gap),
+            "field_median_mgauss": _num(np.median(field)) if field.size else None,
+            "logged_units": n.get("logged_units"), "undone": bool(n.get("undone", False)),
+            **{k: (int(n[k]) if k in n else None)
+               for k in ("saturated", "spikes", "not_sent", "unhealthy")},
+            "calibration_in_effect": {k: _num(v) for k, v in
+                                      n.get("calibration_in_effect", {}).items()},
+        })
+    return out
+
+
 def summarize(flog: FlightLog) -> dict[str, Any]:
     """The inspect summary of a FlightLog (keys in the module docstring)."""
     streams = [stream_summary(k, s) for k, s in flog.streams()]
@@ -144,6 +175,11 @@ def summarize(flog: FlightLog) -> dict[str, Any]:
         "streams": streams,
         "gps": gps_summary(flog),
         "onboard_bias": _bias_summary(flog),
+        "mag": mag_summary(flog),
+        "motor_load": ({"source": flog.extra["motor_load"].source,
+                        "columns": [c for c in ("throttle", "current")
+                                    if c in flog.extra["motor_load"]]}
+                       if "motor_load" in flog.extra else None),
         "repairs": totals,
         "corrupt_packets": int(flog.corrupt_packets),
         "parameters": len(flog.params),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import re
 from typing import Any
 
 import click
@@ -22,6 +23,47 @@ def _firmware(s: dict[str, Any]) -> str:
         return s["firmware"]
     fam = s.get("firmware_family")
     return f"{fam} (version not in the log)" if fam else "-"
+
+
+#: a per-axis calibration parameter: ArduPilot COMPASS_OFS2_X, PX4 CAL_MAG1_XOFF
+_AXIS_PARAM = (re.compile(r"^COMPASS_([A-Z]+?)\d?_([XYZ])$"),
+               re.compile(r"^CAL_MAG\d_([XYZ])(OFF|SCALE|ODIAG|COMP)$"))
+_PREFIX = re.compile(r"^(COMPASS_|CAL_MAG\d_)")
+
+
+def calibration_text(cal: dict[str, Any]) -> str:
+    """The calibration in effect in one line: per-axis parameters grouped (``OFS -97.8 118.1
+    213.2``), the others by name (``MOTCT 0``); ``none logged`` when empty."""
+    groups: dict[str, dict[str, Any]] = {}
+    single = []
+    for k, v in cal.items():
+        m = _AXIS_PARAM[0].match(k)
+        g, a = (m.group(1), m.group(2)) if m else (None, None)
+        if m is None and (m := _AXIS_PARAM[1].match(k)):
+            g, a = m.group(2), m.group(1)
+        if g is None:
+            single.append(f"{_PREFIX.sub('', k)} {_f(v, '{:g}')}")
+        else:
+            groups.setdefault(g, {})[a] = v
+    parts = [f"{g} " + " ".join(_f(ax.get(a), "{:.4g}") for a in "XYZ") for g, ax in groups.items()]
+    return ", ".join(parts + single) or "none logged"
+
+
+def _mag_lines(s: dict[str, Any]) -> list[str]:
+    out = [] if s.get("mag") else ["compass    no magnetometer stream in this log"]
+    for m in s.get("mag", []):
+        dropped = [f"{m[k]} {k.replace('_', ' ')}" for k in ("saturated", "spikes", "not_sent",
+                                                             "unhealthy") if m.get(k)]
+        state = ("correction undone" if m["undone"] else "raw as logged")
+        out.append(f"compass    {m['name']} {m['source']} ({m['logged_units']}): "
+                   f"{_f(m['median_rate_hz'], '{:.2f}')} Hz, {m['gaps']} gaps, |B| median "
+                   f"{_f(m['field_median_mgauss'], '{:.0f}')} mGauss, "
+                   f"{', '.join(dropped) + ' dropped' if dropped else 'nothing dropped'}; {state}")
+        out.append(f"             in effect: {calibration_text(m['calibration_in_effect'])}")
+    load = s.get("motor_load")
+    out.append(f"motor load {load['source']} ({', '.join(load['columns'])})" if load
+               else "motor load none in this log")
+    return out
 
 
 def format_summary(s: dict[str, Any]) -> str:
@@ -69,6 +111,7 @@ def format_summary(s: dict[str, Any]) -> str:
     b = s["onboard_bias"]
     lines.append(f"onboard    {b['source']} ({b['cores']} core(s); {', '.join(b['axes']) or 'no axes'})"
                  if b else "onboard    no autopilot bias estimate in this log")
+    lines += _mag_lines(s)
     r = s["repairs"]
     lines.append(f"repairs    {r['duplicate_timestamps']} duplicate and {r['backward_timestamps']} "
                  f"backward stamps dropped, {r['invalid_values']} invalid samples, "
@@ -86,7 +129,8 @@ def format_summary(s: dict[str, Any]) -> str:
               help="Reader to use (tlog, dataflash, ulog, csv) instead of detecting it.")
 def inspect(log: pathlib.Path, as_json: bool, fmt: str | None) -> None:
     """Summarise LOG: format, vehicle, firmware, streams with rates and gaps, GPS fix,
-    onboard bias source, repairs and corrupt packets."""
+    onboard bias source, compasses (rate, gaps, saturation, the calibration in effect),
+    repairs and corrupt packets."""
     summary = inspect_log(log, format=fmt)
     if as_json:
         click.echo(json.dumps(summary, indent=2, allow_nan=False))

@@ -108,3 +108,53 @@ def test_human_table(real_log):
     assert "vehicle    vtol (vtol)" in out and "ArduPlane V3.10.0-dev" in out
     assert "imu[0]" in out and "RAW_IMU" in out and "best fix RTK fixed" in out
     assert "onboard    AHRS" in out
+
+
+#: per real log: (stream name, source, logged units, undone) of each compass, motor-load source
+MAG = {
+    "dkla_log171.bin": ([("mag[0]", "MAG[0]", "mGauss", True), ("mag[1]", "MAG2[1]", "mGauss", True),
+                         ("mag[2]", "MAG3[2]", "mGauss", True)], "CTUN+CURR"),
+    "uob_2023-07-06_10-12-18.bin": ([("mag[0]", "MAG[0]", "mGauss", True),
+                                     ("mag[1]", "MAG[1]", "mGauss", True)], "CTUN+BAT"),
+    "auterion_quadrotor_local.ulg": ([("mag[0]", "sensor_mag[0]", "gauss", False),
+                                      ("mag[1]", "sensor_mag[1]", "gauss", False)],
+                                     "actuator_motors (mean) + battery_status.current_a"),
+    "dronekit_flight_replay.tlog": ([("mag[0]", "RAW_IMU", "mGauss", True),
+                                     ("mag[1]", "SCALED_IMU2", "mGauss", True)],
+                                    "VFR_HUD+SYS_STATUS"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MAG))
+def test_inspect_lists_the_compasses(real_log, name):
+    """--json: one entry per compass with rate, gaps, saturation and the calibration in
+    effect; the text: two lines per compass and the motor load."""
+    path = str(_path(real_log, name))
+    code, out, _ = _inspect_json(path)
+    assert code == 0
+    s = json.loads(out)
+    want, load = MAG[name]
+    assert [(m["name"], m["source"], m["logged_units"], m["undone"]) for m in s["mag"]] == want
+    assert s["motor_load"]["source"] == load
+    for m in s["mag"]:
+        assert m["median_rate_hz"] > 0.5 and m["saturated"] == 0
+        assert 250 < m["field_median_mgauss"] < 1000
+        assert m["calibration_in_effect"]            # every one of these logs has parameters
+    assert [st["name"] for st in s["streams"] if st["kind"] == "mag"] == [w[0] for w in want]
+    code, text, _ = run(["inspect", path])
+    lines = [ln for ln in text.splitlines() if ln.startswith("compass")]
+    assert len(lines) == len(want)
+    assert all(f"{w[0]} {w[1]} ({w[2]})" in ln for w, ln in zip(want, lines))
+    assert text.count("in effect: ") == len(want) and f"motor load {load}" in text
+    if name.endswith(".bin"):
+        assert "in effect: OFS " in text and "MOTCT 0" in text
+
+
+def test_inspect_calibration_text():
+    from fprlog.cli.inspect_cmd import calibration_text
+
+    assert calibration_text({}) == "none logged"
+    assert calibration_text({"COMPASS_OFS2_X": 1.0, "COMPASS_OFS2_Y": -2.5, "COMPASS_OFS2_Z": 3.0,
+                             "COMPASS_MOTCT": 1.0}) == "OFS 1 -2.5 3, MOTCT 1"
+    assert calibration_text({"CAL_MAG0_XOFF": 0.1, "CAL_MAG0_YOFF": 0.2, "CAL_MAG0_ZOFF": 0.3,
+                             "CAL_MAG0_YAW": 0.0}) == "OFF 0.1 0.2 0.3, YAW 0"
