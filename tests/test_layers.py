@@ -10,7 +10,7 @@ it to :data:`MAY_IMPORT`, which has to stay free of circles.
 The layers, bottom to top (README, Architecture)::
 
     base        errors, flightlog, geodesy, atomic, timestamps, rotations, noise, threads,
-                plugins, thresholds, atmosphere, fprlog/__init__
+                plugins, thresholds, atmosphere, compass_calibration, fprlog/__init__
     io          readers (registry, tlog, dataflash, ulog, csvlog, fast/)
     prepare     timestamp cleaning re-exported, outliers, gaps, GPS -> NED, air density
     segments    segments/, faults
@@ -53,6 +53,7 @@ LAYER_OF: dict[str, str] = {
     "fprlog.threads": "base",        # numba/BLAS thread limits (being added now)
     "fprlog.thresholds": "base",
     "fprlog.atmosphere": "base",     # ISA, air density, EAS -> TAS
+    "fprlog.compass_calibration": "base",  # ArduPilot / PX4 compass parameters, their inverse
     "fprlog.io": "io",
     "fprlog.prepare": "prepare",
     "fprlog.air_density": "prepare",   # density at the airspeed samples (log, ISA)
