@@ -55,6 +55,21 @@ def _ramp(ctx, param, value: str | None):
     return parts
 
 
+def _vec3(ctx, param, value: str | None):
+    parts = _floats(value, (3,), "X,Y,Z in mGauss")
+    if parts is not None and not all(abs(v) < float("inf") for v in parts):
+        raise click.BadParameter(f"expected finite values, got {value!r}")
+    return parts
+
+
+def _soft_iron(ctx, param, value: str | None):
+    parts = _floats(value, (6,), "XX,YY,ZZ,XY,XZ,YZ (the symmetric matrix's six entries)")
+    if parts is None:
+        return None
+    xx, yy, zz, xy, xz, yz = parts
+    return ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
+
+
 def _noise(ctx, param, value: str | None):
     if value is None:
         return None
@@ -175,6 +190,27 @@ def _finite(ctx, param, value):
 @click.option("--gyro-bias-ramp", default=None, callback=_ramp, metavar="X,Y,Z",
               help="Linear gyro-bias change over the log, rad/s per s per axis (zero at "
                    "the flight's start) [default: 0].")
+@click.option("--no-compass", "no_compass", is_flag=True,
+              help="Fit no magnetometer (the tlog's compass fields then hold the error-free "
+                   "field, as before compasses were simulated).")
+@click.option("--compass-errors", type=click.Choice(["random", "none"], case_sensitive=False),
+              default="random", show_default=True,
+              help="The compass's hidden errors: seeded (hard iron +-250 mGauss, soft iron "
+                   "1 +- 0.06 / +-0.03, motor +-40 mGauss per throttle) or none (noise only); "
+                   "the options below set single parts.")
+@click.option("--compass-hard-iron", default=None, callback=_vec3, metavar="X,Y,Z",
+              help="The compass's hidden hard iron b, mGauss (body FRD).")
+@click.option("--compass-soft-iron", default=None, callback=_soft_iron,
+              metavar="XX,YY,ZZ,XY,XZ,YZ", help="The compass's hidden soft iron A (symmetric).")
+@click.option("--compass-motor", default=None, callback=_vec3, metavar="X,Y,Z",
+              help="The compass's hidden motor interference c, mGauss per unit of throttle.")
+@click.option("--compass-noise", type=float, default=None, callback=_non_negative,
+              metavar="MGAUSS", help="The compass's white noise, mGauss [default: 1.5].")
+@click.option("--compass-in-effect", type=click.Choice(["stale", "exact", "none"],
+                                                       case_sensitive=False),
+              default="stale", show_default=True,
+              help="The COMPASS_* calibration the autopilot applies in flight (and the log "
+                   "records): the exact one perturbed, the exact one, or none.")
 @click.option("--imu-message", type=click.Choice(["raw", "highres"], case_sensitive=False),
               default="raw", show_default=True,
               help="tlog IMU message: RAW_IMU (milli-g, mrad/s) or HIGHRES_IMU (float SI units).")
@@ -182,7 +218,8 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              turbulence: str | None, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
              pressure_scale, offset_pa, noise_pa, vanes, rest_s, gyro_bias_ramp,
-             imu_message) -> None:
+             no_compass, compass_errors, compass_hard_iron, compass_soft_iron, compass_motor,
+             compass_noise, compass_in_effect, imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import AirspeedNoise, GpsNoise
     from fprlog.sim.writers import check_format_holds, format_from_path, write_log
@@ -218,6 +255,9 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
     extra["vanes"] = vanes
     if noise_pa is not None:
         extra["airspeed_noise"] = AirspeedNoise(pressure_sigma=noise_pa)
+    extra["compass"] = None if no_compass else _compass_spec(
+        compass_errors.lower(), compass_hard_iron, compass_soft_iron, compass_motor,
+        compass_noise, compass_in_effect.lower())
     try:
         if engine == "own":
             from fprlog.sim.flight import simulate_flight
@@ -265,4 +305,28 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
         click.echo(f"pitot: hidden pressure scale {pit['pressure_scale']:.4f} (indicated "
                    f"airspeed x {pit['airspeed_scale']:.4f}), offset {pit['offset_pa']:+.2f} Pa"
                    + (", vanes with hidden biases and scales" if t["air_data"]["vanes"] else ""))
+    mag = t.get("mag")
+    if mag is not None:
+        click.echo("compass: hidden hard iron " + _vec_text(mag["b_mgauss"]) + " mGauss, soft "
+                   "iron diagonal " + _vec_text([mag["A"][i][i] for i in range(3)], "{:.3f}")
+                   + ", motor " + _vec_text(mag["c_mgauss_per_throttle"])
+                   + " mGauss per throttle; field " + _vec_text(mag["field_ned_mgauss"])
+                   + f" mGauss NED ({mag['field_source'].split(' (')[0]})")
     click.echo(f"wrote {truth_path} (true sensor errors and noise levels)")
+
+
+def _vec_text(v, fmt: str = "{:.1f}") -> str:
+    return "(" + ", ".join(fmt.format(x) for x in v) + ")"
+
+
+def _compass_spec(errors: str, hard_iron, soft_iron, motor, noise, in_effect: str) -> dict:
+    """The ``compass`` argument of the engines from the --compass-* options."""
+    spec: dict = {"in_effect": in_effect}
+    if errors == "none":
+        spec.update(soft_iron=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+                    hard_iron_mgauss=(0.0, 0.0, 0.0), motor_mgauss_per_throttle=(0.0, 0.0, 0.0))
+    for key, value in (("hard_iron_mgauss", hard_iron), ("soft_iron", soft_iron),
+                       ("motor_mgauss_per_throttle", motor), ("noise_mgauss", noise)):
+        if value is not None:
+            spec[key] = value
+    return spec

@@ -7,9 +7,10 @@ a reader would return for it (SI units, boot-clock seconds) together with the
 truth. Randomness: one ``numpy.random.SeedSequence(seed)`` spawns independent
 streams for the profile details, sensor errors, IMU noise, GPS, attitude and
 air-data noise, so changing one noise level leaves the others' draws unchanged; a
-seventh child draws the rest periods (``rest_s``, :mod:`fprlog.sim.rest`) and child 9
+seventh child draws the rest periods (``rest_s``, :mod:`fprlog.sim.rest`), child 9
 the hidden air-data errors (pitot scale and offset, vane biases and scales,
-:func:`fprlog.sim.airdata.resolve_air_data`).
+:func:`fprlog.sim.airdata.resolve_air_data`) and children 10 and 11 the compass's hidden
+errors and noise (:mod:`fprlog.sim.compass`, only when one is fitted).
 
 Air data (:mod:`fprlog.sim.airdata`): the air density, static pressure and
 temperature are the ISA's (:mod:`fprlog.atmosphere`) at the aircraft's ellipsoid
@@ -31,6 +32,8 @@ from fprlog.flightlog import FlightLog, Stream
 from fprlog.geodesy import earth_rate_ned, ned2geodetic
 from fprlog.rotations import euler2dcm
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.compass import (CompassErrors, attach_compass, own_engine_throttle,
+                                resolve_compass)
 from fprlog.sim.airdata import (AirDataErrors, PitotErrors, VaneErrors, air_data_truth,
                                 ardupilot_airspeed_params, attach_air_data, resolve_air_data)
 from fprlog.sim.profiles import make_profile
@@ -140,7 +143,9 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                     rest_s: tuple[float, float] = (0.0, 0.0),
                     gyro_bias_ramp: float | tuple[float, float, float] = 0.0,
                     pitot: str | dict | PitotErrors = "random",
-                    vanes: bool | str | dict | VaneErrors | None = False) -> SimulatedFlight:
+                    vanes: bool | str | dict | VaneErrors | None = False,
+                    compass: bool | str | dict | CompassErrors | None = None
+                    ) -> SimulatedFlight:
     """Simulate a flight of ``profile`` with known sensor errors.
 
     Parameters
@@ -206,6 +211,12 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
         ``"random"`` with hidden biases (+-1 deg) and scales (0.95-1.05), ``"none"``
         unbiased, or some of ``alpha_bias``, ``alpha_scale``, ``beta_bias``,
         ``beta_scale`` given.
+    compass : None, bool, "random", "none", dict or CompassErrors
+        Fit a magnetometer (default none: the log's compass fields, if its format has any,
+        hold the error-free field as before): ``"random"`` / True with seeded hidden hard
+        iron, soft iron and motor interference and a stale in-flight calibration, ``"none"``
+        a perfect one (:func:`fprlog.sim.compass.resolve_compass`); the throttle is
+        :func:`fprlog.sim.compass.own_engine_throttle`. The truth gives ``mag``.
 
     Returns
     -------
@@ -215,10 +226,11 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     ------
     ValueError
         Unknown profile, errors or noise; non-positive rates; bad ``rest_s``,
-        ``gyro_bias_ramp``, ``pitot`` or ``vanes``; vanes on a quadrotor.
+        ``gyro_bias_ramp``, ``pitot``, ``vanes`` or ``compass``; vanes on a quadrotor.
     """
     rest = resolve_rest(rest_s)
     ramp = resolve_ramp(gyro_bias_ramp)
+    mag_errors = resolve_compass(seed, compass)
     ss = np.random.SeedSequence(int(seed))
     r_prof, r_err, r_imu, r_gps, r_att, r_arsp = (np.random.default_rng(s) for s in ss.spawn(6))
     prof_seed = int(r_prof.integers(0, 2**31 - 1))
@@ -311,6 +323,13 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                              else None, "barometer": float(baro_rate)},
                       ref=prof.ref, wind=np.asarray(prof.wind_ned, dtype=np.float64),
                       earth_rotation=earth_rotation, inertial_traj_gyro=False)
+    if mag_errors is not None:
+        thr = own_engine_throttle(traj.accel, traj.airspeed, prof.vehicle, prof.gravity)
+        flight.truth["mag"] = attach_compass(
+            flight.log, mag_errors, seed, euler=flight.trajectory.euler, t_flight=t_imu + b,
+            throttle_flight=thr, reference=prof.ref)
+        flight.truth["mag"]["throttle_model"] = ("own engine: fprlog.sim.compass."
+                                                 "own_engine_throttle (specific force, airspeed)")
     return flight
 
 

@@ -36,8 +36,9 @@ in the roles of :func:`~fprlog.sim.flight.simulate_flight` (schedule, sensor
 errors, IMU noise, GPS, attitude, air-data noise: the same seed draws the same sensor
 errors in both engines), child 6 draws the wind, child 7 seeds JSBSim's own
 generator (``simulation/randomseed``, used by its turbulence), child 8 the rest
-periods (``rest_s``, :mod:`fprlog.sim.rest`) and child 9 the hidden air-data errors,
-as in the own engine (:func:`fprlog.sim.airdata.resolve_air_data`). Same seed and
+periods (``rest_s``, :mod:`fprlog.sim.rest`), child 9 the hidden air-data errors,
+as in the own engine (:func:`fprlog.sim.airdata.resolve_air_data`), and children 10 and 11
+the compass's hidden errors and noise (:mod:`fprlog.sim.compass`). Same seed and
 arguments -> the same flight, bit for bit.
 """
 
@@ -59,6 +60,7 @@ from fprlog.flightlog import Stream
 from fprlog.geodesy import geodetic2ned, ned2geodetic, normal_gravity
 from fprlog.rotations import euler2dcm, wrap_pi
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.compass import CompassErrors, attach_compass, resolve_compass
 from fprlog.sim.airdata import (PitotErrors, VaneErrors, air_data_truth,
                                 ardupilot_airspeed_params, attach_air_data, resolve_air_data)
 from fprlog.sim.autopilot import (AirState, Controls, FixedWingAutopilot, Manoeuvre,
@@ -180,6 +182,7 @@ _RECORD = (
     ("rho", "atmosphere/rho-slugs_ft3", SLUG_FT3), ("p_static", "atmosphere/P-psf", PSF),
     ("temp", "atmosphere/T-R", RANKINE),
     ("time", "simulation/sim-time-sec", 1.0),
+    ("throttle", "fcs/throttle-cmd-norm", 1.0),
 )
 
 
@@ -364,7 +367,8 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                            rest_s: tuple[float, float] = (0.0, 0.0),
                            gyro_bias_ramp: float | tuple[float, float, float] = 0.0,
                            pitot: str | dict | PitotErrors = "random",
-                           vanes: bool | str | dict | VaneErrors | None = False
+                           vanes: bool | str | dict | VaneErrors | None = False,
+                           compass: bool | str | dict | CompassErrors | None = None
                            ) -> SimulatedFlight:
     """Fly ``aircraft`` in JSBSim through a seeded manoeuvre schedule; return the logged flight.
 
@@ -423,6 +427,10 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     pitot, vanes
         The hidden air-data errors and whether vanes are fitted, as
         :func:`~fprlog.sim.flight.simulate_flight` (the same seed draws the same ones).
+    compass : None, bool, "random", "none", dict or CompassErrors
+        Fit a magnetometer, as :func:`~fprlog.sim.flight.simulate_flight` (the same seed
+        draws the same errors); the motor interference follows JSBSim's throttle command
+        ``fcs/throttle-cmd-norm`` (0..1).
 
     Returns
     -------
@@ -465,6 +473,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     spec = AIRCRAFT[aircraft]
     fixed_wing = spec.vehicle == "fixed_wing"
     air = resolve_air_data(seed, pitot, vanes)
+    mag_errors = resolve_compass(seed, compass)
     if air.vanes is not None and not fixed_wing:
         raise ValueError(f"vanes are fitted to fixed wings only, not to the {aircraft}")
 
@@ -687,4 +696,9 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                              "barometer": float(baro_rate)},
                       ref=(lat0, lon0, h0), wind=wind, earth_rotation=True,
                       inertial_traj_gyro=True)
+    if mag_errors is not None:
+        flight.truth["mag"] = attach_compass(
+            flight.log, mag_errors, seed, euler=flight.trajectory.euler, t_flight=t_imu + b,
+            throttle_flight=np.clip(cols["throttle"][sl], 0.0, 1.0), reference=(lat0, lon0, h0))
+        flight.truth["mag"]["throttle_model"] = "JSBSim fcs/throttle-cmd-norm"
     return flight

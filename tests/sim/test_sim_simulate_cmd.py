@@ -54,6 +54,12 @@ def test_format_option_and_errors_file_round_trip(tmp_path):
     (["--profile", "m1", "--seed", "1", "--pitot-noise-pa", "-1"], "--pitot-noise-pa"),
     (["--profile", "m1", "--seed", "1", "--pitot-offset-pa", "nan"], "--pitot-offset-pa"),
     (["--profile", "copter", "--seed", "1", "--vanes", "--format", "ulg"], "fixed wings"),
+    (["--profile", "m1", "--seed", "1", "--compass-hard-iron", "1,2"], "--compass-hard-iron"),
+    (["--profile", "m1", "--seed", "1", "--compass-soft-iron", "1,1,1,0.5,0,0.1,3"],
+     "--compass-soft-iron"),
+    (["--profile", "m1", "--seed", "1", "--compass-noise", "-1"], "--compass-noise"),
+    (["--profile", "m1", "--seed", "1", "--compass-soft-iron", "1,1,1e-9,0,0,0"],
+     "well conditioned"),
 ])
 def test_bad_options_exit_2_with_one_message(tmp_path, capsys, args, needle):
     assert main(["simulate", str(tmp_path / "x.tlog"), *args]) == 2
@@ -116,3 +122,26 @@ def test_sample_logs_are_what_the_documented_command_writes(tmp_path):
     for p in written:
         assert (SAMPLE_LOGS / p.name).read_bytes() == p.read_bytes(), \
             f"sample_logs/{p.name} is stale: run sh sample_logs/regenerate.sh"
+
+
+def test_compass_options(tmp_path, capsys):
+    """A compass with seeded errors by default; the options set parts of it or switch it off."""
+    out = tmp_path / "c.bin"
+    assert main(["simulate", str(out), "--profile", "copter", "--seed", "3", "--duration", "10",
+                 "--compass-hard-iron", "100,-50,20", "--compass-motor", "5,0,-5",
+                 "--compass-noise", "0", "--compass-in-effect", "exact"]) == 0
+    assert "compass: hidden hard iron (100.0, -50.0, 20.0) mGauss" in capsys.readouterr().out
+    mag = json.loads((tmp_path / "c.truth.json").read_text())["mag"]
+    assert mag["b_mgauss"] == [100.0, -50.0, 20.0] and mag["noise_mgauss"] == 0.0
+    assert mag["c_mgauss_per_throttle"] == [5.0, 0.0, -5.0] and mag["A"][0][0] != 1.0
+    assert mag["in_effect"] == mag["ardupilot"]
+    assert main(["simulate", str(tmp_path / "p.tlog"), "--profile", "plane", "--seed", "3",
+                 "--duration", "10", "--compass-errors", "none",
+                 "--compass-soft-iron", "1.1,1,0.9,0.02,0,0"]) == 0
+    mag = json.loads((tmp_path / "p.truth.json").read_text())["mag"]
+    assert mag["b_mgauss"] == [0.0, 0.0, 0.0] and mag["A"][0] == [1.1, 0.02, 0.0]
+    capsys.readouterr()
+    assert main(["simulate", str(tmp_path / "n.tlog"), "--profile", "plane", "--seed", "3",
+                 "--duration", "10", "--no-compass"]) == 0
+    assert "compass: " not in capsys.readouterr().out
+    assert "mag" not in json.loads((tmp_path / "n.truth.json").read_text())

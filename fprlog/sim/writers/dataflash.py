@@ -35,6 +35,13 @@ PARM  QNff                INS_* calibration in effect, ARSPD_TYPE, and on a fixe
                           ARSPD_AUTOCAL 0
 MSG   QZ                  firmware string, frame, simulator note
 MODE  QMBB                AUTO
+MAG   QBhhhhhhhhhBI       with a simulated compass only (:data:`COMPASS_MESSAGES`): MagX..
+                          int16 mGauss, the raw field corrected with the in-effect
+                          COMPASS_* (as ``compass.get_field``), OfsX.. = COMPASS_OFS, MOX..
+                          = COMPASS_MOT x throttle (the motor offset applied), Health 1
+CTUN  Qffffffefffhh       with a compass: ArduCopter's layout, ThO throttle 0..1
+      (Copter) or         (quadrotor); ArduPlane's, ThO throttle % (fixed wing)
+      Qccccffff (Plane)
 ====  ==================  ==============================================
 """
 
@@ -46,6 +53,8 @@ import struct
 import numpy as np
 from pymavlink.DFReader import FORMAT_TO_STRUCT
 
+from fprlog.compass_calibration import apply_ardupilot
+from fprlog.flightlog import MAG_COLUMNS
 from fprlog.sim.flight import WALL_EPOCH
 from fprlog.sim.writers.formats import check_format_holds
 
@@ -65,6 +74,12 @@ MESSAGES: dict[str, tuple[int, str, str]] = {
     "MODE": (115, "QMBB", "TimeUS,Mode,ModeNum,Rsn"),
     "IMU": (162, "QBffffffIIfBBHH", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ,EG,EA,T,GH,AH,GHz,AHz"),
 }
+#: written only for a flight with a compass (so logs without one keep their bytes)
+COMPASS_MESSAGES: dict[str, tuple[int, str, str]] = {
+    "MAG": (140, "QBhhhhhhhhhBI", "TimeUS,I,MagX,MagY,MagZ,OfsX,OfsY,OfsZ,MOX,MOY,MOZ,Health,S"),
+    "CTUN": (5, "Qffffffefffhh", "TimeUS,ThI,ABst,ThO,ThH,DAlt,Alt,BAlt,DSAlt,SAlt,TAlt,DCRt,CRt"),
+    "CTUN_PLANE": (5, "Qccccffff", "TimeUS,NavRoll,Roll,NavPitch,Pitch,ThO,RdrOut,ThD,As"),
+}
 _FMT_FORMAT, _FMT_COLUMNS = "BBnNZ", "Type,Length,Name,Format,Columns"
 _GPS_EPOCH_UNIX = 315964800.0      # 1980-01-06T00:00:00Z
 _GPS_LEAP_S = 18.0                 # GPS - UTC since 2017
@@ -82,9 +97,10 @@ def _scale(fmt: str) -> list[float | None]:
 class _Encoder:
     """Packs records of the messages in :data:`MESSAGES` (fixed-point fields rounded)."""
 
-    def __init__(self) -> None:
+    def __init__(self, messages: dict[str, tuple[int, str, str]] = MESSAGES) -> None:
+        self.messages = messages
         self.packers = {name: (mid, _struct(fmt), _scale(fmt), fmt)
-                        for name, (mid, fmt, _) in MESSAGES.items()}
+                        for name, (mid, fmt, _) in messages.items()}
         self.fmt = _struct(_FMT_FORMAT)
 
     def fmt_record(self, mid: int, name: str, fmt: str, cols: str) -> bytes:
@@ -94,7 +110,8 @@ class _Encoder:
 
     def header(self) -> bytes:
         out = [self.fmt_record(_FMT_ID, "FMT", _FMT_FORMAT, _FMT_COLUMNS)]
-        out += [self.fmt_record(mid, name, fmt, cols) for name, (mid, fmt, cols) in MESSAGES.items()]
+        out += [self.fmt_record(mid, name.split("_")[0], fmt, cols)
+                for name, (mid, fmt, cols) in self.messages.items()]
         return b"".join(out)
 
     def record(self, name: str, values: tuple) -> bytes:
@@ -178,6 +195,35 @@ def _baro_records(flight) -> list:
             for k in range(len(s))]
 
 
+def _compass_records(flight) -> list:
+    """MAG (corrected field, offsets, motor offset) and CTUN (throttle) of a simulated compass."""
+    if not flight.log.mag:
+        return []
+    mag, load = flight.log.mag[0], flight.log.extra["motor_load"]
+    cal = mag.notes["calibration_in_effect"]
+    thr = np.interp(mag.time, load.time, load["throttle"])
+    field = apply_ardupilot(mag.stack(MAG_COLUMNS), cal, 0, load={"throttle": thr})
+    ofs = [cal.get(f"COMPASS_OFS_{a}", 0.0) for a in "XYZ"]
+    mot = np.array([cal.get(f"COMPASS_MOT_{a}", 0.0) for a in "XYZ"])
+    mo = thr[:, None] * mot if cal.get("COMPASS_MOTCT", 0.0) == 1.0 else np.zeros((len(thr), 3))
+    i16 = lambda x: int(np.clip(np.rint(x), -32768, 32767))  # noqa: E731
+    us = _us(mag.time)
+    recs = [(int(us[k]), 9, "MAG", (int(us[k]), 0, *map(i16, field[k]), *map(i16, ofs),
+                                    *map(i16, mo[k]), 1, int(us[k]) % 2**32))
+            for k in range(len(mag))]
+    us_l = _us(load.time)
+    th = load["throttle"]
+    if flight.truth["vehicle"] == "fixed_wing":
+        recs += [(int(us_l[k]), 10, "CTUN_PLANE", (int(us_l[k]), 0.0, 0.0, 0.0, 0.0,
+                                                   100.0 * th[k], 0.0, 100.0 * th[k], 0.0))
+                 for k in range(len(load))]
+    else:
+        recs += [(int(us_l[k]), 10, "CTUN", (int(us_l[k]), th[k], 0.0, th[k], 0.45, 0.0, 0.0,
+                                             0.0, 0.0, 0.0, 0.0, 0, 0))
+                 for k in range(len(load))]
+    return recs
+
+
 def _start_records(flight) -> list:
     us0 = int(_us(flight.log.imu[0].time[0]))
     vehicle = flight.truth["vehicle"]
@@ -200,9 +246,16 @@ def dataflash_bytes(flight) -> tuple[bytes, dict]:
         The flight has vanes (``log.extra["flow_angles"]``): ArduPilot logs none.
     """
     check_format_holds("bin", vanes="flow_angles" in flight.log.extra)
-    enc = _Encoder()
+    messages = dict(MESSAGES)
+    if flight.log.mag:
+        plane = flight.truth["vehicle"] == "fixed_wing"
+        messages["MAG"] = COMPASS_MESSAGES["MAG"]
+        key = "CTUN_PLANE" if plane else "CTUN"
+        messages[key] = COMPASS_MESSAGES[key]
+    enc = _Encoder(messages)
     recs = (_start_records(flight) + _imu_records(flight) + _gps_records(flight)
-            + _att_records(flight) + _arsp_records(flight) + _baro_records(flight))
+            + _att_records(flight) + _arsp_records(flight) + _baro_records(flight)
+            + _compass_records(flight))
     recs.sort(key=lambda r: (r[0], r[1]))
     buf = io.BytesIO()
     buf.write(enc.header())
@@ -216,5 +269,8 @@ def dataflash_bytes(flight) -> tuple[bytes, dict]:
                                 "GPS.Lat/Lng": "1e-7 deg", "GPA.HAcc/VAcc/SAcc": "1 cm(/s)",
                                 "ARSP": "float32, Temp 0.01 degC",
                                 "BARO": "float32, Temp 0.01 degC"},
-               "formats": {k: v[1] for k, v in MESSAGES.items()}}
+               "formats": {k.split("_")[0]: v[1] for k, v in messages.items()}}
+    if flight.log.mag:
+        details["quantisation"]["MAG"] = "1 mGauss (int16)"
+        counts["CTUN"] = counts.pop("CTUN_PLANE", counts.get("CTUN", 0))
     return buf.getvalue(), details

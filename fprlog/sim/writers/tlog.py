@@ -19,7 +19,7 @@ PARAM_VALUE          once         INS_GYROFFS_* (rad/s), INS_ACCOFFS_* (m/s^2), 
                                   ARSPD_TYPE, and on a fixed wing ARSPD_RATIO (the
                                   configured ratio), ARSPD_OFFSET (Pa), ARSPD_AUTOCAL 0
 RAW_IMU              IMU rate     acc int16 milli-g (1 g = 9.80665 m/s^2), gyro int16
-                                  mrad/s, mag mGauss, time_usec = boot us
+                                  mrad/s, mag int16 mGauss, time_usec = boot us
 HIGHRES_IMU          IMU rate     instead of RAW_IMU with ``imu_message="highres"``: float32
                                   acc m/s^2, gyro rad/s, mag gauss, time_usec = boot us
 GPS_RAW_INT          GPS rate     lat/lon 1e-7 deg, alt mm (MSL = ellipsoid here),
@@ -30,12 +30,19 @@ GLOBAL_POSITION_INT  att. rate    EKF-like position (the true one): 1e-7 deg, mm
 VFR_HUD              att. rate    airspeed m/s: the pitot's indicated airspeed, as
                                   ArduPlane sends it (ground speed on copters, as
                                   ArduCopter without an airspeed sensor), ground speed,
-                                  heading deg
+                                  heading deg, throttle % (the simulated compass's
+                                  motor load; 55 / 45 without a compass)
 SCALED_PRESSURE      baro rate    press_abs hPa (static), temperature cdegC (the
                                   barometer's), press_diff hPa and
                                   temperature_press_diff cdegC (the airspeed sensor's;
                                   0 without one)
 ==================== ============ ==========================================
+
+The compass (RAW_IMU / HIGHRES_IMU ``xmag..``): with a simulated one (``log.mag``), the
+field ArduPilot sends, ``compass.get_field(0)``: the raw one corrected with the in-effect
+COMPASS_* parameters (written as PARAM_VALUE) and the throttle
+(:func:`fprlog.sim.compass.logged_field`); without one, the error-free field of
+:data:`EARTH_FIELD_NED_MGAUSS`.
 
 ArduPilot streams no vane angles (``AOA_SSA`` is computed from airspeed, wind and
 velocity): a flight with vanes cannot be written as a tlog
@@ -50,6 +57,7 @@ import struct
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from fprlog.sim.compass import logged_field
 from fprlog.sim.flight import WALL_EPOCH
 from fprlog.sim.rest import housekeeping_times
 from fprlog.sim.writers.formats import check_format_holds
@@ -76,12 +84,20 @@ def _cdeg_heading(yaw: np.ndarray) -> np.ndarray:
     return np.rint(np.degrees(yaw) % 360.0 * 100.0).astype(np.int64) % 36000
 
 
+def _compass_mgauss(flight) -> np.ndarray:
+    """The field ArduPilot sends at each IMU sample (mGauss): the simulated compass's, or the
+    error-free one without a compass."""
+    if flight.log.mag:
+        return logged_field(flight.log)
+    return np.einsum("nji,j->ni", flight.trajectory.dcm, EARTH_FIELD_NED_MGAUSS)
+
+
 def _raw_imu(flight) -> list:
     imu = flight.log.imu[0]
     t_us = np.rint(imu.time * 1e6).astype(np.int64)
     acc = _i16(imu.stack(("accel_x", "accel_y", "accel_z")) / GRAVITY_MSS * 1000.0)
     gyr = _i16(imu.stack(("gyro_x", "gyro_y", "gyro_z")) * 1000.0)
-    mag = _i16(np.einsum("nji,j->ni", flight.trajectory.dcm, EARTH_FIELD_NED_MGAUSS))
+    mag = _i16(_compass_mgauss(flight))
     recs = []
     for k in range(len(imu)):
         a, g, m = acc[k].tolist(), gyr[k].tolist(), mag[k].tolist()
@@ -95,7 +111,7 @@ def _highres_imu(flight) -> list:
     t_us = np.rint(imu.time * 1e6).astype(np.int64)
     acc = imu.stack(("accel_x", "accel_y", "accel_z"))
     gyr = imu.stack(("gyro_x", "gyro_y", "gyro_z"))
-    mag = np.einsum("nji,j->ni", flight.trajectory.dcm, EARTH_FIELD_NED_MGAUSS) * 1e-3
+    mag = _compass_mgauss(flight) * 1e-3
     recs = []
     for k in range(len(imu)):
         a, g, m = acc[k].tolist(), gyr[k].tolist(), mag[k].tolist()
@@ -142,14 +158,18 @@ def _attitude_group(flight) -> list:
         aspd = np.interp(att.time, flight.log.airspeed.time, flight.log.airspeed["airspeed"])
     else:
         aspd = gspeed
-    throttle = 55 if flight.truth["vehicle"] == "fixed_wing" else 45
+    if "motor_load" in flight.log.extra:
+        load = flight.log.extra["motor_load"]
+        throttle = np.rint(100.0 * np.interp(att.time, load.time, load["throttle"])).astype(int)
+    else:
+        throttle = np.full(len(att), 55 if flight.truth["vehicle"] == "fixed_wing" else 45)
     recs = []
     for k in range(len(att)):
         a = (int(ms[k]), float(att["roll"][k]), float(att["pitch"][k]), float(att["yaw"][k]),
              *map(float, rates[k]))
         g = (int(ms[k]), int(lat[k]), int(lon[k]), int(alt[k]), int(rel[k]),
              *map(int, v_cm[k]), int(hdg[k]))
-        v = (float(aspd[k]), float(gspeed[k]), int(hdg[k] // 100), throttle,
+        v = (float(aspd[k]), float(gspeed[k]), int(hdg[k] // 100), int(throttle[k]),
              float(gp["height"][k]), float(-gp["vel_d"][k]))
         recs.append((int(t_us[k]), 6, lambda mv, a=a: mv.attitude_encode(*a)))
         recs.append((int(t_us[k]), 7, lambda mv, g=g: mv.global_position_int_encode(*g)))
@@ -248,4 +268,8 @@ def tlog_bytes(flight, imu_message: str = "raw") -> tuple[bytes, dict]:
         "vfr_hud_airspeed": ("airspeed sensor, indicated" if flight.log.airspeed is not None
                              else "ground speed (no airspeed sensor)"),
     }
+    if flight.log.mag:
+        details["compass"] = (f"{imu_name} xmag..: the raw field corrected with the in-effect "
+                              "COMPASS_* parameters (PARAM_VALUE) and the VFR_HUD throttle, "
+                              + ("int16 mGauss" if imu_message == "raw" else "float32 gauss"))
     return buf.getvalue(), details

@@ -53,6 +53,13 @@ topic                     rate          content
 ``airflow_aoa``,          airspeed      aoa_rad / slip_rad (the vanes, rad), valid 1
 ``airflow_slip``          rate          (only for a flight with vanes; layouts of
 (with vanes only)                       PX4's msg/airflow_aoa.msg, airflow_slip.msg)
+``sensor_mag``            IMU rate      with a simulated compass only: x, y, z gauss
+(with a compass only)                   (float32) as PX4 v1.11's driver publishes it,
+                                        calibrated: (raw - CAL_MAG0_OFF) .* SCALE
+                                        (:func:`fprlog.sim.compass.px4_in_effect`),
+                                        device_id CAL_MAG0_ID, is_external 1
+``actuator_controls_0``   IMU rate      control[3] = the throttle (0..1), with a
+(with a compass only)                   compass only
 ``vehicle_status``        1 Hz          vehicle_type (1 rotary wing, 2 fixed wing),
                                         system_type = MAV_TYPE, armed (standby in
                                         rest periods), AUTO_MISSION
@@ -78,7 +85,9 @@ import numpy as np
 
 from fprlog.atmosphere import RHO0_KGPM3, eas2tas
 from fprlog.rotations import euler2quat
+from fprlog.flightlog import MAG_COLUMNS
 from fprlog.sim.airdata import logged_density
+from fprlog.sim.compass import px4_in_effect
 from fprlog.sim.flight import WALL_EPOCH
 from fprlog.sim.rest import housekeeping_times
 
@@ -137,6 +146,12 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
     "airflow_slip": [
         ("uint64_t", "timestamp"), ("float", "slip_rad"), ("bool", "valid"),
         ("uint8_t[3]", "_padding0")],
+    "sensor_mag": [
+        ("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"), ("uint32_t", "device_id"),
+        ("float", "x"), ("float", "y"), ("float", "z"), ("float", "temperature"),
+        ("uint32_t", "error_count"), ("bool", "is_external"), ("uint8_t[7]", "_padding0")],
+    "actuator_controls_0": [
+        ("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"), ("float[8]", "control")],
     "vehicle_status": [
         ("uint64_t", "timestamp"), ("uint64_t", "nav_state_timestamp"),
         ("uint32_t", "onboard_control_sensors_present"),
@@ -380,6 +395,28 @@ def _vanes(flight, msg_ids: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
+def _compass(flight, msg_ids: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """sensor_mag (PX4 v1.11: the driver's calibrated field, gauss) and actuator_controls_0
+    (control[3] throttle) of a simulated compass."""
+    mag, load = flight.log.mag[0], flight.log.extra["motor_load"]
+    cal = px4_in_effect(mag.notes["calibration_in_effect"])
+    off = np.array([cal[f"CAL_MAG0_{a}OFF"] for a in "XYZ"])
+    scale = np.array([cal[f"CAL_MAG0_{a}SCALE"] for a in "XYZ"])
+    field = (mag.stack(MAG_COLUMNS) / 1000.0 - off) * scale
+    arr = _table("sensor_mag", msg_ids[0], len(mag))
+    arr["timestamp"] = arr["timestamp_sample"] = _us(mag.time)
+    arr["device_id"] = int(cal["CAL_MAG0_ID"])
+    arr["x"], arr["y"], arr["z"] = field[:, 0], field[:, 1], field[:, 2]
+    arr["temperature"] = 35.0
+    arr["is_external"] = 1
+    act = _table("actuator_controls_0", msg_ids[1], len(load))
+    act["timestamp"] = act["timestamp_sample"] = _us(load.time)
+    control = np.zeros((len(load), 8))
+    control[:, 3] = load["throttle"]
+    act["control"] = control
+    return arr, act
+
+
 def _status(flight, msg_id: int, t0: float, t1: float) -> np.ndarray:
     vehicle = flight.truth["vehicle"]
     times = np.arange(np.ceil(t0), np.floor(t1) + 1.0)
@@ -400,8 +437,13 @@ def _definitions(flight, t0_us: int, vehicle: str, topics: list[str]) -> bytes:
            _record(b"B", bytes(16) + struct.pack("<3Q", 0, 0, 0))]
     out += [_record(b"I", _key_value(typ, key, value)) for typ, key, value in _info(vehicle)]
     out += [_format_record(t) for t in topics]
-    out += [_record(b"P", _key_value(typ, name, value))
-            for name, (typ, value) in px4_params(vehicle).items()]
+    params = px4_params(vehicle)
+    if flight.log.mag:
+        cal = px4_in_effect(flight.log.mag[0].notes["calibration_in_effect"])
+        params.update({k: ("int32_t", int(v)) if k.endswith(("_ID", "_ROT")) else ("float", v)
+                       for k, v in cal.items()})
+        params = dict(sorted(params.items()))
+    out += [_record(b"P", _key_value(typ, name, value)) for name, (typ, value) in params.items()]
     return b"".join(out)
 
 
@@ -430,6 +472,8 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
     topics.append("vehicle_air_data")
     if vanes:
         topics += ["airflow_aoa", "airflow_slip"]
+    if flight.log.mag:
+        topics += ["sensor_mag", "actuator_controls_0"]
     topics.append("vehicle_status")
     ids = {t: i for i, t in enumerate(topics)}
 
@@ -444,6 +488,9 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
     if vanes:
         tables["airflow_aoa"], tables["airflow_slip"] = _vanes(
             flight, (ids["airflow_aoa"], ids["airflow_slip"]))
+    if flight.log.mag:
+        tables["sensor_mag"], tables["actuator_controls_0"] = _compass(
+            flight, (ids["sensor_mag"], ids["actuator_controls_0"]))
     starts = [float(s.time[0]) for _, s in flight.log.streams() if len(s)]
     ends = [float(s.time[-1]) for _, s in flight.log.streams() if len(s)]
     t0, t1 = min(starts), max(ends)
@@ -489,6 +536,7 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
                                 "vehicle_attitude.q": "float32",
                                 "airspeed": "float32", "differential_pressure": "float32",
                                 "vehicle_air_data": "float32", "airflow_aoa/slip": "float32",
+                                "sensor_mag": "float32 gauss",
                                 "timestamps": "1 us"},
                "formats": {t: _format_record(t)[3:].decode("ascii") for t in topics}}
     return head + subs + logs + data, details
