@@ -97,6 +97,9 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                             f"{o.max_segments} ({sum(s.duration for s in capped):.0f} s of "
                             f"flight): the estimate uses {len(used)}")
     with clock.stage("fit"):
+        from fprlog.model.kernels import compile_sweep
+
+        compile_sweep()
         problem = build_problem(prep, windows, params, outputs, o.gps_time_offset,
                                 yaw_reset=has_yaw_reset(faults),
                                 earth_rotation=o.earth_rotation)

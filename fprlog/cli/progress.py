@@ -15,8 +15,8 @@ A stage may say what it is doing and how far along it is with
 :meth:`StageProgress.detail` (the fit's robust rounds, the UKF's fraction of
 flight filtered); on a terminal that updates the live line, elsewhere it is not
 printed (one line per stage). :func:`kernels_need_compiling` tells whether the
-first fit will compile numba's kernels (about two minutes on a small machine,
-once per installation), so the fit stage can say so.
+fit will compile the model kernel (about 10 s on a small machine, once per
+installation and kernel source: :mod:`fprlog.jit`), so the fit stage can say so.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from typing import IO, Sequence
 __all__ = ["StageProgress", "kernels_need_compiling", "COMPILING"]
 
 #: what the fit stage says when numba has no cached kernels yet
-COMPILING = "compiling kernels, first run only (minutes on a small machine)"
+COMPILING = "compiling the model kernel, first run only (about 10 s)"
 
 #: what each calibration stage does, as the progress line says it
 STAGE_TEXT = {
@@ -48,22 +48,14 @@ STAGE_TEXT = {
 
 
 def kernels_need_compiling() -> bool:
-    """True when numba's on-disk cache holds none of the model's cached kernels (the
-    first run after an install or a change of the kernels; which kernels a run uses
-    depends on the machine, so one cached kernel means the first run is over).
-
-    Looks only at the cache index files (no compilation); False when that cannot be told.
-    """
+    """True when the model kernel is neither compiled in this process nor in fprlog's
+    on-disk cache (:mod:`fprlog.jit`): the first run after an install, a change of the
+    kernel's source or a cleared cache. False when that cannot be told."""
     try:
-        from numba.core.registry import CPUDispatcher
-
-        import fprlog.model.kernels as kernels
+        from fprlog.model.kernels import sweep_is_cached
     except Exception:  # noqa: BLE001 - a hint only
         return False
-    indexes = [getattr(getattr(obj._cache, "_cache_file", None), "_index_path", None)
-               for obj in vars(kernels).values() if isinstance(obj, CPUDispatcher)]
-    indexes = [i for i in indexes if i is not None]
-    return bool(indexes) and not any(os.path.exists(i) for i in indexes)
+    return not sweep_is_cached()
 
 
 class StageProgress:

@@ -5,8 +5,8 @@ initial state per segment. It wraps one :class:`fprlog.model.problem.OutputError
 per segment. Segment ``k``'s residuals depend only on the common parameters and on
 its own initial states and attitude offsets, so the Jacobian is block angular
 (:class:`fprlog.optimizers.block_angular.BlockAngularJacobian`): each block costs
-``n_common + n_local`` complex-step simulations of that segment alone instead of
-``n_common + n_local K`` simulations of the whole flight, and is stored alone (memory
+``2 (n_common + n_local) + 1`` simulations of that segment alone (central differences)
+instead of ``2 (n_common + n_local K) + 1`` of the whole flight, and is stored alone (memory
 O(m), not O(m K)). The built-in least-squares methods solve their steps on the blocks
 and :func:`joint_covariance` eliminates the local parameters segment by segment
 (:func:`common_system`), so a fit and its uncertainty cost time linear in the number
@@ -88,14 +88,11 @@ class JointProblem(BatchedMethods):
         without a prior that pair is a flat valley the fit wanders along to the bounds.
         Prior rows belong to no output slice, keep weight 1 and are marked in
         ``prior_rows``.
-    exact_steps : bool
+    central_steps : bool
         The Jacobian the optimizer's steps use (:meth:`jacobian_blocks`,
-        :meth:`jacobian`): exact by complex step (default), or forward differences at a
-        quarter of the cost. Forward differences divide the fast-math kernel's last
-        digits, which depend on how LLVM vectorised a loop for the arrays' memory
-        alignment, by ``h``: the same log then gave a gyro bias differing in its 8th digit
-        between a batch's worker processes, so batch results were not reproducible. The
-        covariance (:meth:`weighted_system`) always uses the exact one.
+        :meth:`jacobian`): central differences (default, 1e-8 of a column or better where
+        the column is not weak), or forward differences at half the cost (about 1e-6). The covariance
+        (:meth:`weighted_system`) always uses central differences.
 
     Attributes
     ----------
@@ -118,9 +115,9 @@ class JointProblem(BatchedMethods):
                  time_offset_max: float = 0.5, ranges: str = "mems",
                  problems: list[OutputErrorProblem] | None = None,
                  priors: dict[str, float] | None = None,
-                 exact_steps: bool = True) -> None:
+                 central_steps: bool = True) -> None:
         self.common = list(common)
-        self.exact_steps = bool(exact_steps)
+        self.central_steps = bool(central_steps)
         self.priors = dict(priors or {})
         unknown = [n for n in self.priors if n not in local]
         if unknown:
@@ -237,26 +234,27 @@ class JointProblem(BatchedMethods):
         """One objective per (segment, channel)."""
         return len(self.output_slices)
 
-    def raw_residuals_and_blocks(self, theta: np.ndarray, *, exact: bool = True
+    def raw_residuals_and_blocks(self, theta: np.ndarray, *, central: bool = True
                                  ) -> tuple[np.ndarray, BlockAngularJacobian]:
         """Residuals and Jacobian before the robust weights, as its blocks.
 
         Segment ``k``'s rows depend on the common parameters and its own local ones
         only: its block is that segment problem's Jacobian
-        (:meth:`fprlog.model.problem.OutputErrorProblem.residuals_and_jacobian`, exact
-        by complex step or by forward differences;
+        (:meth:`fprlog.model.problem.OutputErrorProblem.residuals_and_jacobian`, by
+        central or forward differences;
         :class:`fprlog.optimizers.block_angular.BlockAngularJacobian`). Counts
-        ``n_common + n_local`` simulations (one more without ``exact``) and one Jacobian.
+        ``2 (n_common + n_local) + 1`` simulations of the flight (``n_common + n_local + 1``
+        with forward differences) and one Jacobian.
         """
         theta = self._check(theta)
         key = theta.tobytes()
-        cached = self._jac_cache.get(exact)
+        cached = self._jac_cache.get(central)
         if cached is None or cached[0] != key:
             r = np.empty(self.n_residuals)
             blocks = []
             n_prior = self._prior_idx.size
             for k, p in enumerate(self.problems):
-                rk, Jk = p.residuals_and_jacobian(self.segment_theta(theta, k)[0], exact=exact)
+                rk, Jk = p.residuals_and_jacobian(self.segment_theta(theta, k)[0], central=central)
                 if n_prior:
                     rk = np.r_[rk, self._prior_residuals(theta, k)[0]]
                     Jp = np.zeros((n_prior, Jk.shape[1]))
@@ -264,22 +262,22 @@ class JointProblem(BatchedMethods):
                     Jk = np.vstack([Jk, Jp])
                 r[self._rows[k]] = rk
                 blocks.append(Jk)
-            self.nfev += self.n_common + self.n_local + (0 if exact else 1)
+            self.nfev += (2 if central else 1) * (self.n_common + self.n_local) + 1
             self.njev += 1
             cached = (key, r, BlockAngularJacobian(self.n_residuals, self._rows, blocks,
                                                    self.n_common))
-            self._jac_cache[exact] = cached
+            self._jac_cache[central] = cached
         return cached[1].copy(), cached[2]
 
     def raw_residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`raw_residuals_and_blocks` (exact) with the Jacobian dense, shape (m, n)."""
+        """:meth:`raw_residuals_and_blocks` (central differences), the Jacobian dense, (m, n)."""
         r, J = self.raw_residuals_and_blocks(theta)
         return r, J.toarray()
 
     def jacobian_blocks(self, theta: np.ndarray) -> BlockAngularJacobian:
         """d residuals / d theta (robust weights applied), as its blocks, for the
-        optimizer's steps (``exact_steps``)."""
-        _, J = self.raw_residuals_and_blocks(theta, exact=self.exact_steps)
+        optimizer's steps (``central_steps``)."""
+        _, J = self.raw_residuals_and_blocks(theta, central=self.central_steps)
         return J.scale_rows(self.row_weight)
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
@@ -293,7 +291,7 @@ class JointProblem(BatchedMethods):
         new = JointProblem([], common, local=local, fixed={**self.fixed, **fixed},
                            time_offset_max=self.time_offset_max, ranges=self.ranges,
                            problems=self.problems, priors=self.priors,
-                           exact_steps=self.exact_steps)
+                           central_steps=self.central_steps)
         new.row_weight = self.row_weight.copy()
         new._errors = self._errors
         return new

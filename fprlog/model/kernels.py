@@ -1,11 +1,12 @@
-"""Numba kernels: the kinematic model integrated on the IMU clock, outputs and residuals.
+"""Numba kernel: the kinematic model integrated on the IMU clock, outputs and residuals.
 
-One kernel serves both state forms and both number types: compiled for float64
-it simulates, compiled for complex128 it gives complex-step derivatives
-(Squire & Trapp, SIAM Review 40(1), 1998; Martins, Sturdza & Alonso, ACM TOMS
-29(3), 2003), exact to machine precision. The code is therefore written with
-complex-analytic operations only: no ``abs``, ``max`` or ``atan2`` on model
-values; branches and quadrant fixes look at real parts (:func:`_atan2`).
+One kernel, :func:`sweep`, compiled once for one signature (float64 arrays) and kept in
+fprlog's on-disk cache (:mod:`fprlog.jit`): it simulates B parameter sets one after
+the other and writes their weighted residuals. Derivatives are central differences
+of it (:meth:`fprlog.model.problem.OutputErrorProblem.residuals_and_jacobian`); the
+kernel is compiled without fast-math flags, so that its results do not depend on how
+LLVM vectorised a loop for the arrays' memory alignment, and a difference quotient is
+the same in every process. It releases the GIL, so segments run in parallel threads.
 
 State (10 values): velocity (body ``u v w`` for the study's form, NED for the
 navigation form), attitude as a unit quaternion ``qw qx qy qz`` (body -> NED,
@@ -43,13 +44,12 @@ model, so that a division is not guarded by a zero test (which stops vectorisati
 
 from __future__ import annotations
 
-from types import FunctionType
-
 import numpy as np
-from numba import njit, prange, types
-from numba.extending import overload
+from numba import njit as _numba_njit, types as _t
 
-__all__ = ["sweep_parallel", "sweep_serial", "sweep_complex", "midpoint_weights"]
+from fprlog.jit import is_cached, njit as _cached_njit
+
+__all__ = ["sweep", "SIGNATURE", "compile_sweep", "sweep_is_cached", "midpoint_weights"]
 
 _PI = np.pi
 _TWO_PI = 2.0 * np.pi
@@ -84,72 +84,6 @@ def midpoint_weights(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return idx, wts
 
 
-def _cs_atan(z):
-    """arctan; for complex-step numbers ``a + i b`` (``|b|`` infinitesimal) the first-order
-    expansion ``atan(a) + i b / (1 + a^2)``, exact to O(b^2) like the complex step itself
-    and several times cheaper than the complex arctan."""
-    return np.arctan(z)
-
-
-def _cs_sqrt(z):
-    """sqrt; complex-step numbers: ``sqrt(a) + i b / (2 sqrt(a))``."""
-    return np.sqrt(z)
-
-
-def _cs_div(y, x):
-    """y / x; complex-step numbers: ``yr/xr + i (yi xr - yr xi) / xr^2``."""
-    return y / x
-
-
-@overload(_cs_atan, inline="always")
-def _ol_cs_atan(z):
-    if isinstance(z, types.Complex):
-        def impl(z):
-            a = z.real
-            return complex(np.arctan(a), z.imag / (1.0 + a * a))
-        return impl
-    return lambda z: np.arctan(z)
-
-
-@overload(_cs_sqrt, inline="always")
-def _ol_cs_sqrt(z):
-    if isinstance(z, types.Complex):
-        def impl(z):
-            s = np.sqrt(z.real)
-            return complex(s, 0.5 * z.imag / s)
-        return impl
-    return lambda z: np.sqrt(z)
-
-
-@overload(_cs_div, inline="always")
-def _ol_cs_div(y, x):
-    if isinstance(y, types.Complex) or isinstance(x, types.Complex):
-        def impl(y, x):
-            yr, yi, xr, xi = y.real, y.imag, x.real, x.imag
-            q = yr / xr
-            return complex(q, (yi - q * xi) / xr)
-        return impl
-    return lambda y, x: y / x
-
-
-@njit(inline="always")
-def _atan2(y, x):
-    """atan2 that is complex-step differentiable (quadrant chosen on real parts)."""
-    if abs(x.real) >= abs(y.real):
-        a = _cs_atan(_cs_div(y, x))
-        if x.real < 0.0:
-            if y.real >= 0.0:
-                a = a + _PI
-            else:
-                a = a - _PI
-        return a
-    a = -_cs_atan(_cs_div(x, y))
-    if y.real > 0.0:
-        return a + 0.5 * _PI
-    return a - 0.5 * _PI
-
-
-
 _P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
       -1.228866684490136173410e2, -6.485021904942025371773e1)
 _Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
@@ -157,7 +91,7 @@ _Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668
 _MOREBITS = 6.123233995736765886130e-17
 
 
-@njit(inline="always")
+@_numba_njit
 def _atan2_real(y, x):
     """Branch-free atan2 of floats (vectorisable): octant reduction and the
     Cephes ``atan`` rational approximation (Moshier 1989), error below 2 ulp."""
@@ -181,24 +115,7 @@ def _atan2_real(y, x):
     return (1.0 - 2.0 * (y < 0.0)) * r
 
 
-def _atan2_any(y, x):
-    """atan2 for the second pass: branch-free for floats, complex-step for complex."""
-    return np.arctan2(y, x)
-
-
-#: the complex-step atan2 as a called function: inlining its branches into the
-#: second-pass loops trips numba's SSA pass, and the complex path does not vectorise
-_atan2_called = njit(_atan2.py_func)
-
-
-@overload(_atan2_any, inline="always")
-def _ol_atan2_any(y, x):
-    if isinstance(y, types.Complex) or isinstance(x, types.Complex):
-        return lambda y, x: _atan2_called(y, x)
-    return _atan2_real.py_func
-
-
-@njit(inline="always")
+@_numba_njit
 def _deriv(nav, x, wx, wy, wz, fx, fy, fz, g, on, oe, od):
     """State derivative (see module docstring); ``x`` is the 10-tuple state, ``on oe od``
     the Earth rate in the navigation frame (rad/s; zeros for a flat, non-rotating Earth)."""
@@ -231,14 +148,14 @@ def _deriv(nav, x, wx, wy, wz, fx, fy, fz, g, on, oe, od):
     return (dvx, dvy, dvz, dqw, dqx, dqy, dqz, dpx, dpy, dpz)
 
 
-@njit(inline="always")
+@_numba_njit
 def _axpy(x, a, k):
     return (x[0] + a * k[0], x[1] + a * k[1], x[2] + a * k[2], x[3] + a * k[3],
             x[4] + a * k[4], x[5] + a * k[5], x[6] + a * k[6], x[7] + a * k[7],
             x[8] + a * k[8], x[9] + a * k[9])
 
 
-@njit(inline="always")
+@_numba_njit
 def _rk4_combine(x, h6, k1, k2, k3, k4):
     y = (x[0] + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
          x[1] + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
@@ -251,12 +168,12 @@ def _rk4_combine(x, h6, k1, k2, k3, k4):
          x[8] + h6 * (k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8]),
          x[9] + h6 * (k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9]))
     # one Newton step for 1/sqrt(n2) about 1: |q|^2 = 1 + O(h^5), so the neglected
-    # term O((n2 - 1)^2) is below rounding; it avoids complex division and sqrt
+    # term O((n2 - 1)^2) is below rounding; it avoids a division and a square root
     inv = 0.5 * (3.0 - (y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]))
     return (y[0], y[1], y[2], y[3] * inv, y[4] * inv, y[5] * inv, y[6] * inv, y[7], y[8], y[9])
 
 
-@njit(inline="always")
+@_numba_njit
 def _hermite(x0, f0, x1, f1, s, h):
     """Cubic Hermite interpolant at fraction ``s`` of an interval of length ``h``."""
     s2 = s * s
@@ -277,14 +194,14 @@ def _hermite(x0, f0, x1, f1, s, h):
             a0 * x0[9] + b0 * f0[9] + a1 * x1[9] + b1 * f1[9])
 
 
-@njit(inline="always")
+@_numba_njit
 def _store(S, k, x):
     """Column ``k`` of the state table ``S`` (10, E) from the state tuple ``x``."""
     S[0, k], S[1, k], S[2, k], S[3, k], S[4, k] = x[0], x[1], x[2], x[3], x[4]
     S[5, k], S[6, k], S[7, k], S[8, k], S[9, k] = x[5], x[6], x[7], x[8], x[9]
 
 
-@njit(inline="always")
+@_numba_njit
 def _rotation(qw, qx, qy, qz):
     """Body -> NED rotation (row-major 9-tuple) of the quaternion after one Newton
     normalisation step (``|q|^2 - 1 = O(h^4)`` after RK4, so the step is exact to rounding)."""
@@ -292,7 +209,7 @@ def _rotation(qw, qx, qy, qz):
     return _rot_raw(qw * inv, qx * inv, qy * inv, qz * inv)
 
 
-@njit(inline="always")
+@_numba_njit
 def _rot_raw(qw, qx, qy, qz):
     """Body -> NED rotation (row-major 9-tuple) of a unit quaternion."""
     return (1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy - qw * qz), 2.0 * (qx * qz + qw * qy),
@@ -300,7 +217,7 @@ def _rot_raw(qw, qx, qy, qz):
             2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy))
 
 
-@njit(inline="always")
+@_numba_njit
 def _velocities(nav, v0, v1, v2, c):
     """NED and body velocity ``(vn, ve, vd, vu, vv, vw)`` from the velocity state and ``c``."""
     if nav:
@@ -310,7 +227,7 @@ def _velocities(nav, v0, v1, v2, c):
             c[6] * v0 + c[7] * v1 + c[8] * v2, v0, v1, v2)
 
 
-@njit(inline="always")
+@_numba_njit
 def _air(nav, v0, v1, v2, qw, qx, qy, qz, wn, we, wd):
     """Air-relative body velocity ``(u, v, w)`` for NED wind ``wn we wd`` (m/s)."""
     c = _rotation(qw, qx, qy, qz)
@@ -320,7 +237,7 @@ def _air(nav, v0, v1, v2, qw, qx, qy, qz, wn, we, wd):
             c[2] * an + c[5] * ae + c[8] * ad)
 
 
-@njit(inline="always")
+@_numba_njit
 def _channel_values(code, nav, S, k0, n, r, wn, we, wd):
     """Model values of output channel ``code`` (see :mod:`fprlog.model.channels`) at the
     stored states ``S[:, k0:k0+n]`` into ``r[:n]``; one straight loop per channel."""
@@ -333,15 +250,15 @@ def _channel_values(code, nav, S, k0, n, r, wn, we, wd):
     elif code == 9:
         for j in range(n):
             c = _rotation(qw[j], qx[j], qy[j], qz[j])
-            r[j] = _atan2_any(c[7], c[8])
+            r[j] = _atan2_real(c[7], c[8])
     elif code == 10:
         for j in range(n):
             c = _rotation(qw[j], qx[j], qy[j], qz[j])
-            r[j] = _atan2_any(-c[6], _cs_sqrt(c[0] * c[0] + c[3] * c[3]))
+            r[j] = _atan2_real(-c[6], np.sqrt(c[0] * c[0] + c[3] * c[3]))
     elif code == 11:
         for j in range(n):
             c = _rotation(qw[j], qx[j], qy[j], qz[j])
-            r[j] = _atan2_any(c[3], c[0])
+            r[j] = _atan2_real(c[3], c[0])
     elif code == 17:
         for j in range(n):
             a = _air(nav, s0[j], s1[j], s2[j], qw[j], qx[j], qy[j], qz[j], wn, we, wd)
@@ -354,30 +271,30 @@ def _channel_values(code, nav, S, k0, n, r, wn, we, wd):
     elif code == 12:
         for j in range(n):
             v = _velocities(nav, s0[j], s1[j], s2[j], _rotation(qw[j], qx[j], qy[j], qz[j]))
-            r[j] = _cs_sqrt(v[0] * v[0] + v[1] * v[1])
+            r[j] = np.sqrt(v[0] * v[0] + v[1] * v[1])
     elif code == 13:
         for j in range(n):
             v = _velocities(nav, s0[j], s1[j], s2[j], _rotation(qw[j], qx[j], qy[j], qz[j]))
-            r[j] = _atan2_any(v[1], v[0])
+            r[j] = _atan2_real(v[1], v[0])
     elif code == 6:
         for j in range(n):
             a = _air(nav, s0[j], s1[j], s2[j], qw[j], qx[j], qy[j], qz[j], wn, we, wd)
-            r[j] = _cs_sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+            r[j] = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
     elif code == 7:
         for j in range(n):
             a = _air(nav, s0[j], s1[j], s2[j], qw[j], qx[j], qy[j], qz[j], wn, we, wd)
-            r[j] = _atan2_any(a[2], a[0])
+            r[j] = _atan2_real(a[2], a[0])
     else:
         for j in range(n):
             a = _air(nav, s0[j], s1[j], s2[j], qw[j], qx[j], qy[j], qz[j], wn, we, wd)
-            r[j] = _atan2_any(a[1], _cs_sqrt(a[0] * a[0] + a[2] * a[2]))
+            r[j] = _atan2_real(a[1], np.sqrt(a[0] * a[0] + a[2] * a[2]))
 
 
 #: smallest squared airspeed (m^2/s^2) the pitot channel takes the root of
 _PITOT_FLOOR = 1e-6
 
 
-@njit(inline="always")
+@_numba_njit
 def _finish_channel(code, r, n, ymeas, wts, k, d):
     """Weighted residuals ``r[:n]`` from model values ``r`` (dissertation eq. 5.4 output
     gain ``k`` and bias ``d``); angles wrapped to [-pi, pi). The pitot channel (code 17)
@@ -386,18 +303,18 @@ def _finish_channel(code, r, n, ymeas, wts, k, d):
     if code == 17:
         for j in range(n):
             q = k * r[j] + d
-            if q.real < _PITOT_FLOOR:
-                q = q * 0.0 + _PITOT_FLOOR
-            r[j] = wts[j] * (_cs_sqrt(q) - ymeas[j])
+            if q < _PITOT_FLOOR:
+                q = _PITOT_FLOOR
+            r[j] = wts[j] * (np.sqrt(q) - ymeas[j])
         return
     wrap = 1.0 if (code == 9 or code == 11 or code == 13) else 0.0
     for j in range(n):
         e = k * r[j] + d - ymeas[j]
-        e = e - wrap * _TWO_PI * np.floor((e.real + _PI) / _TWO_PI)
+        e = e - wrap * _TWO_PI * np.floor((e + _PI) / _TWO_PI)
         r[j] = wts[j] * e
 
 
-@njit(inline="always")
+@_numba_njit
 def _corrected(um, row, ig, cg):
     return (um[row, 0] * ig[0] + cg[0], um[row, 1] * ig[1] + cg[1], um[row, 2] * ig[2] + cg[2],
             um[row, 3] * ig[3] + cg[3], um[row, 4] * ig[4] + cg[4], um[row, 5] * ig[5] + cg[5])
@@ -421,13 +338,13 @@ def _sweep(t, um, umid, earth, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_
         by the navigation form only; the body form is the study's flat-earth model.
     nav : bool
         Navigation form (NED velocity state) instead of the body form.
-    imu : (B, 12)
+    imu : (B, 12) float64
         gyro bias xyz, gyro gain xyz, accel bias xyz, accel gain xyz.
-    x0 : (B, 10)
+    x0 : (B, 10) float64
         Initial states.
-    wind : (B, 3)
+    wind : (B, 3) float64
         Constant NED wind (m/s) for the air-data outputs.
-    dt : (B,)
+    dt : (B,) float64
         Time offset (s) subtracted from the times of groups with ``grp_shift``.
     grp_start : (G+1,) int64
         Event ranges of each measurement group in ``ev_t``.
@@ -439,27 +356,23 @@ def _sweep(t, um, umid, earth, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_
         Channel ranges of each group.
     chan_code, chan_row0 : (C,) int64
         Channel code and first residual row of each channel.
-    outk, outd : (B, C)
+    outk, outd : (B, C) float64
         Output gain and bias per channel (dissertation eq. 5.4).
     ymeas, wts : (M,) float64
         Measured output and weight (1 / sigma) per residual row.
-    R : (B, M)
+    R : (B, M) float64
         Output: ``R[b, row] = wts * (outk * y_model + outd - ymeas)``, angle
         channels wrapped to [-pi, pi).
     """
-    for b in prange(imu.shape[0]):
-        if nav:
-            _trajectory(True, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
-                        grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
-        else:
-            _trajectory(False, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
-                        grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
+    for b in range(imu.shape[0]):
+        _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+                    grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
 
 
-@njit(inline="always")
+@_numba_njit
 def _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
                 grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R):
-    """One parameter set ``b`` of :func:`_sweep` (``nav`` is a compile-time constant)."""
+    """One parameter set ``b`` of :func:`_sweep`."""
     n = t.size
     n_groups = grp_start.size - 1
     g, on, oe, od = earth[0], earth[1], earth[2], earth[3]
@@ -491,7 +404,7 @@ def _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_sh
                 shift = dt[b] if grp_shift[grp] else 0.0 * dt[b]
                 while ptr[grp] < grp_start[grp + 1]:
                     te = ev_t[ptr[grp]] - shift
-                    if te.real > t[i + 1] and not last:
+                    if te > t[i + 1] and not last:
                         break
                     if te == t[i + 1]:
                         xs = xn
@@ -512,24 +425,25 @@ def _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_sh
                                 outk[b, c], outd[b, c])
 
 
-def _variant(name: str):
-    """A copy of :func:`_sweep` under its own name.
+#: the kernel; numba's own njit compiles the helpers above into it
+sweep = _cached_njit(nogil=True, error_model="numpy")(_sweep)
 
-    numba's on-disk cache is keyed on the function's name, source line and argument
-    types, not on its compile options: three dispatchers of one function would load
-    each other's machine code (the "parallel" kernel then ran the serial code, and the
-    serial one the threaded code).
-    """
-    fn = FunctionType(_sweep.__code__, _sweep.__globals__, name, _sweep.__defaults__,
-                      _sweep.__closure__)
-    fn.__qualname__ = name
-    fn.__doc__ = _sweep.__doc__
-    return fn
+_F1, _F2 = _t.float64[::1], _t.float64[:, ::1]
+_I1 = _t.int64[::1]
+#: the one signature :func:`sweep` is compiled for: C-contiguous float64 arrays, int64
+#: index arrays, a boolean form flag and a boolean array of shifted groups
+SIGNATURE = (_F1, _F2, _F2, _F1, _t.boolean, _F2, _F2, _F2, _F1, _I1, _t.boolean[::1], _F1, _I1,
+             _I1, _I1, _F2, _F2, _F1, _F1, _F2)
 
 
-_FAST = {"contract", "arcp", "reassoc", "nsz"}
-sweep_parallel = njit(parallel=True, cache=True, fastmath=_FAST,
-                      error_model="numpy")(_variant("sweep_parallel"))
-sweep_serial = njit(cache=True, fastmath=_FAST, error_model="numpy")(_variant("sweep_serial"))
-#: for complex-step derivatives; fast-math flags made the complex code ~3x slower
-sweep_complex = njit(parallel=True, cache=True)(_variant("sweep_complex"))
+def sweep_is_cached() -> bool:
+    """Whether :func:`sweep` is compiled already or its compiled copy is in the on-disk
+    cache (:mod:`fprlog.jit`), i.e. whether :func:`compile_sweep` will be quick."""
+    return bool(sweep.signatures) or is_cached(sweep)
+
+
+def compile_sweep() -> None:
+    """Compile :func:`sweep` for :data:`SIGNATURE`, or load it from the on-disk cache
+    (seconds the first time, about 0.1 s after)."""
+    if not sweep.signatures:
+        sweep.compile(SIGNATURE)

@@ -8,8 +8,9 @@ NASA RP-1168, 1986; Klein & Morelli 2006 ch. 6). It satisfies the optimizer
 contract of :class:`fprlog.optimizers.base.Problem`.
 
 Counting: every simulated parameter vector adds one to ``nfev`` (the study's
-index I3); ``residuals_batch`` of B vectors adds B; a complex-step Jacobian of
-n free parameters simulates n perturbed vectors and adds n.
+index I3); ``residuals_batch`` of B vectors adds B; a central-difference Jacobian
+of n free parameters simulates 2n perturbed vectors and the point itself, and
+adds 2n + 1.
 """
 
 from __future__ import annotations
@@ -21,13 +22,14 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from fprlog.model.channels import CHANNELS, estimate_noise_sigma
-from fprlog.model.kernels import midpoint_weights, sweep_complex, sweep_parallel, sweep_serial
+from fprlog.model.kernels import midpoint_weights, sweep
 from fprlog.model.parameters import (IMU_PARAMS, RANGE_PRESETS, InstrumentRanges,
                                      ParameterSpec, imu_spec, nuisance_spec, state_names)
 from fprlog.model.segment import GPS_GROUP, Segment
 from fprlog.model.uncertainty import Covariance, ErrorModel, MarkovError, parameter_covariance
 from fprlog.noise import white_noise_sigma
 from fprlog.rotations import euler2quat
+from fprlog.threads import run_parallel, thread_count as _threads
 
 __all__ = ["OutputErrorProblem", "BatchedMethods", "ATTITUDE_ERROR", "ATTITUDE_ERROR_TAU",
            "AIR_DATA_ERROR", "AIR_DATA_ERROR_TAU",
@@ -35,8 +37,11 @@ __all__ = ["OutputErrorProblem", "BatchedMethods", "ATTITUDE_ERROR", "ATTITUDE_E
 
 _logger = logging.getLogger(__name__)
 
-_COMPLEX_STEP = 1e-20
-#: forward-difference step as a fraction of each parameter's scale (its bound half-width)
+_TWO_PI = 2.0 * np.pi
+#: central-difference step as a fraction of each parameter's scale (its bound half-width):
+#: about eps^(1/3), balancing the O(h^2) truncation against the O(eps / h) rounding
+CENTRAL_STEP = 1e-5
+#: forward-difference step, likewise (about eps^(1/2))
 FORWARD_STEP = 1e-7
 
 #: default slow error of an autopilot EKF's roll, pitch, yaw (rad) and its correlation
@@ -100,6 +105,23 @@ class _SegmentData:
         self.chan_row0 = np.array(rows0, dtype=np.int64)
         self.row0, self.row1 = row0, row
         self.index = index
+
+
+class _Run:
+    """One kernel call: trajectories ``b0:b1`` of one segment, written into ``R``'s rows."""
+
+    __slots__ = ("sd", "nav", "args", "ymeas", "wts", "R")
+
+    def __init__(self, sd: _SegmentData, nav: bool, args: list[np.ndarray], ymeas: np.ndarray,
+                 wts: np.ndarray, R: np.ndarray) -> None:
+        self.sd, self.nav, self.args, self.ymeas, self.wts, self.R = sd, nav, args, ymeas, wts, R
+
+    def __call__(self) -> None:
+        sd = self.sd
+        imu, x0, wind, dt, outk, outd = self.args
+        sweep(sd.t, sd.um, sd.umid, sd.earth, self.nav, imu, x0, wind, dt, sd.grp_start,
+              sd.grp_shift, sd.ev_t, sd.grp_chan_start, sd.chan_code, sd.chan_row0, outk, outd,
+              self.ymeas, self.wts, self.R)
 
 
 class BatchedMethods:
@@ -240,6 +262,7 @@ class OutputErrorProblem(BatchedMethods):
         self._ymeas = np.zeros(m)
         self._wts = np.zeros(m)
         self.valid = np.zeros(m, dtype=bool)
+        self._wrap_rows = np.zeros(m, dtype=bool)
         self._sigma_prior = np.zeros(m)
         self.output_slices: list[slice] = []
         self.output_names: list[str] = []
@@ -261,6 +284,7 @@ class OutputErrorProblem(BatchedMethods):
                 self._ymeas[sl] = np.where(ok, vals, 0.0)
                 self._wts[sl] = np.where(ok, 1.0 / np.where(ok, s, 1.0), 0.0)
                 self.valid[sl] = ok
+                self._wrap_rows[sl] = CHANNELS[ch][2]
                 self.output_slices.append(sl)
                 self.output_names.append(name)
                 self.sigma_source[name] = src
@@ -338,26 +362,34 @@ class OutputErrorProblem(BatchedMethods):
 
     def _simulate(self, P: np.ndarray, ymeas: np.ndarray, wts: np.ndarray,
                   segs: list[_SegmentData] | None = None) -> np.ndarray:
+        """Weighted residuals of the parameter rows ``P`` (B, n_all), the segments run in
+        parallel threads (:func:`fprlog.threads.run_parallel`; a segment's trajectories are
+        split between threads when there are fewer segments than threads)."""
         B = P.shape[0]
-        R = np.empty((B, self.n_residuals), dtype=P.dtype)
-        imu = np.ascontiguousarray(P[:, :12])
-        wind0, rate = P[:, self._i_wind], P[:, self._i_wind_rate]
-        dt = np.ascontiguousarray(P[:, self._i_dt])
-        if P.dtype == np.complex128:
-            kernel = sweep_complex
-        else:
-            kernel = sweep_serial if B == 1 else sweep_parallel
-        for sd in self._segs if segs is None else segs:
-            if sd.chan_code.size == 0:
-                continue
-            # the wind drifts linearly over the flight, constant within a segment
-            wind = wind0.copy()
-            wind[:, :2] += rate * (0.5 * (sd.t[0] + sd.t[-1]) - self.wind_epoch)
-            kernel(sd.t, sd.um, sd.umid, sd.earth, self.nav, imu, self._initial_states(P, sd),
-                   wind, dt, sd.grp_start, sd.grp_shift, sd.ev_t, sd.grp_chan_start,
-                   sd.chan_code, sd.chan_row0, np.ascontiguousarray(P[:, sd.gain_idx]),
-                   np.ascontiguousarray(P[:, sd.bias_idx]), ymeas, wts, R)
+        R = np.empty((B, self.n_residuals))
+        segs = [sd for sd in (self._segs if segs is None else segs) if sd.chan_code.size]
+        jobs, costs = [], []
+        n_split = max(1, min(B, -(-_threads() // max(len(segs), 1))))
+        edges = np.linspace(0, B, n_split + 1).astype(int)
+        for sd in segs:
+            for b0, b1 in zip(edges[:-1], edges[1:]):
+                if b1 > b0:
+                    jobs.append(self._segment_run(P[b0:b1], sd, R[b0:b1], ymeas, wts))
+                    costs.append(float(sd.t.size * (b1 - b0)))
+        run_parallel(jobs, costs)
         return R
+
+    def _segment_run(self, P: np.ndarray, sd: _SegmentData, R: np.ndarray,
+                     ymeas: np.ndarray, wts: np.ndarray) -> "_Run":
+        """The kernel call simulating parameter rows ``P`` over segment ``sd`` into ``R``
+        (residuals against ``ymeas`` weighted by ``wts``)."""
+        # the wind drifts linearly over the flight, constant within a segment
+        wind = P[:, self._i_wind].copy()
+        wind[:, :2] += P[:, self._i_wind_rate] * (0.5 * (sd.t[0] + sd.t[-1]) - self.wind_epoch)
+        args = [np.ascontiguousarray(P[:, :12]), self._initial_states(P, sd), wind,
+                np.ascontiguousarray(P[:, self._i_dt]), np.ascontiguousarray(P[:, sd.gain_idx]),
+                np.ascontiguousarray(P[:, sd.bias_idx])]
+        return _Run(sd, self.nav, args, ymeas, wts, R)
 
     def residuals_batch(self, thetas: np.ndarray) -> np.ndarray:
         """Weighted residuals of many parameter vectors in one parallel simulation.
@@ -380,20 +412,21 @@ class OutputErrorProblem(BatchedMethods):
         return np.sqrt(np.stack([R2[:, s].sum(axis=1) for s in self.output_slices], axis=1)
                        / self._n_valid)
 
-    def residuals_and_jacobian(self, theta: np.ndarray, *, exact: bool = True
+    def residuals_and_jacobian(self, theta: np.ndarray, *, central: bool = True
                                ) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals and their Jacobian, exact by complex step or by forward differences.
+        """Residuals and their Jacobian, by finite differences of the kernel.
 
-        ``exact``: ``J[:, k] = Im r(theta + i h e_k) / h`` with ``h = 1e-20``: no
-        subtractive cancellation, so exact to rounding (Squire & Trapp 1998). The n
-        perturbed vectors run as one complex batch; counts n simulations (the real part
-        of any of them is the residual vector, so the residuals come free).
-
-        Otherwise forward differences ``(r(theta + h_k e_k) - r(theta)) / h_k`` with
-        ``h_k`` = :data:`FORWARD_STEP` x the parameter's scale, on the real (fast-math)
-        kernel: about 1e-7 relative accuracy at a quarter of the complex batch's cost,
-        which is all an optimizer's step needs (its fixed point is where the gradient
-        vanishes, whatever the Jacobian's last digits); counts n + 1 simulations.
+        ``central``: ``J[:, k] = (r(theta + h_k e_k) - r(theta - h_k e_k)) / (2 h_k)`` with
+        ``h_k`` = :data:`CENTRAL_STEP` x the parameter's scale: O(h^2) truncation and
+        O(eps |r| / h) rounding, 1e-8 of a column's norm or better except in columns
+        whose sensitivity is weak (1.4e-6 in the study's weakest,
+        ``tests/model/test_model_jacobian.py``, against Richardson extrapolation);
+        counts 2n + 1 simulations. Otherwise forward differences
+        ``(r(theta + h_k e_k) - r(theta)) / h_k``, ``h_k`` = :data:`FORWARD_STEP` x the
+        scale: about 1e-7 of a column at half the cost, which is all an optimizer's step
+        needs; counts n + 1. The kernel has no fast-math flags, so either is the same in
+        every process. An angle residual that wraps at +-pi between the two points is
+        unwrapped (the change over a step is far below pi).
 
         Returns
         -------
@@ -402,33 +435,36 @@ class OutputErrorProblem(BatchedMethods):
         """
         theta = np.asarray(theta, dtype=np.float64)
         n = self.n_params
-        self.nfev += max(n, 1) + (0 if exact else 1)
+        self.nfev += (2 * n + 1) if central else (n + 1)
         self.njev += 1
         r = np.zeros(self.n_residuals)
         J = np.zeros((self.n_residuals, n))
         owner = np.array([_segment_of(name) for name in self.param_names], dtype=np.int64)
-        h = FORWARD_STEP * self.scale
+        h = (CENTRAL_STEP if central else FORWARD_STEP) * self.scale
         for sd in self._segs:
             # a segment's residuals depend on the common parameters and its own initial
             # state only: simulate just those columns (block-sparse Jacobian)
             cols = np.flatnonzero((owner < 0) | (owner == sd.index))
             rows = slice(sd.row0, sd.row1)
-            if exact:
-                Tc = np.tile(theta.astype(np.complex128), (max(cols.size, 1), 1))
-                Tc[np.arange(cols.size), cols] += 1j * _COMPLEX_STEP
-                Rc = self._simulate(self._expand(Tc), self._ymeas, self._wts, [sd])
-                r[rows] = Rc[0, rows].real
-                J[rows, cols] = Rc[: cols.size, rows].imag.T / _COMPLEX_STEP
-            else:
-                T = np.tile(theta, (cols.size + 1, 1))
-                T[1 + np.arange(cols.size), cols] += h[cols]
-                R = self._simulate(self._expand(T), self._ymeas, self._wts, [sd])
-                r[rows] = R[0, rows]
-                J[rows, cols] = (R[1:, rows] - R[0, rows]).T / h[cols]
+            k = cols.size
+            T = np.tile(theta, ((2 if central else 1) * k + 1, 1))
+            T[1 + np.arange(k), cols] += h[cols]
+            if central:
+                T[1 + k + np.arange(k), cols] -= h[cols]
+            R = self._simulate(self._expand(T), self._ymeas, self._wts, [sd])[:, rows]
+            r[rows] = R[0]
+            D = R[1:k + 1] - (R[k + 1:] if central else R[0])
+            period = _TWO_PI * self._wts[rows][self._wrap_rows[rows]]
+            if period.size:
+                Dw = D[:, self._wrap_rows[rows]]
+                Dw -= period * np.round(Dw / np.where(period > 0, period, 1.0))
+                D[:, self._wrap_rows[rows]] = Dw
+            J[rows, cols] = D.T / ((2.0 if central else 1.0) * h[cols])
         return r, J
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """d residuals / d theta, shape (m, n_params), exact (complex step); n simulations."""
+        """d residuals / d theta, shape (m, n_params), by central differences (see
+        :meth:`residuals_and_jacobian`); 2n + 1 simulations."""
         return self.residuals_and_jacobian(theta)[1]
 
     # ------------------------------------------------------------ outputs
@@ -544,14 +580,18 @@ class OutputErrorProblem(BatchedMethods):
         base = self._simulate(P, self._ymeas, self._wts)[0]
         out = np.zeros((n_replays, self.n_residuals))
         mids = [midpoint_weights(sd.t) for sd in self._segs]
+        segs = [sd for sd in self._segs if sd.chan_code.size]
         for k in range(n_replays):
+            jobs, costs = [], []
             for sd, (idx, w) in zip(self._segs, mids):
                 pert = copy.copy(sd)
                 pert.um = np.ascontiguousarray(sd.um + sigma * rng.standard_normal(sd.um.shape))
                 pert.umid = np.ascontiguousarray(np.einsum("ij,ijk->ik", w, pert.um[idx]))
-                rows = slice(sd.row0, sd.row1)
-                R = self._simulate(P, self._ymeas, self._wts, [pert])
-                out[k, rows] = R[0, rows] - base[rows]
+                if sd in segs:
+                    jobs.append(self._segment_run(P, pert, out[k:k + 1], self._ymeas, self._wts))
+                    costs.append(float(sd.t.size))
+            run_parallel(jobs, costs)
+        out -= base
         self.nfev += n_replays + 1
         return np.where(self.valid, out, 0.0)
 

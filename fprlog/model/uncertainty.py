@@ -57,7 +57,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import fftconvolve, lfilter
+import scipy.fft
 
 __all__ = [
     "Covariance",
@@ -263,6 +263,31 @@ def _prior_information(J: np.ndarray, groups: list[slice]) -> np.ndarray:
     return Jo.T @ Jo
 
 
+def _convolve_full(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Full linear convolution along axis 0 by real FFTs (``b`` 1-D, ``a`` 1-D or 2-D).
+
+    The same numbers as ``scipy.signal.fftconvolve(a, b[:, None], mode="full", axes=0)``
+    to rounding; ``scipy.fft`` alone, because importing ``scipy.signal`` costs a second.
+    """
+    n = a.shape[0] + b.shape[0] - 1
+    nfft = scipy.fft.next_fast_len(n, real=True)
+    fb = scipy.fft.rfft(b, nfft)
+    fa = scipy.fft.rfft(a, nfft, axis=0)
+    return scipy.fft.irfft(fa * (fb if a.ndim == 1 else fb[:, None]), nfft, axis=0)[:n]
+
+
+def _ar1_anticausal(J: np.ndarray, phi: float) -> np.ndarray:
+    """``G[t] = J[t] + phi G[t + 1]`` along axis 0 (``G[N-1] = J[N-1]``): the anti-causal
+    AR(1) filter, as the FFT convolution with its impulse response ``phi^k``, cut where
+    ``phi^k`` falls below 1e-17 (exact to rounding)."""
+    n = J.shape[0]
+    if phi <= 0.0:
+        return J.copy()
+    k = int(min(n, np.ceil(np.log(1e-17) / np.log(phi)) + 1))
+    h = phi ** np.arange(k)
+    return _convolve_full(J[::-1], h)[:n][::-1]
+
+
 def correlation_length(v: np.ndarray, *, threshold: float = 0.05, max_frac: float = 0.25) -> int:
     """Lag (samples) at which the residual autocorrelation first falls below ``threshold``.
 
@@ -284,7 +309,7 @@ def correlation_length(v: np.ndarray, *, threshold: float = 0.05, max_frac: floa
     if n < 4:
         return 0
     v = v - v.mean()
-    acf = fftconvolve(v, v[::-1], mode="full")[n - 1:]
+    acf = _convolve_full(v, v[::-1])[n - 1:]
     if acf[0] <= 0:
         return 0
     rho = acf / acf[0]
@@ -327,16 +352,16 @@ def _hac_middle(Jg: np.ndarray, v: np.ndarray, lag: int | None,
     e = v.copy()
     e[1:] = v[1:] - phi * v[:-1]
     e[0] = v[0] * np.sqrt(max(1.0 - phi * phi, 1e-6))
-    G = lfilter([1.0], [1.0, -phi], Jg[::-1], axis=0)[::-1]
+    G = _ar1_anticausal(Jg, phi)
     L = correlation_length(e, threshold=threshold) if lag is None else int(min(lag, n - 1))
     r0 = float(e @ e) / n
     if L == 0 or r0 <= 0:
         mid, rho_sum = r0 * (G.T @ G), 1.0
     else:
-        full = fftconvolve(e, e[::-1], mode="full")[n - 1: n + L] / n
+        full = _convolve_full(e, e[::-1])[n - 1: n + L] / n
         h_half = full * (1.0 - np.arange(L + 1) / (L + 1.0))
         kernel = np.concatenate([h_half[:0:-1], h_half])
-        mid = G.T @ fftconvolve(G, kernel[:, None], mode="same", axes=0)
+        mid = G.T @ _convolve_full(G, kernel)[L:L + n]   # the "same" part (kernel 2L + 1)
         rho_sum = max(float(kernel.sum()) / r0, 1.0)
     tau = rho_sum * (1.0 + phi) / (1.0 - phi)
     return 0.5 * (mid + mid.T), tau, L

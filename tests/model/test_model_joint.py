@@ -138,11 +138,11 @@ def test_weighted_blocks_are_the_dense_weighted_system(three_segments):
     np.testing.assert_allclose(J.toarray(), dense[use] * w[use, None], rtol=1e-13)
     np.testing.assert_allclose(r, raw_r[use] * w[use], rtol=1e-13)
     assert sum(s.stop - s.start for s in slices) == J.shape[0]
-    # the optimizer's steps: the complex step by default, forward differences with
-    # exact_steps=False (relative 1e-5 of the column)
+    # the optimizer's steps: central differences by default, forward differences with
+    # central_steps=False (relative 1e-5 of the column)
     want = dense * w[:, None]
     np.testing.assert_array_equal(jp.jacobian(jp.x_nominal), want)
-    fd = JointProblem(three_segments, COMMON, local=["out.yaw.bias"], exact_steps=False)
+    fd = JointProblem(three_segments, COMMON, local=["out.yaw.bias"], central_steps=False)
     fd.row_weight = w
     steps = fd.jacobian(jp.x_nominal)
     err = np.abs(steps - want).max(axis=0) / np.maximum(np.abs(want).max(axis=0), 1e-300)
