@@ -63,8 +63,8 @@ def cache_dir() -> Path:
 def _warn_once(what: str, exc: BaseException) -> None:
     if not _warned.is_set():
         _warned.set()
-        _logger.warning("kernel cache %s (%s: %s): compiling in memory for this run",
-                        what, type(exc).__name__, exc)
+        _logger.warning("kernel cache %s cannot be used (%s: %s): compiling in memory for "
+                        "this run", what, type(exc).__name__, exc)
 
 
 def _source_hash(path: str) -> str:
@@ -119,7 +119,7 @@ def _cache_classes():
                 return super().load_overload(sig, target_context)
             except Exception as exc:  # noqa: BLE001 - corrupt or unreadable: compile instead
                 self.disable()
-                _warn_once(f"at {self.cache_path} unreadable", exc)
+                _warn_once(f"at {self.cache_path}", exc)
                 return None
 
         def save_overload(self, sig, data):
@@ -128,7 +128,7 @@ def _cache_classes():
                 super().save_overload(sig, data)
             except Exception as exc:  # noqa: BLE001 - read-only, full disk...
                 self.disable()
-                _warn_once(f"at {self.cache_path} not writable", exc)
+                _warn_once(f"at {self.cache_path}", exc)
 
     return Cache
 
@@ -161,7 +161,7 @@ def njit(**options: Any) -> Callable[[Callable], Any]:
         try:
             disp._cache = _CACHE_CLASS[0](disp.py_func)
         except Exception as exc:  # noqa: BLE001 - no usable cache: numba's NullCache stays
-            _warn_once(f"for {fn.__qualname__} unavailable", exc)
+            _warn_once(f"for {fn.__qualname__}", exc)
         _dispatchers.append(disp)
         return disp
 

@@ -10,7 +10,7 @@ it to :data:`MAY_IMPORT`, which has to stay free of circles.
 The layers, bottom to top (README, Architecture)::
 
     base        errors, flightlog, geodesy, atomic, timestamps, rotations, noise, threads,
-                plugins, thresholds, atmosphere, fprlog/__init__
+                jit, plugins, thresholds, atmosphere, fprlog/__init__
     io          readers (registry, tlog, dataflash, ulog, csvlog, fast/)
     prepare     timestamp cleaning re-exported, outliers, gaps, GPS -> NED, air density
     segments    segments/, faults
@@ -50,7 +50,8 @@ LAYER_OF: dict[str, str] = {
     "fprlog.rotations": "base",      # Euler/DCM/quaternion functions (being merged now)
     "fprlog.noise": "base",          # IMU-noise estimators (being merged now)
     "fprlog.plugins": "base",
-    "fprlog.threads": "base",        # numba/BLAS thread limits (being added now)
+    "fprlog.threads": "base",        # numba/BLAS thread limits, the GIL-free kernel pool
+    "fprlog.jit": "base",            # numba compilation with fprlog's on-disk cache
     "fprlog.thresholds": "base",
     "fprlog.atmosphere": "base",     # ISA, air density, EAS -> TAS
     "fprlog.io": "io",

@@ -67,3 +67,46 @@ def test_pitot_channel_is_linear_in_pressure(gain, bias):
     vt = y[rows["airspeed"]]
     assert np.allclose(y[rows["pitot_airspeed"]], np.sqrt(gain * vt ** 2 + bias), atol=1e-9)
     assert np.allclose(vt, np.hypot(20.0 - 3.0, 2.0), atol=1e-6)
+
+
+def _nav_problem():
+    from fprlog.model.parameters import IMU_PARAMS
+    from fprlog.model.problem import OutputErrorProblem
+    from fprlog.sim.flight import simulate_flight
+    from fprlog.sim.simdata import nav_segments
+
+    flight = simulate_flight("m3", seed=3, noise="mems", imu_rate=50, errors="random")
+    prob = OutputErrorProblem(nav_segments(flight, 3), form="nav",
+                              estimate=list(IMU_PARAMS) + ["wind_n", "seg1.roll"])
+    return prob, prob.x_nominal + 0.1 * prob.scale
+
+
+def test_every_path_through_the_problem_uses_the_one_compiled_signature():
+    """Residuals, batches, Jacobians and IMU replays all call :func:`sweep` with
+    :data:`SIGNATURE`'s types: a second signature would cost a second compile."""
+    from fprlog.model.kernels import SIGNATURE, sweep
+
+    prob, theta = _nav_problem()
+    prob.residuals(theta)
+    prob.residuals_batch(np.tile(theta, (5, 1)))
+    prob.residuals_and_jacobian(theta)
+    prob.residuals_and_jacobian(theta, central=False)
+    prob.imu_replays(theta, 2)
+    assert sweep.signatures == [SIGNATURE]
+
+
+def test_threads_give_the_same_residuals_bit_for_bit_as_one_thread():
+    """Segments and trajectory blocks on threads write disjoint rows: the result cannot
+    depend on the number of threads (nor on alignment: no fast-math)."""
+    from fprlog.threads import single_threaded
+
+    prob, theta = _nav_problem()
+    thetas = theta + np.outer(np.linspace(-1, 1, 7), 0.05 * prob.scale)
+    many = prob.residuals_batch(thetas)
+    r_many, J_many = prob.residuals_and_jacobian(theta)
+    with single_threaded():
+        one = prob.residuals_batch(thetas)
+        r_one, J_one = prob.residuals_and_jacobian(theta)
+    np.testing.assert_array_equal(many, one)
+    np.testing.assert_array_equal(J_many, J_one)
+    np.testing.assert_array_equal(r_many, r_one)

@@ -15,8 +15,9 @@ taken as 89 until an FMT record says otherwise.
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
+
+from fprlog.jit import njit
 
 __all__ = ["DONE", "NEED_BYTES", "FMT_FULL", "STOP_UNKNOWN_TYPE", "STOP_BAD_FMT_LENGTH",
            "STOP_CUT_FMT", "new_state", "index", "gather"]
@@ -37,7 +38,7 @@ def new_state() -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(8, np.int64), lengths
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def index(win, win_start, file_size, st, lengths, counts, fmt_off, slot_of, off_out, off_count,
           write):
     """Index records of ``win`` (file bytes from ``win_start``) as pymavlink's dfindexer does.
@@ -99,7 +100,7 @@ def index(win, win_start, file_size, st, lengths, counts, fmt_off, slot_of, off_
     return code
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def gather(win, win_start, offsets, skip, out):
     """Copy ``out.shape[1]`` bytes from ``offset + skip`` for each offset into the rows of ``out``."""
     width = out.shape[1]

@@ -22,8 +22,9 @@ from the state arrays with the next window, so the file is never read whole.
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
+
+from fprlog.jit import njit
 
 __all__ = [
     "DONE", "NEED_BYTES", "EVENTS_FULL",
@@ -52,7 +53,7 @@ def new_state() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return ist, ust, fst, np.zeros(_BUF, np.uint8)
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _x25(buf, start, stop, extra):
     crc = np.uint32(0xFFFF)
     for k in range(start, stop + 1):
@@ -64,14 +65,14 @@ def _x25(buf, start, stop, extra):
     return crc
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _consume(buf, buflen, n):
     for k in range(buflen - n):
         buf[k] = buf[k + n]
     return buflen - n
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _put_le(out, at, value, nbytes):
     v = np.uint64(value)
     for k in range(nbytes):
@@ -79,7 +80,7 @@ def _put_le(out, at, value, nbytes):
         v = v >> np.uint64(8)
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def scan(win, win_start, file_size, ist, ust, fst, buf, crc_extra, known, payload_size,
          counts, ev_index, ev_pos, ev_kind, ev_msgid, ev_len,
          slot_of, out, out_base, out_stride, out_cap, out_count, write):
