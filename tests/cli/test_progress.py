@@ -91,16 +91,21 @@ def test_fit_says_it_compiles_on_the_first_run(monkeypatch):
     monkeypatch.setattr(progress_mod, "kernels_need_compiling", lambda: True)
     p = StageProgress("fprlog calibrate", STAGES, stream=out)
     p("fit")
-    assert "compiling kernels, first run only" in out.getvalue()
+    assert "compiling the model kernel, first run only" in out.getvalue()
     assert COMPILING in out.getvalue()
 
 
-def test_compilation_is_detected_from_numba_cache(tmp_path):
-    code = "from fprlog.cli.progress import kernels_need_compiling as k; print(k())"
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "empty")}
+def test_compilation_is_detected_from_fprlogs_kernel_cache(tmp_path):
+    """An empty cache folder: the fit will compile; after one compile it will not."""
+    code = ("from fprlog.cli.progress import kernels_need_compiling as k; before = k(); "
+            "from fprlog.model.kernels import compile_sweep; compile_sweep(); print(before, k())")
+    env = {**os.environ, "FPRLOG_CACHE_DIR": str(tmp_path / "empty")}
     fresh = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                           text=True, timeout=120)
-    assert fresh.stdout.strip() == "True", fresh.stderr
+                           text=True, timeout=300)
+    assert fresh.stdout.split() == ["True", "False"], fresh.stderr
+    again = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=300)
+    assert again.stdout.split() == ["False", "False"], again.stderr
 
 
 def test_redirected_stderr_gets_whole_lines_and_the_error_its_own(tmp_path, capsys):
