@@ -115,7 +115,7 @@ class JointProblem(BatchedMethods):
                  time_offset_max: float = 0.5, ranges: str = "mems",
                  problems: list[OutputErrorProblem] | None = None,
                  priors: dict[str, float] | None = None,
-                 central_steps: bool = True) -> None:
+                 central_steps: bool = False) -> None:
         self.common = list(common)
         self.central_steps = bool(central_steps)
         self.priors = dict(priors or {})

@@ -580,16 +580,22 @@ class OutputErrorProblem(BatchedMethods):
         base = self._simulate(P, self._ymeas, self._wts)[0]
         out = np.zeros((n_replays, self.n_residuals))
         mids = [midpoint_weights(sd.t) for sd in self._segs]
-        segs = [sd for sd in self._segs if sd.chan_code.size]
-        for k in range(n_replays):
+        simulated = [sd.chan_code.size > 0 for sd in self._segs]
+        # replays in blocks of about 32 MB of drawn noise, each block's (replay, segment)
+        # runs on the threads; the draws keep their order (replay, then segment)
+        per_replay = sum(sd.um.size for sd in self._segs) * 8
+        block = max(1, int(32e6 // max(per_replay, 1)))
+        for k0 in range(0, n_replays, block):
             jobs, costs = [], []
-            for sd, (idx, w) in zip(self._segs, mids):
-                pert = copy.copy(sd)
-                pert.um = np.ascontiguousarray(sd.um + sigma * rng.standard_normal(sd.um.shape))
-                pert.umid = np.ascontiguousarray(np.einsum("ij,ijk->ik", w, pert.um[idx]))
-                if sd in segs:
-                    jobs.append(self._segment_run(P, pert, out[k:k + 1], self._ymeas, self._wts))
-                    costs.append(float(sd.t.size))
+            for k in range(k0, min(k0 + block, n_replays)):
+                for sd, (idx, w), sim in zip(self._segs, mids, simulated):
+                    pert = copy.copy(sd)
+                    pert.um = np.ascontiguousarray(sd.um + sigma * rng.standard_normal(sd.um.shape))
+                    pert.umid = np.ascontiguousarray(np.einsum("ij,ijk->ik", w, pert.um[idx]))
+                    if sim:
+                        jobs.append(self._segment_run(P, pert, out[k:k + 1], self._ymeas,
+                                                      self._wts))
+                        costs.append(float(sd.t.size))
             run_parallel(jobs, costs)
         out -= base
         self.nfev += n_replays + 1
