@@ -59,6 +59,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.fft
 
+from fprlog.jit import njit
+
 __all__ = [
     "Covariance",
     "ErrorModel",
@@ -385,13 +387,27 @@ def exp_correlation_apply(G: np.ndarray, time: np.ndarray, tau: float) -> np.nda
     """
     G = np.asarray(G, float)
     a = np.exp(-np.diff(np.asarray(time, float)) / float(tau))
-    f = G.copy()
-    b = G.copy()
-    for i in range(1, G.shape[0]):
-        f[i] += a[i - 1] * f[i - 1]
-    for i in range(G.shape[0] - 2, -1, -1):
-        b[i] += a[i] * b[i + 1]
-    return f + b - G
+    G2 = np.ascontiguousarray(G.reshape(G.shape[0], -1))
+    f = G2.copy()
+    b = G2.copy()
+    _first_order(f, a, True)
+    _first_order(b, a, False)
+    return (f + b - G2).reshape(G.shape)
+
+
+@njit(nogil=True, error_model="numpy")
+def _first_order(x, a, forward):
+    """In place along axis 0 of ``x`` (k, p): ``x_i += a_(i-1) x_(i-1)`` (forward) or
+    ``x_i += a_i x_(i+1)`` (backward), ``a`` (k - 1,)."""
+    k, p = x.shape
+    if forward:
+        for i in range(1, k):
+            for j in range(p):
+                x[i, j] += a[i - 1] * x[i - 1, j]
+    else:
+        for i in range(k - 2, -1, -1):
+            for j in range(p):
+                x[i, j] += a[i] * x[i + 1, j]
 
 
 #: moving-average window (s) of the low band in which :func:`markov_levels` compares
@@ -427,9 +443,9 @@ def _gauss_markov_draws(time: np.ndarray, tau: float, k: int, rng: np.random.Gen
     a = np.exp(-np.diff(time) / tau)
     w = rng.standard_normal((k, time.size))
     w[:, 1:] *= np.sqrt(1.0 - a * a)
-    for i in range(1, time.size):
-        w[:, i] += a[i - 1] * w[:, i - 1]
-    return w
+    wt = np.ascontiguousarray(w.T)
+    _first_order(wt, a, True)
+    return wt.T
 
 
 @dataclass
