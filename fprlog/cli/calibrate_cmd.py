@@ -118,19 +118,25 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
             raise click.UsageError(f"{option}: folder {str(Path(path).parent)!r} does not exist")
     from fprlog.calibrate import STAGES
     from fprlog.cli.progress import StageProgress
+    from fprlog.cli.report_cmd import write_text_atomic
 
     t0 = time.perf_counter()
     with StageProgress("fprlog calibrate", STAGES, quiet=quiet) as progress:
         result = run(log, opts, progress=progress)
         report = result.report
+        t_out = time.perf_counter()
+        if html_file or params_out:
+            progress.detail("writing the HTML report and parameter file")
+        extra = _extra_outputs(result, html_file, params_out)
+        report["timing"]["outputs"] = round(time.perf_counter() - t_out, 4)
         report["timing"]["total"] = round(time.perf_counter() - t0, 4)
         written = []
         if target is not None:
             write_report(report, target)
             written.append(("result (JSON)", target))
-        if html_file or params_out:
-            progress.detail("writing the HTML report and parameter file")
-        written += _extra_outputs(result, html_file, params_out)
+        for what, path, text in extra:
+            write_text_atomic(path, text)
+            written.append((what, path))
     if not quiet:
         click.echo(render_report(report))
         click.echo("")
@@ -145,10 +151,10 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
 
 
 def _extra_outputs(result, html_file: str | None,
-                   params_out: str | None) -> list[tuple[str, Path]]:
-    """The HTML report and the autopilot parameter file of a calibration, written atomically
-    (both built before either is written); returns (what, path) of each file written."""
-    from fprlog.cli.report_cmd import params_text, write_text_atomic
+                   params_out: str | None) -> list[tuple[str, Path, str]]:
+    """The HTML report and the autopilot parameter file of a calibration, built (not yet
+    written): (what, path, text) of each."""
+    from fprlog.cli.report_cmd import params_text
 
     out: list[tuple[str, Path]] = []
     if html_file:
@@ -159,6 +165,4 @@ def _extra_outputs(result, html_file: str | None,
         out.append(("HTML report", Path(html_file), render_html(result.report, histories)))
     if params_out:
         out.append(("parameter file", Path(params_out), params_text(result.report, result.log)))
-    for what, path, text in out:
-        write_text_atomic(path, text)
-    return [(what, path) for what, path, _ in out]
+    return out
