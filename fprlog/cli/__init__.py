@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "calibrate": ("calibrate_cmd", "calibrate", "Estimate IMU gains and biases from a flight log."),
     "bench": ("bench_cmd", "bench", "Rerun the source study's 260-scenario comparison with the Cramer-Rao bound."),
     "batch": ("batch_cmd", "batch", "Calibrate many logs (resumable; process pool or Dask) with a fleet summary."),
+    "cache": ("cache_cmd", "cache", "Show or clear the folder of fprlog's compiled kernels."),
 }
 
 
