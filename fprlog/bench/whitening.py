@@ -136,9 +136,8 @@ class PrewhitenedProblem:
 
     Satisfies :class:`fprlog.optimizers.base.Problem`: residuals, their batch,
     cost, objectives (one RMS per IMU axis of the whitened rows) and the Jacobian
-    ``T'(r) J``: the base problem's exact complex-step Jacobian pushed through the
-    transform by a second complex step (the transform is analytic), so it is exact
-    too. Simulations are counted by the base problem (``nfev``).
+    ``T'(r) J``: the base problem's central-difference Jacobian pushed through the
+    transform by a complex step (the transform is analytic, so that step is exact). Simulations are counted by the base problem (``nfev``).
 
     Parameters
     ----------
@@ -252,7 +251,8 @@ class PrewhitenedProblem:
         return self.objectives_batch(np.asarray(theta, float)[None, :])[0]
 
     def residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``T(r)`` and ``T'(r) J`` (complex step through the transform); n simulations."""
+        """``T(r)`` and ``T'(r) J`` (complex step through the transform); the base
+        Jacobian's 2n + 1 simulations."""
         r, J = self.base.residuals_and_jacobian(theta)
         h = 1e-20
         X = self.whiten(np.vstack([r[None], r[None] + 1j * h * J.T]))

@@ -67,8 +67,9 @@ class OptimizeResult:
     message : str
         Why it stopped.
     nfev : int
-        Model simulations used, the source study's index I3 (a Jacobian by complex
-        step or sensitivities counts as the simulations it costs; see docs/plugins.md).
+        Model simulations used, the source study's index I3 (a Jacobian by finite
+        differences or sensitivities counts as the simulations it costs; see
+        docs/plugins.md).
     nit : int
         Iterations (generations for genetic methods).
     restarts : int

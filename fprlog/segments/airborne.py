@@ -38,7 +38,6 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
 
 __all__ = ["AirborneConfig", "AirborneDetection", "detect_airborne", "vibration_level",
            "is_fixed_wing"]
@@ -128,7 +127,7 @@ def vibration_level(t_imu: np.ndarray, accel: np.ndarray, window_s: float = 1.0)
     power = np.sum(d2 * d2, axis=1) / (6.0 * 3.0)
     dt = np.median(np.diff(t_imu)) if n > 1 else 1.0
     w = max(int(round(window_s / dt)), 1) if dt > 0 else 1
-    return np.sqrt(uniform_filter1d(power, w, mode="nearest"))
+    return np.sqrt(_moving_mean(power, w))
 
 
 def _grid(t_gps: np.ndarray, cfg: AirborneConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -142,6 +141,13 @@ def _grid(t_gps: np.ndarray, cfg: AirborneConfig) -> tuple[np.ndarray, np.ndarra
 
 def _smooth(x: np.ndarray, seconds: float, cfg: AirborneConfig) -> np.ndarray:
     w = max(int(round(seconds * cfg.grid_hz)), 1)
+    return _moving_mean(x, w)
+
+
+def _moving_mean(x: np.ndarray, w: int) -> np.ndarray:
+    """scipy.ndimage's ``uniform_filter1d(x, w, mode="nearest")``, imported where it is used."""
+    from scipy.ndimage import uniform_filter1d
+
     return uniform_filter1d(x, w, mode="nearest")
 
 

@@ -52,7 +52,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from fprlog.segments.kinematics import attitude_on_imu, lowpass, true_rate_proxy
 
@@ -170,6 +169,8 @@ def sensitivities(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dcm: np.nd
         Columns: gyro_bias xyz, gyro_gain xyz, accel_bias xyz, accel_gain xyz,
         initial attitude, velocity, position, wind.
     """
+    from scipy.integrate import cumulative_trapezoid  # here: scipy.integrate costs 0.3 s
+
     n = t.size
     f_n = np.einsum("nij,nj->ni", dcm, accel)
     b_att = np.zeros((n, 3, _NCOL))

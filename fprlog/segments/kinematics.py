@@ -10,8 +10,6 @@ is the same in every horizontal direction).
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
-from scipy.spatial.transform import Rotation
 
 from fprlog.rotations import dcm2euler, euler2dcm
 
@@ -30,12 +28,16 @@ def lowpass(t: np.ndarray, x: np.ndarray, cutoff_hz: float) -> np.ndarray:
     fs = 1.0 / float(np.median(np.diff(t)))
     if cutoff_hz >= 0.45 * fs:
         return x.copy()
+    from scipy.signal import butter, sosfiltfilt  # here: importing scipy.signal costs 0.5 s
+
     sos = butter(2, cutoff_hz, fs=fs, output="sos")
     return sosfiltfilt(sos, x, axis=0, padlen=min(3 * 7, x.shape[0] - 1))
 
 
 def _integrate(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray) -> np.ndarray:
     """Body -> NED attitude (n, 3, 3) integrated from the gyro, levelled by the first second."""
+    from scipy.spatial.transform import Rotation
+
     n0 = max(int(np.searchsorted(t, t[0] + 1.0)), 1)
     f = np.mean(accel[:n0], axis=0)
     roll = np.arctan2(-f[1], -f[2])
