@@ -76,11 +76,15 @@ def test_a_scale_the_flight_cannot_give_is_not_written_and_says_why():
 
 def test_terminal_lines_show_the_scale_error_the_ratio_and_the_wind():
     lines = "\n".join(render_air_data(_air()))
-    assert "reads 11.8 +- 0.45 % high" in lines
+    # the 1-sigma with the density's error (the pressure scale's 0.02 halved, relative),
+    # labelled, and the fit's alone beside it
+    assert "reads 11.8 +- 0.89 % high, pressure scale 1.25 +- 0.02" in lines
+    assert "1-sigma with the air density's +-3.5 % (ISA at the GPS height); from the fit " \
+           "alone +-0.45 % (pressure scale +-0.01)" in lines
     assert "ARSPD_RATIO: logged 2 -> 1.6 +- 0.057 (with the density's error)" in lines
     assert "zero offset: held at 0 Pa" in lines
     assert "autopilot's own estimate 1.7" in lines
-    assert "wind: north 4 +- 0.1 m/s, east -3 +- 0.1 m/s (5.0 m/s from 143 deg" in lines
+    assert "wind: north 4 +- 0.1 m/s, east -3 +- 0.1 m/s (5 m/s from 143 deg" in lines
     assert render_air_data(None) == []
     held = "\n".join(render_air_data(_air(False)))
     assert "(not determined)" in held

@@ -23,7 +23,9 @@ The layers, bottom to top (README, Architecture)::
     estimators  rest, rest_fusion, onboard, wind_triangle
     inspect     the log summary of ``fprlog inspect``
     calibrate   the orchestration of ``fprlog calibrate``
-    report      json, text, html, markdown, plots, params export
+    report_rows the report's display units, rows and figures (report/units.py, rows/, plots.py):
+                result -> what a report shows, laid out by the renderers above
+    report      the renderers (text, html, markdown), json, params export
     batch       fleet runs
     bench       the study's scenarios and indices
     testing     the optimizer conformance check for plugin authors
@@ -70,6 +72,9 @@ LAYER_OF: dict[str, str] = {
     "fprlog.inspect": "inspect",
     "fprlog.calibrate": "calibrate",
     "fprlog.report": "report",
+    "fprlog.report.units": "report_rows",   # display units and number text
+    "fprlog.report.rows": "report_rows",    # result -> display rows, a module per section
+    "fprlog.report.plots": "report_rows",   # the figures
     "fprlog.batch": "batch",
     "fprlog.bench": "bench",
     "fprlog.testing": "testing",
@@ -92,7 +97,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     "estimators": {"model", "optimizers", "ukf"},
     "inspect": {"io"},
     "calibrate": {"estimators", "inspect"},
-    "report": {"calibrate"},
+    "report_rows": {"calibrate"},
+    "report": {"report_rows"},
     "batch": {"report"},
     "bench": {"report", "simdata"},
     "testing": {"bench"},
@@ -246,10 +252,10 @@ def test_the_report_renders_a_result():
     readers, the preparation, the model, the UKF or the pipeline (it renders, not recomputes)."""
     wrong = []
     for name, imported in sorted(IMPORTS.items()):
-        if _layer(name) != "report":
+        if _layer(name) not in ("report", "report_rows"):
             continue
         for target in sorted(imported):
-            if _layer(target) in ("report", "base") or target in REPORT_MAY_USE:
+            if _layer(target) in ("report", "report_rows", "base") or target in REPORT_MAY_USE:
                 continue
             wrong.append(f"{name} imports {target}")
     assert not wrong, "the report recomputes:\n" + "\n".join(wrong)

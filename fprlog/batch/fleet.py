@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from fprlog.batch.summary import parameter_names
-from fprlog.report.text import human_unit
+from fprlog.report.units import human_unit
 
 __all__ = ["Z_OUTLIER", "MIN_TREND_LOGS", "MIN_OUTLIER_LOGS", "FleetStats", "robust_z",
            "fleet_stats", "render_fleet_markdown", "render_fleet_html"]

@@ -5,7 +5,8 @@ Each disagreement beyond its limit becomes one warning line with the numbers.
 Limits: gyro biases 0.1 deg/s about x and y and 0.3 deg/s about z against the
 onboard estimator (the acceptance limits of issue 8), accelerometer biases
 0.1 m/s^2; against the UKF, 3 combined sigmas (and at least a tenth of those
-limits, so tiny sigmas do not flag rounding).
+limits, so tiny sigmas do not flag rounding), against the estimate the report shows
+and, where the rest windows entered it, the flight's own estimate before them.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-__all__ = ["ONBOARD_LIMITS", "comparison_warnings", "differences", "rest_block", "rest_warnings"]
+__all__ = ["ONBOARD_LIMITS", "comparison_warnings", "ukf_warnings", "differences", "rest_block",
+           "rest_warnings"]
 
 #: largest |estimate - onboard| (SI) accepted silently
 ONBOARD_LIMITS = {
@@ -31,6 +33,16 @@ def _human(name: str, v: float) -> str:
     return f"{v:.5f}"
 
 
+def _pm(name: str, v: float, s: float | None) -> str:
+    """``value +- sigma unit`` in the warnings' units (gyro biases deg/s)."""
+    s = float(s or 0.0)
+    if name.startswith("gyro_bias"):
+        return f"{math.degrees(v):.4f} +- {math.degrees(s):.4f} deg/s"
+    if name.startswith("accel_bias"):
+        return f"{v:.4f} +- {s:.4f} m/s^2"
+    return f"{v:.5f} +- {s:.5f}"
+
+
 def differences(parameters: Mapping[str, Mapping[str, Any]],
                 other: Mapping[str, Mapping[str, Any]] | None) -> dict[str, float]:
     """``estimate - other`` (SI) for every identifiable parameter both give."""
@@ -46,9 +58,8 @@ def differences(parameters: Mapping[str, Mapping[str, Any]],
 
 
 def comparison_warnings(parameters: Mapping[str, Mapping[str, Any]],
-                        onboard: Mapping[str, Any] | None,
-                        ukf: Mapping[str, Mapping[str, Any]] | None) -> list[str]:
-    """Warning lines for disagreements with the onboard estimator and with the UKF."""
+                        onboard: Mapping[str, Any] | None) -> list[str]:
+    """Warning lines for disagreements with the onboard estimator."""
     warns = []
     if onboard:
         src = onboard.get("source", "onboard")
@@ -64,15 +75,57 @@ def comparison_warnings(parameters: Mapping[str, Mapping[str, Any]],
             warns.append(f"likely cause of the onboard differences: {src} estimates the bias of "
                          f"a {note}, not of the one IMU calibrated here; compare with the mean "
                          f"of the calibrations of those IMUs (--imu 0, --imu 1)")
-    for n, d in differences(parameters, ukf).items():
-        s1 = parameters[n].get("sigma") or 0.0
-        s2 = (ukf or {})[n].get("sigma") or 0.0
-        comb = math.hypot(s1, s2)
-        floor = 0.1 * ONBOARD_LIMITS.get(n, 0.01)
-        if abs(d) > max(3.0 * comb, floor):
-            warns.append(f"{n}: output-error {_human(n, parameters[n]['value'])} and UKF "
-                         f"{_human(n, ukf[n]['value'])} differ by {_human(n, d)} "
-                         f"(> 3 combined sigmas, {_human(n, 3.0 * comb)})")
+    return warns
+
+
+def _disagree(p: Mapping[str, Any], u: Mapping[str, Any], name: str) -> tuple[bool, float, float]:
+    """(beyond the limit, |p - u|, 3 combined sigmas) of two estimates of ``name``: the
+    limit is 3 sqrt(sigma_p^2 + sigma_u^2), and at least a tenth of the onboard limit."""
+    d = abs(float(p["value"]) - float(u["value"]))
+    three = 3.0 * math.hypot(float(p.get("sigma") or 0.0), float(u.get("sigma") or 0.0))
+    return d > max(three, 0.1 * ONBOARD_LIMITS.get(name, 0.01)), d, three
+
+
+def ukf_warnings(parameters: Mapping[str, Mapping[str, Any]],
+                 ukf: Mapping[str, Mapping[str, Any]] | None,
+                 flight_only: Mapping[str, Mapping[str, Any]] | None = None) -> list[str]:
+    """One warning per parameter where the UKF and fprlog differ beyond 3 combined sigmas,
+    ``|a - b| > 3 sqrt(sigma_a^2 + sigma_b^2)`` (and at least a tenth of
+    :data:`ONBOARD_LIMITS`, so tiny sigmas do not flag rounding), naming both values with
+    their sigmas.
+
+    ``parameters`` is the estimate the report shows; ``flight_only`` (name -> {value,
+    sigma}) the flight's own estimate before the rest windows' zero-motion update
+    (:mod:`fprlog.rest_fusion`), which the UKF, running on the flight alone, is also held
+    against: the warning says whether that one agrees, and a disagreement with it alone
+    is a warning too.
+    """
+    warns = []
+    flight_only = flight_only or {}
+    for n in differences(parameters, ukf):
+        p, u = parameters[n], (ukf or {})[n]
+        off, d, three = _disagree(p, u, n)
+        alone = flight_only.get(n)
+        off_alone = False
+        if alone is not None and alone.get("value") is not None:
+            off_alone, d_alone, three_alone = _disagree(alone, u, n)
+        if off:
+            line = (f"{n}: UKF {_pm(n, u['value'], u.get('sigma'))} and fprlog "
+                    f"{_pm(n, p['value'], p.get('sigma'))} differ by {_human(n, d)}, beyond 3 "
+                    f"combined sigmas ({_human(n, three)})")
+            if alone is not None and alone.get("value") is not None:
+                line += (f"; fprlog's estimate from the flight alone (without the rest windows, "
+                         f"which the UKF does not use), "
+                         f"{_pm(n, alone['value'], alone.get('sigma'))}, "
+                         + ("differs from the UKF too" if off_alone else
+                            "agrees with the UKF within 3 combined sigmas"))
+            warns.append(line)
+        elif off_alone:
+            warns.append(f"{n}: UKF {_pm(n, u['value'], u.get('sigma'))} and fprlog's estimate "
+                         f"from the flight alone (before the rest windows' update) "
+                         f"{_pm(n, alone['value'], alone.get('sigma'))} differ by "
+                         f"{_human(n, d_alone)}, beyond 3 combined sigmas "
+                         f"({_human(n, three_alone)})")
     return warns
 
 

@@ -6,7 +6,8 @@ Two ways, one result type (:class:`fprlog.calibrate.result.Histories`):
 * :func:`histories_of` a :class:`~fprlog.calibrate.result.Calibration` just run: each used
   segment's outputs from the joint problem at the final estimate (every state, attitude
   offset and nuisance value as fitted), exactly the residuals the fit saw; the UKF's
-  histories from its run.
+  histories from its run, with a NaN row in each gap between the segments it ran on (a
+  plotted line breaks there).
 * :func:`build_histories` from a saved ``fprlog.calibration/1`` result and its log (``fprlog
   report RESULT.json``): the JSON keeps numbers, not series, so the log is read and prepared
   again, each used segment's output-error problem rebuilt with the sensor parameters held at
@@ -197,10 +198,22 @@ def _traces(prob: OutputErrorProblem, x: np.ndarray, label: int) -> list[OutputT
 
 
 def _ukf_trace(ukf_result) -> BiasTrace:
+    """The UKF's smoothed parameter histories, one NaN row between two segments it ran on
+    that a gap separates (at the middle of the gap), so that a plot breaks its line there
+    instead of drawing a straight one across time the filter did not see."""
     names = list(ukf_result.param_names)
-    return BiasTrace("UKF + RTS smoother", np.asarray(ukf_result.times, float),
-                     {n: ukf_result.bias_history[:, i] for i, n in enumerate(names)},
-                     {n: ukf_result.bias_sigma_history[:, i] for i, n in enumerate(names)})
+    t = np.asarray(ukf_result.times, float)
+    values = np.asarray(ukf_result.bias_history, float)
+    sigma = np.asarray(ukf_result.bias_sigma_history, float)
+    segs = list(getattr(ukf_result, "segments", None) or [])
+    gaps = [(b0, a1) for (_, b0), (a1, _) in zip(segs, segs[1:]) if a1 > b0]
+    at = [int(np.searchsorted(t, b0, side="right")) for b0, _ in gaps]
+    if at:
+        t = np.insert(t, at, [0.5 * (b0 + a1) for b0, a1 in gaps])
+        values = np.insert(values, at, np.nan, axis=0)
+        sigma = np.insert(sigma, at, np.nan, axis=0)
+    return BiasTrace("UKF + RTS smoother", t, {n: values[:, i] for i, n in enumerate(names)},
+                     {n: sigma[:, i] for i, n in enumerate(names)})
 
 
 def _onboard_traces(flog: FlightLog) -> list[BiasTrace]:

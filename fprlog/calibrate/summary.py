@@ -187,7 +187,8 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
     report stage itself is timed by the caller.
     """
     from fprlog.calibrate.air_data import air_data_block, air_data_warnings
-    from fprlog.calibrate.compare import comparison_warnings, rest_block, rest_warnings
+    from fprlog.calibrate.compare import (comparison_warnings, rest_block, rest_warnings,
+                                          ukf_warnings)
 
     parameters = _parameters(problem, x, assessment, params)
     if fusion is not None:
@@ -207,11 +208,10 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
     warns += [f"log: {note}" for note in log_damage_notes(log)]
     if ukf is not None:
         warns += [w for w in ukf.warnings if w not in warns]
-    # the UKF runs on the flight alone: compare it with the flight's own estimate
-    alone = {n: {**parameters[n], **v} for n, v in (fusion.flight_only if fusion else {}).items()}
-    warns += comparison_warnings(parameters, onboard, None)
-    warns += comparison_warnings({**parameters, **alone}, None,
-                                 ukf.parameters if ukf else None)
+    warns += comparison_warnings(parameters, onboard)
+    # against the estimate shown and, the UKF running on the flight alone, the flight's own
+    warns += ukf_warnings(parameters, ukf.parameters if ukf else None,
+                          fusion.flight_only if fusion else None)
     air = air_data_block(log=log, prepared=prepared, problem=problem, x=x,
                          assessment=assessment, fit_block=fit_block,
                          windows=[(s.t_start, s.t_end) for s in segments if s.used])

@@ -20,17 +20,15 @@ import numpy as np
 from typing import Any, Mapping
 
 from fprlog.calibrate.result import BiasTrace, Histories
+from fprlog.report.rows.parameters import PARAM_ORDER, estimator_parameters
+from fprlog.report.units import channel_unit, human_unit
 
 __all__ = ["to_data_uri", "track_figure", "output_figure", "bias_figure", "comparison_figure",
-           "airspeed_figure", "wind_figure", "flow_angle_figure", "AIRSPEED_CHANNELS",
-           "DISPLAY"]
+           "airspeed_figure", "wind_figure", "flow_angle_figure", "AIRSPEED_CHANNELS"]
 
 #: the airspeed channels of the fit (a pitot's reading, a true airspeed)
 AIRSPEED_CHANNELS = ("pitot_airspeed", "airspeed")
 
-#: SI unit -> (display unit, factor)
-DISPLAY = {"rad": ("deg", 180.0 / np.pi), "rad/s": ("deg/s", 180.0 / np.pi),
-           "m": ("m", 1.0), "m/s": ("m/s", 1.0), "m/s^2": ("m/s²", 1.0), "1": ("1", 1.0)}
 _DPI = 110
 
 
@@ -86,7 +84,7 @@ def output_figure(h: Histories, channel: str) -> str:
     """Measured (dots) vs reconstructed (line) of one channel over the used segments, and
     the residual below."""
     traces = [o for o in h.outputs if o.channel == channel]
-    unit, f = DISPLAY.get(traces[0].unit if traces else "1", (traces[0].unit if traces else "", 1.0))
+    unit, f = channel_unit(traces[0].unit if traces else "1")
     fig, ax = _figure(10, 3.6, 2, 1, sharex=True, height_ratios=[2, 1])
     for o, c in zip(traces, _colors(len(traces))):
         meas = np.unwrap(o.measured) if o.channel in ("yaw", "roll", "course") else o.measured
@@ -107,8 +105,6 @@ def bias_figure(trace: BiasTrace, names: list[str] | None = None) -> str:
     """Parameter histories of one estimator, one panel per parameter, 1-sigma bands where
     known, in the table's units: gyro biases deg/s, accelerometer biases mg, gains as the
     gain error (gain - 1) in %."""
-    from fprlog.report.text import human_unit
-
     names = [n for n in (names or list(trace.values)) if n in trace.values]
     cols = 3
     rows = max(1, -(-len(names) // cols))
@@ -138,9 +134,6 @@ def comparison_figure(result) -> str | None:
     fprlog's own 2-sigma band, in the table's units; one panel per group (gyro biases deg/s,
     accelerometer biases mg, gain errors %). Where the bars overlap zero the methods agree.
     Held parameters are marked ``held``. None when the result has no sensor parameter."""
-    from fprlog.report.markdown import PARAM_ORDER, estimator_parameters
-    from fprlog.report.text import human_unit
-
     oe = result.get("parameters") or {}
     ukf = estimator_parameters(result.get("ukf"))
     onb = estimator_parameters(result.get("onboard"))

@@ -7,7 +7,9 @@ import copy
 import numpy as np
 import pytest
 
-from fprlog.report.markdown import air_data_rows, parameter_rows, render_markdown
+from fprlog.report.markdown import render_markdown
+from fprlog.report.rows.air_data import air_data_rows
+from fprlog.report.rows.parameters import parameter_rows
 from report_fixtures import fit_result, shared_dir, simulated_log
 
 

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from calibrate_cases import simulated_calibration
-from fprlog.report.text import human_unit, render_report, render_table, to_human
+from fprlog.report.text import render_report, render_table
+from fprlog.report.units import human_unit, to_human
 
 
 def _row(text: str, name: str) -> list[str]:
@@ -41,9 +42,24 @@ def test_table_rows_match_the_json():
             assert row[2] == "held" and row[3] == "-" and row[4] == "no"
         else:
             assert row[3] == "-" and row[4] == "no"
-    ukf = report["ukf"]["parameters"]["gyro_bias_x"]["value"]
-    assert float(_row(text, "gyro_bias_x")[5]) == pytest.approx(math.degrees(ukf), abs=6e-5)
-    assert _row(text, "gyro_bias_x")[6] == "-"          # the simulated tlog has no onboard EKF
+    ukf = report["ukf"]["parameters"]["gyro_bias_x"]
+    assert float(_row(text, "gyro_bias_x")[5]) == pytest.approx(math.degrees(ukf["value"]),
+                                                                abs=6e-5)
+    assert _row(text, "gyro_bias_x")[7] == "-"          # the simulated tlog has no onboard EKF
+
+
+def test_ukf_column_has_its_sigma():
+    """Issue 29 item 5: the UKF's 1-sigma beside its value, in the table's units."""
+    report = simulated_calibration("plane").report
+    text = render_table(report)
+    assert text.splitlines()[0].split()[6:8] == ["UKF", "sigma"]
+    for name, u in report["ukf"]["parameters"].items():
+        row = _row(text, name)
+        if u["identifiable"]:
+            assert float(row[6]) == pytest.approx(to_human(name, u["sigma"], sigma=True),
+                                                  abs=6e-5), name
+        else:
+            assert row[5:7] == ["-", "-"], name
 
 
 def test_onboard_column_and_report_sections():
@@ -53,7 +69,7 @@ def test_onboard_column_and_report_sections():
                                                         "unit": "rad/s"}}}
     report["warnings"] = ["something to say"]
     text = render_report(report)
-    assert float(_row(text, "gyro_bias_x")[6]) == pytest.approx(0.25)
+    assert float(_row(text, "gyro_bias_x")[7]) == pytest.approx(0.25)
     assert "onboard: EKF3 XKF1+XKF2[0]" in text
     assert "  - something to say" in text
     assert "fit RMSE: pos_n" in text and "timing: read" in text
