@@ -259,3 +259,14 @@ def test_the_report_renders_a_result():
                 continue
             wrong.append(f"{name} imports {target}")
     assert not wrong, "the report recomputes:\n" + "\n".join(wrong)
+
+
+#: the report's renderers: each lays out rows (``report/rows``) and figures, none borrows
+#: from another (issue 29)
+RENDERERS = ("fprlog.report.html", "fprlog.report.markdown", "fprlog.report.text")
+
+
+def test_the_renderers_only_lay_out():
+    wrong = [f"{r} imports {t}" for r in RENDERERS for t in sorted(IMPORTS[r])
+             if t in RENDERERS and t != r]
+    assert not wrong, "a renderer borrows from another:\n" + "\n".join(wrong)

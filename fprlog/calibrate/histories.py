@@ -206,10 +206,10 @@ def _ukf_trace(ukf_result) -> BiasTrace:
     values = np.asarray(ukf_result.bias_history, float)
     sigma = np.asarray(ukf_result.bias_sigma_history, float)
     segs = list(getattr(ukf_result, "segments", None) or [])
-    gaps = [(b0, a1) for (_, b0), (a1, _) in zip(segs, segs[1:]) if a1 > b0]
-    at = [int(np.searchsorted(t, b0, side="right")) for b0, _ in gaps]
-    if at:
-        t = np.insert(t, at, [0.5 * (b0 + a1) for b0, a1 in gaps])
+    mids = [0.5 * (b0 + a1) for (_, b0), (a1, _) in zip(segs, segs[1:]) if a1 > b0]
+    at = np.searchsorted(t, mids)
+    if len(mids):
+        t = np.insert(t, at, mids)
         values = np.insert(values, at, np.nan, axis=0)
         sigma = np.insert(sigma, at, np.nan, axis=0)
     return BiasTrace("UKF + RTS smoother", t, {n: values[:, i] for i, n in enumerate(names)},

@@ -13,7 +13,7 @@ parameter logged and new beside the autopilot's own estimate, the wind beside th
 autopilot's, the vanes; figures of the airspeed reading against the model, the
 wind against the autopilot's over time, and the reconstructed angle of attack and
 sideslip with the vanes' readings), the segments with maneuver and the
-excitation of every parameter, the NED track coloured by segment, measured vs
+excitation of every parameter, the NED track coloured by maneuver, measured vs
 reconstructed outputs with residuals, the UKF's
 parameter histories with 1-sigma bands, the onboard estimator's bias
 histories, the log's health (streams, rates, gaps, repairs) and the versions
@@ -22,7 +22,6 @@ and options used.
 
 from __future__ import annotations
 
-import json
 from typing import Any, Mapping
 
 from fprlog.calibrate.result import Histories
@@ -31,7 +30,8 @@ from fprlog.report.rows.air_data import air_data_card, air_data_info, air_data_r
 from fprlog.report.rows.parameters import (fit_rows, nuisance_rows, parameter_rows, rest_lines,
                                            split_warnings)
 from fprlog.report.rows.segments import excitation_table, output_captions, segment_rows
-from fprlog.report.rows.summary import health, library_versions, log_info, verdict
+from fprlog.report.rows.summary import (health, library_versions, log_info, method_rows,
+                                        option_rows, verdict)
 from fprlog.report.templating import template_environment
 from fprlog.report.units import UNITS_LEGEND
 
@@ -42,10 +42,6 @@ SECTION_IDS = ("summary", "parameters", "air", "segments", "track", "outputs", "
                "onboard", "health", "versions")
 _BIAS = [f"{k}_{a}" for k in ("gyro_bias", "accel_bias") for a in "xyz"]
 _GAINS = [f"{k}_{a}" for k in ("gyro_gain", "accel_gain") for a in "xyz"]
-
-
-def _json(value: Any) -> str:
-    return json.dumps(value, indent=2, sort_keys=True, default=str)
 
 
 def _figures(h: Histories) -> dict[str, Any]:
@@ -99,7 +95,7 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
         "log": log, "version": str(result.get("fprlog_version", "?")),
         "schema": str(result.get("schema", "?")),
         "method_name": str(method.get("name", "?")) if isinstance(method, Mapping) else str(method),
-        "method_json": _json(method), "timing": result.get("timing") or {},
+        "method_rows": method_rows(result), "timing": result.get("timing") or {},
         "warnings": warnings, "reasons": reasons, "notes": list(histories.notes),
         "verdict": verdict(result, warnings), "legend": UNITS_LEGEND,
         "params": parameter_rows(result), "nuisance": nuisance_rows(result),
@@ -107,8 +103,8 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
         "segments": segment_rows(result),
         "fit": fit_rows(result), "figures": _figures(histories),
         "health": health(histories.summary), "versions": library_versions(),
-        "ukf_json": _json({k: v for k, v in (result.get("ukf") or {}).items()
-                           if k not in ("parameters",)}) if result.get("ukf") else None,
+        "ukf_rows": option_rows({k: v for k, v in (result.get("ukf") or {}).items()
+                                 if k != "parameters"}) if result.get("ukf") else None,
         "onboard_source": (result.get("onboard") or {}).get("source"),
         "section_ids": SECTION_IDS, "rest": rest_lines(result), "air": _air(result, histories),
     }

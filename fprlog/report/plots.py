@@ -55,28 +55,47 @@ def _colors(n: int) -> list:
     return [cmap(i % 10) for i in range(n)]
 
 
+def _legend_outside(fig, handles: list, labels: list[str], loc: str = "outside upper center",
+                    max_cols: int = 6) -> None:
+    """One figure legend beside the axes (constrained layout makes room for it), in as many
+    columns as fit, so that it never covers data whatever the number of segments."""
+    if handles:
+        fig.legend(handles, labels, loc=loc, ncols=min(len(handles), max_cols), fontsize=7,
+                   frameon=False)
+
+
 def track_figure(h: Histories) -> str:
-    """North-east track and height over time, each used segment in its own colour."""
+    """North-east track and height over time, the used segments coloured by their maneuver
+    (one legend entry per maneuver kind, whatever the number of segments)."""
+    from matplotlib.lines import Line2D
+
     fig, ax = _figure(10, 4.2, 1, 2, width_ratios=[1, 1.4])
     t, ned = h.track_time, h.track_ned
-    ax[0, 0].plot(ned[:, 1], ned[:, 0], color="0.75", lw=1, label="flight")
+    ax[0, 0].plot(ned[:, 1], ned[:, 0], color="0.75", lw=1)
     ax[0, 1].plot(t, -ned[:, 2], color="0.75", lw=1)
     used = [w for w in h.segments if w.used]
-    for w, c in zip(used, _colors(len(used))):
+    kinds = list(dict.fromkeys(w.kind for w in used))
+    color = dict(zip(kinds, _colors(len(kinds))))
+    for w in used:
         m = (t >= w.t_start) & (t <= w.t_end)
-        label = f"{w.index}: {w.kind}"
-        ax[0, 0].plot(ned[m, 1], ned[m, 0], color=c, lw=2, label=label)
+        c = color[w.kind]
+        ax[0, 0].plot(ned[m, 1], ned[m, 0], color=c, lw=2)
         ax[0, 1].plot(t[m], -ned[m, 2], color=c, lw=2)
         ax[0, 1].axvspan(w.t_start, w.t_end, color=c, alpha=0.12)
+    handles = [Line2D([], [], color="0.75", lw=1)] + [Line2D([], [], color=color[k], lw=2)
+                                                      for k in kinds]
+    labels = ["flight"] + [f"{k} ({sum(w.kind == k for w in used)})" for k in kinds]
     if ned.shape[0]:
-        ax[0, 0].plot(ned[0, 1], ned[0, 0], "k^", ms=7, label="first fix")
+        ax[0, 0].plot(ned[0, 1], ned[0, 0], "k^", ms=7)
+        handles.append(Line2D([], [], color="k", marker="^", ms=7, ls=""))
+        labels.append("first fix")
     ax[0, 0].set(xlabel="east (m)", ylabel="north (m)", title="track (NED about the first fix)")
     ax[0, 0].set_aspect("equal", adjustable="datalim")
-    ax[0, 0].legend(fontsize=7, loc="best")
     ax[0, 1].set(xlabel="time (s)", ylabel="height above first fix (m)",
                  title="height; used segments shaded")
     for a in ax.flat:
         a.grid(alpha=0.3)
+    _legend_outside(fig, handles, labels, loc="outside lower center", max_cols=8)
     return to_data_uri(fig)
 
 
@@ -268,7 +287,7 @@ def wind_figure(h: Histories, wind: Mapping[str, Any] | None) -> str | None:
                    label=f"autopilot ({onb.source})")
         a.set_ylabel(f"wind {axis} (m/s)")
         a.grid(alpha=0.3)
-    ax[0, 0].legend(fontsize=7, loc="best")
+    _legend_outside(fig, *ax[0, 0].get_legend_handles_labels(), loc="outside upper right")
     ax[0, 0].set_title("wind (NED components, the direction it blows toward): fprlog's over "
                        "the used segments, the autopilot's over time", fontsize=9)
     ax[1, 0].set_xlabel("time (s)")
@@ -281,6 +300,8 @@ def flow_angle_figure(h: Histories, vanes: Mapping[str, Any] | None = None) -> s
     dots) and, where the fit calibrated a vane, its reading corrected by the fitted gain and
     bias, ``(reading - bias) / gain`` (coloured dots); None without
     :attr:`Histories.air`."""
+    from matplotlib.lines import Line2D
+
     if not h.air:
         return None
     f = 180.0 / np.pi
@@ -288,8 +309,9 @@ def flow_angle_figure(h: Histories, vanes: Mapping[str, Any] | None = None) -> s
     colors = dict(zip(sorted({a.segment for a in h.air}), _colors(len(h.air))))
     for a in h.air:
         c = colors[a.segment]
-        ax[0, 0].plot(a.time, a.alpha * f, "-", color=c, lw=1.3, label=f"seg {a.segment}")
+        ax[0, 0].plot(a.time, a.alpha * f, "-", color=c, lw=1.3)
         ax[1, 0].plot(a.time, a.beta * f, "-", color=c, lw=1.3)
+    calibrated = False
     for k, ch in enumerate(("alpha", "beta")):
         cal = (vanes or {}).get(ch) or {}
         gain = float((cal.get("gain") or {}).get("value", 1.0))
@@ -299,13 +321,21 @@ def flow_angle_figure(h: Histories, vanes: Mapping[str, Any] | None = None) -> s
             ax[k, 0].plot(o.time, o.measured * f, ".", color="0.55", ms=2.0)
             if cal:
                 ax[k, 0].plot(o.time, (o.measured - bias) / gain * f, ".", color=c, ms=2.0)
+                calibrated = True
     ax[0, 0].set(ylabel="angle of attack (deg)")
     ax[1, 0].set(ylabel="sideslip (deg)", xlabel="time (s)")
     vane = any(o.channel in ("alpha", "beta") for o in h.outputs)
-    ax[0, 0].set_title("reconstructed flow angles (lines)" + (
-        "; vane readings (grey dots), corrected by the fitted gain and bias (coloured dots)"
-        if vane else "; no vanes logged"), fontsize=9)
-    ax[0, 0].legend(fontsize=7, loc="best")
+    ax[0, 0].set_title("reconstructed flow angles over the used segments" + (
+        "" if vane else "; no vanes logged"), fontsize=9)
+    handles = [Line2D([], [], color="C0", lw=1.3)]
+    labels = [f"reconstructed, a colour per segment ({len(h.air)})"]
+    if vane:
+        handles.append(Line2D([], [], color="0.55", marker=".", ls=""))
+        labels.append("vane reading")
+    if calibrated:
+        handles.append(Line2D([], [], color="C0", marker=".", ls=""))
+        labels.append("vane reading corrected by the fitted gain and bias")
     for a in ax.flat:
         a.grid(alpha=0.3)
+    _legend_outside(fig, handles, labels, loc="outside upper right")
     return to_data_uri(fig)

@@ -62,3 +62,49 @@ def test_screenshot_is_not_blank(page):
     assert stats["width"] >= 1000 and stats["height"] > 3000      # the whole page
     assert stats["ink"] > 0.05, stats                              # text, tables and plots
     assert stats["colours"] > 50, stats                            # coloured plots, not text only
+
+
+# ------------------------------------------------------------------ 40 segments (issue 29)
+@pytest.fixture(scope="module")
+def page40(tmp_path_factory):
+    """A 40-segment report in Chromium, and the problems of its figures' layouts."""
+    from _pytest.monkeypatch import MonkeyPatch
+
+    from figure_layout import capture_figures, layout_problems
+    from fprlog.report.html import render_html
+    from many_segments import many_segments
+
+    out = tmp_path_factory.mktemp("browser40")
+    html = out / "segments40.html"
+    mp = MonkeyPatch()
+    try:
+        figs = capture_figures(mp)
+        html.write_text(render_html(*many_segments(40)), encoding="utf-8")
+    finally:
+        mp.undo()
+    problems = [p for f in figs for p in layout_problems(f)]
+    with Browser(width=1280, height=900) as b:
+        seen = b.load(html)
+    keep = os.environ.get("FPRLOG_SCREENSHOTS")
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        (Path(keep) / "segments40_full.png").write_bytes(seen.screenshot)
+        shutil.copy(html, Path(keep) / "segments40.html")
+    return seen, problems
+
+
+def test_40_segments_legends_inside_their_figures(page40):
+    seen, problems = page40
+    assert problems == []
+    assert seen.errors == []
+
+
+def test_40_segments_every_plot_on_screen_within_the_page(page40):
+    seen, _ = page40
+    assert len(seen.images) == 10
+    width = seen.size[0]
+    for img in seen.images:
+        assert img["complete"] and img["natural_width"] > 100, img
+        assert img["visible"] and 300 < img["width"] <= width and img["height"] > 100, img
+    stats = blankness(seen.screenshot)
+    assert stats["ink"] > 0.05 and stats["colours"] > 50, stats

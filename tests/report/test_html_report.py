@@ -246,3 +246,49 @@ def test_air_section_with_vanes(vane_flight):
     assert "ASPD_SCALE" in text and "sideslip vane bias" in text
     assert "corrected by the fitted gain and bias" in text
     assert "the log holds no onboard wind estimate" in text
+
+
+# ------------------------------------------------------------------ issue 29 items 7, 13
+def test_method_and_options_is_a_table_with_units():
+    from many_segments import many_segments
+
+    result, hist = many_segments(3)
+    doc = _parse(render_html(result, hist))
+    versions = next(s for s in doc.iter(f"{NS}section") if s.get("id") == "versions")
+    assert list(versions.iter(f"{NS}pre")) == []               # no raw JSON dump
+    rows = {}
+    for tr in versions.iter(f"{NS}tr"):
+        cells = ["".join(td.itertext()) for td in tr.findall(f"{NS}td")]
+        if len(cells) == 4:
+            rows[cells[3]] = cells[:3]
+    assert rows["elapsed_s"] == ["fit time", "3.2", "s"]
+    assert rows["options.max_iter"][1] == "40" and rows["success"][1] == "yes"
+    assert rows["robust.reject_beyond"][1:] == ["6", "robust sigmas"]
+    assert rows["outputs"][1] == "position, attitude, airspeed"
+    ukf = next(s for s in doc.iter(f"{NS}section") if s.get("id") == "ukf")
+    assert list(ukf.iter(f"{NS}pre")) == []
+    assert "options.rate_hz" in "".join(ukf.itertext())
+
+
+def test_a_render_stays_in_the_html_renderer():
+    """Issue 29 item 13: following a result through render_html enters neither the
+    Markdown nor the text renderer (the rows and units have their own home)."""
+    import sys
+
+    from many_segments import many_segments
+
+    result, hist = many_segments(2)
+    entered: set[str] = set()
+
+    def watch(frame, event, arg):
+        if event == "call":
+            entered.add(frame.f_code.co_filename)
+
+    sys.setprofile(watch)
+    try:
+        render_html(result, hist)
+    finally:
+        sys.setprofile(None)
+    report = {f.rsplit("fprlog/report/", 1)[1] for f in entered if "fprlog/report/" in f}
+    assert "html.py" in report and "rows/parameters.py" in report
+    assert not {"markdown.py", "text.py"} & report, report

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
+import numpy as np
+
 from fprlog.calibrate.result import Histories
 from fprlog.report.rows.parameters import PARAM_ORDER
 from fprlog.report.units import channel_unit
@@ -52,13 +54,25 @@ def excitation_table(result: Mapping[str, Any]) -> dict[str, Any]:
     return {"names": names, "short": short, "rows": rows}
 
 
+#: up to this many segments a figure's caption lists each one's RMS residual
+CAPTION_SEGMENTS = 10
+
+
 def output_captions(h: Histories) -> dict[str, str]:
-    """channel -> the caption of its figure: the RMS residual of each used segment, in
-    the channel's display unit."""
+    """channel -> the caption of its figure: the RMS residual of each used segment in the
+    channel's display unit, or beyond :data:`CAPTION_SEGMENTS` segments their median,
+    smallest and largest (with the segment)."""
     out = {}
     for ch in h.channels():
         traces = [o for o in h.outputs if o.channel == ch]
         unit, f = channel_unit(traces[0].unit)
-        rms = ", ".join(f"seg {o.segment}: {o.rmse * f:.3g}" for o in traces)
-        out[ch] = f"{ch}: RMS residual ({unit}) {rms}"
+        if len(traces) <= CAPTION_SEGMENTS:
+            rms = ", ".join(f"seg {o.segment}: {o.rmse * f:.3g}" for o in traces)
+            out[ch] = f"{ch}: RMS residual ({unit}) {rms}"
+            continue
+        by = sorted(traces, key=lambda o: o.rmse)
+        med = float(np.median([o.rmse for o in traces])) * f
+        out[ch] = (f"{ch}: RMS residual ({unit}) over {len(traces)} segments: median "
+                   f"{med:.3g}, smallest {by[0].rmse * f:.3g} (seg {by[0].segment}), largest "
+                   f"{by[-1].rmse * f:.3g} (seg {by[-1].segment})")
     return out

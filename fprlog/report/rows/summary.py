@@ -10,7 +10,28 @@ from typing import Any, Mapping
 from fprlog.report.rows.parameters import PARAM_ORDER, is_held
 from fprlog.report.units import num
 
-__all__ = ["log_info", "verdict", "health", "library_versions"]
+__all__ = ["log_info", "verdict", "health", "library_versions", "option_rows", "method_rows"]
+
+#: JSON key (dotted path in the ``method`` block) -> (what it is, unit)
+_METHOD_LABELS = {
+    "name": ("optimizer", ""), "nfev": ("model simulations", ""),
+    "nit": ("iterations", ""), "rounds": ("robust reweighting rounds", ""),
+    "success": ("converged", ""), "message": ("optimizer's last word", ""),
+    "elapsed_s": ("fit time", "s"), "outputs": ("outputs fitted", ""),
+    "free_parameters": ("free parameters (sensor, states, offsets, nuisance)", ""),
+    "residuals": ("residuals fitted", ""),
+    "options.ftol": ("stop: relative cost change below", ""),
+    "options.xtol": ("stop: relative step below", ""),
+    "options.max_iter": ("at most, iterations per round", ""),
+    "robust.loss": ("robust loss", ""), "robust.k": ("robust loss threshold", "sigmas"),
+    "robust.reject_beyond": ("residuals rejected beyond", "robust sigmas"),
+    "robust.fits": ("fits", ""), "robust.downweighted": ("residuals downweighted", ""),
+    "robust.rejected": ("residuals rejected", ""),
+}
+#: the unit a key's name carries (its suffix), for keys without a label
+_SUFFIX_UNITS = (("_radps", "rad/s"), ("_mps2", "m/s²"), ("_mps", "m/s"), ("_rad", "rad"),
+                 ("_deg", "deg"), ("_hz", "Hz"), ("_kgpm3", "kg/m³"), ("_pa", "Pa"),
+                 ("_c", "°C"), ("_s", "s"), ("_m", "m"))
 
 
 def log_info(result: Mapping[str, Any]) -> dict[str, str]:
@@ -82,3 +103,43 @@ def library_versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
     return out
+
+
+def _value_text(v: Any) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_value_text(x) for x in v) or "–"
+    return str(v)
+
+
+def option_rows(block: Mapping[str, Any], labels: Mapping[str, tuple[str, str]] | None = None,
+                prefix: str = "") -> list[dict[str, str]]:
+    """A nested JSON block as a table, one row per leaf: ``key`` (the dotted JSON path),
+    ``option`` (what it is, from ``labels``, else the key), ``value`` (numbers to 4
+    significant digits, lists joined, yes / no) and ``unit`` (from ``labels``, else the
+    key's suffix: ``_s`` s, ``_hz`` Hz, ``_m`` m, ``_mps`` m/s, ...)."""
+    labels = labels or {}
+    rows: list[dict[str, str]] = []
+    for k, v in block.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping) and v:
+            rows += option_rows(v, labels, key + ".")
+            continue
+        label, unit = labels.get(key, (key, next((u for suf, u in _SUFFIX_UNITS
+                                                   if str(k).endswith(suf)), "")))
+        rows.append({"key": key, "option": label, "value": _value_text(v), "unit": unit})
+    return rows
+
+
+def method_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
+    """The ``method`` block (the optimizer, its options, what it did, the robust loss) as
+    a table of option -> value with units (:func:`option_rows`)."""
+    method = result.get("method") or {}
+    if not isinstance(method, Mapping):
+        return [{"key": "method", "option": "optimizer", "value": str(method), "unit": ""}]
+    return option_rows(method, _METHOD_LABELS)
