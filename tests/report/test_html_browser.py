@@ -24,19 +24,25 @@ pytestmark = pytest.mark.skipif(chromium_path() is None,
                                 reason="chromium not installed (.ci/run installs it)")
 
 
-@pytest.fixture(scope="module")
-def page(tmp_path_factory):
-    out = tmp_path_factory.mktemp("browser")
-    html = out / "m3_plane.html"
-    assert main(["calibrate", str(SAMPLE), "--html", str(html), "-q"]) == 0
+def _look(html: Path):
+    """Load a report in Chromium; with ``FPRLOG_SCREENSHOTS=DIR`` keep the page and its
+    full-page screenshot (``<name>_full.png``) there."""
     with Browser(width=1280, height=900) as b:
         seen = b.load(html)
     keep = os.environ.get("FPRLOG_SCREENSHOTS")
     if keep:
         Path(keep).mkdir(parents=True, exist_ok=True)
-        (Path(keep) / "m3_plane_full.png").write_bytes(seen.screenshot)
-        shutil.copy(html, Path(keep) / "m3_plane.html")
+        (Path(keep) / f"{html.stem}_full.png").write_bytes(seen.screenshot)
+        shutil.copy(html, Path(keep) / html.name)
     return seen
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    out = tmp_path_factory.mktemp("browser")
+    html = out / "m3_plane.html"
+    assert main(["calibrate", str(SAMPLE), "--html", str(html), "-q"]) == 0
+    return _look(html)
 
 
 def test_no_console_errors(page):
@@ -82,15 +88,7 @@ def page40(tmp_path_factory):
         html.write_text(render_html(*many_segments(40)), encoding="utf-8")
     finally:
         mp.undo()
-    problems = [p for f in figs for p in layout_problems(f)]
-    with Browser(width=1280, height=900) as b:
-        seen = b.load(html)
-    keep = os.environ.get("FPRLOG_SCREENSHOTS")
-    if keep:
-        Path(keep).mkdir(parents=True, exist_ok=True)
-        (Path(keep) / "segments40_full.png").write_bytes(seen.screenshot)
-        shutil.copy(html, Path(keep) / "segments40.html")
-    return seen, problems
+    return _look(html), [p for f in figs for p in layout_problems(f)]
 
 
 def test_40_segments_legends_inside_their_figures(page40):
