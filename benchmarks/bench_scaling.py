@@ -64,6 +64,9 @@ AXES = "xyz"
 GYRO = [f"gyro_bias_{a}" for a in AXES]
 SENSOR = [f"{c}_{a}" for c in ("gyro_bias", "gyro_gain", "accel_bias", "accel_gain") for a in AXES]
 WALL_60_S, PEAK_60_MB, SIGMA_RATIO, COVERAGE, TLOG_RATIO = 60.0, 2048.0, 0.3, (0.90, 0.98), 0.5
+#: issue 28: the 100 Hz JSBSim tlogs (minutes -> wall target, s), their peak memory, and the
+#: identifiability stage against the fit stage in every run
+TLOG100_WALL_S, TLOG100_PEAK_MB, IDENT_OVER_FIT = {20.0: 20.0, 60.0: 60.0}, 2048.0, 1.0
 SIM_TIMEOUT_S = 3600
 
 
@@ -87,7 +90,7 @@ class Case:
         return f"{eng}, {self.minutes:g} min, {self.rate:g} Hz{tlog}"
 
     def simulate_args(self, out: Path) -> list[str]:
-        if self.fmt == "tlog":       # the defaults: 50 Hz RAW_IMU, white noise 1 x the study's
+        if self.fmt == "tlog" and self.engine == "own":  # 50 Hz RAW_IMU, noise 1 x the study's
             return ["simulate", str(out), "--profile", "plane", "--seed", str(self.seed),
                     "--duration", f"{self.minutes * 60:g}"]
         a = ["simulate", str(out), "--seed", str(self.seed), "--duration",
@@ -96,13 +99,16 @@ class Case:
                     else ["--engine", "jsbsim", "--aircraft", "c172p"])
 
 
-def plan(lengths, rates, rate_minutes, engines, seeds, seed0) -> list[Case]:
-    """The calibrated .bin flights: the length sweep (200 Hz), then the rate sweep's others."""
+def plan(lengths, rates, rate_minutes, engines, seeds, seed0,
+         tlog100: tuple[float, ...] = ()) -> list[Case]:
+    """The calibrated flights: the length sweep (200 Hz .bin), the rate sweep's others, then
+    the 100 Hz JSBSim tlogs of issue 28 (``tlog100`` minutes, first seed)."""
     cases = [Case(e, m, 200.0, seed0 + k) for m in lengths for e in engines for k in range(seeds)]
     for r in rates:
         c = Case("own", rate_minutes, float(r), seed0)
         if c not in cases:
             cases.append(c)
+    cases += [Case("jsbsim", float(m), 100.0, seed0, fmt="tlog") for m in tlog100]
     return cases
 
 
@@ -311,6 +317,27 @@ def targets(rows: list[dict], pairs: list[dict], lengths: list[float], quick: bo
                     "measured": f"{100 * k / n:.0f} % ({k} of {n})" if n else "no data",
                     "target": f"{100 * COVERAGE[0]:.0f}-{100 * COVERAGE[1]:.0f} %",
                     "pass": (COVERAGE[0] <= k / n <= COVERAGE[1]) if n else False})
+    for m, wall in TLOG100_WALL_S.items():
+        rs = [r for r in rows if r["case"]["fmt"] == "tlog" and r["case"]["rate"] == 100.0
+              and r["case"]["minutes"] == m]
+        if not rs:
+            continue
+        ok = all(r.get("status") == "ok" for r in rs)
+        w, mb = max(r["wall_s"] for r in rs), max(r["peak_mb"] for r in rs)
+        out.append({"criterion": f"{m:g}-min 100 Hz JSBSim tlog calibrate wall (issue 28)",
+                    "measured": f"{w:.1f} s", "target": f"<= {wall:g} s",
+                    "pass": ok and w <= wall})
+        if m == 60.0:
+            out.append({"criterion": "60-min 100 Hz JSBSim tlog peak memory (issue 28)",
+                        "measured": f"{mb:.0f} MB", "target": f"<= {TLOG100_PEAK_MB:g} MB",
+                        "pass": ok and mb <= TLOG100_PEAK_MB})
+    over = [(r["timing"]["identifiability"] / r["timing"]["fit"], r["label"]) for r in rows
+            if (r.get("timing") or {}).get("fit")]
+    if over:
+        worst = max(over)
+        out.append({"criterion": "identifiability stage / fit stage, worst run (issue 28)",
+                    "measured": f"{worst[0]:.2f} ({worst[1]})", "target": f"<= {IDENT_OVER_FIT:g}",
+                    "pass": worst[0] <= IDENT_OVER_FIT})
     ratios = [p["ratio"] for p in pairs if p.get("ratio") is not None]
     if pairs:
         med = statistics.median(ratios) if ratios else None
@@ -475,6 +502,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rate-minutes", type=float, default=None,
                     help="rate sweep length, min [15; quick 3]")
     ap.add_argument("--engines", default="own,jsbsim", help="own,jsbsim")
+    ap.add_argument("--tlog100", default=None, help="minutes of the 100 Hz JSBSim c172p tlogs "
+                    "(issue 28), comma-separated, '' for none [20,60; quick none]")
     ap.add_argument("--pair-runs", type=int, default=None,
                     help="tlog fprlog/baseline pairs [3; quick 1]")
     ap.add_argument("--cache", type=Path,
@@ -524,7 +553,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bench_scaling{' (QUICK)' if q else ''}: {header['machine']}; fprlog {header['commit']}",
           flush=True)
     t0 = time.perf_counter()
-    cases = plan(lengths, rates, rate_minutes, engines, seeds, a.seed0)
+    tlog100 = tuple(float(x) for x in (a.tlog100 if a.tlog100 is not None
+                                        else ("" if q else "20,60")).split(",") if x.strip())
+    cases = plan(lengths, rates, rate_minutes, engines, seeds, a.seed0, tlog100)
     tlog = Case("own", 3.0, 50.0, 5, fmt="tlog")
     logs = {}
     for c in cases + ([tlog] if pair_runs else []):

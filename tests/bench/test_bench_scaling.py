@@ -78,3 +78,30 @@ def test_by_length_takes_medians_over_seeds_own_engine_first():
     assert g[0]["sigma"] == [3e-3] * 3
     assert g[0]["abs_error"] == pytest.approx([3e-3] * 3)     # y: 3e-3 (z = 3), 3e-3, 9e-3
     assert g[0]["coverage"] == (8, 9)
+
+
+def test_issue_28_targets_the_100_hz_tlogs_and_the_identifiability_stage():
+    def tlog(minutes, wall, peak, fit, ident):
+        c = bench.Case("jsbsim", minutes, 100.0, 5, fmt="tlog")
+        r = _row("jsbsim", minutes, (1e-4,) * 3)
+        r.update(case=asdict(c), name=c.name, label=c.label, wall_s=wall, peak_mb=peak,
+                 timing={"fit": fit, "identifiability": ident})
+        return r
+
+    rows = [tlog(20, 15.0, 700.0, 5.0, 4.0), tlog(60, 50.0, 1500.0, 20.0, 19.0)]
+    t = {x["criterion"]: x for x in bench.targets(rows, [], [3, 15, 60], quick=False)}
+    assert t["20-min 100 Hz JSBSim tlog calibrate wall (issue 28)"]["pass"] is True
+    assert t["60-min 100 Hz JSBSim tlog peak memory (issue 28)"]["pass"] is True
+    assert t["identifiability stage / fit stage, worst run (issue 28)"]["pass"] is True
+    rows[0].update(wall_s=21.0, timing={"fit": 5.0, "identifiability": 6.0})
+    rows[1]["peak_mb"] = 2100.0
+    t = {x["criterion"]: x for x in bench.targets(rows, [], [3, 15, 60], quick=False)}
+    assert t["20-min 100 Hz JSBSim tlog calibrate wall (issue 28)"]["pass"] is False
+    assert t["60-min 100 Hz JSBSim tlog peak memory (issue 28)"]["pass"] is False
+    worst = t["identifiability stage / fit stage, worst run (issue 28)"]
+    assert worst["pass"] is False and worst["measured"].startswith("1.20 (JSBSim c172p, 20 min")
+    # the 100 Hz tlogs are not length rows (those are the 200 Hz .bin sweep)
+    assert bench.length_rows(rows) == []
+    assert bench.Case("jsbsim", 20, 100.0, 5, fmt="tlog").simulate_args(bench.Path("x.tlog")) == [
+        "simulate", "x.tlog", "--seed", "5", "--duration", "1200", "--imu-rate", "100",
+        "--engine", "jsbsim", "--aircraft", "c172p"]
