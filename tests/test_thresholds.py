@@ -78,3 +78,26 @@ def test_enforce_raises_exit_code_4_naming_the_parameters():
 def test_bad_expressions_say_what_is_wrong(text, needle):
     with pytest.raises(ValueError, match=needle):
         parse_fail_on(text)
+
+
+@pytest.mark.parametrize("expr, values, line", [
+    ("gyro_bias>0.5deg/s", {"gyro_bias_x": 0.017054},
+     "gyro_bias_x = 0.977 deg/s exceeds 0.5 deg/s (gyro_bias>0.5deg/s)"),
+    ("gyro_bias_y>0.5deg/s", {"gyro_bias_y": -0.02},
+     "gyro_bias_y = -1.15 deg/s exceeds 0.5 deg/s in magnitude (gyro_bias_y>0.5deg/s)"),
+    ("accel_bias>20mg", {"accel_bias_z": 0.3},
+     "accel_bias_z = 30.6 mg exceeds 20 mg (accel_bias>20mg)"),
+    ("accel_bias>0.2", {"accel_bias_z": 0.3},
+     "accel_bias_z = 0.3 m/s^2 exceeds 0.2 m/s^2 (accel_bias>0.2)"),
+    ("gyro_gain>2%", {"gyro_gain_z": 0.97},
+     "gyro_gain_z = 0.97 (gain error -3 %) exceeds 2 % (gyro_gain>2%)"),
+    ("accel_gain_x>=0.03", {"accel_gain_x": 1.03},
+     "accel_gain_x = 1.03 (gain error +0.03) reaches 0.03 (accel_gain_x>=0.03)"),
+    ("gyro_bias>1deg/h", {"gyro_bias_x": 0.017054},
+     "gyro_bias_x = 3518 deg/h exceeds 1 deg/h (gyro_bias>1deg/h)"),
+    # three digits would print 0.5 exceeds 0.5: the message takes the digits it needs
+    ("gyro_bias>0.5deg/s", {"gyro_bias_x": math.radians(0.5004)},
+     "gyro_bias_x = 0.5004 deg/s exceeds 0.5 deg/s (gyro_bias>0.5deg/s)"),
+])
+def test_failures_speak_the_unit_of_the_check(expr, values, line):
+    assert check_thresholds(_params(**values), parse_fail_on(expr)) == [line]

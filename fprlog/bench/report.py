@@ -91,11 +91,14 @@ def _noise_label(nz: float) -> str:
     return "0" if nz == 0 else ("σ" if nz == 1 else f"{nz:g}σ")
 
 
-def checks(rows: list[dict]) -> list[dict]:
+def checks(rows: list[dict], bound_checks: bool = True) -> list[dict]:
     """Per (set, noise): the best algorithm by I4,%, its bound and their ratio.
 
-    ``noise0_below_1pct`` applies to sets 2-5 at noise 0 (I4,% < 1 %);
-    ``within_2x_crlb`` to noise > 0 (I4,% <= 2 x the bound's I4,%).
+    The check (``pass``: True, False, or None where none applies): at noise 0 on sets 2-5,
+    I4,% < 1 % (the machinery recovers the truth from noise-free data); at noise > 0,
+    I4,% <= 2 x the bound's I4,% (the algorithms' full budgets reach the bound's
+    neighbourhood). ``bound_checks=False`` (``--quick``: budgets of a few iterations,
+    which stop short of the bound by design) leaves the second one unchecked.
     """
     out = []
     keys = sorted({(r["set"], r["noise"]) for r in rows})
@@ -115,14 +118,14 @@ def checks(rows: list[dict]) -> list[dict]:
                                       if best_oe is not None and bound > 0 else math.nan)}
         if nz == 0 and s >= 2:
             rec["pass"] = best["I4_pct"] < 1.0
-        elif nz > 0:
+        elif nz > 0 and bound_checks:
             rec["pass"] = best["I4_pct"] <= 2.0 * bound
         out.append(rec)
     return out
 
 
-def markdown_report(rows: list[dict], header: str = "") -> str:
-    """The Markdown report (see the module docstring)."""
+def markdown_report(rows: list[dict], header: str = "", bound_checks: bool = True) -> str:
+    """The Markdown report (see the module docstring); ``bound_checks`` as :func:`checks`."""
     lines = ["# fprlog bench: the source study's comparison", ""]
     if header:
         lines += [header, ""]
@@ -138,12 +141,17 @@ def markdown_report(rows: list[dict], header: str = "") -> str:
               "a 'pass' there says little. The last column is the best row on the study's "
               "own output-error objective and its ratio to the bound. For outputs y1 "
               "(sets 1-2) the bound is the known-trajectory one, a lower bound only: the "
-              "true bound of those data is larger.", "",
+              "true bound of those data is larger."
+              + ("" if bound_checks else " The bound checks are not made with --quick, "
+                 "whose budgets of a few iterations stop short of the bound by design."),
+              "",
               "| set | noise | best algorithm | I4,% | bound I4,% | ratio | uniform-guess I4,% "
               "| check | best output error (ratio) |",
               "|---|---|---|---|---|---|---|---|---|"]
-    for c in checks(rows):
+    for c in checks(rows, bound_checks):
         verdict = {None: "-", True: "pass", False: "FAIL"}[c["pass"]]
+        if c["pass"] is None and c["noise"] > 0:
+            verdict = "not checked (--quick)"
         what = "I4,% < 1 %" if c["noise"] == 0 else "<= 2x bound"
         lines.append(f"| {c['set']} | {_noise_label(c['noise'])} | {c['best']} | "
                      f"{_f(c['I4_pct'])} | {_f(c['crlb_I4_pct'])} | {_f(c['ratio'])} | "
@@ -234,11 +242,12 @@ def write_plots(rows: list[dict], out_dir: Path) -> list[Path]:
 
 
 def write_all(rows: list[dict], out_dir: Path, header: str = "",
-              plots: bool = True) -> dict[str, Any]:
-    """CSV, Markdown and (optionally) plots into ``out_dir``; returns the paths."""
+              plots: bool = True, bound_checks: bool = True) -> dict[str, Any]:
+    """CSV, Markdown and (optionally) plots into ``out_dir``; returns the paths
+    (``bound_checks`` as :func:`checks`)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out_dir / "study.csv")
-    _atomic_write(out_dir / "study.md", markdown_report(rows, header))
+    _atomic_write(out_dir / "study.md", markdown_report(rows, header, bound_checks))
     figs = write_plots(rows, out_dir) if plots else []
     return {"csv": out_dir / "study.csv", "markdown": out_dir / "study.md", "plots": figs}

@@ -39,7 +39,7 @@ from fprlog.threads import single_threaded
 
 __all__ = ["Scenario", "BUDGETS", "QUICK_BUDGETS", "STUDY_ORDER", "OBJECTIVES", "CHUNK",
            "scenarios", "split_name", "run_realizations", "scenario_row", "run_scenario",
-           "run_study", "default_realizations"]
+           "run_study", "default_realizations", "load_kernels"]
 
 _logger = logging.getLogger(__name__)
 
@@ -289,6 +289,21 @@ def run_scenario(sc: Scenario) -> dict[str, Any]:
         return scenario_row(sc, [run_realizations(sc)])
 
 
+def load_kernels() -> None:
+    """Load every model kernel a scenario runs (one simulation, a batch, a Jacobian) from
+    numba's cache, compiling and caching it when absent (a first run after installing:
+    minutes, most of a ``--quick`` run's time).
+
+    Called before the scenarios, in the parent and again in each worker (which then only
+    loads), so that compilation is neither counted in a scenario's CPU seconds nor done
+    by every worker at once.
+    """
+    problem, truth = study_problem(4, 0.0)
+    problem.residuals(truth)
+    problem.residuals_batch(np.tile(truth, (2, 1)))
+    problem.jacobian(truth)
+
+
 def _worker_init() -> None:
     """Pin a worker to one BLAS and one numba thread and load the compiled kernels
     once (from numba's cache), before the first task."""
@@ -301,10 +316,7 @@ def _worker_init() -> None:
         numba.set_num_threads(1)
     except Exception:  # noqa: BLE001 - numba threading is an optimisation only
         pass
-    problem, truth = study_problem(4, 0.0)
-    problem.residuals(truth)
-    problem.residuals_batch(np.tile(truth, (2, 1)))
-    problem.jacobian(truth)
+    load_kernels()
 
 
 def _task_cost(sc: Scenario, t: _Task) -> float:

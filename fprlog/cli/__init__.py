@@ -61,6 +61,18 @@ def cli(verbose: int) -> None:
     logging.basicConfig(level=level, format="fprlog: %(levelname)s: %(message)s", stream=sys.stderr)
 
 
+def _one_line(exc: click.ClickException) -> str:
+    """A click error as one line (click's own form is a three-line usage block): its
+    message, and where to read the syntax when the command line itself is not understood
+    (an unknown option or command, a missing argument)."""
+    text = " ".join(exc.format_message().split())
+    ctx = getattr(exc, "ctx", None)
+    if ctx is not None and (isinstance(exc, (click.NoSuchOption, click.MissingParameter))
+                            or isinstance(ctx.command, click.Group)):
+        text += f" (see {ctx.command_path} --help)"
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return (and, as a console script, exit with) the exit code.
 
@@ -73,8 +85,11 @@ def main(argv: list[str] | None = None) -> int:
         code = rv if isinstance(rv, int) else 0
     except click.exceptions.Exit as exc:
         code = exc.exit_code
-    except click.ClickException as exc:
+    except click.exceptions.NoArgsIsHelpError as exc:     # bare `fprlog`: the help
         exc.show()
+        code = 2
+    except click.ClickException as exc:
+        click.echo(f"fprlog: error: {_one_line(exc)}", err=True)
         code = 2 if isinstance(exc, click.UsageError) else exc.exit_code
     except click.Abort:
         click.echo("fprlog: aborted", err=True)

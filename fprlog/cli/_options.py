@@ -1,10 +1,38 @@
-"""Option checks shared by the commands that run a calibration (calibrate, batch)."""
+"""Option checks shared by the commands: a calibration's options (calibrate, batch) and
+the output paths of every command that writes (checked before any work is done)."""
 
 from __future__ import annotations
 
+import os
+
 import click
 
-__all__ = ["parse_gps_offset", "check_method"]
+__all__ = ["parse_gps_offset", "check_method", "check_outputs"]
+
+
+def check_outputs(*targets: tuple[str, str | os.PathLike | None],
+                  folder: bool = False, parents: bool = False) -> None:
+    """Raise a usage error (exit 2) naming the option and the path unless each output can
+    be written (:func:`fprlog.atomic.write_problem`); ``None`` and ``-`` (stdout) paths
+    are skipped.
+
+    Parameters
+    ----------
+    *targets : (option, path)
+        The option that names the output (e.g. ``--json``) and its path.
+    folder : bool
+        The paths name output folders (created if absent), not files.
+    parents : bool
+        With ``folder``: created with their missing parents.
+    """
+    from fprlog.atomic import write_problem
+
+    for option, path in targets:
+        if path is None or str(path) == "-":
+            continue
+        problem = write_problem(path, folder=folder, parents=parents)
+        if problem is not None:
+            raise click.UsageError(f"{option}: cannot write {str(path)!r}: {problem}")
 
 
 def parse_gps_offset(text: str) -> float | None:

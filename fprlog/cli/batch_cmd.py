@@ -17,9 +17,20 @@ from pathlib import Path
 
 import click
 
-from fprlog.cli._options import check_method, parse_gps_offset
+from fprlog.cli._options import check_method, check_outputs, parse_gps_offset
+from fprlog.cli.sections import SectionedCommand
 
 __all__ = ["batch", "find_logs", "LOG_EXTENSIONS"]
+
+#: ``--help``'s sections
+SECTIONS = (
+    ("Input", ["pattern"]),
+    ("Workers", ["jobs", "scheduler", "use_dask"]),
+    ("Estimation (as fprlog calibrate)", ["method", "params", "outputs", "imu", "ukf",
+                                          "gps_offset", "seed", "max_segments",
+                                          "robust_rounds", "fault_detection"]),
+    ("Outputs", ["out_dir", "html", "quiet"]),
+)
 
 #: the extensions a folder is searched for when no --glob is given
 LOG_EXTENSIONS = (".tlog", ".bin", ".log", ".ulg")
@@ -99,7 +110,7 @@ class _Progress:
         self.bar.close()
 
 
-@click.command("batch")
+@click.command("batch", cls=SectionedCommand, sections=SECTIONS)
 @click.argument("paths", nargs=-1, required=True, metavar="PATHS...|DIR")
 @click.option("--glob", "pattern", default=None, metavar="PATTERN",
               help="Files to take from each folder, e.g. '**/*.bin' [default: every .tlog, "
@@ -117,7 +128,8 @@ class _Progress:
 @click.option("--params", "params", default="all", show_default=True, metavar="LIST|preset",
               help="Parameters to estimate (as fprlog calibrate).")
 @click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
-              help="Outputs to fit: position,velocity,attitude,airspeed.")
+              help="Outputs to fit, comma-separated: position, velocity, attitude, airspeed, "
+                   "flow_angles.")
 @click.option("--imu", default=0, show_default=True, type=click.IntRange(min=0),
               help="IMU instance.")
 @click.option("--ukf/--no-ukf", default=True, show_default=True, help="Run the UKF baseline.")
@@ -145,8 +157,7 @@ def batch(paths, pattern, out_dir, jobs, scheduler, use_dask, method, params, ou
     from fprlog.batch import run_batch
 
     out = Path(out_dir)
-    if not out.parent.resolve().is_dir():
-        raise click.UsageError(f"--out: folder {str(out.parent)!r} does not exist")
+    check_outputs(("--out", out), folder=True)
     settings = _settings(method, params, outputs, imu, ukf, gps_offset, seed, max_segments,
                          robust_rounds, fault_detection)
     logs = find_logs(paths, pattern, out)

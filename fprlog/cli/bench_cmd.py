@@ -1,4 +1,9 @@
-"""``fprlog bench``: the source study's comparison with the Cramér-Rao bound."""
+"""``fprlog bench``: the source study's comparison with the Cramér-Rao bound.
+
+Exit codes: 0 every check met; 2 bad usage or an output folder that cannot be written;
+4 a check not met (study.md, section Checks, says which), as ``--fail-on`` in
+``fprlog calibrate``.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +13,7 @@ import time
 import click
 
 from fprlog.bench.machine import machine_line
+from fprlog.cli._options import check_outputs
 
 __all__ = ["bench"]
 
@@ -17,6 +23,11 @@ QUICK_NOISE = (0.0, 1.0)
 
 def _split(values: tuple[str, ...]) -> list[str]:
     return [v for item in values for v in item.replace(",", " ").split()]
+
+
+def _seconds(s: float) -> str:
+    """CPU or wall seconds, readable from milliseconds (a --quick scenario) to minutes."""
+    return f"{s * 1000:.0f} ms" if s < 0.1 else f"{s:.1f} s"
 
 
 def _numbers(values: tuple[str, ...], kind, what: str) -> list:
@@ -45,13 +56,15 @@ def _numbers(values: tuple[str, ...], kind, what: str) -> list:
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
               help="Worker processes.")
 @click.option("--quick", is_flag=True,
-              help="Small budgets and 2 realizations: a check that runs in about a minute.")
+              help="Small budgets and 2 realizations, sets 2,4,5, noise 0,1: a check of the "
+                   "machinery (the bound checks are not made); under a minute once the "
+                   "kernels are compiled, which a first run does (minutes).")
 @click.option("--seed", type=int, default=2007, show_default=True, help="Seeds every draw.")
 @click.option("--no-plots", is_flag=True, help="Skip the figures (no matplotlib needed).")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="Directory for study.csv, study.md and fig_*.png.")
 def bench(algorithms, objective, sets, noise, realizations, jobs, quick, seed, no_plots,
-          out_dir) -> None:
+          out_dir) -> int:
     """Rerun the source study: algorithms x test sets x noise, indices I1-I4,% and the bound.
 
     Writes OUT/study.csv (one row per algorithm x set x noise), OUT/study.md (the
@@ -85,27 +98,42 @@ def bench(algorithms, objective, sets, noise, realizations, jobs, quick, seed, n
                          objective=objective)
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None
+    check_outputs(("--out", out_dir), folder=True, parents=True)
+    from fprlog.bench.runner import load_kernels
+    from fprlog.threads import single_threaded
+
     started = machine_line()
     t0 = time.perf_counter()
+    click.echo("loading the model kernels (a first run after installing compiles them: "
+               "minutes)", err=True)
+    with single_threaded():
+        load_kernels()
+    kernels_s = time.perf_counter() - t0
     done = [0]
 
     def progress(row):
         done[0] += 1
         click.echo(f"[{done[0]}/{len(plan)}] {row['algorithm']} set {row['set']} noise "
                    f"{row['noise']:g}: I4,% {row['I4_pct']:.3g} (bound {row['crlb_I4_pct']:.3g}) "
-                   f"in {row['seconds']:.1f} s CPU", err=True)
+                   f"in {_seconds(row['seconds'])} CPU", err=True)
 
     rows = run_study(plan, jobs=jobs, on_row=progress)
     wall = time.perf_counter() - t0
+    cpu = sum(r["seconds"] for r in rows)
+    timing = (f"wall time {wall:.0f} s: {kernels_s:.0f} s loading (or compiling) the model "
+              f"kernels, then the scenarios' {_seconds(cpu)} CPU")
     header = (f"Run: {len(plan)} scenarios ({len(algs)} algorithms x {len(set_list)} sets x "
               f"{len(noise_list)} noise levels){' --quick' if quick else ''}, seed {seed}, "
-              f"{jobs} job(s); wall time {wall:.0f} s.  \nStarted {started}.  \n"
+              f"{jobs} job(s); {timing}.  \nStarted {started}.  \n"
               f"Finished with load average "
               f"{', '.join(f'{v:.1f}' for v in os.getloadavg())}.")
-    paths = write_all(rows, out_dir, header, plots=not no_plots)
-    failed = [c for c in checks(rows) if c["pass"] is False]
+    paths = write_all(rows, out_dir, header, plots=not no_plots, bound_checks=not quick)
+    failed = [c for c in checks(rows, bound_checks=not quick) if c["pass"] is False]
     n_plots = len(paths["plots"])
-    click.echo(f"{len(rows)} scenarios in {wall:.0f} s -> {paths['csv']}, {paths['markdown']}, "
-               f"{n_plots} plot(s)")
+    click.echo(f"{len(rows)} scenarios, {timing}; {time.perf_counter() - t0:.0f} s in all "
+               f"with the report -> {paths['csv']}, {paths['markdown']}, {n_plots} plot(s)")
     if failed:
-        click.echo(f"{len(failed)} check(s) not met (see {paths['markdown']}, section Checks)")
+        click.echo(f"{len(failed)} check(s) not met (see {paths['markdown']}, section Checks): "
+                   "exit code 4")
+        return 4
+    return 0

@@ -17,9 +17,19 @@ from pathlib import Path
 
 import click
 
-from fprlog.cli._options import check_method, parse_gps_offset
+from fprlog.cli._options import check_method, check_outputs, parse_gps_offset
+from fprlog.cli.sections import SectionedCommand
 
 __all__ = ["calibrate"]
+
+#: ``--help``'s sections: what is read, how it is estimated, what it is set beside, what
+#: is written
+SECTIONS = (
+    ("Input", ["imu", "segments", "gps_offset", "fault_detection"]),
+    ("Estimation", ["method", "params", "outputs", "earth_rotation", "bias_drift", "seed"]),
+    ("References", ["ukf", "rest", "rest_fit"]),
+    ("Outputs", ["json_file", "out_dir", "html_file", "params_out", "fail_on", "quiet"]),
+)
 
 
 def _json_path(json_file: str | None, out_dir: str | None, log: str) -> Path | None:
@@ -39,7 +49,7 @@ def _segments(text: str):
         raise click.BadParameter(str(exc), param_hint="--segments") from None
 
 
-@click.command("calibrate")
+@click.command("calibrate", cls=SectionedCommand, sections=SECTIONS)
 @click.argument("log", type=click.Path(dir_okay=False))
 @click.option("--method", default=None, metavar="NAME",
               help="Optimizer (see `fprlog plugins`); default levenberg-marquardt.")
@@ -47,8 +57,8 @@ def _segments(text: str):
               help="Parameters to estimate: all, biases, gyro, accel, gyro_bias, accel_bias, "
                    "or names (gyro_bias_x,...).")
 @click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
-              help="Outputs to fit: position,velocity,attitude,airspeed,flow_angles (the "
-                   "vanes).")
+              help="Outputs to fit, comma-separated: position, velocity, attitude, airspeed, "
+                   "flow_angles (the vanes).")
 @click.option("--segments", "segments", default="auto", show_default=True,
               metavar="auto|T0:T1,...", help="Segments (s on the log's clock) or auto.")
 @click.option("--imu", default=0, show_default=True, type=click.IntRange(min=0),
@@ -64,7 +74,8 @@ def _segments(text: str):
 @click.option("--params-out", "params_out", default=None, metavar="FILE",
               help="Write the corrections as the autopilot's parameters (ArduPilot / PX4).")
 @click.option("--fail-on", "fail_on", default=None, metavar="EXPR",
-              help="e.g. 'gyro_bias>0.5deg/s,accel_bias>0.2m/s^2': exit 4 when exceeded.")
+              help="Exit 4 when an estimate exceeds a limit, e.g. "
+                   "'gyro_bias>0.5deg/s,accel_bias>0.2m/s^2'.")
 @click.option("--gps-time-offset", "gps_offset", default="auto", show_default=True,
               metavar="auto|SECONDS", help="GPS time offset: estimate it, or fix it (s).")
 @click.option("--seed", default=0, show_default=True, type=int,
@@ -112,10 +123,8 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
         raise click.UsageError(str(exc)) from None
     check_method(method)
     target = _json_path(json_file, out_dir, log)
-    for option, path in (("--json/--out", target), ("--html", html_file),
-                         ("--params-out", params_out)):
-        if path is not None and not Path(path).parent.is_dir():
-            raise click.UsageError(f"{option}: folder {str(Path(path).parent)!r} does not exist")
+    check_outputs(("--json" if json_file else "--out", target), ("--html", html_file),
+                  ("--params-out", params_out))
     from fprlog.calibrate import STAGES
     from fprlog.cli.progress import StageProgress
 

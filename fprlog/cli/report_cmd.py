@@ -8,6 +8,7 @@ from typing import Any
 
 import click
 
+from fprlog.cli._options import check_outputs
 from fprlog.errors import FprlogError, LogFormatError
 
 __all__ = ["report", "load_result", "write_text_atomic", "params_text"]
@@ -115,6 +116,10 @@ def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
 
     if not source.is_file():
         raise LogFormatError("no such file", source)
+    option = "-o"
+    if output is None and fmt == "html":
+        output, option = source.with_suffix(".html"), "-o (default: SOURCE with .html)"
+    check_outputs((option, output), ("--params-out", params_out))
     run = None
     if source.suffix.lower() == ".json":
         result = load_result(source)
@@ -143,8 +148,6 @@ def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
         else:
             hist = build_histories(result, flog, rerun_ukf=rerun_ukf)
         text = render_html(result, hist)
-    if output is None and fmt == "html":
-        output = source.with_suffix(".html")
     files = [(p, t) for p, t in ((None if output is None or str(output) == "-" else output, text),
                                  (params_out, param_file)) if p is not None and t is not None]
     if files:

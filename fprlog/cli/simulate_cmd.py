@@ -12,6 +12,8 @@ from pathlib import Path
 
 import click
 
+from fprlog.cli._options import check_outputs
+from fprlog.cli.sections import SectionedCommand
 from fprlog.sim.profiles import PROFILE_NAMES
 
 __all__ = ["simulate"]
@@ -20,6 +22,15 @@ __all__ = ["simulate"]
 #: CLI loads without importing the engine)
 JSBSIM_AIRCRAFT = ("c172p", "c172x", "J3Cub", "F450")
 TURBULENCE_LEVELS = ("none", "light", "moderate")
+#: ``--help``'s sections
+SECTIONS = (
+    ("Flight", ["engine", "profile", "aircraft", "turbulence", "seed", "duration", "wind",
+                "rest_s"]),
+    ("IMU", ["noise", "imu_rate", "errors", "error_ranges", "bias_drift", "gyro_bias_ramp"]),
+    ("GPS, attitude and air data", ["gps_rate", "att_rate", "gps_latency", "aux_noise",
+                                    "pressure_scale", "offset_pa", "noise_pa", "vanes"]),
+    ("Output", ["fmt", "imu_message"]),
+)
 
 
 def _floats(value: str | None, n: tuple[int, ...], what: str):
@@ -108,7 +119,7 @@ def _finite(ctx, param, value):
     return value
 
 
-@click.command("simulate")
+@click.command("simulate", cls=SectionedCommand, sections=SECTIONS)
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--engine", type=click.Choice(["own", "jsbsim"], case_sensitive=False),
               default="own", show_default=True,
@@ -185,7 +196,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import AirspeedNoise, GpsNoise
-    from fprlog.sim.writers import check_format_holds, format_from_path, write_log
+    from fprlog.sim.writers import check_format_holds, format_from_path, truth_path, write_log
 
     engine = engine.lower()
     if engine == "own":
@@ -200,8 +211,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
             fmt = format_from_path(out)
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="OUT") from None
-    if not out.parent.resolve().is_dir():
-        raise click.BadParameter(f"{out}: directory {out.parent} does not exist", param_hint="OUT")
+    check_outputs(("OUT", out), ("OUT's truth file", truth_path(out)))
     if imu_message.lower() != "raw" and fmt.lower() != "tlog":
         raise click.UsageError("--imu-message is for tlog output only")
     check_format_holds(fmt.lower(), vanes=vanes)

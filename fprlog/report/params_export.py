@@ -51,6 +51,15 @@ gives ``new ARSPD_RATIO = old / s``; PX4 multiplies its indicated airspeed by
 logged indicated airspeed (before the scale). Written only when the pressure scale is
 identifiable; the header puts the logged value and the autopilot's own in-flight
 estimate (ArduPilot ``AIRSPEED_AUTOCAL``, PX4 ``airspeed_wind``) beside the new one.
+A log without ``ARSPD_RATIO`` gives no new value (the ratio in use is unknown): the
+header says what to set instead, ``ARSPD_RATIO = ratio in use / s`` with ArduPilot's
+default :data:`ARSPD_RATIO_DEFAULT` worked out, and for PX4 ``ASPD_SCALE_1 = old /
+sqrt(s)`` where the airspeed was logged after a scale (with PX4's default 1).
+
+ArduPilot re-measures the gyro offsets at every boot unless ``INS_GYR_CAL`` is 0
+(default 1, "start-up only"; ``AP_InertialSensor::init``), so new ``INS_GYROFFS``
+values would be replaced at the next boot: they are written as comments
+(:attr:`ParamsExport.commented`) unless the log's ``INS_GYR_CAL`` is 0.
 """
 
 from __future__ import annotations
@@ -71,6 +80,7 @@ from fprlog.errors import CalibrationExportError, FprlogError
 
 __all__ = [
     "AUTOPILOTS",
+    "ARSPD_RATIO_DEFAULT",
     "ImuCalibration",
     "ParamsExport",
     "CalibrationExportError",
@@ -86,6 +96,10 @@ __all__ = [
 ]
 
 AUTOPILOTS = ("ardupilot", "px4")
+#: ArduPilot's default ARSPD_RATIO (AP_Airspeed), named when the log has none
+ARSPD_RATIO_DEFAULT = 1.9936
+#: ArduPilot's default INS_GYR_CAL: 1, gyro offsets measured at every start-up
+INS_GYR_CAL_DEFAULT = 1
 _AX = ("x", "y", "z")
 #: largest off-axis element for which a rotation counts as axis-aligned
 _AXIS_TOL = 1e-6
@@ -145,6 +159,9 @@ class ParamsExport:
         In effect during the flight, and with the estimate folded in.
     values : dict of str -> float
         The parameters to write (name -> new value), in file order.
+    commented : dict of str -> float
+        New values computed but written as comments only, the reason in ``notes``
+        (ArduPilot's gyro offsets when the firmware re-measures them at boot).
     skipped : dict of str -> str
         Estimated parameters not written, with the reason.
     estimates : dict of str -> dict
@@ -163,6 +180,7 @@ class ParamsExport:
     estimates: dict[str, dict[str, Any]]
     notes: list[str] = field(default_factory=list)
     air_data: list[str] = field(default_factory=list)
+    commented: dict[str, float] = field(default_factory=dict)
 
 
 def param_names(autopilot: str, instance: int) -> dict[str, tuple[str, str, str]]:
@@ -339,20 +357,24 @@ def _estimates(parameters: Mapping[str, Mapping[str, Any]]) -> tuple[np.ndarray,
             *vec("accel_gain", 1.0))
 
 
-def _air_data_export(air_data: Mapping[str, Any] | None) -> tuple[dict[str, float], list[str]]:
+def _air_data_export(air_data: Mapping[str, Any] | None, autopilot: str
+                     ) -> tuple[dict[str, float], list[str]]:
     """The airspeed-ratio parameter to write (ArduPilot ``ARSPD_RATIO``, PX4
     ``ASPD_SCALE_1``) from the report's ``air_data`` (:mod:`fprlog.calibrate.air_data`),
-    and the header lines saying where it came from."""
+    and the header lines saying where it came from (or, with no ratio in the log, what to
+    set)."""
     asp = (air_data or {}).get("airspeed") or {}
     ratio, gain = asp.get("ratio"), asp.get("pressure_scale")
-    if not ratio or not gain:
+    if not gain:
         return {}, []
-    name = ratio["parameter"]
     lines = [f"airspeed sensor ({asp.get('source')}, {asp.get('kind')}): pressure scale "
              f"IAS^2/EAS^2 = {_fmt(gain['value'])}"
              + (f" +- {_fmt(gain['sigma'])}" if gain.get("sigma") is not None else "")
              + f"; air density from {asp['density']['source']} "
              f"(+-{100 * asp['density']['sigma_rel']:.1f} % assumed)"]
+    if not ratio:
+        return {}, lines + _ratio_advice(gain, autopilot)
+    name = ratio["parameter"]
     onboard = ratio.get("onboard")
     if not ratio.get("identifiable") or ratio.get("estimate") is None:
         lines.append(f"not written: {name}: {ratio.get('reason') or 'not identifiable'}")
@@ -363,10 +385,45 @@ def _air_data_export(air_data: Mapping[str, Any] | None) -> tuple[dict[str, floa
                  f"{_fmt(new)}" + (f" +- {_fmt(ratio['sigma_with_density'])} (with the "
                                    f"density's error)" if ratio.get("sigma_with_density")
                                    is not None else ""))
+    if old is None and autopilot == "px4":
+        lines.append(f"{name} = 1 / sqrt(pressure scale) holds for an indicated airspeed logged "
+                     f"before the scale (ULog airspeed); one logged after a scale (calibrated "
+                     f"airspeed) needs old / sqrt(pressure scale) = old x {_fmt(new)}")
     if onboard:
         lines.append(f"the autopilot's own in-flight estimate ({onboard['source']}, "
                      f"{onboard['what']}): {_fmt(onboard['value'])}")
     return {name: new}, lines
+
+
+def _ratio_advice(gain: Mapping[str, Any], autopilot: str) -> list[str]:
+    """What to set when the log does not hold the ratio in use (nothing can be written)."""
+    if autopilot == "px4":
+        return []       # ratio_parameter always gives PX4's ASPD_SCALE_1
+    if not gain.get("identifiable"):
+        return [f"not written: ARSPD_RATIO: not in the log, and the pressure scale is not "
+                f"identifiable ({gain.get('reason') or 'see the report'})"]
+    s = float(gain["value"])
+    return [f"not written: ARSPD_RATIO: not in the log, so the ratio in use is unknown; set "
+            f"ARSPD_RATIO = ratio in use / {s:.4f} = ratio in use x {1.0 / s:.4f} (the "
+            f"indicated airspeed reads {100.0 * (math.sqrt(s) - 1.0):+.1f} %)",
+            f"  with ArduPilot's default ARSPD_RATIO {ARSPD_RATIO_DEFAULT} that is "
+            f"ARSPD_RATIO,{ARSPD_RATIO_DEFAULT / s:.4f}"]
+
+
+def _gyro_offsets_note(params: Mapping[str, float], names: tuple[str, ...]) -> tuple[bool, str]:
+    """Whether ArduPilot keeps written gyro offsets (INS_GYR_CAL 0), and the note saying so."""
+    logged = params.get("INS_GYR_CAL")
+    value = INS_GYR_CAL_DEFAULT if logged is None else int(logged)
+    said = (f"INS_GYR_CAL={value} "
+            f"({'logged' if logged is not None else 'ArduPilot default, not in the log'})")
+    listed = ", ".join(names)
+    if value == 0:
+        return True, (f"{said}: ArduPilot does not re-measure the gyro offsets at boot, so the "
+                      f"new {listed} take effect")
+    return False, (f"{said}: ArduPilot re-measures the gyro offsets at every boot and would "
+                   f"replace {listed}, so they are comments only (the estimate is the bias left "
+                   f"after this flight's boot calibration: the vehicle moved or warmed up while "
+                   f"it ran); to keep offsets of your own set INS_GYR_CAL=0 and uncomment them")
 
 
 def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str, float],
@@ -433,13 +490,20 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
                 skipped[f"{kind}_{a}"] = "not identifiable from this flight"
     order = [n for kind in ("gyro_offset", "accel_offset", "accel_scale") for n in old.names[kind]]
     values = {n: values[n] for n in order if n in values}
-    air_values, air_lines = _air_data_export(air_data)
+    notes = []
+    commented: dict[str, float] = {}
+    gyro_names = [n for n in old.names["gyro_offset"] if n in values]
+    if gyro_names and old.autopilot == "ardupilot":
+        kept, note = _gyro_offsets_note(params, tuple(gyro_names))
+        notes.append(note)
+        if not kept:
+            commented = {n: values.pop(n) for n in gyro_names}
+    air_values, air_lines = _air_data_export(air_data, old.autopilot)
     values.update(air_values)
-    if not values:
+    if not values and not commented:
         raise CalibrationExportError("no identifiable gyro or accelerometer bias, "
                                      "accelerometer gain or airspeed ratio in the estimate: "
                                      "nothing to write")
-    notes = []
     if old.missing:
         notes.append("not in the log, firmware default used: " + ", ".join(old.missing))
     if autopilot.lower() == "px4":
@@ -452,7 +516,7 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
                      "offsets and is left unchanged")
     est = {k: dict(v) for k, v in parameters.items() if k[:-2] in
            ("gyro_bias", "gyro_gain", "accel_bias", "accel_gain")}
-    return ParamsExport(old, new, values, skipped, est, notes, air_lines)
+    return ParamsExport(old, new, values, skipped, est, notes, air_lines, commented)
 
 
 def _fmt(v: float) -> str:
@@ -517,6 +581,7 @@ def format_params(export: ParamsExport, flight: Mapping[str, Any] | None = None,
         lines += ["#", "# Vehicle-Id Component-Id Name Value Type"]
         lines += [f"1\t1\t{n}\t{_fmt(v)}\t9" for n, v in export.values.items()]
     else:
+        lines += [f"# {n},{_fmt(v)}" for n, v in export.commented.items()]
         lines += [f"{n},{_fmt(v)}" for n, v in export.values.items()]
     return "\n".join(lines) + "\n"
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import time
 from pathlib import Path
 
@@ -52,7 +53,9 @@ def test_html_report_and_params_file_written_beside_the_json(sample_run):
     params = (path.parent / "cal.param").read_text()
     assert report["log"]["sha256"] in params
     written = {line.split(",")[0] for line in params.splitlines() if line and line[0] != "#"}
-    assert {"INS_GYROFFS_X", "INS_GYROFFS_Y", "INS_GYROFFS_Z"} <= written
+    assert {"INS_ACCOFFS_X", "INS_ACCOFFS_Y", "INS_ACCOFFS_Z"} <= written
+    # no INS_GYR_CAL in the log: ArduPilot's default re-measures the gyro offsets at boot
+    assert all(f"# INS_GYROFFS_{a}," in params for a in "XYZ") and "INS_GYR_CAL=1" in params
     assert not list(path.parent.glob(".*.tmp"))
 
 
@@ -63,7 +66,9 @@ def test_table_on_stdout_and_fail_on_exit_4(tmp_path, capsys):
                  "--fail-on", "gyro_bias>0.5deg/s"])
     out, err = capsys.readouterr()
     assert code == 4
-    assert "gyro_bias_x      deg/s" in out and "exceeds gyro_bias>0.5deg/s" in err
+    assert "gyro_bias_x      deg/s" in out
+    assert re.search(r"gyro_bias_\w = -?[0-9.]+ deg/s exceeds 0.5 deg/s( in magnitude)? "
+                     r"\(gyro_bias>0.5deg/s\)", err), err
     report = json.loads(target.read_text())                 # written before the check
     assert [s["used"] for s in report["segments"]] == [True, True]
     assert report["ukf"] is None and set(report["parameters"]) >= {"gyro_bias_x"}

@@ -37,9 +37,13 @@ def test_html_report_and_params_file(result_json, capsys):
     assert ids == list(SECTION_IDS)
     values = read_params(params.read_text())
     result = json.loads(result_json.read_text())
-    # the simulator's log has INS_GYROFFS_* = 0: the new offset is the estimated bias
-    assert values["INS_GYROFFS_X"] == pytest.approx(result["parameters"]["gyro_bias_x"]["value"],
-                                                    rel=1e-7)
+    # the simulator's log has INS_GYROFFS_* = 0: the new offset is the estimated bias, a
+    # comment only, since the log has no INS_GYR_CAL (ArduPilot's default 1 re-measures it)
+    assert "INS_GYROFFS_X" not in values
+    commented = read_params("\n".join(ln[2:] for ln in params.read_text().splitlines()
+                                       if ln.startswith("# INS_GYROFFS_")))
+    assert commented["INS_GYROFFS_X"] == pytest.approx(
+        result["parameters"]["gyro_bias_x"]["value"], rel=1e-7)
     assert all(n.startswith("INS_") for n in values if n != "ARSPD_RATIO")
     # the plane's pitot: the new ARSPD_RATIO is the air-data estimate
     ratio = result["air_data"]["airspeed"]["ratio"]

@@ -74,6 +74,8 @@ def _old_params(autopilot, instance, rot_code, go, ao, asc):
     for kind, vals in (("gyro_offset", go), ("accel_offset", ao), ("accel_scale", asc)):
         p.update(dict(zip(names[kind], map(float, vals))))
     p["AHRS_ORIENTATION" if autopilot == "ardupilot" else "SENS_BOARD_ROT"] = float(rot_code)
+    if autopilot == "ardupilot":
+        p["INS_GYR_CAL"] = 0.0          # offsets not re-measured at boot: written ones hold
     return p
 
 
@@ -170,7 +172,8 @@ ERRORS = {"gyro_bias_x": 0.006, "gyro_bias_y": -0.009, "gyro_bias_z": 0.004,
 OLD = {"AHRS_ORIENTATION": 2.0,  # YAW_90: the board is mounted rotated
        "INS_GYROFFS_X": 0.002, "INS_GYROFFS_Y": -0.001, "INS_GYROFFS_Z": 0.0015,
        "INS_ACCOFFS_X": 0.05, "INS_ACCOFFS_Y": -0.08, "INS_ACCOFFS_Z": 0.1,
-       "INS_ACCSCAL_X": 1.01, "INS_ACCSCAL_Y": 0.985, "INS_ACCSCAL_Z": 1.0}
+       "INS_ACCSCAL_X": 1.01, "INS_ACCSCAL_Y": 0.985, "INS_ACCSCAL_Z": 1.0,
+       "INS_GYR_CAL": 0.0}
 
 
 @pytest.fixture(scope="module")
@@ -233,3 +236,89 @@ def test_round_trip_removes_injected_errors_within_sigmas(calibrated_flight):
             assert abs(after) <= 3 * est[name]["sigma"], (name, after, est[name]["sigma"])
             if abs(before) > 3 * max(3 * est[name]["sigma"], TARGET[kind]):
                 assert abs(after) < 0.2 * abs(before), (name, before, after)
+
+
+# ------------------------------------------------- issue 29: gyro offsets, a missing ratio
+GYRO_NAMES = ("INS_GYROFFS_X", "INS_GYROFFS_Y", "INS_GYROFFS_Z")
+
+
+@pytest.mark.parametrize("gyr_cal, kept, said", [
+    (None, False, "INS_GYR_CAL=1 (ArduPilot default, not in the log)"),
+    (1.0, False, "INS_GYR_CAL=1 (logged)"),
+    (0.0, True, "INS_GYR_CAL=0 (logged)"),
+])
+def test_gyro_offsets_are_set_only_where_the_firmware_keeps_them(gyr_cal, kept, said):
+    """ArduPilot re-measures the gyro offsets at every boot unless INS_GYR_CAL is 0: there
+    the new offsets are parameters, elsewhere comments that say why."""
+    est = _estimate([0.01, -0.02, 0.005], [0.1, 0.0, 0.0], [1, 1, 1], [1, 1, 1])
+    params = _old_params("ardupilot", 0, 0, [0.0] * 3, [0.0] * 3, [1.0] * 3)
+    params.pop("INS_GYR_CAL")
+    if gyr_cal is not None:
+        params["INS_GYR_CAL"] = gyr_cal
+    export = plan_export(est, params, "ardupilot")
+    text = format_params(export, generated="2025-01-01T00:00:00Z")
+    written = read_params(text)
+    assert ("INS_ACCOFFS_X" in written) and (set(GYRO_NAMES) <= set(written)) == kept
+    note = next(line for line in text.splitlines() if "INS_GYR_CAL=" in line)
+    assert said in note
+    if kept:
+        assert "do not" not in note and "take effect" in note
+    else:
+        assert "re-measures the gyro offsets at every boot" in note and "INS_GYR_CAL=0" in note
+        assert "# INS_GYROFFS_X,0.01" in text.splitlines()
+        assert set(export.commented) == set(GYRO_NAMES)
+
+
+def test_gyro_offsets_alone_give_a_file_of_comments():
+    est = {f"gyro_bias_{a}": {"value": 0.01, "sigma": 1e-4, "unit": "rad/s",
+                              "identifiable": True} for a in AX}
+    text = format_params(plan_export(est, {}, "ardupilot"), generated="2025-01-01T00:00:00Z")
+    assert read_params(text) == {} and "# INS_GYROFFS_Z,0.01" in text
+
+
+def _pitot(scale: float, identifiable: bool = True, params: dict | None = None) -> dict:
+    from fprlog.calibrate.air_data import ratio_parameter
+
+    gain = {"value": scale, "sigma": 0.002, "unit": "1", "identifiable": identifiable}
+    if not identifiable:
+        gain.update(sigma=None, reason="1-sigma is 0.3 x its range (limit 0.1)")
+    return {"airspeed": {"source": "VFR_HUD", "kind": "indicated", "channel": "pitot_airspeed",
+                         "density": {"source": "ISA at the GPS height", "sigma_rel": 0.035},
+                         "pressure_scale": gain,
+                         "ratio": ratio_parameter("ardupilot", params or {}, gain, 0.035, None)}}
+
+
+def test_no_arspd_ratio_in_the_log_says_what_to_set():
+    """A 9 % pressure-scale error and no ARSPD_RATIO in the log: nothing can be written, so the
+    header gives the factor for the ratio in use and the value at ArduPilot's default."""
+    imu = _estimate([0.01, 0.0, 0.0], [0.1, 0.0, 0.0], [1, 1, 1], [1, 1, 1])
+    export = plan_export(imu, {}, "ardupilot", air_data=_pitot(0.91))
+    assert "ARSPD_RATIO" not in export.values
+    text = format_params(export, generated="2025-01-01T00:00:00Z")
+    assert "ARSPD_RATIO" not in read_params(text)
+    head = "\n".join(ln for ln in text.splitlines() if ln.startswith("#"))
+    assert ("set ARSPD_RATIO = ratio in use / 0.9100 = ratio in use x 1.0989 (the indicated "
+            "airspeed reads -4.6 %)") in head
+    assert f"ArduPilot's default ARSPD_RATIO 1.9936 that is ARSPD_RATIO,{1.9936 / 0.91:.4f}" in head
+    # a pressure scale the flight cannot give: said, nothing to set
+    export = plan_export(imu, {}, "ardupilot", air_data=_pitot(0.91, identifiable=False))
+    assert any("ARSPD_RATIO: not in the log, and the pressure scale is not identifiable" in ln
+               for ln in export.air_data)
+    # with the ratio in the log the new value is written, as before
+    export = plan_export(imu, {"ARSPD_RATIO": 2.0}, "ardupilot",
+                         air_data=_pitot(0.91, params={"ARSPD_RATIO": 2.0}))
+    assert export.values["ARSPD_RATIO"] == pytest.approx(2.0 / 0.91)
+
+
+def test_px4_scale_not_in_the_log_names_both_forms():
+    from fprlog.calibrate.air_data import ratio_parameter
+
+    gain = {"value": 0.81, "sigma": 0.002, "unit": "1", "identifiable": True}
+    air = {"airspeed": {"source": "airspeed", "kind": "indicated", "channel": "pitot_airspeed",
+                        "density": {"source": "barometer", "sigma_rel": 0.01},
+                        "pressure_scale": gain,
+                        "ratio": ratio_parameter("px4", {}, gain, 0.01, None)}}
+    est = _estimate([0.01, 0.0, 0.0], [0.0] * 3, [1, 1, 1], [1, 1, 1])
+    export = plan_export(est, {}, "px4", air_data=air)
+    assert export.values["ASPD_SCALE_1"] == pytest.approx(1 / 0.9)
+    assert any("old / sqrt(pressure scale) = old x 1.11111111" in ln for ln in export.air_data)
