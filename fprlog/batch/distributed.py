@@ -28,7 +28,7 @@ def _import_dask():
         from dask import distributed
     except ImportError as exc:
         raise ExecutorError("--dask/--scheduler need dask.distributed: "
-                            "pip install 'fprlog[dask]'") from exc
+                            "pip install -e '.[dask]' in fprlog's folder") from exc
     return distributed
 
 

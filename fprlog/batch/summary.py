@@ -135,7 +135,7 @@ def write_summary(df: pd.DataFrame, out: str | Path, *, parquet: bool = True) ->
             import pyarrow  # noqa: F401
         except ImportError:
             _logger.info("pyarrow not installed: summary.parquet not written "
-                         "(pip install 'fprlog[parquet]')")
+                         "(pip install -e '.[parquet]' in fprlog's folder)")
             return written
         with atomic_target(out / "summary.parquet") as tmp:
             df.to_parquet(tmp, engine="pyarrow", index=False)

@@ -208,7 +208,7 @@ def write_plots(rows: list[dict], out_dir: Path) -> list[Path]:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        _logger.warning("matplotlib is not installed (pip install 'fprlog[report]'): no plots")
+        _logger.warning("matplotlib is not installed (it is in the main install: pip install -e .): no plots")
         return []
     markers = {1: "o", 2: "x", 3: "+", 4: "s", 5: "^"}
     panels = (("I4", "a) I4 (parameter units)"),

@@ -120,9 +120,9 @@ class _Progress:
 @click.option("--jobs", "-j", default=1, show_default=True, type=click.IntRange(min=1),
               help="Worker processes (local pool, or LocalCluster with --dask).")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run on this Dask scheduler (tcp://host:8786); needs fprlog[dask].")
+              help="Run on this Dask scheduler (tcp://host:8786); needs the dask extra.")
 @click.option("--dask", "use_dask", is_flag=True,
-              help="Run on a Dask LocalCluster of --jobs workers; needs fprlog[dask].")
+              help="Run on a Dask LocalCluster of --jobs workers; needs the dask extra.")
 @click.option("--method", default=None, metavar="NAME",
               help="Optimizer (see `fprlog plugins`); default levenberg-marquardt.")
 @click.option("--params", "params", default="all", show_default=True, metavar="LIST|preset",

@@ -266,6 +266,9 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
     click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): {what}, "
                f"{t['duration_s']:g} s, {t['imu_samples']} IMU samples at "
                f"{t['rates_hz']['imu']:g} Hz")
+    if engine == "own" and noise is None:
+        click.echo("IMU noise: the source study's (0.07 rad/s, 0.12 m/s^2 per sample, 23 and 4 "
+                   "times a MEMS IMU's); --noise mems gives a MEMS-grade IMU")
     if t.get("rest_windows"):
         spans = ", ".join(f"{a:g}-{b:g} s" for a, b in t["rest_windows"])
         click.echo(f"rest on the ground at {spans} (log clock), {t['rest']['gap_s']:g} s "

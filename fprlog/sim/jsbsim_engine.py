@@ -88,7 +88,8 @@ _G0 = 9.80665                          # standard gravity of the hydrostatic equ
 #: the JSBSim engine's air density, static pressure and temperature (truth ``air_data``)
 DENSITY_MODEL = "JSBSim atmosphere"
 #: the one-line hint shown when JSBSim is not installed
-INSTALL_HINT = "install the jsbsim extra: pip install 'fprlog[jsbsim]'"
+INSTALL_HINT = ("JSBSim is not installed: pip install -e '.[jsbsim]' in fprlog's folder "
+                "(or pip install jsbsim)")
 
 
 @dataclass(frozen=True)
