@@ -127,7 +127,9 @@ def _finite(ctx, param, value):
                    "physics on a rotating WGS-84 Earth, flown by an autopilot (--aircraft).")
 @click.option("--profile", "profile", default=None,
               type=click.Choice(PROFILE_NAMES, case_sensitive=False),
-              help="Own engine: the study's m1, m2, m3, or the longer plane / copter flights.")
+              help="Own engine: the study's m1, m2, m3, or the longer plane, copter and "
+                   "copter_cal (the copter flight with vertical pumps: the multirotor "
+                   "calibration flight) flights.")
 @click.option("--aircraft", default=None,
               type=click.Choice(JSBSIM_AIRCRAFT, case_sensitive=False),
               help="JSBSim engine: the aircraft model [default: c172p].")
@@ -137,7 +139,8 @@ def _finite(ctx, param, value):
 @click.option("--seed", type=int, required=True, help="Seeds every random draw.")
 @click.option("--noise", default=None, callback=_noise,
               help="IMU white noise: K x the study's sigmas (0.07 rad/s, 0.12 m/s^2), or "
-                   "'mems' [default: 1 with the own engine, mems with jsbsim].")
+                   "'mems' (0.003 rad/s, 0.03 m/s^2) [default: 1 with the own engine, mems "
+                   "with jsbsim].")
 @click.option("--imu-rate", type=float, default=None, callback=_positive,
               help="IMU rate, Hz [default: 20 for m1-m3, 50 for plane/copter and jsbsim].")
 @click.option("--gps-rate", type=float, default=5.0, show_default=True, callback=_positive,

@@ -421,8 +421,8 @@ def _gyro_offsets_note(params: Mapping[str, float], names: tuple[str, ...]) -> t
         return True, (f"{said}: ArduPilot does not re-measure the gyro offsets at boot, so the "
                       f"new {listed} take effect")
     return False, (f"{said}: ArduPilot re-measures the gyro offsets at every boot and would "
-                   f"replace {listed}, so they are comments only (the estimate is the bias left "
-                   f"after this flight's boot calibration: the vehicle moved or warmed up while "
+                   f"replace {listed}, so they are comments only (a bias found in flight is then "
+                   f"what the boot calibration missed, e.g. the vehicle moved or warmed up while "
                    f"it ran); to keep offsets of your own set INS_GYR_CAL=0 and uncomment them")
 
 

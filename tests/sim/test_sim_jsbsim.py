@@ -326,7 +326,7 @@ def test_without_jsbsim_the_cli_says_install_the_extra(tmp_path, capsys, monkeyp
     assert main(["simulate", str(tmp_path / "x.tlog"), "--engine", "jsbsim", "--seed", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].endswith(INSTALL_HINT)
-    assert "pip install 'fprlog[jsbsim]'" in err[0]
+    assert "pip install -e '.[jsbsim]'" in err[0]       # fprlog is installed from its clone
     assert not list(tmp_path.iterdir())
 
 
