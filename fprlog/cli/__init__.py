@@ -61,6 +61,10 @@ def cli(verbose: int) -> None:
     logging.basicConfig(level=level, format="fprlog: %(levelname)s: %(message)s", stream=sys.stderr)
 
 
+#: click >= 8.2 raises this for a bare group (its message is the help); 8.1 exits 0 instead
+_NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
+
+
 def _one_line(exc: click.ClickException) -> str:
     """A click error as one line (click's own form is a three-line usage block): its
     message, and where to read the syntax when the command line itself is not understood
@@ -85,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         code = rv if isinstance(rv, int) else 0
     except click.exceptions.Exit as exc:
         code = exc.exit_code
-    except click.exceptions.NoArgsIsHelpError as exc:     # bare `fprlog`: the help
+    except _NO_ARGS_IS_HELP as exc:                       # bare `fprlog`: the help
         exc.show()
         code = 2
     except click.ClickException as exc:
