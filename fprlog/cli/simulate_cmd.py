@@ -12,6 +12,8 @@ from pathlib import Path
 
 import click
 
+from fprlog.cli._options import check_outputs
+from fprlog.cli.sections import SectionedCommand
 from fprlog.sim.profiles import PROFILE_NAMES
 
 __all__ = ["simulate"]
@@ -20,6 +22,15 @@ __all__ = ["simulate"]
 #: CLI loads without importing the engine)
 JSBSIM_AIRCRAFT = ("c172p", "c172x", "J3Cub", "F450")
 TURBULENCE_LEVELS = ("none", "light", "moderate")
+#: ``--help``'s sections
+SECTIONS = (
+    ("Flight", ["engine", "profile", "aircraft", "turbulence", "seed", "duration", "wind",
+                "rest_s"]),
+    ("IMU", ["noise", "imu_rate", "errors", "error_ranges", "bias_drift", "gyro_bias_ramp"]),
+    ("GPS, attitude and air data", ["gps_rate", "att_rate", "gps_latency", "aux_noise",
+                                    "pressure_scale", "offset_pa", "noise_pa", "vanes"]),
+    ("Output", ["fmt", "imu_message"]),
+)
 
 
 def _floats(value: str | None, n: tuple[int, ...], what: str):
@@ -123,7 +134,7 @@ def _finite(ctx, param, value):
     return value
 
 
-@click.command("simulate")
+@click.command("simulate", cls=SectionedCommand, sections=SECTIONS)
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--engine", type=click.Choice(["own", "jsbsim"], case_sensitive=False),
               default="own", show_default=True,
@@ -131,7 +142,9 @@ def _finite(ctx, param, value):
                    "physics on a rotating WGS-84 Earth, flown by an autopilot (--aircraft).")
 @click.option("--profile", "profile", default=None,
               type=click.Choice(PROFILE_NAMES, case_sensitive=False),
-              help="Own engine: the study's m1, m2, m3, or the longer plane / copter flights.")
+              help="Own engine: the study's m1, m2, m3, or the longer plane, copter and "
+                   "copter_cal (the copter flight with vertical pumps: the multirotor "
+                   "calibration flight) flights.")
 @click.option("--aircraft", default=None,
               type=click.Choice(JSBSIM_AIRCRAFT, case_sensitive=False),
               help="JSBSim engine: the aircraft model [default: c172p].")
@@ -141,7 +154,8 @@ def _finite(ctx, param, value):
 @click.option("--seed", type=int, required=True, help="Seeds every random draw.")
 @click.option("--noise", default=None, callback=_noise,
               help="IMU white noise: K x the study's sigmas (0.07 rad/s, 0.12 m/s^2), or "
-                   "'mems' [default: 1 with the own engine, mems with jsbsim].")
+                   "'mems' (0.003 rad/s, 0.03 m/s^2) [default: 1 with the own engine, mems "
+                   "with jsbsim].")
 @click.option("--imu-rate", type=float, default=None, callback=_positive,
               help="IMU rate, Hz [default: 20 for m1-m3, 50 for plane/copter and jsbsim].")
 @click.option("--gps-rate", type=float, default=5.0, show_default=True, callback=_positive,
@@ -222,7 +236,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              compass_noise, compass_in_effect, imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import AirspeedNoise, GpsNoise
-    from fprlog.sim.writers import check_format_holds, format_from_path, write_log
+    from fprlog.sim.writers import check_format_holds, format_from_path, truth_path, write_log
 
     engine = engine.lower()
     if engine == "own":
@@ -237,8 +251,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
             fmt = format_from_path(out)
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="OUT") from None
-    if not out.parent.resolve().is_dir():
-        raise click.BadParameter(f"{out}: directory {out.parent} does not exist", param_hint="OUT")
+    check_outputs(("OUT", out), ("OUT's truth file", truth_path(out)))
     if imu_message.lower() != "raw" and fmt.lower() != "tlog":
         raise click.UsageError("--imu-message is for tlog output only")
     check_format_holds(fmt.lower(), vanes=vanes)
@@ -296,6 +309,9 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
     click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): {what}, "
                f"{t['duration_s']:g} s, {t['imu_samples']} IMU samples at "
                f"{t['rates_hz']['imu']:g} Hz")
+    if engine == "own" and noise is None:
+        click.echo("IMU noise: the source study's (0.07 rad/s, 0.12 m/s^2 per sample, 23 and 4 "
+                   "times a MEMS IMU's); --noise mems gives a MEMS-grade IMU")
     if t.get("rest_windows"):
         spans = ", ".join(f"{a:g}-{b:g} s" for a, b in t["rest_windows"])
         click.echo(f"rest on the ground at {spans} (log clock), {t['rest']['gap_s']:g} s "
