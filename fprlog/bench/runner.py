@@ -291,8 +291,8 @@ def run_scenario(sc: Scenario) -> dict[str, Any]:
 
 def load_kernels() -> None:
     """Load every model kernel a scenario runs (one simulation, a batch, a Jacobian) from
-    numba's cache, compiling and caching it when absent (a first run after installing:
-    minutes, most of a ``--quick`` run's time).
+    fprlog's kernel cache (:mod:`fprlog.jit`), compiling and caching it when absent (a
+    first run after installing: seconds).
 
     Called before the scenarios, in the parent and again in each worker (which then only
     loads), so that compilation is neither counted in a scenario's CPU seconds nor done
