@@ -439,27 +439,37 @@ def common_system(problem: JointProblem, theta: np.ndarray, keep: Sequence[str] 
         (:class:`fprlog.model.uncertainty.LocalSpace`; with ``keep``, its ``extra_rank``
         counts the common columns projected out).
     """
-    J, r, slices = problem.weighted_system(theta)
-    nc = J.n_common
-    basis, pieces = [], []
-    for b in J.blocks:
-        C, L = b[:, :nc], b[:, nc:]
-        norms = np.linalg.norm(L, axis=0)
-        L = L[:, norms > 0] / norms[norms > 0]
-        if L.shape[1]:
-            U, sv, _ = np.linalg.svd(L, full_matrices=False)
-            U = U[:, sv > 1e-10 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
-        else:
-            U = L
-        basis.append(U)
-        pieces.append(C - U @ (U.T @ C))
-    Jp = np.vstack(pieces) if pieces else np.zeros((0, nc))
+    key = (np.asarray(theta, float).tobytes(), problem.row_weight.tobytes())
+    cached = getattr(problem, "_common_cache", None)
+    if cached is not None and cached[0] == key:
+        Jp, r, slices, rows, basis = cached[1]
+        Jp, r = Jp.copy(), r.copy()
+    else:
+        J, r, slices = problem.weighted_system(theta)
+        nc = J.n_common
+        basis, pieces = [], []
+        for b in J.blocks:
+            C, L = b[:, :nc], b[:, nc:]
+            norms = np.linalg.norm(L, axis=0)
+            L = L[:, norms > 0] / norms[norms > 0]
+            if L.shape[1]:
+                U, sv, _ = np.linalg.svd(L, full_matrices=False)
+                U = U[:, sv > 1e-10 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
+            else:
+                U = L
+            basis.append(U)
+            pieces.append(C - U @ (U.T @ C))
+        Jp = np.vstack(pieces) if pieces else np.zeros((0, nc))
+        rows = list(J.rows)
+        # the identifiability screen and the covariance of one round ask for the same
+        # system: the segments' SVDs are done once per estimate and robust weights
+        problem._common_cache = (key, (Jp.copy(), r.copy(), slices, rows, basis))
     extra = 0
     if keep is not None:
         mask = np.array([n in set(keep) for n in problem.common], bool)
         Jp = project_out(Jp, mask)
         extra = int(np.count_nonzero(~mask))
-    return Jp, r, slices, LocalSpace(list(J.rows), basis, extra)
+    return Jp, r, slices, LocalSpace(list(rows), basis, extra)
 
 
 def joint_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[str], *,

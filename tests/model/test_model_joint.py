@@ -138,13 +138,13 @@ def test_weighted_blocks_are_the_dense_weighted_system(three_segments):
     np.testing.assert_allclose(J.toarray(), dense[use] * w[use, None], rtol=1e-13)
     np.testing.assert_allclose(r, raw_r[use] * w[use], rtol=1e-13)
     assert sum(s.stop - s.start for s in slices) == J.shape[0]
-    # the optimizer's steps: central differences by default, forward differences with
-    # central_steps=False (relative 1e-5 of the column)
+    # the optimizer's steps: forward differences by default (relative 1e-5 of the column),
+    # central ones with central_steps=True, the covariance's (``weighted_system``)
     want = dense * w[:, None]
-    np.testing.assert_array_equal(jp.jacobian(jp.x_nominal), want)
-    fd = JointProblem(three_segments, COMMON, local=["out.yaw.bias"], central_steps=False)
-    fd.row_weight = w
-    steps = fd.jacobian(jp.x_nominal)
+    central = JointProblem(three_segments, COMMON, local=["out.yaw.bias"], central_steps=True)
+    central.row_weight = w
+    np.testing.assert_array_equal(central.jacobian(jp.x_nominal), want)
+    steps = jp.jacobian(jp.x_nominal)
     err = np.abs(steps - want).max(axis=0) / np.maximum(np.abs(want).max(axis=0), 1e-300)
     assert 0 < err.max() < 1e-5
 
