@@ -3,8 +3,8 @@
 Run: ``python benchmarks/compare_accuracy_runs.py BEFORE.json AFTER.json``
 
 For every flight both runs calibrated, the largest change of an estimate in units of the
-after run's sigma (the absolute change where it has none), and whether the sets of parameters
-flagged not identifiable are the same. The IMU estimates count, and the air-data ones where
+after run's sigma (the absolute change where it has none), the largest relative change of an
+IMU estimate's sigma, and whether the sets of parameters flagged not identifiable are the same. The IMU estimates count, and the air-data ones where
 both runs have them (``fprlog.air``: the airspeed sensor's pressure scale, the wind, the vanes'
 gains and biases). A refactoring that keeps behaviour gives zeros.
 """
@@ -60,6 +60,20 @@ def changes(before: dict, after: dict) -> list[tuple[str, float | None, bool | N
     return out
 
 
+def sigma_changes(before: dict, after: dict) -> dict[str, float]:
+    """flight -> the largest relative change of an IMU estimate's sigma,
+    ``abs(sigma_after / sigma_before - 1)``, over the parameters both runs give a sigma."""
+    rows_b = {r["flight"]: r for r in before["rows"]}
+    out = {}
+    for r in after["rows"]:
+        a = (r.get("fprlog") or {}).get("sigmas") or {}
+        b = ((rows_b.get(r["flight"]) or {}).get("fprlog") or {}).get("sigmas") or {}
+        ratios = [abs(a[n] / b[n] - 1.0) for n in a if a.get(n) and b.get(n)]
+        if ratios:
+            out[r["flight"]] = max(ratios)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("before")
@@ -70,11 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     with open(args.after) as f:
         after = json.load(f)
     rows = changes(before, after)
-    print("| flight | max abs(change) / sigma | same flagged | note |")
-    print("|---|---|---|---|")
+    dsig = sigma_changes(before, after)
+    print("| flight | max abs(change) / sigma | max relative change of a sigma | same flagged "
+          "| note |")
+    print("|---|---|---|---|---|")
     for name, worst, same, note in sorted(rows, key=lambda t: -(t[1] or 0.0)):
+        ds = dsig.get(name)
         print(f"| {name} | {'-' if worst is None else f'{worst:.3g}'} | "
-              f"{'-' if same is None else same} | {note} |")
+              f"{'-' if ds is None else f'{ds:.3g}'} | {'-' if same is None else same} | {note} |")
     both = [t for t in rows if t[1] is not None]
     same = [t for t in both if t[1] == 0.0 and t[2]]
     print(f"\n{len(same)} of {len(both)} flights calibrated by both runs give identical estimates "

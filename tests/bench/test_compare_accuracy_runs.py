@@ -39,3 +39,10 @@ def test_air_data_estimates_count_where_both_runs_have_them():
     before["rows"][0]["fprlog"]["air"] = {"pressure_scale": {"value": 1.083, "sigma": 0.002},
                                           "wind": {"n": 3.0, "e": -4.0}}
     assert abs(dict((r[0], r) for r in compare.changes(before, after))["f1"][1] - 1.5) < 1e-9
+
+
+def test_sigma_changes_are_relative_and_skip_flights_without_sigmas():
+    before, after = _run(1e-3), _run(1e-3)
+    assert compare.sigma_changes(before, after) == {"f1": 0.0}
+    after["rows"][0]["fprlog"]["sigmas"]["gyro_bias_x"] = 1.1e-4
+    assert abs(compare.sigma_changes(before, after)["f1"] - 0.1) < 1e-12
