@@ -39,6 +39,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
 from bench_accuracy import fprlog_commit  # noqa: E402
+from bench_startup import _fprlog  # noqa: E402
 
 from fprlog.bench.machine import machine_line  # noqa: E402
 
@@ -47,11 +48,6 @@ SAMPLE = REPO / "sample_logs" / "m3_plane.tlog"
 FIRST_RUN_EXTRA_S = 10.0
 OUTSIDE_S = 2.0
 HELP_S = 0.3
-
-
-def _fprlog() -> list[str]:
-    script = Path(sys.executable).with_name("fprlog")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "fprlog"]
 
 
 def _drop_bytecode() -> None:
