@@ -8,9 +8,9 @@ NASA RP-1168, 1986; Klein & Morelli 2006 ch. 6). It satisfies the optimizer
 contract of :class:`fprlog.optimizers.base.Problem`.
 
 Counting: every simulated parameter vector adds one to ``nfev`` (the study's
-index I3); ``residuals_batch`` of B vectors adds B; a central-difference Jacobian
-of n free parameters simulates 2n perturbed vectors and the point itself, and
-adds 2n + 1.
+index I3); ``residuals_batch`` of B vectors adds B; a Jacobian of n free parameters
+simulates the point and n perturbed vectors (forward differences, :meth:`jacobian`, an
+optimizer's) or 2n (central, the covariance's), and adds n + 1 or 2n + 1.
 """
 
 from __future__ import annotations
@@ -463,9 +463,10 @@ class OutputErrorProblem(BatchedMethods):
         return r, J
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
-        """d residuals / d theta, shape (m, n_params), by central differences (see
-        :meth:`residuals_and_jacobian`); 2n + 1 simulations."""
-        return self.residuals_and_jacobian(theta)[1]
+        """d residuals / d theta, shape (m, n_params), for an optimizer's steps: forward
+        differences (see :meth:`residuals_and_jacobian`, ``central=False``); n + 1
+        simulations. The covariance takes the central ones."""
+        return self.residuals_and_jacobian(theta, central=False)[1]
 
     # ------------------------------------------------------------ outputs
     def predict(self, theta: np.ndarray) -> np.ndarray:

@@ -29,7 +29,7 @@ def _central(prob, theta, k, h):
 def _fd_agreement(prob, theta):
     """Per column: relative difference between J and the Richardson-extrapolated central
     differences ``(4 D(h / 2) - D(h)) / 3`` at ``h = H_REF``."""
-    J = prob.jacobian(theta)
+    J = prob.residuals_and_jacobian(theta)[1]
     worst = 0.0
     for k in range(prob.n_params):
         ref = (4.0 * _central(prob, theta, k, H_REF / 2) - _central(prob, theta, k, H_REF)) / 3.0
@@ -68,13 +68,27 @@ def test_jacobian_matches_central_differences_on_nav_flight():
     assert np.all(J[seg0_rows[0]:seg0_rows[1], k] == 0.0)
 
 
-def test_jacobian_counts_two_simulations_per_parameter_and_the_point():
+def test_jacobians_count_their_simulations():
+    """Central: 2n + 1; the optimizer's forward ones (``jacobian``): n + 1."""
     prob, x_true = study_problem(5, noise=0.0)
     prob.nfev = 0
-    prob.jacobian(x_true)
+    prob.residuals_and_jacobian(x_true)
     assert prob.nfev == 2 * prob.n_params + 1 == 25
+    prob.jacobian(x_true)
+    assert prob.nfev == 25 + prob.n_params + 1
     prob.residuals_batch(np.tile(x_true, (7, 1)))
-    assert prob.nfev == 32
+    assert prob.nfev == 25 + 13 + 7
+
+
+def test_the_optimizers_forward_jacobian_is_close_to_the_central_one():
+    """Worst column on study set 5 measured at 2.1e-4 of its norm (the weak accel_gain_y;
+    rounding eps |r| / h with h = 1e-7 x the scale); bound about 3x."""
+    prob, x_true = study_problem(5, noise=1.0, seed=2)
+    theta = x_true + 0.3 * prob.scale * np.linspace(-1, 1, prob.n_params)
+    central = prob.residuals_and_jacobian(theta)[1]
+    forward = prob.jacobian(theta)
+    err = np.linalg.norm(forward - central, axis=0) / np.linalg.norm(central, axis=0)
+    assert 0 < err.max() < 7e-4
 
 
 def test_angle_residuals_that_wrap_between_the_steps_are_unwrapped():
@@ -90,7 +104,7 @@ def test_angle_residuals_that_wrap_between_the_steps_are_unwrapped():
     k = prob.param_names.index("out.yaw.bias")
     sig = 1.0 / prob._wts[yaw.start]
     theta[k] = np.pi - r0[yaw.start] * sig - 1e-9
-    J = prob.jacobian(theta)
+    J = prob.residuals_and_jacobian(theta)[1]
     assert prob.residuals(theta)[yaw.start] > 0.99 * np.pi * prob._wts[yaw.start]
     # d yaw residual / d yaw bias is the row weight wherever the residual sits
     np.testing.assert_allclose(J[yaw, k], prob._wts[yaw], rtol=1e-6)
