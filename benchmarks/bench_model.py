@@ -88,6 +88,7 @@ def main() -> None:
         single, single_cpu = _best(lambda: prob.residuals(X[0]), args.repeat)
         batch, batch_cpu = _best(lambda: prob.residuals_batch(X), max(3, args.repeat // 4))
         jac, jac_cpu = _best(lambda: prob.jacobian(X[0]), max(3, args.repeat // 4))
+        cjac, cjac_cpu = _best(lambda: prob.residuals_and_jacobian(X[0]), max(3, args.repeat // 4))
     n_imu = prob.segments[0].t.size
     per_batch = batch / args.batch
     rows = [
@@ -95,8 +96,10 @@ def main() -> None:
          STUDY_SECONDS_PER_SIM / single),
         (f"batch of {args.batch}, per simulation", per_batch * 1e6,
          batch_cpu / args.batch * 1e6, "us", STUDY_SECONDS_PER_SIM / per_batch),
-        (f"Jacobian, {prob.n_params} parameters (complex step)", jac * 1e3, jac_cpu * 1e3, "ms",
-         STUDY_SECONDS_PER_SIM * (prob.n_params + 1) / jac),
+        (f"Jacobian, {prob.n_params} parameters (forward, {prob.n_params + 1} sims)", jac * 1e3,
+         jac_cpu * 1e3, "ms", STUDY_SECONDS_PER_SIM * (prob.n_params + 1) / jac),
+        (f"Jacobian, {prob.n_params} parameters (central, {2 * prob.n_params + 1} sims)",
+         cjac * 1e3, cjac_cpu * 1e3, "ms", STUDY_SECONDS_PER_SIM * (prob.n_params + 1) / cjac),
     ]
     cpu = platform.processor() or platform.machine()
     print(f"fprlog model benchmark, {datetime.date.today()}, {cpu}, {os.cpu_count()} cores, "
@@ -104,15 +107,15 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.2f}")
     print(f"problem: study test set 5, {n_imu} IMU samples, {prob.n_residuals} residuals, "
           f"setup {setup:.2f} s")
-    print(f"{'case':44s} {'wall time':>11s} {'CPU time':>11s}   {'x study speed':>14s}")
+    print(f"{'case':46s} {'wall time':>11s} {'CPU time':>11s}   {'x study speed':>14s}")
     for name, value, cpu, unit, speedup in rows:
-        print(f"{name:44s} {value:8.1f} {unit:2s} {cpu:8.1f} {unit:2s}   {speedup:14,.0f}")
+        print(f"{name:46s} {value:8.1f} {unit:2s} {cpu:8.1f} {unit:2s}   {speedup:14,.0f}")
     print("CPU time: process CPU time of all threads (with 2 threads, the core-time spent)")
     print("study: 0.8 s per simulation (Simulink, 3 GHz PC, 2007); a forward-difference "
           "Jacobian of 12 parameters cost it 13 simulations (10.4 s)")
     print(f"targets: <= 50 us per simulation in a batch of 100 -> "
-          f"{'met' if per_batch <= 50e-6 else 'NOT met'}; <= 5 ms per 12-parameter Jacobian -> "
-          f"{'met' if jac <= 5e-3 else 'NOT met'}")
+          f"{'met' if per_batch <= 50e-6 else 'NOT met'}; <= 5 ms per 12-parameter Jacobian "
+          f"(the optimizer's) -> {'met' if jac <= 5e-3 else 'NOT met'}")
     if args.accuracy:
         accuracy_table()
 
