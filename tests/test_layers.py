@@ -20,7 +20,7 @@ The layers, bottom to top (README, Architecture)::
     ukf         the UKF + RTS baseline
     sim         the own simulator and log writers (truth only; above base)
     simdata     sim/simdata.py: segments from the simulator (model + sim)
-    estimators  rest, rest_fusion, onboard, wind_triangle
+    estimators  rest, rest_fusion, onboard, wind_triangle, magnetometer/
     inspect     the log summary of ``fprlog inspect``
     calibrate   the orchestration of ``fprlog calibrate``
     report      json, text, html, markdown, plots, params export
@@ -67,6 +67,7 @@ LAYER_OF: dict[str, str] = {
     "fprlog.rest_fusion": "estimators",
     "fprlog.onboard": "estimators",
     "fprlog.wind_triangle": "estimators",  # the plain air-data baseline (GPS wind triangle)
+    "fprlog.magnetometer": "estimators",   # the compass: reference field, fit, baselines
     "fprlog.inspect": "inspect",
     "fprlog.calibrate": "calibrate",
     "fprlog.report": "report",

@@ -26,7 +26,10 @@ indicated airspeed squared, :mod:`fprlog.calibrate.air_data`): they are taken fr
 
 The onboard estimator's bias histories come from the log's ``onboard_bias`` streams, its
 wind from ``extra["onboard_wind"]``, and the health notes from
-:func:`fprlog.inspect.summarize`.
+:func:`fprlog.inspect.summarize`. The compass traces are the calibration's own
+(:mod:`fprlog.calibrate.compass`) or, from a saved result, its ``magnetometer`` parameters
+applied to the log's compass samples again along the rebuilt segments' attitude
+(:func:`fprlog.calibrate.reconstruction.model_attitude`).
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from fprlog.calibrate.reconstruction import probe_outputs
 from fprlog.calibrate.result import (AirTrace, BiasTrace, Calibration, Histories, OutputTrace,
                                      SegmentWindow)
 from fprlog.flightlog import BIAS_COLUMNS, FlightLog
@@ -131,7 +135,7 @@ def air_output_values(result: Mapping[str, Any], prep) -> dict[str, float]:
 
 
 def _segment_traces(seg: Segment, k: int, values: dict[str, float], label: int
-                    ) -> tuple[list[OutputTrace], AirTrace | None]:
+                    ) -> tuple[list[OutputTrace], AirTrace | None, tuple]:
     chans = {ch for g in seg.groups for ch in g.values}
     fixed = {n: v for n, v in values.items() if n in (*IMU_PARAMS, *_NUISANCE)
              or (n.startswith("out.") and n.split(".")[1] in chans)}
@@ -147,19 +151,13 @@ def _segment_traces(seg: Segment, k: int, values: dict[str, float], label: int
 
         x = minimize(prob, prob.x_nominal, method=DEFAULT_METHOD,
                      options={"max_iter": 15}).x
-    return _traces(prob, x, label), air_trace(prob, x, label)
+    return _traces(prob, x, label), air_trace(prob, x, label), (prob, x)
 
 
 def air_trace(prob: OutputErrorProblem, x: np.ndarray, label: int) -> AirTrace | None:
     """The model's true airspeed and flow angles of a one-segment problem at ``x``, at its
     airspeed sensor's sample times (the vanes' without airspeed); None when the segment has
-    neither.
-
-    The segment's IMU and initial state drive a probe problem whose one group holds the
-    ``airspeed``, ``alpha`` and ``beta`` channels with every value missing: its
-    :meth:`~fprlog.model.problem.OutputErrorProblem.predict` is the model there, with the
-    wind and every other parameter of ``x`` and the output gains and biases at 1 and 0.
-    """
+    neither (:func:`probe_outputs`)."""
     seg = prob.segments[0]
     times = next((g.time for name in _AIR_GROUPS for g in seg.groups if g.name == name), None)
     if times is None:
@@ -167,17 +165,8 @@ def air_trace(prob: OutputErrorProblem, x: np.ndarray, label: int) -> AirTrace |
     times = times[(times >= seg.t[0]) & (times <= seg.t[-1])]
     if times.size == 0:
         return None
-    missing = np.full(times.size, np.nan)
-    probe = Segment(seg.t, seg.gyro, seg.accel, seg.gravity, seg.initial_state,
-                    [MeasurementGroup("air_model", times, {c: missing for c in _AIR_CHANNELS})],
-                    seg.label, earth_rate_ned=seg.earth_rate_ned)
-    p = OutputErrorProblem(probe, form=prob.form, estimate=[], ranges=prob.ranges)
-    values = prob.full_parameters(x)
-    p = p.with_free([], {n: v for n, v in values.items()
-                         if n in p.all_names and not n.startswith("out.")})
-    y = p.predict(np.zeros(0))
-    rows = {ch: sl for ch, _, sl in p.output_rows()}
-    return AirTrace(label, times, y[rows["airspeed"]], y[rows["alpha"]], y[rows["beta"]])
+    rows = probe_outputs(prob, x, times, _AIR_CHANNELS)
+    return AirTrace(label, times, rows["airspeed"], rows["alpha"], rows["beta"])
 
 
 def _traces(prob: OutputErrorProblem, x: np.ndarray, label: int) -> list[OutputTrace]:
@@ -285,13 +274,15 @@ def build_histories(result: Mapping[str, Any], log: FlightLog | str | os.PathLik
     notes: list[str] = []
     outputs: list[OutputTrace] = []
     air: list[AirTrace] = []
+    pairs: list[tuple] = []
     for k, w in enumerate([w for w in windows if w.used]):
         try:
             seg = _restrict(segment_from_prepared(prep, w.t_start, w.t_end, label=f"seg{k}"),
                             channels)
-            traces, air_k = _segment_traces(seg, k, values, w.index)
+            traces, air_k, pair = _segment_traces(seg, k, values, w.index)
             outputs += traces
             air += [air_k] if air_k is not None else []
+            pairs.append(pair)
         except Exception as exc:  # noqa: BLE001 - one bad segment must not lose the report
             notes.append(f"segment {w.t_start:.1f}-{w.t_end:.1f} s not reconstructed: {exc}")
             _logger.warning("segment %.1f-%.1f s not reconstructed: %s", w.t_start, w.t_end, exc)
@@ -305,10 +296,18 @@ def build_histories(result: Mapping[str, Any], log: FlightLog | str | os.PathLik
             notes.append(f"UKF histories not rebuilt: {exc}")
     elif result.get("ukf"):
         notes.append("UKF parameter histories not included (not passed in and not re-run)")
+    compass = []
+    if result.get("magnetometer"):
+        from fprlog.calibrate.compass import compass_traces
+
+        try:
+            compass = compass_traces(result, flog, prep, pairs)
+        except Exception as exc:  # noqa: BLE001 - the compass must not lose the report
+            notes.append(f"compass histories not rebuilt: {exc}")
     return Histories(track_time=prep.t_gps, track_ned=prep.pos_ned, segments=windows,
                      outputs=outputs, ukf=ukf, onboard=_onboard_traces(flog),
                      summary=summarize(flog), notes=notes, air=air,
-                     onboard_wind=_onboard_wind(flog))
+                     onboard_wind=_onboard_wind(flog), compass=compass)
 
 
 def histories_of(cal: Calibration) -> Histories:
@@ -337,5 +336,5 @@ def histories_of(cal: Calibration) -> Histories:
     return Histories(track_time=prep.t_gps, track_ned=prep.pos_ned, segments=windows,
                      outputs=outputs, ukf=ukf, onboard=_onboard_traces(prep.log),
                      summary=summarize(prep.log), notes=notes, air=air,
-                     onboard_wind=_onboard_wind(prep.log))
+                     onboard_wind=_onboard_wind(prep.log), compass=list(cal.compass))
 

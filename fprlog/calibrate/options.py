@@ -26,7 +26,7 @@ PARAM_PRESETS: dict[str, tuple[str, ...]] = {
 OUTPUTS = ("position", "velocity", "attitude", "airspeed", "flow_angles")
 #: the stages, in order (the keys of the report's ``timing``)
 STAGES = ("read", "prepare", "segments", "fit", "identifiability", "rest", "ukf", "onboard",
-          "report")
+          "compass", "report")
 
 @dataclass
 class CalibrationOptions:

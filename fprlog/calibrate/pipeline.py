@@ -1,5 +1,5 @@
 """The calibration pipeline, top to bottom in the order it runs: read -> prepare -> segments
--> fit -> identifiability -> rest -> ukf -> onboard -> report (:data:`STAGES`)."""
+-> fit -> identifiability -> rest -> ukf -> onboard -> compass -> report (:data:`STAGES`)."""
 
 from __future__ import annotations
 
@@ -146,15 +146,21 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
         from fprlog.onboard import onboard_summary
 
         onboard = onboard_summary(log, windows, o.imu)
+    with clock.stage("compass"):
+        from fprlog.calibrate.compass import calibrate_compasses
+
+        compass, compass_traces, compass_warnings = calibrate_compasses(log, prep, problem, x,
+                                                                        seed=o.seed)
+        warnings += compass_warnings
     with clock.stage("report"):
         report = build_report(log=log, prepared=prep, segments=segs, problem=problem, x=x,
                               fit=fit, assessment=a, params=params,
                               method=method, method_options=mopts, ukf=ukf_res,
                               onboard=onboard, warnings=warnings, timing=clock.timing,
                               options=o, outputs=outputs, imu_decimation=factor,
-                              rest=rest, fusion=fusion)
+                              rest=rest, fusion=fusion, compass=compass)
     return Calibration(report, log, prep, segs, problem, x, fit, a, ukf_res, clock.timing,
-                       rest, fusion)
+                       rest, fusion, compass_traces)
 
 
 def calibrate(path: str, options: CalibrationOptions | None = None, *,

@@ -14,7 +14,8 @@ from fprlog.prepare import PreparedFlight
 from fprlog.rest import RestReference
 from fprlog.rest_fusion import RestFusion
 
-__all__ = ["Calibration", "Histories", "OutputTrace", "BiasTrace", "SegmentWindow", "AirTrace"]
+__all__ = ["Calibration", "Histories", "OutputTrace", "BiasTrace", "SegmentWindow", "AirTrace",
+           "CompassTrace"]
 
 
 @dataclass
@@ -40,6 +41,8 @@ class Calibration:
         Seconds per stage.
     rest, fusion : RestReference, RestFusion or None
         The rest windows and their update of the estimate.
+    compass : list of CompassTrace
+        One per compass calibrated (:mod:`fprlog.calibrate.compass`).
 
     The series a report plots (residuals from ``problem`` at ``x``, the UKF's and the onboard
     estimator's parameter histories, the log's health) are
@@ -58,6 +61,7 @@ class Calibration:
     timing: dict[str, float]
     rest: RestReference | None = None
     fusion: RestFusion | None = None
+    compass: list["CompassTrace"] = field(default_factory=list)
 
 
 @dataclass
@@ -123,6 +127,40 @@ class AirTrace:
 
 
 @dataclass
+class CompassTrace:
+    """One compass's samples as the report plots them (mGauss, deg, s).
+
+    Attributes
+    ----------
+    instance : int
+    source : str
+    time : ndarray (k,)
+        Sample times (s, log time base) of the samples the fit used.
+    heading_deg : ndarray (k,)
+        The reference heading (the reconstructed yaw, deg).
+    raw, logged, corrected : ndarray (k, 3)
+        The raw field, the field with the calibration in effect during the flight, and
+        the field with the new correction (mGauss, body axes).
+    heading_error_before_deg, heading_error_after_deg : ndarray (k,)
+        The compass's tilt-compensated heading minus the reference heading, with the
+        calibration in effect and with the new one (deg).
+    reference_total_mgauss : float
+        The reference field's intensity (mGauss).
+    """
+
+    instance: int
+    source: str
+    time: np.ndarray
+    heading_deg: np.ndarray
+    raw: np.ndarray
+    logged: np.ndarray
+    corrected: np.ndarray
+    heading_error_before_deg: np.ndarray
+    heading_error_after_deg: np.ndarray
+    reference_total_mgauss: float
+
+
+@dataclass
 class SegmentWindow:
     """A segment of the result: window (s), maneuver, used or not."""
 
@@ -161,6 +199,8 @@ class Histories:
     onboard_wind : BiasTrace or None
         The autopilot's own wind estimate over time (``wind_n``, ``wind_e``, m/s toward;
         ``FlightLog.extra["onboard_wind"]``).
+    compass : list of CompassTrace
+        Per compass calibrated: its samples raw, as logged and corrected.
     """
 
     track_time: np.ndarray
@@ -173,6 +213,7 @@ class Histories:
     notes: list[str] = field(default_factory=list)
     air: list[AirTrace] = field(default_factory=list)
     onboard_wind: BiasTrace | None = None
+    compass: list[CompassTrace] = field(default_factory=list)
 
     def channels(self) -> list[str]:
         """Output channels present, in first-seen order."""

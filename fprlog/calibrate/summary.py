@@ -40,6 +40,14 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    autopilot parameter that carries them, the wind, the vanes
                    (:func:`fprlog.calibrate.air_data.air_data_block`), or null
                    without airspeed or vanes in the fit
+``magnetometer``   one entry per compass calibrated
+                   (:mod:`fprlog.calibrate.compass`): instance, source, samples,
+                   load, attitude, reference_field (WMM, declination,
+                   inclination), parameters (soft_iron_*, hard_iron_*, motor_*
+                   with value, sigma, unit, identifiable), before / after (field
+                   residual RMS, heading error, intensity), baselines, the
+                   ArduPilot and PX4 parameters and the logged ones; null
+                   without a compass
 ``warnings``       list of one-line strings
 ``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
 =================  ==============================================================
@@ -68,7 +76,7 @@ SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
                   "onboard", "fit", "warnings", "timing")
 #: keys a report may have beyond TOP_LEVEL_KEYS (added in version 0.1: older reports lack them)
-OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data")
+OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data", "magnetometer")
 _UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1",
           "gyro_drift": "rad/s/s"}
 _NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
@@ -178,7 +186,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
                  method: str, method_options: Mapping[str, Any], ukf,
                  onboard, warnings: list[str], timing: Mapping[str, float], options,
                  outputs: Sequence[str], imu_decimation: int = 1, rest=None,
-                 fusion=None) -> dict[str, Any]:
+                 fusion=None, compass: list | None = None) -> dict[str, Any]:
     """Assemble the ``fprlog.calibration/1`` dictionary from a calibration's pieces.
 
     Adds the warnings that follow from the pieces: outliers rejected,
@@ -236,6 +244,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "measurements": measurement_sources(log, outputs),
         "references": {"rest": rest_json},
         "air_data": air,
+        "magnetometer": compass or None,
         "error_model": [{"channel": lv.name, "scale_of_prior": lv.scale,
                          "variance_factor": lv.estimate, "variance_factor_sd": lv.sd}
                         for lv in getattr(assessment, "error_levels", [])],

@@ -43,6 +43,7 @@ STAGE_TEXT = {
     "rest": "rest windows: the gyro bias at standstill",
     "ukf": "UKF + RTS smoother baseline",
     "onboard": "onboard estimator's biases",
+    "compass": "compass calibration against the reconstructed attitude",
     "report": "building the report",
 }
 

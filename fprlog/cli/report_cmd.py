@@ -81,7 +81,8 @@ def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
                           f"{ap or 'unknown'!r}): give --autopilot", flog.path)
     instance = imu_instance(result) if imu is None else imu
     export = plan_export(result["parameters"], flog.params, ap, instance,
-                         air_data=result.get("air_data"))
+                         air_data=result.get("air_data"),
+                         magnetometer=result.get("magnetometer"))
     return format_params(export, _flight_info(result, flog))
 
 

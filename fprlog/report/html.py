@@ -32,12 +32,13 @@ from fprlog.report import plots
 from fprlog.report.markdown import (PARAM_ORDER, air_data_info, air_data_rows, fit_rows,
                                     log_info, nuisance_rows, parameter_rows, rest_lines,
                                     segment_rows, template_environment)
+from fprlog.report.compass_plots import compass_section
 from fprlog.report.text import LEGEND, is_held, split_warnings
 
 __all__ = ["SECTION_IDS", "render_html", "library_versions"]
 
 #: the ``id`` of every section of the HTML report, in page order
-SECTION_IDS = ("summary", "parameters", "air", "segments", "track", "outputs", "ukf",
+SECTION_IDS = ("summary", "parameters", "air", "compass", "segments", "track", "outputs", "ukf",
                "onboard", "health", "versions")
 _BIAS = [f"{k}_{a}" for k in ("gyro_bias", "accel_bias") for a in "xyz"]
 _GAINS = [f"{k}_{a}" for k in ("gyro_gain", "accel_gain") for a in "xyz"]
@@ -200,5 +201,6 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
                            if k not in ("parameters",)}) if result.get("ukf") else None,
         "onboard_source": (result.get("onboard") or {}).get("source"),
         "section_ids": SECTION_IDS, "rest": rest_lines(result), "air": _air(result, histories),
+        "compass": compass_section(result, histories),
     }
     return template_environment(True).get_template("report.html.j2").render(**ctx)

@@ -53,8 +53,8 @@ def validate_report(report: Mapping[str, Any]) -> list[str]:
     """Problems with a report's shape (empty when it follows ``fprlog.calibration/1``).
 
     Checks every top-level key, the types of the ``log``, ``segments``,
-    ``method``, ``parameters``, ``ukf``, ``onboard``, ``fit``, ``warnings`` and
-    ``timing`` entries, SI units of the sensor parameters, and that the whole
+    ``method``, ``parameters``, ``ukf``, ``onboard``, ``fit``, ``magnetometer``, ``warnings``
+    and ``timing`` entries, SI units of the sensor parameters, and that the whole
     dictionary survives a strict JSON round trip (no NaN).
     """
     errors: list[str] = []
@@ -103,6 +103,7 @@ def validate_report(report: Mapping[str, Any]) -> list[str]:
             continue
         _need(f, "rmse", (int, float), f"fit.{ch}", errors, nullable=True)
         _need(f, "unit", str, f"fit.{ch}", errors)
+    _check_magnetometer(report, errors)
     for i, w in enumerate(_need(report, "warnings", list, "report", errors) or []):
         if not isinstance(w, str):
             errors.append(f"warnings[{i}]: expected a string")
@@ -114,6 +115,36 @@ def validate_report(report: Mapping[str, Any]) -> list[str]:
     except (TypeError, ValueError) as exc:
         errors.append(f"not strict JSON: {exc}")
     return errors
+
+
+def _check_magnetometer(report: Mapping[str, Any], errors: list[str]) -> None:
+    """The ``magnetometer`` list (:mod:`fprlog.calibrate.compass`), when present."""
+    if report.get("magnetometer") is None:
+        return
+    mags = _need(report, "magnetometer", list, "report", errors) or []
+    for i, m in enumerate(mags):
+        w = f"magnetometer[{i}]"
+        if not isinstance(m, Mapping):
+            errors.append(f"{w}: expected an object")
+            continue
+        _need(m, "instance", int, w, errors)
+        _need(m, "source", str, w, errors)
+        params = _need(m, "parameters", Mapping, w, errors) or {}
+        _check_param_block(params, f"{w}.parameters", errors)
+        for n, p in params.items():
+            if isinstance(p, Mapping) and p.get("identifiable") is False and \
+                    p.get("sigma") is not None:
+                errors.append(f"{w}.parameters.{n}: not identifiable but has a sigma")
+        ref = _need(m, "reference_field", Mapping, w, errors) or {}
+        for key in ("declination_deg", "inclination_deg", "total_mgauss"):
+            _need(ref, key, (int, float), f"{w}.reference_field", errors)
+        for part in ("before", "after"):
+            blk = _need(m, part, Mapping, w, errors) or {}
+            for key in ("field_rms_mgauss", "heading_error_max_deg"):
+                _need(blk, key, (int, float), f"{w}.{part}", errors, nullable=True)
+        _need(m, "baselines", Mapping, w, errors)
+        _need(m, "ardupilot", Mapping, w, errors)
+        _need(m, "px4", Mapping, w, errors)
 
 
 def write_report(report: Mapping[str, Any], path: str | os.PathLike) -> Path:

@@ -335,7 +335,14 @@ def render_markdown(result: Mapping[str, Any], *, html_link: str | None = None) 
         fit=fit_rows(result), warnings=warnings, reasons=reasons,
         method=str(method.get("name", method) if isinstance(method, Mapping) else method),
         version=str(result.get("fprlog_version", "?")), html_link=html_link,
-        rest=rest_lines(result), air=air_data_rows(result), air_info=air_data_info(result))
+        rest=rest_lines(result), air=air_data_rows(result), air_info=air_data_info(result),
+        compass=_compass_rows(result))
+
+
+def _compass_rows(result: Mapping[str, Any]) -> dict[str, Any]:
+    from fprlog.report.magnetometer import compass_tables
+
+    return compass_tables(result)
 
 
 def rest_lines(result: Mapping[str, Any]) -> list[str]:

@@ -371,7 +371,8 @@ def _air_data_export(air_data: Mapping[str, Any] | None) -> tuple[dict[str, floa
 
 def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str, float],
                 autopilot: str, instance: int = 0, *,
-                air_data: Mapping[str, Any] | None = None) -> ParamsExport:
+                air_data: Mapping[str, Any] | None = None,
+                magnetometer: list | None = None) -> ParamsExport:
     """Fold the estimates into the calibration in effect: the parameters to write.
 
     Parameters
@@ -387,6 +388,9 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
     air_data : mapping, optional
         The report's ``air_data``: an identifiable airspeed pressure scale adds
         ``ARSPD_RATIO`` (ArduPilot) or ``ASPD_SCALE_1`` (PX4) to the file.
+    magnetometer : list, optional
+        The report's ``magnetometer``: each compass's parameters
+        (:func:`fprlog.report.magnetometer.compass_export`).
 
     Returns
     -------
@@ -435,6 +439,9 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
     values = {n: values[n] for n in order if n in values}
     air_values, air_lines = _air_data_export(air_data)
     values.update(air_values)
+    from fprlog.report.magnetometer import compass_export
+    mag_values, mag_lines = compass_export(magnetometer, autopilot)
+    values.update(mag_values)
     if not values:
         raise CalibrationExportError("no identifiable gyro or accelerometer bias, "
                                      "accelerometer gain or airspeed ratio in the estimate: "
@@ -452,7 +459,7 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
                      "offsets and is left unchanged")
     est = {k: dict(v) for k, v in parameters.items() if k[:-2] in
            ("gyro_bias", "gyro_gain", "accel_bias", "accel_gain")}
-    return ParamsExport(old, new, values, skipped, est, notes, air_lines)
+    return ParamsExport(old, new, values, skipped, est, notes + mag_lines, air_lines)
 
 
 def _fmt(v: float) -> str:

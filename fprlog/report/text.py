@@ -296,6 +296,8 @@ def render_report(report: Mapping[str, Any]) -> str:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
     out += render_rest((report.get("references") or {}).get("rest"))
     out += render_air_data(report.get("air_data"))
+    from fprlog.report.magnetometer import render_compass
+    out += render_compass(report)
     fit = fit_in_display_units(report.get("fit") or {})
     if fit:
         out += ["", "fit RMSE: " + ", ".join(f"{ch} {v:.3g} {u}" for ch, v, u in fit
