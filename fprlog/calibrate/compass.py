@@ -40,7 +40,7 @@ from fprlog.flightlog import FlightLog
 from fprlog.magnetometer.autopilot import from_calibration, to_ardupilot, to_px4
 from fprlog.magnetometer.baselines import ellipsoid_fit, sphere_fit
 from fprlog.magnetometer.fit import (FLY_HINTS, MAG_PARAMS, CompassFit, correct, field_body,
-                                     fit_compass, heading_deg, pack, unpack)
+                                     fit_compass, heading_deg, pack, plain_fit, unpack)
 from fprlog.magnetometer.reference import ReferenceField, field_from_components, wmm_field
 from fprlog.magnetometer.samples import screen_samples
 from fprlog.model.problem import ATTITUDE_ERROR, ATTITUDE_ERROR_TAU
@@ -78,14 +78,19 @@ def _load(log: FlightLog, t: np.ndarray, cal: Mapping[str, float]) -> tuple[np.n
 
 
 def _attitude(pairs, prep, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Reconstructed attitude at ``t`` where a segment covers it, else the logged one."""
+    """Reconstructed attitude at ``t`` (increasing) where a segment covers it, else the
+    logged one; and the segment of each sample (the logged attitude's stretches numbered
+    after the segments, one each)."""
     from fprlog.calibrate.reconstruction import model_attitude
 
-    eul, inside = model_attitude(pairs, t)
-    if not inside.all() and prep.t_att is not None:
-        logged = _logged_attitude(prep, t[~inside])
-        eul[~inside] = logged
-    return eul, inside
+    eul, which = model_attitude(pairs, t)
+    outside = which < 0
+    if outside.any():
+        if prep.t_att is not None:
+            eul[outside] = _logged_attitude(prep, t[outside])
+        starts = outside & ~np.r_[False, outside[:-1]]
+        which[outside] = len(pairs) + np.cumsum(starts)[outside]
+    return eul, which
 
 
 def _logged_attitude(prep, t: np.ndarray) -> np.ndarray:
@@ -153,8 +158,10 @@ def _param_block(fit: CompassFit) -> dict[str, Any]:
         e = {"value": float(fit.theta[i]), "sigma": float(fit.sigma[i]) if ok else None,
              "unit": _UNITS.get(n, unit_c), "identifiable": ok}
         if ok:
-            e["sigma_noise"] = float(fit.sigma_white[i])
-            e["sigma_attitude"] = float(fit.sigma_attitude[i])
+            e["sigma_noise"] = float(fit.sigma_noise[i])
+            e["sigma_model"] = float(fit.sigma_attitude[i])
+            if np.isfinite(fit.sigma_segments[i]):
+                e["sigma_segments"] = float(fit.sigma_segments[i])
         if n in fit.reasons:
             e["reason" if not ok else "note"] = fit.reasons[n]
         if not ok:
@@ -165,7 +172,7 @@ def _param_block(fit: CompassFit) -> dict[str, Any]:
     return out
 
 
-def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField, seed: int
+def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField
          ) -> tuple[dict[str, Any], CompassTrace, list[str]]:
     warns: list[str] = []
     name = f"{index} ({stream.source})"
@@ -178,14 +185,15 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField, 
     t, y = t_all[keep], y_all[keep]
     cal = dict(stream.notes.get("calibration_in_effect") or {})
     u, load_kind, load_source = _load(log, t, cal)
-    euler, inside = _attitude(pairs, prep, t)
+    euler, which = _attitude(pairs, prep, t)
     ok = np.all(np.isfinite(euler), axis=1)
-    t, y, euler, inside = t[ok], y[ok], euler[ok], inside[ok]
+    t, y, euler, which = t[ok], y[ok], euler[ok], which[ok]
+    inside = which < len(pairs)
     u = u[ok] if u is not None else None
     if t.size < 100:
         raise ValueError(f"{t.size} compass samples with an attitude: too few to fit")
     sigma = [ATTITUDE_ERROR["roll"], ATTITUDE_ERROR["pitch"], ATTITUDE_ERROR["yaw"]]
-    kw = dict(attitude_sigma=sigma, attitude_tau=ATTITUDE_ERROR_TAU, seed=seed)
+    kw = dict(segment=which, attitude_sigma=sigma, attitude_tau=ATTITUDE_ERROR_TAU)
     ref = ref0
     fit = fit_compass(t, y, euler, ref.ned_mgauss, u, load_kind, **kw)
     inc, dec = _inclination(correct(y, fit.theta, u), euler)
@@ -204,8 +212,7 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField, 
     ell = ellipsoid_fit(y, sph)
     logged_eul = _logged_attitude(prep, t)
     has_logged = bool(np.all(np.isfinite(logged_eul)))
-    base_fit = (fit_compass(t, y, logged_eul, ref.ned_mgauss, u, load_kind, replays=2, **{
-        k: v for k, v in kw.items() if k != "seed"}) if has_logged else None)
+    base_theta = plain_fit(y, logged_eul, ref.ned_mgauss, u) if has_logged else None
     onboard = from_calibration(cal, stream.instance) if cal else None
     theta_on = pack(*onboard[:2], onboard[2] if onboard[3] else None) if onboard else \
         pack(np.eye(3), np.zeros(3))
@@ -229,12 +236,12 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField, 
                       "theta": ell.theta(total).tolist(),
                       **_scores(y, ell.theta(total), None, euler, ref)},
     }
-    if base_fit is not None:
+    if base_theta is not None:
         baselines["logged_attitude"] = {
-            "method": f"the same linear fit to the reference field with the logged attitude "
-                      f"({log.attitude.source if log.attitude else 'attitude'}): MagFit's "
-                      "WMM approach", "theta": base_fit.theta.tolist(),
-            **_scores(y, base_fit.theta, u, euler, ref)}
+            "method": f"ordinary least squares of the same model with the logged attitude "
+                      f"({log.attitude.source if log.attitude else 'attitude'}) taken as "
+                      "exact: MagFit's WMM approach", "theta": base_theta.tolist(),
+            **_scores(y, base_theta, u, euler, ref)}
     baselines["onboard"] = {"method": "the calibration in effect during the flight",
                             "values": cal, "theta": theta_on.tolist(), **before}
     A, b, c = unpack(fit.theta)
@@ -267,9 +274,9 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField, 
         "load": {"kind": fit.load, "source": load_source,
                  "unit": {"throttle": "1", "current": "A"}.get(fit.load or "", None)},
         "attitude": {"source": attitude_note, "reconstructed_samples": int(np.count_nonzero(inside)),
-                     "logged_samples": n_logged,
+                     "logged_samples": n_logged, "segments": fit.segments,
                      "error_deg": np.degrees(fit.attitude_sigma_rad).tolist(),
-                     "error_level": fit.attitude_level, "tau_s": ATTITUDE_ERROR_TAU},
+                     "error_level": list(fit.attitude_level), "tau_s": ATTITUDE_ERROR_TAU},
         "reference_field": {**ref.as_json(), "estimated_inclination_deg": inc,
                             "estimated_declination_deg": dec,
                             "wmm_inclination_deg": ref0.inclination_deg},
@@ -295,7 +302,7 @@ def _heading_error(cor: np.ndarray, euler: np.ndarray, ref: ReferenceField) -> n
                               - euler[:, 2]))
 
 
-def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray, *, seed: int = 0
+def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray
                         ) -> tuple[list[dict[str, Any]], list[CompassTrace], list[str]]:
     """Calibrate every compass of ``log`` against the reconstruction ``problem`` at ``x``.
 
@@ -319,7 +326,7 @@ def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray, *, seed: i
     blocks, traces, warns = [], [], []
     for k, s in enumerate(log.mag):
         try:
-            b, tr, w = _one(s, k, log, prep, pairs, ref, seed)
+            b, tr, w = _one(s, k, log, prep, pairs, ref)
         except Exception as exc:  # noqa: BLE001 - a compass must not stop the calibration
             _logger.warning("compass %d (%s) not calibrated: %s", k, s.source, exc)
             warns.append(f"compass {k} ({s.source}) not calibrated: {exc}")

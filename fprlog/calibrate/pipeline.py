@@ -149,8 +149,7 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
     with clock.stage("compass"):
         from fprlog.calibrate.compass import calibrate_compasses
 
-        compass, compass_traces, compass_warnings = calibrate_compasses(log, prep, problem, x,
-                                                                        seed=o.seed)
+        compass, compass_traces, compass_warnings = calibrate_compasses(log, prep, problem, x)
         warnings += compass_warnings
     with clock.stage("report"):
         report = build_report(log=log, prepared=prep, segments=segs, problem=problem, x=x,

@@ -41,21 +41,23 @@ def probe_outputs(prob: OutputErrorProblem, x: np.ndarray, times: np.ndarray,
 
 def model_attitude(pairs, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The reconstructed attitude at ``times`` (s): roll, pitch, yaw (n, 3) (rad) from the
-    segment problems that cover them (:func:`probe_outputs`), NaN elsewhere, and the mask
-    of the times covered.
+    segment problems that cover them (:func:`probe_outputs`), NaN elsewhere, and the index
+    of the segment each time came from (-1 where none covers it).
 
     ``pairs``: (one-segment OutputErrorProblem, its x) per segment.
     """
     t = np.asarray(times, float)
     out = np.full((t.size, 3), np.nan)
-    for prob, x in pairs:
+    which = np.full(t.size, -1)
+    for k, (prob, x) in enumerate(pairs):
         seg = prob.segments[0]
-        inside = (t >= seg.t[0]) & (t <= seg.t[-1]) & np.isnan(out[:, 0])
+        inside = (t >= seg.t[0]) & (t <= seg.t[-1]) & (which < 0)
         if not inside.any():
             continue
         rows = probe_outputs(prob, x, t[inside], ("roll", "pitch", "yaw"))
         out[inside] = np.column_stack([rows["roll"], rows["pitch"], rows["yaw"]])
-    return out, np.isfinite(out[:, 0])
+        which[inside] = k
+    return out, which
 
 
 def segment_pairs(problem, x: np.ndarray) -> list:

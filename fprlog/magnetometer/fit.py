@@ -2,32 +2,34 @@
 
 Model, per compass and sample ``i`` (mGauss, body FRD axes)::
 
-    y_i = A h_i + b + c u_i + e_i,        h_i = C_bn(attitude_i) m_n
+    y_i = A h_i + b + c u_i + G_i d_i + e_i,        h_i = C_bn(attitude_i) m_n
 
 with ``m_n`` the reference field (:mod:`fprlog.magnetometer.reference`), ``A`` symmetric
 (soft iron and scale, 6 parameters), ``b`` the hard iron (3), ``c`` the motor
-interference per unit of the load ``u`` (throttle 0..1 or current in A, 3) and ``e_i`` the
-sensor's white noise plus what the attitude's error makes of the field. Given the
-attitude, ``y`` is linear in ``theta = (A, b, c)``: one weighted linear least-squares
-solve (no iteration), the attitude-aided form of MagFit's WMM fit (pymavlink
-``tools/magfit_WMM.py`` minimises the same error with a general optimiser and the
-field's yaw from the compass itself).
+interference per unit of the load ``u`` (throttle 0..1 or current in A, 3), ``e_i`` the
+compass's white noise, and ``G_i d_i`` what the attitude's error ``d_i`` (roll, pitch, yaw,
+rad) makes of the field: ``G_i = A dh_i/d(roll, pitch, yaw)``. Given the attitude, the
+model is linear in ``theta = (A, b, c)``: MagFit's WMM fit (pymavlink
+``tools/magfit_WMM.py``, an optimiser over the same error with the field's yaw from the
+compass itself) in linear form, with the attitude's error modelled instead of ignored.
 
-Weights and uncertainty. The attitude ``C_bn`` is a reconstruction with a slow error
-(Gauss-Markov, per Euler angle sigma ``s_k`` and correlation time ``tau``): a small error
-``d`` moves the measured field by ``G_i d`` with ``G_i = A dh_i/d(roll, pitch, yaw)``.
-Each sample is weighted by the inverse of ``R_i = s_w^2 I + G_i S G_i^T`` (``s_w`` the
-compass's white noise from its third differences, :func:`fprlog.noise.white_noise_sigma`,
-``S = diag(s_k^2)``), and the covariance of ``theta`` is the sum of
+The attitude is a reconstruction, one per segment: its error is slow within a segment and
+independent between segments. It is modelled as a first-order Gauss-Markov process per
+Euler angle (level ``s_k``, correlation time ``tau``), drawn afresh at each segment's start.
+Then ``theta`` and ``d`` form one linear state-space model, and a Kalman filter over the
+samples (``theta`` constant, ``d`` Gauss-Markov) gives at the last sample the generalised
+least-squares estimate of ``theta`` under that error and its covariance (for constant
+states the filtered estimate at the end uses every sample: Maybeck 1979, ch. 5). The
+samples are first averaged in blocks of :data:`BLOCK_S` (exact for a linear model; the
+attitude error hardly moves within a block), the blocks' white noise taken from their
+residuals (:func:`fprlog.noise.white_noise_sigma`, third differences). The levels of
+roll/pitch and of yaw error are the prior's (``fprlog.model.problem.ATTITUDE_ERROR``)
+times the factors of :data:`LEVELS` that maximise the filter's likelihood (the
+innovations' Gaussian log-likelihood).
 
-* the white noise: ``P X^T W (s_w^2 I) W X P`` with ``P = (X^T W X)^-1``;
-* the slow attitude error, which weights alone would understate (its samples are not
-  independent): ``replays`` Monte-Carlo draws of the Gauss-Markov error at the sample
-  times, each pushed through the same linear solve, ``d theta = P X^T W G d``.
-
-The attitude error's level is the prior (``fprlog.model.problem.ATTITUDE_ERROR``) scaled
-by what the residuals show: the slow part of the residual (a moving average over
-``tau / 6``) against the part the prior predicts (:func:`attitude_level`).
+Uncertainty. The filter's covariance trusts the Gauss-Markov model; the reported 1-sigma
+is the larger of it and the delete-one-segment jackknife over the segments (Efron 1982),
+which trusts nothing but the segments' independence (:attr:`CompassFit.sigma_segments`).
 
 Identifiability, the project's rule (:data:`fprlog.calibrate.identify.REL_SIGMA_MAX`): a
 parameter is identifiable when its 1-sigma is at most 0.1 of its range
@@ -42,16 +44,16 @@ sees ``A_zz m_down + b_z`` as one number: holding ``A_zz`` at 1 puts its error i
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from fprlog.noise import white_noise_sigma
-from fprlog.rotations import euler2dcm, wrap_pi
+from fprlog.rotations import euler2dcm
 
-__all__ = ["MAG_PARAMS", "RANGES", "NOMINAL", "FLY_HINTS", "CompassFit", "fit_compass",
-           "design_matrix", "unpack", "pack", "correct", "heading_deg", "field_body",
-           "attitude_jacobian", "attitude_level", "gauss_markov"]
+__all__ = ["MAG_PARAMS", "RANGES", "NOMINAL", "MIN_LOAD_STD", "FLY_HINTS", "BLOCK_S", "LEVELS",
+           "CompassFit", "fit_compass", "plain_fit", "design_matrix", "unpack", "pack",
+           "correct", "heading_deg", "field_body", "attitude_jacobian"]
 
 #: parameter names, in the order of theta
 MAG_PARAMS = ("soft_iron_xx", "soft_iron_yy", "soft_iron_zz", "soft_iron_xy", "soft_iron_xz",
@@ -63,6 +65,15 @@ MAG_PARAMS = ("soft_iron_xx", "soft_iron_yy", "soft_iron_zz", "soft_iron_xy", "s
 #: at full throttle, or 25 mGauss per ampere (a 20 A hover)
 RANGES = {**{n: 0.2 for n in MAG_PARAMS[:6]}, **{n: 500.0 for n in MAG_PARAMS[6:9]},
           "motor_throttle": 500.0, "motor_current": 25.0}
+#: the samples are averaged in blocks of this length (s) before the filter
+BLOCK_S = 0.5
+#: at most this many blocks enter the filter (longer flights get longer blocks)
+MAX_BLOCKS = 2400
+#: the factors of the prior attitude error tried, roll/pitch and yaw apart
+LEVELS = (0.35, 0.7, 1.4)
+#: a load steadier than this (standard deviation: throttle 0..1, current A) is taken as
+#: constant, its coefficients held; above it the 1-sigma rule decides
+MIN_LOAD_STD = {"throttle": 0.005, "current": 0.2}
 NOMINAL = dict(zip(MAG_PARAMS, (1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0, 0)))
 #: what to fly to identify a parameter
 FLY_HINTS = {
@@ -147,40 +158,6 @@ def heading_deg(field_b: np.ndarray, euler: np.ndarray, declination_deg: float) 
     return np.degrees(np.arctan2(-lev[:, 1], lev[:, 0])) + declination_deg
 
 
-def gauss_markov(t: np.ndarray, sigma: np.ndarray, tau: float, rng: np.random.Generator,
-                 replays: int) -> np.ndarray:
-    """Draws of a first-order Gauss-Markov process (replays, n, k): stationary level
-    ``sigma`` (k,), correlation time ``tau`` (s), exact discretisation at times ``t``."""
-    n, k = t.size, len(sigma)
-    a = np.exp(-np.diff(t, prepend=t[0]) / tau)
-    q = np.sqrt(np.clip(1.0 - a ** 2, 0.0, None))
-    w = rng.standard_normal((replays, n, k))
-    x = np.empty((replays, n, k))
-    x[:, 0] = w[:, 0]
-    for i in range(1, n):
-        x[:, i] = a[i] * x[:, i - 1] + q[i] * w[:, i]
-    return x * np.asarray(sigma, float)
-
-
-def _moving_average(x: np.ndarray, width: int) -> np.ndarray:
-    if width <= 1:
-        return x
-    c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
-    return (c[width:] - c[:-width]) / width
-
-
-def attitude_level(resid: np.ndarray, G: np.ndarray, sigma_att: np.ndarray,
-                   sigma_white: float, width: int) -> float:
-    """The attitude error's level as a factor of its prior: the residual's slow part (a
-    moving average over ``width`` samples, its white-noise share removed) over the part
-    ``G diag(sigma_att^2) G^T`` predicts; clipped to [0.1, 5]."""
-    slow = _moving_average(resid, width)
-    seen = float(np.mean(np.sum(slow ** 2, axis=1))) - 3.0 * sigma_white ** 2 / max(width, 1)
-    pred = float(np.mean(np.einsum("nik,k,nik->n", G, np.asarray(sigma_att) ** 2, G)))
-    if pred <= 0:
-        return 1.0
-    return float(np.clip(np.sqrt(max(seen, 0.0) / pred), 0.1, 5.0))
-
 
 @dataclass
 class CompassFit:
@@ -191,75 +168,149 @@ class CompassFit:
     theta : ndarray (12,)
         :data:`MAG_PARAMS` (1, mGauss, mGauss per load unit); held ones at nominal.
     covariance : ndarray (12, 12)
-        Of theta (zero rows and columns for held parameters): white noise plus attitude.
-    sigma_white, sigma_attitude : ndarray (12,)
-        The two parts of the 1-sigma.
+        The filter's covariance of theta (zero rows and columns for held parameters).
+    sigma_noise, sigma_attitude, sigma_segments : ndarray (12,)
+        The 1-sigma from the compass's white noise alone, the filter's total (noise and
+        attitude error), and the delete-one-segment jackknife (NaN with fewer than
+        four segments).
     identifiable : dict of str -> bool
     reasons : dict of str -> str
     effective : list of str
         Hard-iron components fitted as effective values (their soft-iron partner held).
     noise_mgauss : float
-        The compass's white noise (per axis).
+        The compass's white noise (per axis, per sample).
     attitude_sigma_rad : ndarray (3,)
-        The attitude error's level used (roll, pitch, yaw), prior times the level found.
-    attitude_level : float
+        The attitude error's level found (roll, pitch, yaw).
+    attitude_level : tuple of float
+        Its factors of the prior (roll/pitch, yaw).
     load : str or None
         ``"throttle"``, ``"current"`` or None (no load in the log: no motor parameters).
+    segments : int
+        Independent attitude segments.
     residual : ndarray (n, 3)
-        ``y - model`` at the used samples (mGauss).
+        ``y - A h - b - c u`` at the samples (mGauss; the attitude error's share included).
     """
 
     theta: np.ndarray
     covariance: np.ndarray
-    sigma_white: np.ndarray
+    sigma_noise: np.ndarray
     sigma_attitude: np.ndarray
+    sigma_segments: np.ndarray
     identifiable: dict[str, bool]
     reasons: dict[str, str]
     effective: list[str]
     noise_mgauss: float
     attitude_sigma_rad: np.ndarray
-    attitude_level: float
+    attitude_level: tuple[float, float]
     load: str | None
+    segments: int
     residual: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
 
     @property
     def sigma(self) -> np.ndarray:
-        """Total 1-sigma of theta."""
-        return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+        """The reported 1-sigma: the larger of the filter's and the jackknife's."""
+        return np.fmax(self.sigma_attitude, np.nan_to_num(self.sigma_segments))
 
     def names(self) -> list[str]:
         """The parameters this fit reports (no motor parameters without a load)."""
         return list(MAG_PARAMS if self.load else MAG_PARAMS[:9])
 
 
-def _solve(X: np.ndarray, y: np.ndarray, L: np.ndarray, free: np.ndarray,
-           fixed: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Weighted solve over the free columns, the held ones at ``fixed``.
+@dataclass
+class _Blocks:
+    """Block averages: regressors X (m, 3, 12), field y (m, 3), attitude sensitivity
+    G (m, 3, 3), time t (m,), segment of each block, samples per block."""
 
-    Returns theta, P = (X^T W X)^-1 over the free columns, and the whitened design."""
-    Xf = X[:, :, free]
-    r = y - np.einsum("nij,j->ni", X[:, :, ~free], fixed[~free])
-    Xw = np.einsum("nij,njk->nik", L, Xf).reshape(-1, int(free.sum()))
-    yw = np.einsum("nij,nj->ni", L, r).reshape(-1)
-    N = Xw.T @ Xw
-    P = np.linalg.pinv(N, rcond=1e-13, hermitian=True)
-    theta = fixed.copy()
-    theta[free] = P @ (Xw.T @ yw)
-    return theta, P, Xw
+    X: np.ndarray
+    y: np.ndarray
+    G: np.ndarray
+    t: np.ndarray
+    segment: np.ndarray
+    per_block: int
 
 
-def _whiteners(G: np.ndarray, sigma_att: np.ndarray, sigma_w: float) -> np.ndarray:
-    """``L_i`` with ``L_i^T L_i = R_i^-1``, ``R_i = s_w^2 I + G_i S G_i^T``."""
-    R = np.einsum("nik,k,njk->nij", G, sigma_att ** 2, G) + sigma_w ** 2 * np.eye(3)
-    C = np.linalg.cholesky(R)
-    return np.linalg.inv(C)
+def _blocks(t, y, X, G, segment) -> _Blocks:
+    """Average consecutive samples of one segment in blocks of :data:`BLOCK_S`."""
+    dt = float(np.median(np.diff(t)))
+    k = max(1, int(round(BLOCK_S / dt)), int(np.ceil(t.size / MAX_BLOCKS)))
+    out = {n: [] for n in ("X", "y", "G", "t", "s")}
+    edges = np.flatnonzero(np.diff(segment)) + 1
+    for a, b in zip(np.r_[0, edges], np.r_[edges, t.size]):
+        m = (b - a) // k
+        if m == 0:
+            continue
+        sl = slice(a, a + m * k)
+        out["X"].append(X[sl].reshape(m, k, 3, -1).mean(axis=1))
+        out["y"].append(y[sl].reshape(m, k, 3).mean(axis=1))
+        out["G"].append(G[sl].reshape(m, k, 3, 3).mean(axis=1))
+        out["t"].append(t[sl].reshape(m, k).mean(axis=1))
+        out["s"].append(np.full(m, segment[a]))
+    return _Blocks(np.concatenate(out["X"]), np.concatenate(out["y"]),
+                   np.concatenate(out["G"]), np.concatenate(out["t"]),
+                   np.concatenate(out["s"]), k)
+
+
+def _kalman(B: _Blocks, keep: np.ndarray, x0: np.ndarray, p0: np.ndarray, R: np.ndarray,
+            s_att: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The filter over the blocks ``keep``: theta's estimate and covariance at the end,
+    and the innovations' log-likelihood (the first blocks, where theta is still diffuse,
+    left out)."""
+    p = x0.size
+    n = p + 3
+    z = np.r_[x0, np.zeros(3)]
+    P = np.zeros((n, n))
+    P[:p, :p] = np.diag(p0 ** 2)
+    Q = np.diag(s_att ** 2)
+    eye = np.eye(n)
+    ll = 0.0
+    prev_t, prev_s = None, None
+    idx = np.flatnonzero(keep)
+    for j, i in enumerate(idx):
+        if prev_s is None or B.segment[i] != prev_s:
+            z[p:] = 0.0
+            P[p:, :] = 0.0
+            P[:, p:] = 0.0
+            P[p:, p:] = Q
+        else:
+            a = np.exp(-(B.t[i] - prev_t) / tau)
+            z[p:] *= a
+            P[p:, :] *= a
+            P[:, p:] *= a
+            P[p:, p:] += (1.0 - a * a) * Q
+        prev_t, prev_s = B.t[i], B.segment[i]
+        H = np.hstack([B.X[i], B.G[i]])
+        PHt = P @ H.T
+        S = H @ PHt + R
+        v = B.y[i] - H @ z
+        Si = np.linalg.inv(S)
+        K = PHt @ Si
+        z = z + K @ v
+        IKH = eye - K @ H
+        P = IKH @ P @ IKH.T + K @ R @ K.T
+        if j >= 4 * p:
+            ll -= 0.5 * (v @ Si @ v + np.log(np.linalg.det(S)))
+    return z[:p], P[:p, :p], ll
+
+
+def plain_fit(y: np.ndarray, euler: np.ndarray, m_ned: np.ndarray,
+              load: np.ndarray | None = None) -> np.ndarray:
+    """Ordinary least squares of ``y = A C_bn m_n + b + c u`` (theta, :data:`MAG_PARAMS`;
+    zero motor terms without a load): every sample and axis weighted alike, the attitude
+    taken as exact, as MagFit fits the WMM field."""
+    X = design_matrix(field_body(euler, m_ned), load)
+    cols = 12 if load is not None else 9
+    sol, *_ = np.linalg.lstsq(X[:, :, :cols].reshape(-1, cols), np.asarray(y, float).reshape(-1),
+                              rcond=None)
+    theta = np.zeros(12)
+    theta[:cols] = sol
+    return theta
 
 
 def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.ndarray,
                 load: np.ndarray | None = None, load_kind: str | None = None, *,
-                attitude_sigma: Sequence[float], attitude_tau: float,
-                held: Sequence[str] = (), replays: int = 64, seed: int = 0,
-                rel_sigma_max: float = 0.1, min_load_std: float | None = None) -> CompassFit:
+                segment: np.ndarray | None = None, attitude_sigma: Sequence[float],
+                attitude_tau: float, held: Sequence[str] = (), rel_sigma_max: float = 0.1,
+                min_load_std: float | None = None) -> CompassFit:
     """Fit ``y = A C_bn m_n + b + c u`` to one compass's samples (see the module).
 
     Parameters
@@ -274,34 +325,38 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
         Reference field (mGauss, NED).
     load, load_kind : ndarray (n,) or None, {"throttle", "current"} or None
         The motor load at the sample times (throttle 0..1 or current A).
+    segment : ndarray of int (n,), optional
+        The attitude reconstruction each sample's attitude comes from (its error is
+        independent between them); default one for all.
     attitude_sigma : sequence of 3 floats
         Prior slow error of roll, pitch, yaw (rad).
     attitude_tau : float
         Its correlation time (s).
     held : sequence of str
         Parameters held at nominal from the start.
-    replays : int
-        Monte-Carlo draws of the attitude error.
-    seed : int
     rel_sigma_max : float
         The identifiability rule's limit (1-sigma over range).
     min_load_std : float, optional
         A load whose standard deviation is below this cannot give the motor parameters;
-        default 0.03 of throttle or 1 A.
+        default :data:`MIN_LOAD_STD`.
 
     Returns
     -------
     CompassFit
+
+    Raises
+    ------
+    ValueError
+        Fewer than 50 samples, or too few to fill :data:`LEVELS`' filter.
     """
     t = np.asarray(time, float)
     y = np.asarray(y, float)
     u = None if load is None else np.asarray(load, float)
-    n = t.size
-    if n < 50:
-        raise ValueError(f"{n} compass samples: at least 50 are needed for a fit")
-    h = field_body(euler, m_ned)
+    seg = np.zeros(t.size, int) if segment is None else np.asarray(segment, int)
+    if t.size < 50:
+        raise ValueError(f"{t.size} compass samples: at least 50 are needed for a fit")
+    X = design_matrix(field_body(euler, m_ned), u)
     dh = attitude_jacobian(euler, m_ned)
-    X = design_matrix(h, u)
     s_prior = np.asarray(attitude_sigma, float)
     s_w = float(max(np.median(white_noise_sigma(y, order=3)), 0.05))
     reasons: dict[str, str] = {}
@@ -309,8 +364,7 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
     if u is None:
         free[9:] = False
     else:
-        lim = min_load_std if min_load_std is not None else (0.03 if load_kind == "throttle"
-                                                             else 1.0)
+        lim = min_load_std if min_load_std is not None else MIN_LOAD_STD[load_kind]
         spread = float(np.std(u))
         if spread < lim:
             free[9:] = False
@@ -322,74 +376,85 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
                     "iron; held at 0")
     for name in held:
         free[MAG_PARAMS.index(name)] = False
-    fixed = np.array([NOMINAL[p] for p in MAG_PARAMS], float)
-    level = 1.0
-    effective: list[str] = []
     motor_range = RANGES["motor_throttle" if load_kind == "throttle" else "motor_current"]
-    rng_ = {n_: (RANGES[n_] if not n_.startswith("motor") else motor_range) for n_ in MAG_PARAMS}
+    rng_ = {n: (motor_range if n.startswith("motor") else RANGES[n]) for n in MAG_PARAMS}
+    span = np.array([rng_[n] for n in MAG_PARAMS])
+    nominal = np.array([NOMINAL[n] for n in MAG_PARAMS], float)
+    effective: list[str] = []
+    A0 = np.eye(3)
     for _round in range(6):
-        # weights from the current A and attitude level: two passes settle them
-        A0 = np.eye(3) if _round == 0 else unpack(theta)[0]
-        for _ in range(2):
-            G = np.einsum("ij,njk->nik", A0, dh)
-            L = _whiteners(G, s_prior * level, s_w)
-            theta, P, Xw = _solve(X, y, L, free, fixed)
-            resid = y - np.einsum("nij,j->ni", X, theta)
-            dt = float(np.median(np.diff(t)))
-            width = int(max(1, round(attitude_tau / 6.0 / dt)))
-            level = attitude_level(resid, G, s_prior, s_w, width)
-            A0 = unpack(theta)[0]
         G = np.einsum("ij,njk->nik", A0, dh)
-        L = _whiteners(G, s_prior * level, s_w)
-        theta, P, Xw = _solve(X, y, L, free, fixed)
-        resid = y - np.einsum("nij,j->ni", X, theta)
-        # white part: P X^T W (s_w^2 I) W X P, with W X = L^T (L X)
-        Xf = X[:, :, free]
-        WX = np.einsum("nji,njk->nik", L, np.einsum("nij,njk->nik", L, Xf)).reshape(-1, int(free.sum()))
-        cov_w = s_w ** 2 * P @ (WX.T @ WX) @ P
-        # attitude part: Monte-Carlo Gauss-Markov draws through the same solve
-        rng = np.random.default_rng(seed)
-        d = gauss_markov(t, s_prior * level, attitude_tau, rng, replays)
-        dy = np.einsum("nik,rnk->rni", G, d)
-        dyw = np.einsum("nij,rnj->rni", L, dy).reshape(replays, -1)
-        dth = dyw @ Xw @ P.T
-        cov_a = np.cov(dth, rowvar=False) if replays > 1 else np.zeros_like(cov_w)
-        cov = np.zeros((12, 12))
+        B = _blocks(t, y, X, G, seg)
+        Xf = B.X[:, :, free]
+        yf = B.y - np.einsum("nij,j->ni", B.X[:, :, ~free], nominal[~free])
+        Bf = _Blocks(Xf, yf, B.G, B.t, B.segment, B.per_block)
+        everything = np.ones(B.t.size, bool)
+        # the blocks' white noise, from a first pass's residuals
+        R = np.eye(3) * s_w ** 2 / B.per_block
+        x0 = nominal[free]
+        p0 = 10.0 * span[free]
+        th, _, _ = _kalman(Bf, everything, x0, p0, R, s_prior, attitude_tau)
+        rb = Bf.y - np.einsum("nij,j->ni", Bf.X, th)
+        R = np.diag(np.maximum(white_noise_sigma(rb, order=3), 1e-3) ** 2)
+        best = None
+        for lr in LEVELS:
+            for ly in LEVELS:
+                s_att = s_prior * np.array([lr, lr, ly])
+                th, P, ll = _kalman(Bf, everything, x0, p0, R, s_att, attitude_tau)
+                if best is None or ll > best[0]:
+                    best = (ll, (lr, ly), s_att, th, P)
+        _, level, s_att, th, P = best
+        theta = nominal.copy()
+        theta[free] = th
+        A0 = unpack(theta)[0]
+        sig = np.zeros(12)
+        sig[free] = np.sqrt(np.clip(np.diag(P), 0.0, None))
         idx = np.flatnonzero(free)
-        cov[np.ix_(idx, idx)] = cov_w + np.atleast_2d(cov_a)
-        sig = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-        # the rule: 1-sigma over range
         fail = [MAG_PARAMS[i] for i in idx if sig[i] > rel_sigma_max * rng_[MAG_PARAMS[i]]]
-        to_hold = [p for p in fail if not p.startswith("hard_iron")]
-        for p in fail:
-            reasons[p] = (f"1-sigma {sig[MAG_PARAMS.index(p)]:.3g} is "
-                          f"{sig[MAG_PARAMS.index(p)] / rng_[p]:.2g} x its range "
-                          f"(+-{rng_[p]:g}; limit {rel_sigma_max:g})")
-        hard_fail = [p for p in fail if p.startswith("hard_iron")]
+        for p_ in fail:
+            i = MAG_PARAMS.index(p_)
+            reasons[p_] = (f"1-sigma {sig[i]:.3g} is {sig[i] / rng_[p_]:.2g} x its range "
+                           f"(+-{rng_[p_]:g}; limit {rel_sigma_max:g})")
+        to_hold = [p_ for p_ in fail if not p_.startswith("hard_iron")]
         if not to_hold:
-            # a failing hard iron whose partner is still free: hold the partner first
-            partners = [k for k, v in _PARTNER.items() if v in hard_fail and free[MAG_PARAMS.index(k)]]
-            to_hold = partners
+            hard_fail = [p_ for p_ in fail if p_.startswith("hard_iron")]
+            to_hold = [k for k, v in _PARTNER.items()
+                       if v in hard_fail and free[MAG_PARAMS.index(k)]]
         if not to_hold:
             break
-        for p in to_hold:
-            free[MAG_PARAMS.index(p)] = False
-            reasons[p] = reasons.get(p, "") + "; held at nominal"
-            if p in _PARTNER and _PARTNER[p] not in effective:
-                effective.append(_PARTNER[p])
-    ident = {p: bool(free[i]) and sig[i] <= rel_sigma_max * rng_[p]
-             for i, p in enumerate(MAG_PARAMS)}
-    for p in effective:
-        if ident.get(p):
-            partner = next(k for k, v in _PARTNER.items() if v == p)
-            reasons[p] = (f"effective value at this flight's attitudes: {partner} is held at 1, "
-                          f"its error is in {p}")
-    for p in MAG_PARAMS:
-        if ident[p] and p not in effective:
-            reasons.pop(p, None)
-    s_white = np.zeros(12)
-    s_att = np.zeros(12)
-    s_white[idx] = np.sqrt(np.clip(np.diag(cov_w), 0, None))
-    s_att[idx] = np.sqrt(np.clip(np.diag(np.atleast_2d(cov_a)), 0, None))
-    return CompassFit(theta, cov, s_white, s_att, ident, reasons, effective, s_w,
-                      s_prior * level, level, load_kind if u is not None else None, resid)
+        for p_ in to_hold:
+            free[MAG_PARAMS.index(p_)] = False
+            reasons[p_] = reasons.get(p_, "") + "; held at nominal"
+            if p_ in _PARTNER and _PARTNER[p_] not in effective:
+                effective.append(_PARTNER[p_])
+    cov = np.zeros((12, 12))
+    cov[np.ix_(idx, idx)] = P
+    # the white noise's share alone: the filter with no attitude error
+    _, P_w, _ = _kalman(Bf, everything, x0, p0, R, np.full(3, 1e-9), attitude_tau)
+    s_noise = np.zeros(12)
+    s_noise[idx] = np.sqrt(np.clip(np.diag(P_w), 0.0, None))
+    # delete-one-segment jackknife
+    segs = np.unique(Bf.segment)
+    s_seg = np.full(12, np.nan)
+    if segs.size >= 4:
+        th_k = np.array([_kalman(Bf, Bf.segment != s_, x0, p0, R, s_att, attitude_tau)[0]
+                         for s_ in segs])
+        K = segs.size
+        s_seg[idx] = np.sqrt((K - 1) / K * np.sum((th_k - th_k.mean(axis=0)) ** 2, axis=0))
+    total = np.fmax(sig, np.nan_to_num(s_seg))
+    ident = {p_: bool(free[i]) and total[i] <= rel_sigma_max * rng_[p_]
+             for i, p_ in enumerate(MAG_PARAMS)}
+    for p_ in effective:
+        if ident.get(p_):
+            partner = next(k for k, v in _PARTNER.items() if v == p_)
+            reasons[p_] = (f"effective value at this flight's attitudes: {partner} is held at 1, "
+                           f"its error is in {p_}")
+    for i, p_ in enumerate(MAG_PARAMS):
+        if ident[p_] and p_ not in effective:
+            reasons.pop(p_, None)
+        elif free[i] and not ident[p_] and p_ not in reasons:
+            reasons[p_] = (f"1-sigma {total[i]:.3g} (the spread over segments) is "
+                           f"{total[i] / rng_[p_]:.2g} x its range (limit {rel_sigma_max:g})")
+    resid = y - np.einsum("nij,j->ni", X, theta)
+    return CompassFit(theta, cov, s_noise, sig, s_seg, ident, reasons, effective, s_w, s_att,
+                      level, load_kind if u is not None else None, int(segs.size), resid)

@@ -114,7 +114,9 @@ def compass_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
                 *[str(n) for n in ref.get("notes") or []],
                 f"attitude: {att.get('source')}; its slow error "
                 + ", ".join(f"{float(v):.2f}" for v in att.get("error_deg") or [])
-                + f" deg (roll, pitch, yaw; {float(att.get('error_level', 1)):.2f} of the prior)",
+                + " deg (roll, pitch, yaw; found in the residuals: "
+                + " and ".join(f"{float(v):.2f}" for v in att.get("error_level") or [])
+                + " of the prior for roll/pitch and yaw)",
                 f"samples: {samples.get('fitted')} fitted of {samples.get('total')} "
                 f"({samples.get('spikes', 0)} spikes, {samples.get('saturated', 0)} saturated, "
                 f"{samples.get('dropouts', 0)} dropouts kept out); white noise "
