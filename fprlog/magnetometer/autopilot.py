@@ -3,12 +3,10 @@
 fprlog's form (:mod:`fprlog.magnetometer.fit`): ``raw = A h + b + c u`` (mGauss), so the
 true body field is ``h = A^-1 (raw - b - c u)``.
 
-* ArduPilot (``AP_Compass_Backend::correct_field``): ``corrected = M (raw + OFS) + MOT u``
-  with ``M`` symmetric from ``COMPASS_DIA_X|Y|Z`` (diagonal) and ``COMPASS_ODI_X|Y|Z``
-  (the xy, xz, yz elements), ``u`` throttle 0..1 (``COMPASS_MOTCT`` 1) or current in A
-  (2); mGauss. So ``OFS = -b``, ``M = A^-1``, ``MOT = -M c``; ``COMPASS_SCALE`` is
-  written 1 (``M`` carries the scale). The second and third compass use ``COMPASS_OFS2_X``,
-  ``COMPASS_DIA3_X`` and so on; ``COMPASS_MOTCT`` is one for all.
+* ArduPilot (:mod:`fprlog.compass_calibration`, ``AP_Compass_Backend::correct_field``):
+  ``corrected = M (raw + OFS) + MOT u``, so ``OFS = -b``, ``M = A^-1``, ``MOT = -M c``;
+  ``COMPASS_SCALE`` is written 1 (``M`` carries the scale). The second and third compass
+  use ``COMPASS_OFS2_X``, ``COMPASS_DIA3_X`` and so on; ``COMPASS_MOTCT`` is one for all.
 * PX4 (``calibration::Magnetometer::Correct``): ``corrected = S ((raw + COMP u) - OFF)``
   in gauss, ``S`` from ``CAL_MAG{n}_X|Y|ZSCALE`` and ``_X|Y|ZODIAG`` (xy, xz, yz), ``OFF``
   from ``_X|Y|ZOFF``, ``COMP`` from ``_X|Y|ZCOMP`` (gauss per unit throttle, or gauss per kA
@@ -47,18 +45,19 @@ def px4_names(instance: int) -> dict[str, list[str]]:
 
 def to_ardupilot(A: np.ndarray, b: np.ndarray, c: np.ndarray | None, instance: int,
                  load: str | None) -> dict[str, float]:
-    """ArduPilot's parameters for ``raw = A h + b + c u`` (see the module)."""
-    M = np.linalg.inv(A)
-    M = 0.5 * (M + M.T)
-    nm = ardupilot_names(instance)
-    out = {**dict(zip(nm["ofs"], -np.asarray(b, float))),
-           **dict(zip(nm["dia"], np.diag(M))),
-           **dict(zip(nm["odi"], (M[0, 1], M[0, 2], M[1, 2]))),
-           nm["scale"][0]: 1.0}
-    if c is not None and load:
-        out.update(zip(nm["mot"], -M @ np.asarray(c, float)))
-        out["COMPASS_MOTCT"] = 1.0 if load == "throttle" else 2.0
-    return {k: float(v) for k, v in out.items()}
+    """ArduPilot's parameters for ``raw = A h + b + c u``
+    (:func:`fprlog.compass_calibration.ardupilot_correction`), with ``COMPASS_SCALE{n}`` 1
+    (``M`` carries the scale); without a load no ``COMPASS_MOT*`` and no ``COMPASS_MOTCT``."""
+    from fprlog.compass_calibration import ardupilot_correction
+
+    S = 0.5 * (np.asarray(A, float) + np.asarray(A, float).T)
+    motor = np.zeros(3) if c is None or not load else np.asarray(c, float)
+    out = ardupilot_correction(S, np.asarray(b, float), motor, instance,
+                               1 if load == "throttle" else 2)
+    if c is None or not load:
+        out = {k: v for k, v in out.items() if "_MOT" not in k}
+    out[ardupilot_names(instance)["scale"][0]] = 1.0
+    return out
 
 
 def to_px4(A: np.ndarray, b: np.ndarray, c: np.ndarray | None, instance: int,
@@ -82,11 +81,11 @@ def from_calibration(values: Mapping[str, float], instance: int
     """``(A, b, c, load)`` of a logged calibration (``Stream.notes["calibration_in_effect"]``:
     ArduPilot ``COMPASS_*`` or PX4 ``CAL_MAG{n}_*``), or None when it holds neither.
 
-    The reader's own undo (:func:`fprlog.io._compass.undo_ardupilot`, ``undo_px4``) is
+    The readers' undo (:func:`fprlog.compass_calibration.undo_ardupilot`, ``undo_px4``) is
     affine in the corrected field, ``raw = A corrected + b + c u``; applied to the zero
     field, the unit vectors and a unit load it gives ``b``, the columns of ``A`` and ``c``.
     """
-    from fprlog.io._compass import undo_ardupilot, undo_px4
+    from fprlog.compass_calibration import undo_ardupilot, undo_px4
 
     v = {k: float(x) for k, x in values.items()}
     basis = np.vstack([np.zeros(3), np.eye(3), np.zeros(3)])

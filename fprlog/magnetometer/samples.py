@@ -1,16 +1,20 @@
-"""Which compass samples the fit may use: dropouts, saturation and spikes kept out.
+"""Which compass samples the fit may use, beyond what the reader dropped.
 
-* **Dropouts**: a sample that is NaN or exactly zero on all three axes (a driver that
-  lost the chip sends zeros), and the gaps between samples longer than five median
-  intervals (counted, not removed: there is nothing to remove).
-* **Saturation**: an axis sitting at its extreme value for several samples in a row (a
-  chip at full scale reads its limit, often +-4.9 gauss or a power of two, while
-  the other axes move), or any sample beyond :data:`SATURATION_MGAUSS`.
-* **Spikes**: a sample whose second difference on any axis exceeds
-  :data:`SPIKE_Z` robust sigmas of the second differences (``fprlog.noise``), the sample
-  in the middle of a jump that comes back.
+The readers (:mod:`fprlog.io._compass`) drop the samples that were never sent (all zero),
+are not finite, sit at the message's int16 limit or beyond any chip's full scale, and the
+gross spikes (the field's length off its running median by half); their counts are in
+``Stream.notes``. This screen adds what needs the whole series:
 
-The rest is the fit's (:mod:`fprlog.magnetometer.fit`); the counts go into the result.
+* **Saturation**: an axis sitting at its extreme value, at least :data:`STUCK_MIN_MGAUSS`,
+  for :data:`STUCK_RUN` samples or more in a row (a chip at full scale reads its limit,
+  e.g. +-4.9 gauss, while the other axes move).
+* **Spikes** smaller than the reader's: a sample whose second difference on any axis
+  exceeds :data:`SPIKE_Z` robust sigmas of the second differences
+  (:func:`fprlog.noise.robust_sigma`), and its two neighbours, which the jump disturbs too.
+* **Dropouts**: the gaps longer than five median sample intervals (listed: nothing is left
+  in them to remove).
+
+Units: mGauss, s.
 """
 
 from __future__ import annotations
@@ -21,15 +25,15 @@ import numpy as np
 
 from fprlog.noise import robust_sigma
 
-__all__ = ["SampleScreen", "screen_samples", "SATURATION_MGAUSS", "SPIKE_Z"]
+__all__ = ["SampleScreen", "screen_samples", "SPIKE_Z", "STUCK_RUN", "STUCK_MIN_MGAUSS"]
 
-#: a field magnitude beyond this is no Earth field (mGauss): 8 gauss, above every MEMS
-#: compass's full scale in common use (HMC5883 8.1 G, IST8310 16 G: its limit reads here)
-SATURATION_MGAUSS = 8000.0
 #: second differences beyond this many robust sigmas mark a spike
 SPIKE_Z = 8.0
 #: repeated extreme values in a row that mark an axis as stuck at full scale
-_STUCK_RUN = 5
+STUCK_RUN = 5
+#: only an extreme at least this large (mGauss) can be a full scale (the smallest in use,
+#: HMC5883L's +-1.3 gauss range; the Earth's field and a hard iron seldom reach it)
+STUCK_MIN_MGAUSS = 1000.0
 
 
 @dataclass
@@ -40,16 +44,15 @@ class SampleScreen:
     ----------
     good : ndarray of bool (n,)
         Samples the fit may use.
-    dropouts, saturated, spikes : int
+    saturated, spikes : int
         Samples kept out for each reason.
     gaps : list of (float, float)
-        Gaps longer than five median sample intervals (s, log time base).
+        Dropouts: gaps longer than five median sample intervals (s, log time base).
     rate_hz : float
         Median sample rate.
     """
 
     good: np.ndarray
-    dropouts: int
     saturated: int
     spikes: int
     gaps: list[tuple[float, float]] = field(default_factory=list)
@@ -58,37 +61,34 @@ class SampleScreen:
     def as_json(self) -> dict:
         """The result's ``samples`` entry."""
         return {"total": int(self.good.size), "used": int(np.count_nonzero(self.good)),
-                "dropouts": self.dropouts, "saturated": self.saturated, "spikes": self.spikes,
-                "gaps": [[float(a), float(b)] for a, b in self.gaps],
-                "rate_hz": self.rate_hz}
+                "saturated": self.saturated, "spikes": self.spikes,
+                "dropouts": len(self.gaps),
+                "gaps": [[float(a), float(b)] for a, b in self.gaps], "rate_hz": self.rate_hz}
 
 
 def _stuck(col: np.ndarray) -> np.ndarray:
-    """Samples in runs of at least :data:`_STUCK_RUN` equal values at the column's extreme."""
+    """Samples in runs of at least :data:`STUCK_RUN` equal values at the column's extreme."""
     out = np.zeros(col.size, bool)
-    finite = col[np.isfinite(col)]
-    if finite.size == 0:
-        return out
-    for extreme in (finite.max(), finite.min()):
-        at = col == extreme
-        if np.count_nonzero(at) < _STUCK_RUN:
+    for extreme in (col.max(), col.min()):
+        if abs(extreme) < STUCK_MIN_MGAUSS:
             continue
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], at.astype(np.int8), [0]])))
+        at = (col == extreme).astype(np.int8)
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], at, [0]])))
         for a, b in zip(edges[::2], edges[1::2]):
-            if b - a >= _STUCK_RUN:
+            if b - a >= STUCK_RUN:
                 out[a:b] = True
     return out
 
 
 def screen_samples(time: np.ndarray, field_mgauss: np.ndarray) -> SampleScreen:
-    """Flag dropouts, saturation and spikes in one compass's samples.
+    """Flag saturation and spikes, list the dropouts, in one compass's samples.
 
     Parameters
     ----------
     time : ndarray (n,)
-        Sample times (s).
+        Sample times (s), increasing.
     field_mgauss : ndarray (n, 3)
-        The raw field (mGauss, body axes).
+        The raw field (mGauss, body axes), finite (as the readers return it).
 
     Returns
     -------
@@ -97,24 +97,23 @@ def screen_samples(time: np.ndarray, field_mgauss: np.ndarray) -> SampleScreen:
     t = np.asarray(time, float)
     m = np.asarray(field_mgauss, float)
     n = t.size
-    dropout = ~np.all(np.isfinite(m), axis=1) | np.all(m == 0.0, axis=1)
-    mag = np.linalg.norm(np.where(np.isfinite(m), m, 0.0), axis=1)
-    saturated = (mag > SATURATION_MGAUSS) & ~dropout
-    for k in range(3):
-        saturated |= _stuck(np.where(dropout, np.nan, m[:, k])) & ~dropout
+    saturated = np.zeros(n, bool)
+    if n:
+        for k in range(3):
+            saturated |= _stuck(m[:, k])
     spikes = np.zeros(n, bool)
-    ok = ~dropout & ~saturated
-    idx = np.flatnonzero(ok)
+    idx = np.flatnonzero(~saturated)
     if idx.size >= 10:
         x = m[idx]
         d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
         s = np.maximum(robust_sigma(d2), 1e-9)
-        bad = np.any(np.abs(d2) > SPIKE_Z * s, axis=1)
-        spikes[idx[1:-1][bad]] = True
+        centre = np.flatnonzero(np.any(np.abs(d2) > SPIKE_Z * s, axis=1)) + 1
+        for off in (-1, 0, 1):
+            spikes[idx[np.clip(centre + off, 0, idx.size - 1)]] = True
     dt = np.diff(t)
     med = float(np.median(dt)) if dt.size else float("nan")
-    gaps = [(float(t[i]), float(t[i + 1])) for i in np.flatnonzero(dt > 5.0 * med)] if dt.size else []
-    good = ok & ~spikes
-    return SampleScreen(good, int(np.count_nonzero(dropout)), int(np.count_nonzero(saturated)),
+    gaps = [(float(t[i]), float(t[i + 1])) for i in np.flatnonzero(dt > 5.0 * med)] \
+        if dt.size else []
+    return SampleScreen(~saturated & ~spikes, int(np.count_nonzero(saturated)),
                         int(np.count_nonzero(spikes)), gaps,
-                        1.0 / med if med and np.isfinite(med) and med > 0 else float("nan"))
+                        1.0 / med if dt.size and med > 0 else float("nan"))

@@ -118,8 +118,11 @@ def compass_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
                 + " and ".join(f"{float(v):.2f}" for v in att.get("error_level") or [])
                 + " of the prior for roll/pitch and yaw)",
                 f"samples: {samples.get('fitted')} fitted of {samples.get('total')} "
-                f"({samples.get('spikes', 0)} spikes, {samples.get('saturated', 0)} saturated, "
-                f"{samples.get('dropouts', 0)} dropouts kept out); white noise "
+                f"({samples.get('spikes', 0)} spikes and {samples.get('saturated', 0)} saturated kept "
+                f"out, {samples.get('dropouts', 0)} dropouts; the reader dropped "
+                + (", ".join(f"{v} {k.replace('_', ' ')}" for k, v in
+                             (samples.get("reader") or {}).items()) or "none")
+                + "); white noise "
                 f"{float(m.get('noise_mgauss') or 0):.2f} mGauss per axis",
                 f"motor load: {(m.get('load') or {}).get('source')}"]
         out.append({"title": f"compass {m.get('instance')} ({m.get('source')})",
