@@ -37,6 +37,12 @@ error| <= 1 %, wind error <= 0.3 m/s) count the flights with at least two full t
 of cumulative heading change of the GPS ground track (1 s means, ground speed >= 3 m/s), read
 from the log. A flight without the block says "no air-data truth".
 
+Compass (issue 31), on every flight whose truth file has a ``mag`` block (the shared JSBSim
+flights, every simulated one; two 5-minute JSBSim flights, c172x and F450 in light
+turbulence, are in the list for it): fprlog's correction and the baselines' scored after
+the written correction by ``benchmarks/bench_compass.py`` (RMS field error, worst heading
+error, parameters' errors in sigmas).
+
 The issue's target row (3-minute JSBSim fixed wing, 50 Hz RAW_IMU tlog, light turbulence) is
 checked with pass / fail. Results go to ``benchmarks/results/bench_accuracy.md`` (``--quick``: into
 the out dir), per-flight rows to ``--json``.
@@ -63,6 +69,8 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_compass import mag_truth, render_compass, score_compass  # noqa: E402
 BASELINE = Path(__file__).resolve().with_name("baseline_estimator.py")
 SHARED = REPO.parent / "shared" / "independent_flights"
 RESULTS = REPO / "benchmarks" / "results" / "bench_accuracy.md"
@@ -181,7 +189,17 @@ def full_flights() -> list[Flight]:
     out = []
     for i in range(max(map(len, kinds))):
         out += [k[i] for k in kinds if i < len(k)]
-    return out
+    return out + compass_flights()
+
+
+def compass_flights() -> list[Flight]:
+    """Issue 31: 5-minute JSBSim fixed wing and quadrotor in light turbulence (every
+    simulated flight has a compass; these are the issue's rows), after the round-robin list
+    so that ``--flights N`` picks what it picked before."""
+    return [Flight(engine="jsbsim", model="c172x", vehicle="fixed_wing", turbulence="light",
+                   seed=81, duration=300),
+            Flight(engine="jsbsim", model="F450", vehicle="quadrotor", turbulence="light",
+                   seed=82, duration=300)]
 
 
 def rest_flights() -> list[Flight]:
@@ -509,6 +527,10 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
     if row["air_truth"] and any((row.get(e) or {}).get("air") for e in ("fprlog",
                                                                        "fprlog_norest")):
         row["turns"] = track_turns(log)
+    mag = mag_truth(log)
+    js = out / f"{f.name}.fprlog.json"
+    if mag and "estimates" in (row.get("fprlog") or {}) and js.is_file():
+        row["compass"] = score_compass(js, log, mag)
     return row
 
 
@@ -918,6 +940,7 @@ def render(rows: list[dict], header: list[str]) -> str:
                      f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
     L += render_rest(rows)
     L += render_air(rows)
+    L += render_compass(rows)
     used = {}
     for r in rows:
         u = (r.get("baseline") or {}).get("used")
