@@ -41,6 +41,8 @@ __all__ = [
     "normal_gravity",
     "WGS84_OMEGA_E",
     "earth_rate_ned",
+    "ecef2ned_dcm",
+    "tangent2local_dcm",
 ]
 
 #: semi-major axis a (m), TR8350.2 table 3.1
@@ -164,3 +166,22 @@ def earth_rate_ned(lat: float) -> Array:
     """
     la = np.radians(float(lat))
     return np.array([WGS84_OMEGA_E * np.cos(la), 0.0, -WGS84_OMEGA_E * np.sin(la)])
+
+
+def ecef2ned_dcm(lat: object, lon: object) -> Array:
+    """The rotation from ECEF to the local NED frame at geodetic ``lat``, ``lon`` (deg):
+    (..., 3, 3), ``v_ned = C v_ecef`` (Titterton & Weston 2004, eq. 3.25)."""
+    la, lo = np.radians(np.asarray(lat, dtype=np.float64)), np.radians(np.asarray(lon, dtype=np.float64))
+    sa, ca, so, co = np.sin(la), np.cos(la), np.sin(lo), np.cos(lo)
+    z = np.zeros_like(sa)
+    return np.stack([np.stack([-sa * co, -sa * so, ca], -1),
+                     np.stack([-so, co, z], -1),
+                     np.stack([-ca * co, -ca * so, -sa], -1)], -2)
+
+
+def tangent2local_dcm(lat: object, lon: object, lat0: float, lon0: float) -> Array:
+    """The rotation (..., 3, 3) from the NED frame tangent at (``lat0``, ``lon0``) (deg), in
+    which fprlog's model navigates, to the local NED frame at (``lat``, ``lon``): ``v_local
+    = C v_tangent``. 15 km away it tilts by 0.13 deg, and turns about down by the meridians'
+    convergence, the longitude difference times sin(lat)."""
+    return ecef2ned_dcm(lat, lon) @ np.swapaxes(ecef2ned_dcm(lat0, lon0), -1, -2)

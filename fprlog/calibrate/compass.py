@@ -3,7 +3,10 @@
 It runs after the IMU fit and reads the reconstruction, not the log again: the attitude at
 each compass sample is the joint problem's own (:func:`fprlog.calibrate.reconstruction.
 model_attitude`, the model's true attitude before the logged attitude's offsets), the
-logged attitude only where no segment covers a sample (counted and said). Per compass
+logged attitude only where no segment covers a sample (counted and said). The model
+navigates in the NED frame tangent at the flight's reference point; its attitude is turned
+into the local NED frame along the track (:func:`fprlog.geodesy.tangent2local_dcm`), where
+the field and the logged attitude are. Per compass
 (``FlightLog.mag``, the raw field in mGauss with the in-effect calibration undone):
 
 1. the reference field: the WMM at the first GPS fix and the log's date
@@ -13,8 +16,9 @@ logged attitude only where no segment covers a sample (counted and said). Per co
 3. the motor load at each sample (``extra["motor_load"]``: throttle, else current; the
    in-effect ``COMPASS_MOTCT`` chooses when both are logged);
 4. the attitude-aided fit (:func:`fprlog.magnetometer.fit.fit_compass`) with the
-   reconstruction's attitude error (:data:`fprlog.model.problem.ATTITUDE_ERROR`, its level
-   found in the residuals); where the corrected field's inclination differs from the
+   reconstruction's attitude error (per segment, its prior
+   :data:`fprlog.model.problem.ATTITUDE_ERROR` for the tilts and the heading, its level
+   found in the data); where the corrected field's inclination differs from the
    model's by more than :data:`INCLINATION_TOL_DEG` the fit is redone with the estimated
    inclination (a local anomaly, or a wrong date);
 5. the baselines on the same samples: sphere and bounded ellipsoid fits (no attitude),
@@ -43,8 +47,8 @@ from fprlog.magnetometer.fit import (FLY_HINTS, MAG_PARAMS, CompassFit, correct,
                                      fit_compass, heading_deg, pack, plain_fit, unpack)
 from fprlog.magnetometer.reference import ReferenceField, field_from_components, wmm_field
 from fprlog.magnetometer.samples import screen_samples
-from fprlog.model.problem import ATTITUDE_ERROR, ATTITUDE_ERROR_TAU
-from fprlog.rotations import euler2dcm, wrap_pi
+from fprlog.model.problem import ATTITUDE_ERROR
+from fprlog.rotations import dcm2euler, euler2dcm, wrap_pi
 
 __all__ = ["calibrate_compasses", "compass_block", "MAX_SAMPLES", "INCLINATION_TOL_DEG",
            "MAGNITUDE_TOL", "magnitude_warning", "compass_traces"]
@@ -84,6 +88,7 @@ def _attitude(pairs, prep, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     from fprlog.calibrate.reconstruction import model_attitude
 
     eul, which = model_attitude(pairs, t)
+    eul = _to_local_level(eul, prep, t)
     outside = which < 0
     if outside.any():
         if prep.t_att is not None:
@@ -91,6 +96,27 @@ def _attitude(pairs, prep, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         starts = outside & ~np.r_[False, outside[:-1]]
         which[outside] = len(pairs) + np.cumsum(starts)[outside]
     return eul, which
+
+
+def _to_local_level(eul: np.ndarray, prep, t: np.ndarray) -> np.ndarray:
+    """The model's attitude, relative to the NED frame tangent at the flight's reference
+    point, turned into the local NED frame at the vehicle's position (the GPS track
+    interpolated), in which the Earth's field and the logged attitude are given."""
+    from fprlog.geodesy import tangent2local_dcm
+
+    gps = prep.log.gps[0] if prep.log.gps else None
+    ok = np.all(np.isfinite(eul), axis=1)
+    if gps is None or not ok.any():
+        return eul
+    good = np.isfinite(np.asarray(gps["lat"], float)) & np.isfinite(np.asarray(gps["lon"], float))
+    if not good.any():
+        return eul
+    lat = np.interp(t[ok], gps.time[good], np.asarray(gps["lat"], float)[good])
+    lon = np.interp(t[ok], gps.time[good], np.asarray(gps["lon"], float)[good])
+    C = tangent2local_dcm(lat, lon, prep.ref[0], prep.ref[1]) @ euler2dcm(eul[ok])
+    out = eul.copy()
+    out[ok] = dcm2euler(C)
+    return out
 
 
 def _logged_attitude(prep, t: np.ndarray) -> np.ndarray:
@@ -193,7 +219,7 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField
     if t.size < 100:
         raise ValueError(f"{t.size} compass samples with an attitude: too few to fit")
     sigma = [ATTITUDE_ERROR["roll"], ATTITUDE_ERROR["pitch"], ATTITUDE_ERROR["yaw"]]
-    kw = dict(segment=which, attitude_sigma=sigma, attitude_tau=ATTITUDE_ERROR_TAU)
+    kw = dict(segment=which, attitude_sigma=sigma)
     ref = ref0
     fit = fit_compass(t, y, euler, ref.ned_mgauss, u, load_kind, **kw)
     inc, dec = _inclination(correct(y, fit.theta, u), euler)
@@ -276,7 +302,8 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField
         "attitude": {"source": attitude_note, "reconstructed_samples": int(np.count_nonzero(inside)),
                      "logged_samples": n_logged, "segments": fit.segments,
                      "error_deg": np.degrees(fit.attitude_sigma_rad).tolist(),
-                     "error_level": list(fit.attitude_level), "tau_s": ATTITUDE_ERROR_TAU},
+                     "error_level": list(fit.attitude_level[:2]),
+                     "walk_deg_per_30s": fit.attitude_level[2]},
         "reference_field": {**ref.as_json(), "estimated_inclination_deg": inc,
                             "estimated_declination_deg": dec,
                             "wmm_inclination_deg": ref0.inclination_deg},

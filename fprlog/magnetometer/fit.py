@@ -2,30 +2,35 @@
 
 Model, per compass and sample ``i`` (mGauss, body FRD axes)::
 
-    y_i = A h_i + b + c u_i + G_i d_i + e_i,        h_i = C_bn(attitude_i) m_n
+    y_i = A h_i + b + c u_i + G_i psi_i + e_i,        h_i = C_bn(attitude_i) m_n
 
 with ``m_n`` the reference field (:mod:`fprlog.magnetometer.reference`), ``A`` symmetric
 (soft iron and scale, 6 parameters), ``b`` the hard iron (3), ``c`` the motor
 interference per unit of the load ``u`` (throttle 0..1 or current in A, 3), ``e_i`` the
-compass's white noise, and ``G_i d_i`` what the attitude's error ``d_i`` (roll, pitch, yaw,
-rad) makes of the field: ``G_i = A dh_i/d(roll, pitch, yaw)``. Given the attitude, the
-model is linear in ``theta = (A, b, c)``: MagFit's WMM fit (pymavlink
-``tools/magfit_WMM.py``, an optimiser over the same error with the field's yaw from the
-compass itself) in linear form, with the attitude's error modelled instead of ignored.
+compass's white noise, and ``G_i psi_i`` what the attitude's error makes of the field: the
+true attitude is the given one turned by a small rotation ``psi`` of the NED frame (north,
+east, down: two tilts and the heading), ``C_true = (I - [psi x]) C_given`` body to NED, so
+``h_true = h_i + G_i psi_i`` with ``G_i = -A C_bn [m_n x]`` (:func:`attitude_jacobian`).
+Given the attitude, the model is linear in ``theta = (A, b, c)``: MagFit's WMM fit
+(pymavlink ``tools/magfit_WMM.py``, an optimiser over the same error with the field's yaw
+from the compass itself) in linear form, with the attitude's error modelled instead of
+ignored.
 
-The attitude is a reconstruction, one per segment: its error is slow within a segment and
-independent between segments. It is modelled as a first-order Gauss-Markov process per
-Euler angle (level ``s_k``, correlation time ``tau``), drawn afresh at each segment's start.
-Then ``theta`` and ``d`` form one linear state-space model, and a Kalman filter over the
-samples (``theta`` constant, ``d`` Gauss-Markov) gives at the last sample the generalised
-least-squares estimate of ``theta`` under that error and its covariance (for constant
-states the filtered estimate at the end uses every sample: Maybeck 1979, ch. 5). The
-samples are first averaged in blocks of :data:`BLOCK_S` (exact for a linear model; the
-attitude error hardly moves within a block), the blocks' white noise taken from their
-residuals (:func:`fprlog.noise.white_noise_sigma`, third differences). The levels of
-roll/pitch and of yaw error are the prior's (``fprlog.model.problem.ATTITUDE_ERROR``)
-times the factors of :data:`LEVELS` that maximise the filter's likelihood (the
-innovations' Gaussian log-likelihood).
+The attitude is a reconstruction, one per segment: the output-error model integrates the
+IMU from each segment's fitted initial state, so its error is the initial one, constant in
+the NED frame, plus what the gyro's residual error integrates to, which grows with time.
+It is modelled so: ``psi`` drawn afresh at each segment's start (1-sigma ``s_k`` per
+axis), then a random walk (its growth over 30 s, ``w``). Then ``theta`` and ``psi`` form one
+linear state-space model, and a Kalman filter over the samples (``theta`` constant)
+gives at the last sample the generalised least-squares estimate of ``theta`` under that
+error and its covariance (for constant states the filtered estimate at the end uses every
+sample: Maybeck 1979, ch. 5). The samples are first averaged in blocks of :data:`BLOCK_S`
+(exact for a linear model; the attitude error hardly moves within a block), the blocks'
+white noise taken from their residuals (:func:`fprlog.noise.white_noise_sigma`, third
+differences). The levels are those that maximise the filter's likelihood (the innovations'
+Gaussian log-likelihood), axis by axis over the grids :data:`TILT_LEVELS` and
+:data:`HEADING_LEVELS` (factors of the prior, ``fprlog.model.problem.ATTITUDE_ERROR``)
+and :data:`WALK_DEG_30S`.
 
 Uncertainty. The filter's covariance trusts the Gauss-Markov model; the reported 1-sigma
 is the larger of it and the delete-one-segment jackknife over the segments (Efron 1982),
@@ -51,7 +56,8 @@ import numpy as np
 from fprlog.noise import white_noise_sigma
 from fprlog.rotations import euler2dcm
 
-__all__ = ["MAG_PARAMS", "RANGES", "NOMINAL", "MIN_LOAD_STD", "FLY_HINTS", "BLOCK_S", "LEVELS",
+__all__ = ["MAG_PARAMS", "RANGES", "NOMINAL", "MIN_LOAD_STD", "FLY_HINTS", "BLOCK_S",
+           "TILT_LEVELS", "HEADING_LEVELS", "WALK_DEG_30S",
            "CompassFit", "fit_compass", "plain_fit", "design_matrix", "unpack", "pack",
            "correct", "heading_deg", "field_body", "attitude_jacobian"]
 
@@ -69,8 +75,12 @@ RANGES = {**{n: 0.2 for n in MAG_PARAMS[:6]}, **{n: 500.0 for n in MAG_PARAMS[6:
 BLOCK_S = 0.5
 #: at most this many blocks enter the filter (longer flights get longer blocks)
 MAX_BLOCKS = 2400
-#: the factors of the prior attitude error tried, roll/pitch and yaw apart
-LEVELS = (0.35, 0.7, 1.4)
+#: the factors of the prior attitude error tried for the tilt and the heading
+TILT_LEVELS = (0.25, 0.5, 1.0, 2.0, 4.0)
+HEADING_LEVELS = (0.125, 0.25, 0.5, 1.0, 2.0)
+#: the random walk's growth over 30 s tried (deg): MEMS gyro noise integrates to a few
+#: hundredths, a residual gyro bias of 1e-4 rad/s to 0.17
+WALK_DEG_30S = (0.02, 0.05, 0.1, 0.2, 0.4)
 #: a load steadier than this (standard deviation: throttle 0..1, current A) is taken as
 #: constant, its coefficients held; above it the 1-sigma rule decides
 MIN_LOAD_STD = {"throttle": 0.005, "current": 0.2}
@@ -113,15 +123,13 @@ def field_body(euler: np.ndarray, m_ned: np.ndarray) -> np.ndarray:
     return np.einsum("nji,j->ni", euler2dcm(euler), np.asarray(m_ned, float))
 
 
-def attitude_jacobian(euler: np.ndarray, m_ned: np.ndarray, step: float = 1e-6) -> np.ndarray:
-    """``dh/d(roll, pitch, yaw)`` (n, 3, 3), central differences of :func:`field_body`."""
-    e = np.atleast_2d(np.asarray(euler, float))
-    out = np.empty((e.shape[0], 3, 3))
-    for k in range(3):
-        d = np.zeros(3)
-        d[k] = step
-        out[:, :, k] = (field_body(e + d, m_ned) - field_body(e - d, m_ned)) / (2 * step)
-    return out
+def attitude_jacobian(euler: np.ndarray, m_ned: np.ndarray) -> np.ndarray:
+    """``dh/dpsi`` (n, 3, 3): the body field's change for a small rotation ``psi`` (rad) of
+    the NED frame (north, east, down), ``C_true = (I - [psi x]) C``:
+    ``dh = C^T (psi x m) = -C^T [m x] psi`` (C body to NED)."""
+    m = np.asarray(m_ned, float)
+    mx = np.array([[0.0, -m[2], m[1]], [m[2], 0.0, -m[0]], [-m[1], m[0], 0.0]])
+    return -np.einsum("nji,jk->nik", euler2dcm(euler), mx)
 
 
 def design_matrix(h: np.ndarray, u: np.ndarray | None) -> np.ndarray:
@@ -180,9 +188,11 @@ class CompassFit:
     noise_mgauss : float
         The compass's white noise (per axis, per sample).
     attitude_sigma_rad : ndarray (3,)
-        The attitude error's level found (roll, pitch, yaw).
+        The attitude error's level found at a segment's start (tilt north, tilt east,
+        heading; rad).
     attitude_level : tuple of float
-        Its factors of the prior (roll/pitch, yaw).
+        Its factors of the prior (tilt, heading) and the random walk's growth over 30 s
+        (deg).
     load : str or None
         ``"throttle"``, ``"current"`` or None (no load in the log: no motor parameters).
     segments : int
@@ -201,7 +211,7 @@ class CompassFit:
     effective: list[str]
     noise_mgauss: float
     attitude_sigma_rad: np.ndarray
-    attitude_level: tuple[float, float]
+    attitude_level: tuple[float, float, float]
     load: str | None
     segments: int
     residual: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
@@ -251,10 +261,11 @@ def _blocks(t, y, X, G, segment) -> _Blocks:
 
 
 def _kalman(B: _Blocks, keep: np.ndarray, x0: np.ndarray, p0: np.ndarray, R: np.ndarray,
-            s_att: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, float]:
+            s_att: np.ndarray, walk: float) -> tuple[np.ndarray, np.ndarray, float]:
     """The filter over the blocks ``keep``: theta's estimate and covariance at the end,
     and the innovations' log-likelihood (the first blocks, where theta is still diffuse,
-    left out)."""
+    left out). ``s_att`` (3,): the attitude error's 1-sigma at a segment's start (rad);
+    ``walk``: its random walk's variance per second (rad^2/s)."""
     p = x0.size
     n = p + 3
     z = np.r_[x0, np.zeros(3)]
@@ -272,11 +283,7 @@ def _kalman(B: _Blocks, keep: np.ndarray, x0: np.ndarray, p0: np.ndarray, R: np.
             P[:, p:] = 0.0
             P[p:, p:] = Q
         else:
-            a = np.exp(-(B.t[i] - prev_t) / tau)
-            z[p:] *= a
-            P[p:, :] *= a
-            P[:, p:] *= a
-            P[p:, p:] += (1.0 - a * a) * Q
+            P[p:, p:] += np.eye(3) * walk * (B.t[i] - prev_t)
         prev_t, prev_s = B.t[i], B.segment[i]
         H = np.hstack([B.X[i], B.G[i]])
         PHt = P @ H.T
@@ -290,6 +297,38 @@ def _kalman(B: _Blocks, keep: np.ndarray, x0: np.ndarray, p0: np.ndarray, R: np.
         if j >= 4 * p:
             ll -= 0.5 * (v @ Si @ v + np.log(np.linalg.det(S)))
     return z[:p], P[:p, :p], ll
+
+
+def _walk(deg_30s: float) -> float:
+    """A random walk's variance per second (rad^2/s) from its growth over 30 s (deg)."""
+    return float(np.radians(deg_30s) ** 2 / 30.0)
+
+
+def _levels(B: _Blocks, x0, p0, R, s_prior):
+    """The attitude error's levels of greatest likelihood, one grid at a time (tilt,
+    heading, walk; two sweeps): (factors and walk in deg per 30 s, s_att, walk, theta, P)."""
+    every = np.ones(B.t.size, bool)
+    grids = (TILT_LEVELS, HEADING_LEVELS, WALK_DEG_30S)
+    cur = [1.0, 0.5, WALK_DEG_30S[1]]
+    seen: dict[tuple, tuple] = {}
+
+    def run(c):
+        key = tuple(c)
+        if key not in seen:
+            s_att = s_prior * np.array([c[0], c[0], c[1]])
+            seen[key] = (s_att, _walk(c[2]), *_kalman(B, every, x0, p0, R, s_att, _walk(c[2])))
+        return seen[key]
+
+    for _ in range(2):
+        for k, grid in enumerate(grids):
+            lls = []
+            for v in grid:
+                c = list(cur)
+                c[k] = v
+                lls.append((run(c)[4], v))
+            cur[k] = max(lls)[1]
+    s_att, walk, th, P, _ = run(cur)
+    return tuple(cur), s_att, walk, th, P
 
 
 def plain_fit(y: np.ndarray, euler: np.ndarray, m_ned: np.ndarray,
@@ -309,7 +348,7 @@ def plain_fit(y: np.ndarray, euler: np.ndarray, m_ned: np.ndarray,
 def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.ndarray,
                 load: np.ndarray | None = None, load_kind: str | None = None, *,
                 segment: np.ndarray | None = None, attitude_sigma: Sequence[float],
-                attitude_tau: float, held: Sequence[str] = (), rel_sigma_max: float = 0.1,
+                held: Sequence[str] = (), rel_sigma_max: float = 0.1,
                 min_load_std: float | None = None) -> CompassFit:
     """Fit ``y = A C_bn m_n + b + c u`` to one compass's samples (see the module).
 
@@ -329,9 +368,8 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
         The attitude reconstruction each sample's attitude comes from (its error is
         independent between them); default one for all.
     attitude_sigma : sequence of 3 floats
-        Prior slow error of roll, pitch, yaw (rad).
-    attitude_tau : float
-        Its correlation time (s).
+        Prior attitude error at a segment's start: the tilts about north and east and the
+        heading (rad).
     held : sequence of str
         Parameters held at nominal from the start.
     rel_sigma_max : float
@@ -347,7 +385,7 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
     Raises
     ------
     ValueError
-        Fewer than 50 samples, or too few to fill :data:`LEVELS`' filter.
+        Fewer than 50 samples.
     """
     t = np.asarray(time, float)
     y = np.asarray(y, float)
@@ -393,17 +431,10 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
         R = np.eye(3) * s_w ** 2 / B.per_block
         x0 = nominal[free]
         p0 = 10.0 * span[free]
-        th, _, _ = _kalman(Bf, everything, x0, p0, R, s_prior, attitude_tau)
+        th, _, _ = _kalman(Bf, everything, x0, p0, R, s_prior, _walk(WALK_DEG_30S[1]))
         rb = Bf.y - np.einsum("nij,j->ni", Bf.X, th)
         R = np.diag(np.maximum(white_noise_sigma(rb, order=3), 1e-3) ** 2)
-        best = None
-        for lr in LEVELS:
-            for ly in LEVELS:
-                s_att = s_prior * np.array([lr, lr, ly])
-                th, P, ll = _kalman(Bf, everything, x0, p0, R, s_att, attitude_tau)
-                if best is None or ll > best[0]:
-                    best = (ll, (lr, ly), s_att, th, P)
-        _, level, s_att, th, P = best
+        level, s_att, walk, th, P = _levels(Bf, x0, p0, R, s_prior)
         theta = nominal.copy()
         theta[free] = th
         A0 = unpack(theta)[0]
@@ -430,14 +461,14 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
     cov = np.zeros((12, 12))
     cov[np.ix_(idx, idx)] = P
     # the white noise's share alone: the filter with no attitude error
-    _, P_w, _ = _kalman(Bf, everything, x0, p0, R, np.full(3, 1e-9), attitude_tau)
+    _, P_w, _ = _kalman(Bf, everything, x0, p0, R, np.full(3, 1e-9), 0.0)
     s_noise = np.zeros(12)
     s_noise[idx] = np.sqrt(np.clip(np.diag(P_w), 0.0, None))
     # delete-one-segment jackknife
     segs = np.unique(Bf.segment)
     s_seg = np.full(12, np.nan)
     if segs.size >= 4:
-        th_k = np.array([_kalman(Bf, Bf.segment != s_, x0, p0, R, s_att, attitude_tau)[0]
+        th_k = np.array([_kalman(Bf, Bf.segment != s_, x0, p0, R, s_att, walk)[0]
                          for s_ in segs])
         K = segs.size
         s_seg[idx] = np.sqrt((K - 1) / K * np.sum((th_k - th_k.mean(axis=0)) ** 2, axis=0))

@@ -107,7 +107,11 @@ def screen_samples(time: np.ndarray, field_mgauss: np.ndarray) -> SampleScreen:
         x = m[idx]
         d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
         s = np.maximum(robust_sigma(d2), 1e-9)
-        centre = np.flatnonzero(np.any(np.abs(d2) > SPIKE_Z * s, axis=1)) + 1
+        z = np.max(np.abs(d2) / s, axis=1)
+        # a spike of height S leaves -2S at itself and S at each neighbour: its centre is
+        # the local maximum
+        peak = (z >= np.r_[0.0, z[:-1]]) & (z >= np.r_[z[1:], 0.0])
+        centre = np.flatnonzero((z > SPIKE_Z) & peak) + 1
         for off in (-1, 0, 1):
             spikes[idx[np.clip(centre + off, 0, idx.size - 1)]] = True
     dt = np.diff(t)

@@ -112,11 +112,10 @@ def compass_rows(result: Mapping[str, Any]) -> list[dict[str, Any]]:
                 f"{float(ref.get('inclination_deg', 0)):.2f} deg (estimated from the flight: "
                 f"{float(ref.get('estimated_inclination_deg', 0)):.2f} deg)",
                 *[str(n) for n in ref.get("notes") or []],
-                f"attitude: {att.get('source')}; its slow error "
+                f"attitude: {att.get('source')}; its error at a segment's start "
                 + ", ".join(f"{float(v):.2f}" for v in att.get("error_deg") or [])
-                + " deg (roll, pitch, yaw; found in the residuals: "
-                + " and ".join(f"{float(v):.2f}" for v in att.get("error_level") or [])
-                + " of the prior for roll/pitch and yaw)",
+                + " deg (tilt north, tilt east, heading; found in the data), random walk "
+                + f"{float(att.get('walk_deg_per_30s') or 0):.2g} deg per 30 s",
                 f"samples: {samples.get('fitted')} fitted of {samples.get('total')} "
                 f"({samples.get('spikes', 0)} spikes and {samples.get('saturated', 0)} saturated kept "
                 f"out, {samples.get('dropouts', 0)} dropouts; the reader dropped "
