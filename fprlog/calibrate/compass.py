@@ -50,8 +50,8 @@ from fprlog.magnetometer.samples import screen_samples
 from fprlog.model.problem import ATTITUDE_ERROR
 from fprlog.rotations import dcm2euler, euler2dcm, wrap_pi
 
-__all__ = ["calibrate_compasses", "compass_block", "MAX_SAMPLES", "INCLINATION_TOL_DEG",
-           "MAGNITUDE_TOL", "magnitude_warning", "compass_traces"]
+__all__ = ["calibrate_compasses", "MAX_SAMPLES", "INCLINATION_TOL_DEG", "MAGNITUDE_TOL",
+           "NO_COMPASS_LOG", "magnitude_warning", "compass_traces"]
 
 _logger = logging.getLogger(__name__)
 
@@ -61,6 +61,8 @@ MAX_SAMPLES = 30000
 INCLINATION_TOL_DEG = 1.0
 #: a logged field intensity this far (fraction) from the model's gets a warning
 MAGNITUDE_TOL = 0.3
+#: the log line of a log without a compass
+NO_COMPASS_LOG = "no magnetometer in the log: compass calibration skipped"
 #: a warning says so when more than this share of the samples uses the logged attitude
 LOGGED_ATTITUDE_SHARE = 0.05
 _UNITS = {**{n: "1" for n in MAG_PARAMS[:6]}, **{n: "mGauss" for n in MAG_PARAMS[6:9]}}
@@ -157,8 +159,9 @@ def magnitude_warning(name: str, mean_mgauss: float, total_mgauss: float, raw_sp
             f"model's {total_mgauss:.0f} ({100 * (ratio - 1):+.0f} %)")
     decade = math.log10(ratio) if ratio > 0 else 0.0
     if abs(decade - round(decade)) < 0.1 and round(decade) != 0:
-        return lead + (f": off by a factor {10 ** round(decade):g}, likely wrong units "
-                       "(gauss, microtesla or nanotesla taken as milligauss)")
+        return lead + (f": {10 ** abs(round(decade)):g} times too "
+                       f"{'high' if decade > 0 else 'low'}, likely wrong units (gauss, "
+                       "microtesla or nanotesla taken as milligauss)")
     r = raw_sphere_radius / total_mgauss
     if abs(r - 1.0) <= MAGNITUDE_TOL:
         return lead + (": the raw samples lie on a sphere of the model's radius off-centre, "
@@ -342,7 +345,7 @@ def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray
     from fprlog.calibrate.reconstruction import segment_pairs
 
     if not log.mag:
-        _logger.info("no magnetometer in the log: compass calibration skipped")
+        _logger.info(NO_COMPASS_LOG)
         return [], [], []
     lat, lon, height = prep.ref
     when = log.meta.get("start_wall_time")
@@ -362,11 +365,6 @@ def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray
         traces.append(tr)
         warns += w
     return blocks, traces, warns
-
-
-def compass_block(blocks: list[dict[str, Any]]) -> list[dict[str, Any]] | None:
-    """The report's ``magnetometer`` entry: the blocks, or None without a compass."""
-    return blocks or None
 
 
 def compass_traces(result: Mapping[str, Any], log: FlightLog, prep, pairs) -> list[CompassTrace]:
