@@ -100,6 +100,13 @@ def _attitude(pairs, prep, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return eul, which
 
 
+def _gyro_at(prep, t: np.ndarray) -> np.ndarray | None:
+    """The IMU's body rates (rad/s) at the compass samples (linear interpolation)."""
+    if prep.t_imu is None or prep.t_imu.size < 2:
+        return None
+    return np.column_stack([np.interp(t, prep.t_imu, prep.gyro[:, k]) for k in range(3)])
+
+
 def _to_local_level(eul: np.ndarray, prep, t: np.ndarray) -> np.ndarray:
     """The model's attitude, relative to the NED frame tangent at the flight's reference
     point, turned into the local NED frame at the vehicle's position (the GPS track
@@ -189,6 +196,7 @@ def _param_block(fit: CompassFit) -> dict[str, Any]:
         if ok:
             e["sigma_noise"] = float(fit.sigma_noise[i])
             e["sigma_model"] = float(fit.sigma_attitude[i])
+            e["sigma_gyro_calibration"] = float(fit.sigma_gyro[i])
             if np.isfinite(fit.sigma_segments[i]):
                 e["sigma_segments"] = float(fit.sigma_segments[i])
         if n in fit.reasons:
@@ -201,8 +209,23 @@ def _param_block(fit: CompassFit) -> dict[str, Any]:
     return out
 
 
-def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField
-         ) -> tuple[dict[str, Any], CompassTrace, list[str]]:
+def _gyro_sigma(problem, assessment) -> list[float] | None:
+    """1-sigma of the gyro bias x y z (rad/s) and gain x y z (1) behind the reconstruction."""
+    if assessment is None:
+        return None
+    from fprlog.model.parameters import RANGE_PRESETS
+
+    ranges = RANGE_PRESETS[getattr(problem, "ranges", "mems")]
+    out = []
+    for n in [f"gyro_{k}_{a}" for k in ("bias", "gain") for a in "xyz"]:
+        s = (assessment.sigma.get(n) or {}).get("sigma")
+        out.append(float(s) if s is not None and np.isfinite(s)
+                   else ranges.half_width(n) / math.sqrt(3.0))
+    return out
+
+
+def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField,
+         gyro_sigma: list[float] | None = None) -> tuple[dict[str, Any], CompassTrace, list[str]]:
     warns: list[str] = []
     name = f"{index} ({stream.source})"
     t_all = np.asarray(stream.time, float)
@@ -222,7 +245,8 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField
     if t.size < 100:
         raise ValueError(f"{t.size} compass samples with an attitude: too few to fit")
     sigma = [ATTITUDE_ERROR["roll"], ATTITUDE_ERROR["pitch"], ATTITUDE_ERROR["yaw"]]
-    kw = dict(segment=which, attitude_sigma=sigma)
+    kw = dict(segment=which, attitude_sigma=sigma, gyro=_gyro_at(prep, t),
+              gyro_sigma=gyro_sigma)
     ref = ref0
     fit = fit_compass(t, y, euler, ref.ned_mgauss, u, load_kind, **kw)
     inc, dec = _inclination(correct(y, fit.theta, u), euler)
@@ -332,9 +356,12 @@ def _heading_error(cor: np.ndarray, euler: np.ndarray, ref: ReferenceField) -> n
                               - euler[:, 2]))
 
 
-def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray
+def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray, assessment=None
                         ) -> tuple[list[dict[str, Any]], list[CompassTrace], list[str]]:
-    """Calibrate every compass of ``log`` against the reconstruction ``problem`` at ``x``.
+    """Calibrate every compass of ``log`` against the reconstruction ``problem`` at ``x``;
+    ``assessment`` (:class:`fprlog.calibrate.identify.Assessment`) gives the gyro
+    calibration's 1-sigma that the reconstruction's attitude carries (a held gyro
+    parameter: its instrument range over sqrt 3, the project's consider rule).
 
     Returns
     -------
@@ -353,10 +380,11 @@ def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray
         when = float(np.asarray(log.gps[0]["wall_time"])[0])
     ref = wmm_field(lat, lon, height, when)
     pairs = segment_pairs(problem, x)
+    gsig = _gyro_sigma(problem, assessment)
     blocks, traces, warns = [], [], []
     for k, s in enumerate(log.mag):
         try:
-            b, tr, w = _one(s, k, log, prep, pairs, ref)
+            b, tr, w = _one(s, k, log, prep, pairs, ref, gsig)
         except Exception as exc:  # noqa: BLE001 - a compass must not stop the calibration
             _logger.warning("compass %d (%s) not calibrated: %s", k, s.source, exc)
             warns.append(f"compass {k} ({s.source}) not calibrated: {exc}")

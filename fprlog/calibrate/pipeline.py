@@ -149,7 +149,8 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
     with clock.stage("compass"):
         from fprlog.calibrate.compass import calibrate_compasses
 
-        compass, compass_traces, compass_warnings = calibrate_compasses(log, prep, problem, x)
+        compass, compass_traces, compass_warnings = calibrate_compasses(log, prep, problem, x,
+                                                                        a)
         warnings += compass_warnings
     with clock.stage("report"):
         report = build_report(log=log, prepared=prep, segments=segs, problem=problem, x=x,

@@ -59,7 +59,7 @@ from fprlog.rotations import euler2dcm
 __all__ = ["MAG_PARAMS", "RANGES", "NOMINAL", "MIN_LOAD_STD", "FLY_HINTS", "BLOCK_S",
            "TILT_LEVELS", "HEADING_LEVELS", "WALK_DEG_30S",
            "CompassFit", "fit_compass", "plain_fit", "design_matrix", "unpack", "pack",
-           "correct", "heading_deg", "field_body", "attitude_jacobian"]
+           "correct", "heading_deg", "field_body", "attitude_jacobian", "gyro_regressors"]
 
 #: parameter names, in the order of theta
 MAG_PARAMS = ("soft_iron_xx", "soft_iron_yy", "soft_iron_zz", "soft_iron_xy", "soft_iron_xz",
@@ -75,6 +75,9 @@ RANGES = {**{n: 0.2 for n in MAG_PARAMS[:6]}, **{n: 500.0 for n in MAG_PARAMS[6:
 BLOCK_S = 0.5
 #: at most this many blocks enter the filter (longer flights get longer blocks)
 MAX_BLOCKS = 2400
+#: the log-likelihood leaves out the first blocks, where theta is still diffuse (the same
+#: number whatever the parameters, so that likelihoods of both models compare)
+LL_SKIP = 80
 #: the factors of the prior attitude error tried for the tilt and the heading
 TILT_LEVELS = (0.25, 0.5, 1.0, 2.0, 4.0)
 HEADING_LEVELS = (0.125, 0.25, 0.5, 1.0, 2.0)
@@ -177,10 +180,11 @@ class CompassFit:
         :data:`MAG_PARAMS` (1, mGauss, mGauss per load unit); held ones at nominal.
     covariance : ndarray (12, 12)
         The filter's covariance of theta (zero rows and columns for held parameters).
-    sigma_noise, sigma_attitude, sigma_segments : ndarray (12,)
+    sigma_noise, sigma_attitude, sigma_segments, sigma_gyro : ndarray (12,)
         The 1-sigma from the compass's white noise alone, the filter's total (noise and
-        attitude error), and the delete-one-segment jackknife (NaN with fewer than
-        four segments).
+        attitude error), the delete-one-segment jackknife (NaN with fewer than four
+        segments), and the IMU calibration's own gyro uncertainty, which every segment's
+        reconstruction shares (:func:`_consider`; zero without rates).
     identifiable : dict of str -> bool
     reasons : dict of str -> str
     effective : list of str
@@ -199,6 +203,10 @@ class CompassFit:
         Independent attitude segments.
     residual : ndarray (n, 3)
         ``y - A h - b - c u`` at the samples (mGauss; the attitude error's share included).
+    loglik : float
+        The filter's log-likelihood at the levels found (over the blocks).
+    blocks : int
+        Blocks in the filter.
     """
 
     theta: np.ndarray
@@ -206,6 +214,7 @@ class CompassFit:
     sigma_noise: np.ndarray
     sigma_attitude: np.ndarray
     sigma_segments: np.ndarray
+    sigma_gyro: np.ndarray
     identifiable: dict[str, bool]
     reasons: dict[str, str]
     effective: list[str]
@@ -215,11 +224,15 @@ class CompassFit:
     load: str | None
     segments: int
     residual: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
+    loglik: float = float("nan")
+    blocks: int = 0
 
     @property
     def sigma(self) -> np.ndarray:
-        """The reported 1-sigma: the larger of the filter's and the jackknife's."""
-        return np.fmax(self.sigma_attitude, np.nan_to_num(self.sigma_segments))
+        """The reported 1-sigma: the larger of the filter's and the jackknife's, with the
+        gyro calibration's share added."""
+        return np.sqrt(np.fmax(self.sigma_attitude, np.nan_to_num(self.sigma_segments)) ** 2
+                       + self.sigma_gyro ** 2)
 
     def names(self) -> list[str]:
         """The parameters this fit reports (no motor parameters without a load)."""
@@ -294,9 +307,51 @@ def _kalman(B: _Blocks, keep: np.ndarray, x0: np.ndarray, p0: np.ndarray, R: np.
         z = z + K @ v
         IKH = eye - K @ H
         P = IKH @ P @ IKH.T + K @ R @ K.T
-        if j >= 4 * p:
+        if j >= LL_SKIP:
             ll -= 0.5 * (v @ Si @ v + np.log(np.linalg.det(S)))
     return z[:p], P[:p, :p], ll
+
+
+def gyro_regressors(t: np.ndarray, euler: np.ndarray, gyro: np.ndarray,
+                    segment: np.ndarray) -> np.ndarray:
+    """How a residual gyro error turns the attitude (n, 3, 6): the NED-frame rotation error
+    ``psi`` of a reconstruction integrated from each segment's start grows as
+    ``d psi/dt = C db + C diag(omega) dk`` (C body to NED) for a gyro bias
+    error ``db`` (rad/s) and gain error ``dk`` (1) (Titterton & Weston 2004, sec. 11.2.2,
+    the attitude error equation without the Earth's rate), so
+    ``psi(t) = psi_0 + [int C dt, int C diag(omega) dt] [db, dk]``, the integrals
+    (trapezoidal) restarting at each segment; ``psi_0`` is the segment's own."""
+    C = euler2dcm(euler)
+    w = np.asarray(gyro, float)
+    Ck = C * w[:, None, :]
+    dt = np.diff(t)[:, None, None]
+    same = (np.diff(segment) == 0)[:, None, None]
+    inc = np.concatenate([0.5 * (C[1:] + C[:-1]) * dt * same,
+                          0.5 * (Ck[1:] + Ck[:-1]) * dt * same], axis=2)
+    cum = np.concatenate([np.zeros((1, 3, 6)), np.cumsum(inc, axis=0)])
+    start = np.r_[0, np.flatnonzero(np.diff(segment)) + 1]
+    first = np.repeat(start, np.diff(np.r_[start, t.size]))
+    return cum - cum[first]
+
+
+def _consider(t, Bf: "_Blocks", G, J, seg, x0, p0, R, s_att, walk, gyro_sigma) -> np.ndarray:
+    """The covariance of theta (its free part, ``Bf``'s columns) due to the IMU
+    calibration's gyro uncertainty, which every segment's reconstruction shares (a consider
+    parameter: Maine & Iliff, NASA RP-1168, 1986, sec. 5.3): the filter is linear in the
+    data, so a gyro error ``g_k`` moves theta by the filter's estimate from the data
+    ``G J_k`` alone (zero prior mean); ``sum_k (dtheta/dg_k)^2 sigma_k^2``. Zero without
+    rates or sigmas."""
+    nf = Bf.X.shape[2]
+    if J is None or gyro_sigma is None:
+        return np.zeros((nf, nf))
+    GJ = np.einsum("nij,njk->nik", G, J)
+    D = np.zeros((nf, J.shape[2]))
+    for k in range(J.shape[2]):
+        yk = _blocks(t, GJ[:, :, k], np.zeros((t.size, 3, 1)), G, seg).y
+        Bk = _Blocks(Bf.X, yk, Bf.G, Bf.t, Bf.segment, Bf.per_block)
+        D[:, k] = _kalman(Bk, np.ones(Bk.t.size, bool), np.zeros(nf), p0, R, s_att, walk)[0]
+    sg = np.asarray(gyro_sigma, float)
+    return (D * sg ** 2) @ D.T
 
 
 def _walk(deg_30s: float) -> float:
@@ -327,8 +382,8 @@ def _levels(B: _Blocks, x0, p0, R, s_prior):
                 c[k] = v
                 lls.append((run(c)[4], v))
             cur[k] = max(lls)[1]
-    s_att, walk, th, P, _ = run(cur)
-    return tuple(cur), s_att, walk, th, P
+    s_att, walk, th, P, ll = run(cur)
+    return tuple(cur), s_att, walk, th, P, ll
 
 
 def plain_fit(y: np.ndarray, euler: np.ndarray, m_ned: np.ndarray,
@@ -348,7 +403,9 @@ def plain_fit(y: np.ndarray, euler: np.ndarray, m_ned: np.ndarray,
 def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.ndarray,
                 load: np.ndarray | None = None, load_kind: str | None = None, *,
                 segment: np.ndarray | None = None, attitude_sigma: Sequence[float],
-                held: Sequence[str] = (), rel_sigma_max: float = 0.1,
+                gyro: np.ndarray | None = None, gyro_sigma: Sequence[float] | None = None,
+                held: Sequence[str] = (),
+                rel_sigma_max: float = 0.1,
                 min_load_std: float | None = None) -> CompassFit:
     """Fit ``y = A C_bn m_n + b + c u`` to one compass's samples (see the module).
 
@@ -370,6 +427,11 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
     attitude_sigma : sequence of 3 floats
         Prior attitude error at a segment's start: the tilts about north and east and the
         heading (rad).
+    gyro, gyro_sigma : ndarray (n, 3), sequence of 6 floats, optional
+        The body rates at the sample times (rad/s), and the 1-sigma of the IMU
+        calibration's gyro bias x y z (rad/s) and gain x y z (1): what the residual gyro
+        error, common to every segment, makes of the attitude (:func:`gyro_regressors`)
+        enters the covariance as a consider parameter (:func:`_consider`).
     held : sequence of str
         Parameters held at nominal from the start.
     rel_sigma_max : float
@@ -395,6 +457,7 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
         raise ValueError(f"{t.size} compass samples: at least 50 are needed for a fit")
     X = design_matrix(field_body(euler, m_ned), u)
     dh = attitude_jacobian(euler, m_ned)
+    J = gyro_regressors(t, euler, gyro, seg) if gyro is not None else None
     s_prior = np.asarray(attitude_sigma, float)
     s_w = float(max(np.median(white_noise_sigma(y, order=3)), 0.05))
     reasons: dict[str, str] = {}
@@ -434,12 +497,13 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
         th, _, _ = _kalman(Bf, everything, x0, p0, R, s_prior, _walk(WALK_DEG_30S[1]))
         rb = Bf.y - np.einsum("nij,j->ni", Bf.X, th)
         R = np.diag(np.maximum(white_noise_sigma(rb, order=3), 1e-3) ** 2)
-        level, s_att, walk, th, P = _levels(Bf, x0, p0, R, s_prior)
+        level, s_att, walk, th, P, loglik = _levels(Bf, x0, p0, R, s_prior)
         theta = nominal.copy()
         theta[free] = th
         A0 = unpack(theta)[0]
+        cons = _consider(t, Bf, G, J, seg, x0, p0, R, s_att, walk, gyro_sigma)
         sig = np.zeros(12)
-        sig[free] = np.sqrt(np.clip(np.diag(P), 0.0, None))
+        sig[free] = np.sqrt(np.clip(np.diag(P + cons), 0.0, None))
         idx = np.flatnonzero(free)
         fail = [MAG_PARAMS[i] for i in idx if sig[i] > rel_sigma_max * rng_[MAG_PARAMS[i]]]
         for p_ in fail:
@@ -459,11 +523,13 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
             if p_ in _PARTNER and _PARTNER[p_] not in effective:
                 effective.append(_PARTNER[p_])
     cov = np.zeros((12, 12))
-    cov[np.ix_(idx, idx)] = P
+    cov[np.ix_(idx, idx)] = P + cons
     # the white noise's share alone: the filter with no attitude error
     _, P_w, _ = _kalman(Bf, everything, x0, p0, R, np.full(3, 1e-9), 0.0)
     s_noise = np.zeros(12)
     s_noise[idx] = np.sqrt(np.clip(np.diag(P_w), 0.0, None))
+    s_gyro = np.zeros(12)
+    s_gyro[idx] = np.sqrt(np.clip(np.diag(cons), 0.0, None))
     # delete-one-segment jackknife
     segs = np.unique(Bf.segment)
     s_seg = np.full(12, np.nan)
@@ -472,7 +538,7 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
                          for s_ in segs])
         K = segs.size
         s_seg[idx] = np.sqrt((K - 1) / K * np.sum((th_k - th_k.mean(axis=0)) ** 2, axis=0))
-    total = np.fmax(sig, np.nan_to_num(s_seg))
+    total = np.sqrt(np.fmax(sig ** 2 - s_gyro ** 2, np.nan_to_num(s_seg) ** 2) + s_gyro ** 2)
     ident = {p_: bool(free[i]) and total[i] <= rel_sigma_max * rng_[p_]
              for i, p_ in enumerate(MAG_PARAMS)}
     for p_ in effective:
@@ -487,5 +553,7 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
             reasons[p_] = (f"1-sigma {total[i]:.3g} (the spread over segments) is "
                            f"{total[i] / rng_[p_]:.2g} x its range (limit {rel_sigma_max:g})")
     resid = y - np.einsum("nij,j->ni", X, theta)
-    return CompassFit(theta, cov, s_noise, sig, s_seg, ident, reasons, effective, s_w, s_att,
-                      level, load_kind if u is not None else None, int(segs.size), resid)
+    return CompassFit(theta, cov, s_noise, np.sqrt(np.fmax(sig ** 2 - s_gyro ** 2, 0.0)),
+                      s_seg, s_gyro, ident, reasons, effective, s_w, s_att, level,
+                      load_kind if u is not None else None, int(segs.size), resid, loglik,
+                      int(B.t.size))

@@ -85,3 +85,29 @@ def test_no_load_fits_nine_parameters_and_refuses_too_few_samples():
     assert f.names() == list(MAG_PARAMS[:9]) and f.load is None
     with pytest.raises(ValueError, match="at least 50"):
         fit_compass(t[:20], y[:20], e[:20], M_NED, attitude_sigma=PRIOR)
+
+
+def test_gyro_regressors_integrate_the_rate_error_per_segment():
+    """A yaw rate r flown level: a gain error dk_z turns the heading by dk_z r t and a bias
+    error db_z by db_z t (the down axis of psi), each from its segment's start."""
+    from fprlog.magnetometer.fit import gyro_regressors
+
+    t = np.arange(0.0, 20.0, 0.01)
+    r = 0.2
+    eul = np.column_stack([np.zeros_like(t), np.zeros_like(t), r * t])
+    seg = (t >= 10.0).astype(int)
+    J = gyro_regressors(t, eul, np.column_stack([0 * t, 0 * t, np.full_like(t, r)]), seg)
+    since = t - np.where(seg == 1, 10.0, 0.0)
+    assert np.allclose(J[:, 2, 2], since, atol=1e-9)          # bias z -> heading
+    assert np.allclose(J[:, 2, 5], r * since, atol=1e-9)      # gain z -> heading
+    assert np.allclose(J[:, 2, :2], 0.0) and np.allclose(J[:, 2, 3:5], 0.0)
+
+
+def test_the_gyro_calibrations_uncertainty_widens_the_sigmas():
+    t, y, e, thr, seg, _ = flight(10, duration=180.0)
+    rates = np.gradient(np.unwrap(e, axis=0), t, axis=0)     # roughly the body rates
+    base = _fit(t, y, e, thr, seg)
+    wide = _fit(t, y, e, thr, seg, gyro=rates, gyro_sigma=[1e-4] * 3 + [3e-3] * 3)
+    assert np.allclose(wide.theta, base.theta)
+    assert np.all(wide.sigma >= base.sigma - 1e-12) and np.any(wide.sigma_gyro > 0)
+    assert np.all(base.sigma_gyro == 0)
