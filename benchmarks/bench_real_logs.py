@@ -33,6 +33,14 @@ refused the log, whose row then gives the refusal's reason), and the plain GPS w
 ratio and wind (``air_data.airspeed.baseline``, :mod:`fprlog.wind_triangle`: no IMU, so a
 refused log whose IMU is too slow still gets it, over its whole flight).
 
+Compass (issue 31): every compass fprlog calibrated (the ``magnetometer`` block; a refused
+log has none, the fit needs the reconstruction) gets a row: the reference field (WMM, its
+date), the field intensity as logged (with the calibration in effect) and after fprlog's
+correction, mean and spread (standard deviation over the samples, mGauss), beside the
+spread after the sphere fit, the bounded ellipsoid fit and the linear fit with the logged
+attitude. Targets: the spread after fprlog's correction below the sphere fit's, and its
+mean within 2 % of the WMM intensity.
+
 The results file records date, machine and load.
 """
 
@@ -61,6 +69,8 @@ MIN_REST_S = 15.0
 MIN_FLIGHT_S = 30.0
 #: |fprlog - rest| passes below this (deg/s) whatever the sigmas
 ABS_LIMIT_DEG_S = 0.05
+#: the compass's corrected intensity within this fraction of the WMM's
+COMPASS_MEAN_TOL = 0.02
 
 
 def calibrate(log: Path, extra: list[str]) -> dict:
@@ -234,7 +244,8 @@ def score(run: dict) -> dict:
     r = run["report"]
     out = {"log": run["log"], "exit": run["exit"], "wall_s": run["wall_s"],
            "error": run["error"], "axes": {}, "counts": False, "rest_s": 0.0, "flight_s": 0.0,
-           "air": air_row(r, log_air(run["path"]), run["error"])}
+           "air": air_row(r, log_air(run["path"]), run["error"]),
+           "compass": compass_rows(r)}
     if r is None:
         out["rest_only"] = rest_only(run["path"])
         return out
@@ -278,6 +289,65 @@ def score(run: dict) -> dict:
                 a["flight_within"] = abs(a["flight-rest"]) <= a["flight_limit"]
         out["axes"][n] = a
     return out
+
+
+def compass_rows(report: dict | None) -> list[dict]:
+    """Per compass of a result's ``magnetometer`` block: the intensities and the targets."""
+    out = []
+    for m in (report or {}).get("magnetometer") or []:
+        ref = m.get("reference_field") or {}
+        total = float(ref.get("total_mgauss") or float("nan"))
+        after, before = m.get("after") or {}, m.get("before") or {}
+        base = m.get("baselines") or {}
+        row = {"compass": f"{m.get('instance')} ({m.get('source')})",
+               "reference": f"{ref.get('model')} {ref.get('date')}: {total:.1f}",
+               "before": (before.get("magnitude_mean_mgauss"), before.get("magnitude_std_mgauss")),
+               "after": (after.get("magnitude_mean_mgauss"), after.get("magnitude_std_mgauss")),
+               "spread": {k: (base.get(k) or {}).get("magnitude_std_mgauss")
+                          for k in ("sphere", "ellipsoid", "logged_attitude")},
+               "heading_rms": (before.get("heading_error_rms_deg"),
+                               after.get("heading_error_rms_deg")),
+               "held": [n for n, p in (m.get("parameters") or {}).items()
+                        if not p.get("identifiable")]}
+        sph = row["spread"]["sphere"]
+        row["below_sphere"] = sph is not None and after.get("magnitude_std_mgauss") is not None \
+            and after["magnitude_std_mgauss"] < sph
+        row["mean_within"] = after.get("magnitude_mean_mgauss") is not None and \
+            abs(after["magnitude_mean_mgauss"] / total - 1.0) <= COMPASS_MEAN_TOL
+        out.append(row)
+    return out
+
+
+def compass_table(scores: list[dict]) -> list[str]:
+    """The compass rows (see the module)."""
+    def ms(v) -> str:
+        return "–" if v[0] is None else f"{v[0]:.1f} ± {v[1]:.2f}"
+
+    lines = ["| log | compass | reference (mGauss) | as logged | fprlog | sphere spread | "
+             "ellipsoid spread | logged-attitude fit spread | heading error RMS deg "
+             "(logged → fprlog) | held | target |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s in scores:
+        if not s.get("compass"):
+            why = (f"refused (exit {s['exit']}): no reconstruction, no compass fit"
+                   if s["error"] else "no compass in the log")
+            lines.append(f"| {s['log']} | – | {why} | | | | | | | | |")
+            continue
+        for c in s["compass"]:
+            sp = c["spread"]
+            ok = c["below_sphere"] and c["mean_within"]
+            verdict = "pass" if ok else "**miss**: " + ", ".join(
+                w for w, bad in (("spread not below the sphere fit's", not c["below_sphere"]),
+                                 (f"mean off the WMM by > {100 * COMPASS_MEAN_TOL:.0f} %",
+                                  not c["mean_within"])) if bad)
+            hb, ha = c["heading_rms"]
+            lines.append(f"| {s['log']} | {c['compass']} | {c['reference']} | {ms(c['before'])} "
+                         f"| {ms(c['after'])} | " + " | ".join(
+                             "–" if sp[k] is None else f"{sp[k]:.2f}"
+                             for k in ("sphere", "ellipsoid", "logged_attitude"))
+                         + f" | {hb or 0:.2f} → {ha or 0:.2f} | {', '.join(c['held']) or '–'} "
+                         f"| {verdict} |")
+    return lines
 
 
 def _f(v, w: int = 8, d: int = 4) -> str:
@@ -371,7 +441,13 @@ def main(argv: list[str] | None = None) -> int:
              "fprlog's estimate (1σ with the air density's error), the autopilot's own "
              "in-flight estimate, the fitted wind (NED, toward) beside the autopilot's, the "
              "plain GPS wind triangle (no IMU).", "",
-             *air_table(scores)]
+             *air_table(scores), "", "## Compass", "",
+             "Every compass fprlog calibrated: the field intensity (mGauss) as logged (with the "
+             "calibration in effect) and after fprlog's correction, mean ± spread over the "
+             "samples, beside the spread after the baselines' corrections. Target: the spread "
+             "after fprlog's below the sphere fit's, the mean within "
+             f"{100 * COMPASS_MEAN_TOL:.0f} % of the WMM intensity.", "",
+             *compass_table(scores)]
     text = "\n".join(lines)
     print(text)
     if args.out:
