@@ -347,7 +347,8 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField,
                          np.degrees(euler[order, 2]), y[order], logged_mag[order],
                          correct(y, fit.theta, u)[order],
                          _heading_error(logged_mag, euler, ref)[order],
-                         _heading_error(correct(y, fit.theta, u), euler, ref)[order], total)
+                         _heading_error(correct(y, fit.theta, u), euler, ref)[order], total,
+                         "the reconstructed attitude")
     return block, trace, warns
 
 
@@ -395,9 +396,12 @@ def calibrate_compasses(log: FlightLog, prep, problem, x: np.ndarray, assessment
     return blocks, traces, warns
 
 
-def compass_traces(result: Mapping[str, Any], log: FlightLog, prep, pairs) -> list[CompassTrace]:
-    """The traces of a saved result's ``magnetometer`` blocks, its parameters applied to the
-    log's compass samples again with the rebuilt segments' attitude (``pairs``)."""
+def compass_traces(result: Mapping[str, Any], log: FlightLog, prep) -> list[CompassTrace]:
+    """The traces of a saved result's ``magnetometer`` blocks: its parameters applied to the
+    log's compass samples again, against the logged attitude (the JSON keeps no
+    reconstruction, and one-segment refits with the sensor parameters held give a heading
+    a few times worse than the autopilot's: 2.5 against 1.2 deg RMS of heading error on the
+    shared JSBSim multirotor)."""
     out = []
     for blk in result.get("magnetometer") or []:
         inst = int(blk.get("instance", 0))
@@ -414,7 +418,7 @@ def compass_traces(result: Mapping[str, Any], log: FlightLog, prep, pairs) -> li
         step = max(1, int(math.ceil(t.size / MAX_SAMPLES)))
         t = t[::step]
         y = np.column_stack([s[c] for c in ("mag_x", "mag_y", "mag_z")]).astype(float)[::step]
-        euler, _ = _attitude(pairs, prep, t)
+        euler = _logged_attitude(prep, t)
         ok = np.all(np.isfinite(euler), axis=1)
         t, y, euler = t[ok], y[ok], euler[ok]
         cal = dict(s.notes.get("calibration_in_effect") or {})
@@ -430,5 +434,6 @@ def compass_traces(result: Mapping[str, Any], log: FlightLog, prep, pairs) -> li
         cor = correct(y, theta, u)
         out.append(CompassTrace(inst, s.source, t, np.degrees(euler[:, 2]), y, logged, cor,
                                 _heading_error(logged, euler, ref),
-                                _heading_error(cor, euler, ref), ref.total_mgauss))
+                                _heading_error(cor, euler, ref), ref.total_mgauss,
+                                "the logged attitude"))
     return out

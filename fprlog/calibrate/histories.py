@@ -28,8 +28,8 @@ The onboard estimator's bias histories come from the log's ``onboard_bias`` stre
 wind from ``extra["onboard_wind"]``, and the health notes from
 :func:`fprlog.inspect.summarize`. The compass traces are the calibration's own
 (:mod:`fprlog.calibrate.compass`) or, from a saved result, its ``magnetometer`` parameters
-applied to the log's compass samples again along the rebuilt segments' attitude
-(:func:`fprlog.calibrate.reconstruction.model_attitude`).
+applied to the log's compass samples again against the logged attitude
+(:func:`fprlog.calibrate.compass.compass_traces`).
 """
 
 from __future__ import annotations
@@ -135,7 +135,7 @@ def air_output_values(result: Mapping[str, Any], prep) -> dict[str, float]:
 
 
 def _segment_traces(seg: Segment, k: int, values: dict[str, float], label: int
-                    ) -> tuple[list[OutputTrace], AirTrace | None, tuple]:
+                    ) -> tuple[list[OutputTrace], AirTrace | None]:
     chans = {ch for g in seg.groups for ch in g.values}
     fixed = {n: v for n, v in values.items() if n in (*IMU_PARAMS, *_NUISANCE)
              or (n.startswith("out.") and n.split(".")[1] in chans)}
@@ -151,7 +151,7 @@ def _segment_traces(seg: Segment, k: int, values: dict[str, float], label: int
 
         x = minimize(prob, prob.x_nominal, method=DEFAULT_METHOD,
                      options={"max_iter": 15}).x
-    return _traces(prob, x, label), air_trace(prob, x, label), (prob, x)
+    return _traces(prob, x, label), air_trace(prob, x, label)
 
 
 def air_trace(prob: OutputErrorProblem, x: np.ndarray, label: int) -> AirTrace | None:
@@ -274,15 +274,13 @@ def build_histories(result: Mapping[str, Any], log: FlightLog | str | os.PathLik
     notes: list[str] = []
     outputs: list[OutputTrace] = []
     air: list[AirTrace] = []
-    pairs: list[tuple] = []
     for k, w in enumerate([w for w in windows if w.used]):
         try:
             seg = _restrict(segment_from_prepared(prep, w.t_start, w.t_end, label=f"seg{k}"),
                             channels)
-            traces, air_k, pair = _segment_traces(seg, k, values, w.index)
+            traces, air_k = _segment_traces(seg, k, values, w.index)
             outputs += traces
             air += [air_k] if air_k is not None else []
-            pairs.append(pair)
         except Exception as exc:  # noqa: BLE001 - one bad segment must not lose the report
             notes.append(f"segment {w.t_start:.1f}-{w.t_end:.1f} s not reconstructed: {exc}")
             _logger.warning("segment %.1f-%.1f s not reconstructed: %s", w.t_start, w.t_end, exc)
@@ -301,7 +299,7 @@ def build_histories(result: Mapping[str, Any], log: FlightLog | str | os.PathLik
         from fprlog.calibrate.compass import compass_traces
 
         try:
-            compass = compass_traces(result, flog, prep, pairs)
+            compass = compass_traces(result, flog, prep)
         except Exception as exc:  # noqa: BLE001 - the compass must not lose the report
             notes.append(f"compass histories not rebuilt: {exc}")
     return Histories(track_time=prep.t_gps, track_ned=prep.pos_ned, segments=windows,

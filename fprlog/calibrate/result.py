@@ -146,6 +146,9 @@ class CompassTrace:
         calibration in effect and with the new one (deg).
     reference_total_mgauss : float
         The reference field's intensity (mGauss).
+    attitude : str
+        What the reference heading and the tilt compensation come from (the reconstructed
+        attitude of a calibration just run; the logged one rebuilt from a saved result).
     """
 
     instance: int
@@ -158,6 +161,7 @@ class CompassTrace:
     heading_error_before_deg: np.ndarray
     heading_error_after_deg: np.ndarray
     reference_total_mgauss: float
+    attitude: str = "the reconstructed attitude"
 
 
 @dataclass

@@ -98,8 +98,9 @@ def compass_section(result: Mapping[str, Any], histories: Histories | None) -> d
              "the calibration in effect during the flight) and with the new correction, "
              "against the reference field's."},
             {"uri": heading_error_figure(tr), "caption": "The compass's tilt-compensated "
-             "heading (with the reference declination) minus the reconstructed heading, "
-             "against heading: as logged and corrected."},
+             f"heading (with the reference declination) minus the heading of {tr.attitude}, "
+             "against heading: as logged and corrected (the attitude's own error and the "
+             "compass's noise included)."},
             {"uri": sphere_figure(tr), "caption": "The raw and corrected samples in the "
              "body axes' three planes, with the reference intensity's circle: corrected "
              "samples lie on the sphere."}]
