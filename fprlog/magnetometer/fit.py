@@ -32,9 +32,11 @@ Gaussian log-likelihood), axis by axis over the grids :data:`TILT_LEVELS` and
 :data:`HEADING_LEVELS` (factors of the prior, ``fprlog.model.problem.ATTITUDE_ERROR``)
 and :data:`WALK_DEG_30S`.
 
-Uncertainty. The filter's covariance trusts the Gauss-Markov model; the reported 1-sigma
-is the larger of it and the delete-one-segment jackknife over the segments (Efron 1982),
-which trusts nothing but the segments' independence (:attr:`CompassFit.sigma_segments`).
+Uncertainty. The filter's covariance trusts that error model; the reported 1-sigma is the
+larger of it and the delete-one-segment jackknife over the segments (Efron 1982), which
+trusts nothing but the segments' independence (:attr:`CompassFit.sigma_segments`), plus the
+share of the IMU calibration's gyro uncertainty, which every segment's reconstruction
+carries alike (a consider parameter, :func:`_consider`).
 
 Identifiability, the project's rule (:data:`fprlog.calibrate.identify.REL_SIGMA_MAX`): a
 parameter is identifiable when its 1-sigma is at most 0.1 of its range

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fprlog.magnetometer.fit import (MAG_PARAMS, correct, design_matrix, field_body,
-                                     fit_compass, heading_deg, pack, plain_fit, unpack)
+                                     fit_compass, heading_deg, plain_fit, unpack)
 from synthetic import A_TRUE, B_TRUE, C_TRUE, M_NED, THETA_TRUE, flight
 
 PRIOR = np.radians([0.2, 0.2, 1.0])
