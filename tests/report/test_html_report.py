@@ -64,6 +64,9 @@ def test_simulated_flight_report_has_every_section_and_image(sim_report):
     # pitot); the simulator logs no onboard EKF
     gains = any("_gain_" in n for n in hist.ukf.values)
     assert "pitot_airspeed" in channels and result["air_data"]["wind"]
+    # this simulated DataFlash log has no compass: its section says so, and no figure
+    assert result["magnetometer"] is None and not hist.compass
+    assert "The log has no magnetometer" in page
     assert len(images) == 2 + len(channels) + 1 + gains + 3
     assert "The log holds no onboard IMU bias estimates" in page
     assert "http://" not in page.replace("http://www.w3.org", "") and "<script" not in page
@@ -108,7 +111,9 @@ def test_real_log_report(real_log):
     # track + comparison + outputs + one per EKF3 core (XKF1/XKF2 bias histories); no UKF,
     # and a quadrotor without airspeed has no air-data figure
     assert len(hist.onboard) == 3
-    assert len(images) == 2 + len(hist.channels()) + 3
+    # + three figures per compass (intensity, heading error, the samples on the sphere)
+    assert len(hist.compass) == len(result["magnetometer"]) == 2
+    assert len(images) == 2 + len(hist.channels()) + 3 + 3 * len(hist.compass)
     assert result.get("air_data") is None and hist.air == []
     assert "This result has no air-data block" in page
     health = next(s for s in doc.iter(f"{NS}section") if s.get("id") == "health")
