@@ -34,11 +34,12 @@ from fprlog.report.rows.summary import (health, library_versions, log_info, meth
                                         option_rows, verdict)
 from fprlog.report.templating import template_environment
 from fprlog.report.units import UNITS_LEGEND
+from fprlog.report.compass_plots import compass_section
 
 __all__ = ["SECTION_IDS", "render_html"]
 
 #: the ``id`` of every section of the HTML report, in page order
-SECTION_IDS = ("summary", "parameters", "air", "segments", "track", "outputs", "ukf",
+SECTION_IDS = ("summary", "parameters", "air", "compass", "segments", "track", "outputs", "ukf",
                "onboard", "health", "versions")
 _BIAS = [f"{k}_{a}" for k in ("gyro_bias", "accel_bias") for a in "xyz"]
 _GAINS = [f"{k}_{a}" for k in ("gyro_gain", "accel_gain") for a in "xyz"]
@@ -107,5 +108,6 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
                                  if k != "parameters"}) if result.get("ukf") else None,
         "onboard_source": (result.get("onboard") or {}).get("source"),
         "section_ids": SECTION_IDS, "rest": rest_lines(result), "air": _air(result, histories),
+        "compass": compass_section(result, histories),
     }
     return template_environment(True).get_template("report.html.j2").render(**ctx)

@@ -428,7 +428,8 @@ def _gyro_offsets_note(params: Mapping[str, float], names: tuple[str, ...]) -> t
 
 def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str, float],
                 autopilot: str, instance: int = 0, *,
-                air_data: Mapping[str, Any] | None = None) -> ParamsExport:
+                air_data: Mapping[str, Any] | None = None,
+                magnetometer: list | None = None) -> ParamsExport:
     """Fold the estimates into the calibration in effect: the parameters to write.
 
     Parameters
@@ -444,6 +445,9 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
     air_data : mapping, optional
         The report's ``air_data``: an identifiable airspeed pressure scale adds
         ``ARSPD_RATIO`` (ArduPilot) or ``ASPD_SCALE_1`` (PX4) to the file.
+    magnetometer : list, optional
+        The report's ``magnetometer``: each compass's parameters
+        (:func:`fprlog.report.magnetometer.compass_export`).
 
     Returns
     -------
@@ -500,6 +504,9 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
             commented = {n: values.pop(n) for n in gyro_names}
     air_values, air_lines = _air_data_export(air_data, old.autopilot)
     values.update(air_values)
+    from fprlog.report.magnetometer import compass_export
+    mag_values, mag_lines = compass_export(magnetometer, autopilot)
+    values.update(mag_values)
     if not values and not commented:
         raise CalibrationExportError("no identifiable gyro or accelerometer bias, "
                                      "accelerometer gain or airspeed ratio in the estimate: "
@@ -516,7 +523,7 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
                      "offsets and is left unchanged")
     est = {k: dict(v) for k, v in parameters.items() if k[:-2] in
            ("gyro_bias", "gyro_gain", "accel_bias", "accel_gain")}
-    return ParamsExport(old, new, values, skipped, est, notes, air_lines, commented)
+    return ParamsExport(old, new, values, skipped, est, notes + mag_lines, air_lines, commented)
 
 
 def _fmt(v: float) -> str:

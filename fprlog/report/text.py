@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
+from fprlog.report.magnetometer import render_compass
 from fprlog.report.rows.air_data import airspeed_scale_error, pressure_scale_sigmas, wind_speed
 from fprlog.report.rows.parameters import (fit_in_display_units, not_identifiable_notes,
                                            parameter_rows, rest_lines, split_warnings)
@@ -161,6 +162,7 @@ def render_report(report: Mapping[str, Any]) -> str:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
     out += render_rest(report)
     out += render_air_data(report.get("air_data"))
+    out += render_compass(report)
     fit = fit_in_display_units(report.get("fit") or {})
     if fit:
         out += ["", "fit RMSE: " + ", ".join(f"{ch} {v:.3g} {u}" for ch, v, u in fit
