@@ -17,10 +17,12 @@ A log the tool refuses (exit 3: too slow an IMU, no GPS fix, too short) gets its
 reason; an unreadable one (exit 2) too.
 
 Target (issue 18), for every log with a rest window of at least 15 s and at least 30 s
-of flight used: on every gyro axis ``|fprlog - rest| <= max(0.05 deg/s, 2 sigma)``, with
-sigma the combined 1-sigma of fprlog's estimate and the rest reading, and
-``|fprlog - rest| <= |onboard - rest|``. The same is printed for ``flight`` (which holds no
-rest information), where the second part is not asked.
+of flight used, checked on ``flight``, the estimate that holds no rest information (issue 30:
+the reported estimate has the rest windows in it as measurements, so its agreement with the
+rest reading is no check): on every gyro axis ``|flight - rest| <= max(0.05 deg/s, 2 sigma)``,
+with sigma the combined 1-sigma of the flight's estimate and the rest reading, and
+``|flight - rest| <= |onboard - rest|``. ``fprlog - rest`` is printed as the result beside it
+(near zero by construction where the rest windows are in the fit).
 
 Air data (issue 22): every log with an airspeed sensor (a fixed wing's or VTOL's: the reader
 finds an airspeed stream) gets a row: the ratio parameter the log is configured with
@@ -50,7 +52,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
 
+from bench_accuracy import fprlog_commit  # noqa: E402
 from fprlog.bench.machine import machine_line  # noqa: E402
 
 REAL_LOGS = Path(os.environ.get("FPRLOG_REAL_LOGS", REPO.parent / "shared" / "real_logs"))
@@ -265,17 +269,14 @@ def score(run: dict) -> dict:
             for k in ("fprlog", "flight", "onboard", "ukf"):
                 if a.get(k) is not None:
                     a[f"{k}-rest"] = a[k] - a["rest"]
-            if a.get("fprlog") is not None:
-                comb = math.hypot(a["sigma"] or 0.0, a["rest_sigma"])
-                a["limit"] = max(ABS_LIMIT_DEG_S, 2.0 * comb)
-                a["within"] = abs(a["fprlog-rest"]) <= a["limit"]
-                a["not_worse_than_onboard"] = (a.get("onboard-rest") is None
-                                               or abs(a["fprlog-rest"])
-                                               <= abs(a["onboard-rest"]))
             if a.get("flight") is not None:
+                # the check: the flight's own estimate, which holds no rest information
                 comb = math.hypot(a["flight_sigma"], a["rest_sigma"])
-                a["flight_limit"] = max(ABS_LIMIT_DEG_S, 2.0 * comb)
-                a["flight_within"] = abs(a["flight-rest"]) <= a["flight_limit"]
+                a["limit"] = max(ABS_LIMIT_DEG_S, 2.0 * comb)
+                a["within"] = abs(a["flight-rest"]) <= a["limit"]
+                a["not_worse_than_onboard"] = (a.get("onboard-rest") is None
+                                               or abs(a["flight-rest"])
+                                               <= abs(a["onboard-rest"]))
         out["axes"][n] = a
     return out
 
@@ -285,14 +286,15 @@ def _f(v, w: int = 8, d: int = 4) -> str:
 
 
 def table(scores: list[dict]) -> list[str]:
-    """The Markdown scoreboard, one row per log and axis."""
-    lines = ["| log | axis | fprlog | 1σ | flight | UKF | onboard | rest ± 1σ | fprlog−rest "
-             "| flight−rest | onboard−rest | target |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    """The Markdown scoreboard, one row per log and axis; the target column judges the
+    flight's own estimate (``flight``), the independent one."""
+    lines = ["| log | axis | fprlog (result) | 1σ | flight (the check) | 1σ | UKF | onboard "
+             "| rest ± 1σ | fprlog−rest | flight−rest | onboard−rest | target (flight alone) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in scores:
         if s["error"]:
             lines.append(f"| {s['log']} | – | refused (exit {s['exit']}): {s['error']} "
-                         "| | | | | | | | | |")
+                         "| | | | | | | | | | |")
             continue
         for n, a in s["axes"].items():
             verdict = "–"
@@ -306,10 +308,25 @@ def table(scores: list[dict]) -> list[str]:
                 verdict = (f"n/a (rest {s['rest_s']:.0f} s, flight {s['flight_s']:.0f} s)")
             rest = f"{a['rest']:.4f} ± {a['rest_sigma']:.4f}" if "rest" in a else "–"
             lines.append(f"| {s['log']} | {n[-1]} | {_f(a['fprlog'])} | {_f(a['sigma'])} | "
-                         f"{_f(a.get('flight'))} | {_f(a['ukf'])} | {_f(a['onboard'])} | {rest} | "
-                         f"{_f(a.get('fprlog-rest'))} | {_f(a.get('flight-rest'))} | "
-                         f"{_f(a.get('onboard-rest'))} | {verdict} |")
+                         f"{_f(a.get('flight'))} | {_f(a.get('flight_sigma'))} | {_f(a['ukf'])} | "
+                         f"{_f(a['onboard'])} | {rest} | {_f(a.get('fprlog-rest'))} | "
+                         f"{_f(a.get('flight-rest'))} | {_f(a.get('onboard-rest'))} | "
+                         f"{verdict} |")
     return lines
+
+
+def verdicts(scores: list[dict]) -> dict:
+    """The target's count over the logs that count (pure): logs met, and per part the axes
+    that pass it. A counted log without the flight's own estimate on every axis is not met."""
+    counted = [s for s in scores if s["counts"]]
+    axes = [a for s in counted for a in s["axes"].values()]
+    judged = [a for a in axes if "within" in a]
+    met = [s for s in counted if s["axes"] and all(
+        "within" in a and a["within"] and a["not_worse_than_onboard"]
+        for a in s["axes"].values())]
+    return {"counted": len(counted), "met": len(met), "axes": len(axes),
+            "within": sum(bool(a["within"]) for a in judged),
+            "not_worse_than_onboard": sum(bool(a["not_worse_than_onboard"]) for a in judged)}
 
 
 def notes(scores: list[dict]) -> list[str]:
@@ -354,18 +371,22 @@ def main(argv: list[str] | None = None) -> int:
     for log in logs:
         print(f"calibrating {log.name} ...", file=sys.stderr, flush=True)
         scores.append(score(calibrate(log, args.calibrate_args.split())))
-    counted = [s for s in scores if s["counts"]]
-    met = [s for s in counted if all(a.get("within") and a.get("not_worse_than_onboard")
-                                     for a in s["axes"].values() if "within" in a)]
+    v = verdicts(scores)
     lines = [f"# Real-log scoreboard (`python benchmarks/bench_real_logs.py {args.dir}`)", "",
-             machine_line(), "",
-             "Gyro biases in deg/s. fprlog = the reported estimate (rest windows in the fit); "
-             "flight = the flight's own estimate before the rest update (no rest information); "
-             "rest = mean gyro over the rest windows minus the Earth rate. Target (logs with a "
-             f"rest window >= {MIN_REST_S:g} s and >= {MIN_FLIGHT_S:g} s of flight): |fprlog - "
-             f"rest| <= max({ABS_LIMIT_DEG_S} deg/s, 2 combined sigmas) and no further from "
-             "rest than the onboard EKF.", "", *table(scores), "", *notes(scores), "",
-             f"Target met on {len(met)} of {len(counted)} logs that count.", "",
+             f"{machine_line()}; fprlog {fprlog_commit()}", "",
+             "Gyro biases in deg/s. fprlog = the reported estimate, the result (the rest "
+             "windows are in its fit as zero-motion measurements, so fprlog−rest is near zero "
+             "by construction and checks nothing); flight = the flight's own estimate before "
+             "the rest update, which holds no rest information: the check; rest = mean gyro "
+             "over the rest windows minus the Earth rate. Target (logs with a rest window >= "
+             f"{MIN_REST_S:g} s and >= {MIN_FLIGHT_S:g} s of flight), on the flight's own "
+             f"estimate: |flight - rest| <= max({ABS_LIMIT_DEG_S} deg/s, 2 combined sigmas) "
+             "and no further from rest than the onboard EKF (which ran through the rest "
+             "windows).", "", *table(scores), "", *notes(scores), "",
+             f"Target (the flight alone against rest) met on {v['met']} of {v['counted']} "
+             f"logs that count: within max({ABS_LIMIT_DEG_S} deg/s, 2 combined sigmas) on "
+             f"{v['within']} of {v['axes']} axes, no further from rest than the onboard EKF "
+             f"on {v['not_worse_than_onboard']} of {v['axes']}.", "",
              "## Air data", "",
              "Every log with an airspeed sensor: the ratio parameter it is configured with, "
              "fprlog's estimate (1σ with the air density's error), the autopilot's own "

@@ -74,3 +74,59 @@ def test_log_air_of_the_arduplane_log(real_log):
     # SITL's pitot reads true airspeed: the wind triangle's scale is near EAS2TAS^2 (1.15)
     assert air["baseline"]["pressure_scale"] == pytest.approx(1.15, abs=0.03)
     assert bench.log_air(str(real_log("uob_2023-07-06_10-12-18.bin"))) is None   # a quadrotor
+
+
+def _rest_report(flight_deg, fused_deg=(0.0, 0.0, 0.0), onboard_deg=(0.02, 0.01, 0.003),
+                 flight_sigma_deg=0.05):
+    """A calibration report with a 20 s rest window reading zero bias and 60 s of flight."""
+    import math
+
+    r = math.radians
+    names = bench.AXES
+    return {
+        "segments": [{"used": True, "t_start": 0.0, "t_end": 60.0}],
+        "parameters": {n: {"value": r(v), "sigma": r(0.004), "identifiable": True,
+                           "from": "flight and rest windows"} for n, v in zip(names, fused_deg)},
+        "onboard": {"parameters": {n: {"value": r(v)} for n, v in zip(names, onboard_deg)}},
+        "ukf": None,
+        "references": {"rest": {
+            "windows": [{"t_start": 70.0, "t_end": 90.0, "kind": "after flight",
+                         "duration_s": 20.0}],
+            "parameters": {n: {"value": 0.0, "sigma": r(0.003)} for n in names},
+            "flight_only": {n: {"value": r(v), "sigma": r(flight_sigma_deg)}
+                            for n, v in zip(names, flight_deg)}}}}
+
+
+def _score(report):
+    return bench.score({"log": "x.bin", "path": "/nonexistent/x.bin", "exit": 0, "wall_s": 1.0,
+                        "report": report, "error": ""})
+
+
+def test_the_check_is_the_flight_alone_not_the_fused_estimate():
+    """Issue 30: the fused estimate holds the rest windows, so its agreement with them proves
+    nothing; the target judges the flight's own estimate (the uob log's figures: the fused
+    estimate sits on the rest reading, the flight alone is 0.079 deg/s off on x, further than
+    the onboard EKF)."""
+    s = _score(_rest_report(flight_deg=(-0.079, 0.024, 0.093)))
+    x, y, z = (s["axes"][n] for n in bench.AXES)
+    assert s["counts"] and x["fprlog-rest"] == pytest.approx(0.0)
+    assert x["flight-rest"] == pytest.approx(-0.079)
+    assert x["within"] and not x["not_worse_than_onboard"]          # 0.079 < 2 sigma = 0.1
+    assert z["within"] and not z["not_worse_than_onboard"]
+    v = bench.verdicts([s])
+    assert v == {"counted": 1, "met": 0, "axes": 3, "within": 3, "not_worse_than_onboard": 0}
+    rows = bench.table([s])
+    assert rows[0].endswith("| target (flight alone) |")
+    assert rows[2].endswith("| **miss**: further than onboard |")
+    # a flight estimate beyond the limit misses on the first part as well
+    far = _score(_rest_report(flight_deg=(0.3, 0.0, 0.0), flight_sigma_deg=0.02))
+    assert not far["axes"]["gyro_bias_x"]["within"]
+    assert bench.table([far])[2].endswith("| **miss**: > 0.050, further than onboard |")
+    # met only when every axis passes both parts on the flight alone
+    good = _score(_rest_report(flight_deg=(0.01, -0.005, 0.002)))
+    assert bench.verdicts([good, s])["met"] == 1
+    assert bench.table([good])[2].endswith("| pass |")
+    # without the flight's own estimate a counted log is not met
+    bare = _rest_report(flight_deg=(0.0, 0.0, 0.0))
+    del bare["references"]["rest"]["flight_only"]
+    assert bench.verdicts([_score(bare)])["met"] == 0
