@@ -1,7 +1,8 @@
 """Accuracy of ``fprlog calibrate`` on seeded flights, side by side with a plain baseline (issue 17).
 
 Run: ``.venv/bin/python benchmarks/bench_accuracy.py [--flights N] [--quick] [--jobs 2]
-[--out DIR] [--only fprlog|baseline] [--json FILE] [--md FILE]``.
+[--out DIR] [--only fprlog|baseline] [--json FILE] [--md FILE]``; ``--from-json FILE``
+renders the Markdown again from a recorded ``--json`` file without running a flight.
 
 Flights: fprlog's own simulator (``fprlog simulate --profile plane|copter_cal``) and the JSBSim
 engine (``fprlog simulate --engine jsbsim --aircraft c172x|J3Cub|F450``), as 50 Hz RAW_IMU
@@ -18,8 +19,10 @@ options, so reruns reuse it), then calibrated by ``fprlog calibrate LOG --json J
 source hash). Both are scored against the truth JSON:
 
 * per parameter class and group (engine, vehicle): median and 95th percentile of |error| over the
-  parameters the estimator reports identifiable, the share it flags not identifiable, and the
-  2-sigma coverage (|error| <= 2 sigma) of the identifiable ones;
+  parameters the estimator reports identifiable, the 95th percentile over all parameters (a
+  flagged one counted at |nominal - truth|, the value it is held at: ``p95 all``), the share
+  it flags not identifiable, and the 2-sigma coverage (|error| <= 2 sigma) of the
+  identifiable ones;
 * fit RMSE per output over that output's noise (the truth file's GPS / attitude / airspeed noise:
   white and wander together, ``sqrt(white^2 + wander^2)``), median over the group's flights;
 * wall and CPU time per flight.
@@ -609,28 +612,46 @@ def _pct(x, q):
     return float(np.percentile(x, q)) if len(x) else math.nan
 
 
+#: the value a parameter the estimator reports not identifiable is held at (a user applies that)
+NOMINAL = {"gyro_bias": 0.0, "gyro_gain": 1.0, "accel_bias": 0.0, "accel_gain": 1.0}
+
+
 def score(rows: list[dict], est: str) -> dict:
-    """Class statistics of one estimator over rows: n, median, p95, flagged share, coverage."""
+    """Class statistics of one estimator over rows: n, median, p95, flagged share, coverage.
+
+    ``median``, ``p95``, ``coverage`` count the parameters the estimator reports identifiable;
+    ``p95_all`` (over ``n_all``) counts every parameter, a flagged one at
+    ``|nominal - truth|`` (:data:`NOMINAL`: what it is held at), so that an estimator cannot
+    improve its percentile by flagging what it gets wrong (issue 30). A flagged parameter of a
+    row without its truth is left out of ``p95_all``."""
     out = {}
-    runs = [r[est] for r in rows if est in r and "errors" in r[est]]
     for c in CLASSES:
-        err, inside, flagged, total = [], [], 0, 0
-        for r in runs:
+        err, err_all, inside, flagged, total = [], [], [], 0, 0
+        for row in rows:
+            r = row.get(est)
+            if not r or "errors" not in r:
+                continue
             for n in (f"{c}_{a}" for a in "xyz"):
                 if n not in r["errors"]:
                     continue
                 total += 1
                 if n in r["flagged"]:
                     flagged += 1
+                    true = (row.get("truth") or {}).get(n)
+                    if true is not None:
+                        err_all.append(abs(NOMINAL[c] - float(true)))
                     continue
                 e = abs(r["errors"][n])
                 err.append(e)
+                err_all.append(e)
                 s = r["sigmas"].get(n)
                 if s is not None and math.isfinite(s):
                     inside.append(e <= 2 * s)
         out[c] = {"n": len(err), "median": _pct(err, 50), "p95": _pct(err, 95),
+                  "n_all": len(err_all), "p95_all": _pct(err_all, 95),
                   "flagged": flagged / total if total else math.nan,
                   "coverage": float(np.mean(inside)) if inside else math.nan}
+    runs = [r[est] for r in rows if est in r and "errors" in r[est]]
     ratios = {}
     for o in OUTPUTS:
         v = [r["rmse"][o] / row["noise"][o] for row, r in ((row, row[est]) for row in rows
@@ -712,16 +733,19 @@ def render_rest(rows: list[dict]) -> list[str]:
          "Flights with 60 s standing on the ground before and after (`fprlog simulate --rest-s "
          "60,60`, a 30 s unlogged gap between), calibrated by default (rest windows as zero-motion "
          "measurements of the gyro biases) and with `--no-rest-fit` (the flight alone). |error| "
-         "median / p95 and 2-sigma coverage of the parameters reported identifiable.", "",
-         "| group | class | n fl. | " + " | ".join(f"{e} median | {e} p95 | {e} cov" for e in est)
-         + " |", "|---|---|---|" + "---|" * (3 * len(est))]
+         "median / p95 and 2-sigma coverage of the parameters reported identifiable; p95 all "
+         "over every parameter, one not identifiable at |nominal - truth|.", "",
+         "| group | class | n fl. | " + " | ".join(f"{e} median | {e} p95 | {e} p95 all | {e} cov"
+                                                 for e in est)
+         + " |", "|---|---|---|" + "---|" * (4 * len(est))]
     for g, rs in gs:
         sc = {e: score(rs, e) for e in est}
         for c in CLASSES:
             cells = []
             for e in est:
                 s = sc[e][c]
-                cells += [_fmt(c, s["median"]), _fmt(c, s["p95"]), _share(s["coverage"])]
+                cells += [_fmt(c, s["median"]), _fmt(c, s["p95"]), _fmt(c, s["p95_all"]),
+                          _share(s["coverage"])]
             L.append(f"| {g} | {c} | {len(rs)} | " + " | ".join(cells) + " |")
     found = [(r["flight"], r["fprlog"].get("rest_s", 0.0)) for r in gs[0][1] if "fprlog" in r]
     L += ["", "Rest time found per flight (s, of 120 simulated): "
@@ -853,6 +877,10 @@ def target_check(s: dict) -> list[tuple[str, str, bool]]:
     for c in CLASSES:
         v = s[c]["p95"]
         out.append((f"{c} p95 <= {_fmt(c, TARGET[c])}", _fmt(c, v), math.isfinite(v) and v <= TARGET[c]))
+    for c in CLASSES:
+        v = s[c]["p95_all"]
+        out.append((f"{c} p95 over all parameters (not identifiable at nominal) <= "
+                    f"{_fmt(c, TARGET[c])}", _fmt(c, v), math.isfinite(v) and v <= TARGET[c]))
     out.append((f"flagged <= {TARGET_FLAGGED} of 12 (worst flight)", str(s["max_flagged"]),
                 s["max_flagged"] <= TARGET_FLAGGED))
     out.append(("accel_bias_z identified (every flight)", str(s["abz_identified"]), s["abz_identified"]))
@@ -871,12 +899,15 @@ def target_check(s: dict) -> list[tuple[str, str, bool]]:
 def render(rows: list[dict], header: list[str]) -> str:
     L = list(header)
     L += ["", "## Accuracy by class", "",
-          "|error| over the parameters each estimator reports identifiable; flagged = share of the "
+          "|error| over the parameters each estimator reports identifiable (median, p95); "
+          "p95 all = over every parameter, one reported not identifiable counted at "
+          "|nominal - truth| (the value it is held at); flagged = share of the "
           "class it reports not identifiable; cov = share of identifiable ones with "
           "|error| <= 2 sigma. Gains in % (of 1), biases in rad/s and m/s^2.", "",
-          "| group | class | n fl. | fprlog median | fprlog p95 | fprlog flagged | fprlog cov "
-          "| baseline median | baseline p95 | baseline flagged | baseline cov |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+          "| group | class | n fl. | fprlog median | fprlog p95 | fprlog p95 all | fprlog flagged "
+          "| fprlog cov | baseline median | baseline p95 | baseline p95 all | baseline flagged "
+          "| baseline cov |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rmse_lines, time_lines, stats = [], [], {}
     for g, rs in groups(rows):
         sc = {e: score(rs, e) for e in ("fprlog", "baseline")}
@@ -885,8 +916,8 @@ def render(rows: list[dict], header: list[str]) -> str:
             cells = []
             for e in ("fprlog", "baseline"):
                 s = sc[e][c]
-                cells += [_fmt(c, s["median"]), _fmt(c, s["p95"]), _share(s["flagged"]),
-                          _share(s["coverage"])]
+                cells += [_fmt(c, s["median"]), _fmt(c, s["p95"]), _fmt(c, s["p95_all"]),
+                          _share(s["flagged"]), _share(s["coverage"])]
             L.append(f"| {g} | {c} | {len(rs)} | " + " | ".join(cells) + " |")
         for e in ("fprlog", "baseline"):
             rr = sc[e]["rmse_ratio"]
@@ -915,6 +946,10 @@ def render(rows: list[dict], header: list[str]) -> str:
             ahead = [c for c in CLASSES
                      if stats[tg]["fprlog"][c]["p95"] < stats[tg]["baseline"][c]["p95"]]
             L.append(f"| fprlog p95 ahead of the baseline on every class | "
+                     f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
+            ahead = [c for c in CLASSES if stats[tg]["fprlog"][c]["p95_all"]
+                     < stats[tg]["baseline"][c]["p95_all"]]
+            L.append(f"| fprlog p95 over all parameters ahead of the baseline on every class | "
                      f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
     L += render_rest(rows)
     L += render_air(rows)
@@ -974,9 +1009,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fprlog", dest="fprlog_mode", choices=["run", "reuse", "cached"],
                     default="run", help="run fprlog calibrate always; reuse a result in OUT "
                     "when there is one; or only report cached ones (their commit is listed)")
+    ap.add_argument("--from-json", type=Path, default=None, metavar="ROWS.json",
+                    help="no flight run: render the results Markdown again from a recorded "
+                    "--json file (its header kept, a line saying so added)")
     args = ap.parse_args(argv)
     sys.path.insert(0, str(REPO))
     from fprlog.bench.machine import machine_line
+
+    if args.from_json is not None:
+        rec = json.loads(args.from_json.read_text())
+        md = args.md or RESULTS
+        header = list(rec["header"]) + [
+            f"- Markdown rendered again from {os.path.relpath(args.from_json, REPO)} on "
+            f"{machine_line()}, scoring code at {fprlog_commit()} (no flight re-run; the figures "
+            "are those of the recorded run)"]
+        text = render(rec["rows"], header)
+        md.write_text(text, encoding="utf-8")
+        print(text)
+        return 0
 
     tmp = None
     if args.out is None:

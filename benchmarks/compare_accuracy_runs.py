@@ -7,6 +7,11 @@ after run's sigma (the absolute change where it has none), and whether the sets 
 flagged not identifiable are the same. The IMU estimates count, and the air-data ones where
 both runs have them (``fprlog.air``: the airspeed sensor's pressure scale, the wind, the vanes'
 gains and biases). A refactoring that keeps behaviour gives zeros.
+
+Then the 95th percentile of |error| per parameter class, before and after, for fprlog and the
+baseline over the flights both runs scored: over the parameters each reports identifiable and
+over all parameters, one not identifiable counted at |nominal - truth| (``bench_accuracy.score``,
+the one scoring implementation).
 """
 
 from __future__ import annotations
@@ -14,6 +19,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_accuracy import CLASSES, _fmt, score  # noqa: E402
 
 
 def air_estimates(run: dict) -> dict[str, tuple[float, float | None]]:
@@ -60,6 +70,27 @@ def changes(before: dict, after: dict) -> list[tuple[str, float | None, bool | N
     return out
 
 
+def percentiles(before: dict, after: dict) -> tuple[int, list[str]]:
+    """(flights, Markdown rows): per estimator and class, p95 (identified) and p95 all, before
+    and after, over the flights whose fprlog result both runs scored."""
+    def scored(run):
+        return {r["flight"] for r in run["rows"] if "errors" in (r.get("fprlog") or {})}
+
+    both = scored(before) & scored(after)
+    rows_b = [r for r in before["rows"] if r["flight"] in both]
+    rows_a = [r for r in after["rows"] if r["flight"] in both]
+    out = ["| estimator | class | p95 before | p95 after | p95 all before | p95 all after |",
+           "|---|---|---|---|---|---|"]
+    for est in ("fprlog", "baseline"):
+        sb, sa = score(rows_b, est), score(rows_a, est)
+        if not (sb["flights"] and sa["flights"]):
+            continue
+        for c in CLASSES:
+            out.append(f"| {est} | {c} | {_fmt(c, sb[c]['p95'])} | {_fmt(c, sa[c]['p95'])} | "
+                       f"{_fmt(c, sb[c]['p95_all'])} | {_fmt(c, sa[c]['p95_all'])} |")
+    return len(both), out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("before")
@@ -79,6 +110,10 @@ def main(argv: list[str] | None = None) -> int:
     same = [t for t in both if t[1] == 0.0 and t[2]]
     print(f"\n{len(same)} of {len(both)} flights calibrated by both runs give identical estimates "
           "and flagged sets.")
+    n, table = percentiles(before, after)
+    print(f"\n95th percentile of |error| over the {n} flights whose fprlog result both runs "
+          "scored; p95 all counts a parameter not identifiable at |nominal - truth|:\n")
+    print("\n".join(table))
     return 0
 
 

@@ -202,3 +202,66 @@ def test_the_wind_triangle_baseline_is_scored_beside_fprlog():
     assert "| -2.91, 0.50 |" in md
     assert "| ratio abs(error) <= 1 % (every flight with >= 2 full turns) | worst 0.30 % of 1 " \
            "| PASS | worst 2.91 % of 1 | FAIL |" in md
+
+
+def test_p95_over_all_parameters_counts_a_held_one_at_nominal_minus_truth():
+    """Issue 30: a flagged parameter leaves the identified-only percentile but enters ``p95
+    all`` at |nominal - truth|, so flagging what it gets wrong does not help an estimator."""
+    truth = {n: (1.0 if "gain" in n else 0.0) for n in bench.NAMES}
+    truth.update(accel_bias_x=0.30, accel_gain_y=1.02)
+    rows = []
+    for k in range(20):                  # 20 flights: the percentiles are over 60 per class
+        row = {"flight": f"f{k}", "status": "ok", "noise": {}, "truth": truth,
+               "fprlog": _fake(1e-3, 1e-3, flagged=["accel_bias_x", "accel_gain_y"]),
+               "baseline": _fake(2e-3, 1e-3)}
+        rows.append(row)
+    f = bench.score(rows, "fprlog")
+    assert f["accel_bias"]["p95"] == pytest.approx(1e-3) and f["accel_bias"]["n"] == 40
+    assert f["accel_bias"]["n_all"] == 60
+    # a third of the class held, off by 0.30: the 95th percentile over all is that error
+    assert f["accel_bias"]["p95_all"] == pytest.approx(0.30)
+    assert f["accel_gain"]["p95_all"] == pytest.approx(0.02)
+    # nothing held: both percentiles agree
+    assert f["gyro_bias"]["p95_all"] == f["gyro_bias"]["p95"] == pytest.approx(1e-3)
+    b = bench.score(rows, "baseline")
+    assert b["accel_bias"]["p95_all"] == b["accel_bias"]["p95"] == pytest.approx(2e-3)
+    # one held of 60, far off, sits above the 95th percentile: it moves it little
+    few = [dict(r, fprlog=_fake(1e-3, 1e-3, flagged=["accel_bias_x"] if k == 0 else []))
+           for k, r in enumerate(rows)]
+    assert bench.score(few, "fprlog")["accel_bias"]["p95_all"] == pytest.approx(1e-3)
+    # a flagged parameter of a row without truth is left out of p95 all
+    bare = [{k: v for k, v in r.items() if k != "truth"} for r in rows]
+    assert bench.score(bare, "fprlog")["accel_bias"]["n_all"] == 40
+    # the target check and the table carry both
+    checks = {name: (v, ok) for name, v, ok in bench.target_check(f)}
+    assert checks["accel_bias p95 <= 0.0200"] == ("0.0010", True)
+    assert checks["accel_bias p95 over all parameters (not identifiable at nominal) <= 0.0200"] \
+        == ("0.3000", False)
+    for r in rows:
+        r.update(bench.asdict(bench.Flight(engine="jsbsim", model="c172x", vehicle="fixed_wing",
+                                           seed=1, turbulence="light")), target=True,
+                 log_kind="tlog RAW_IMU 50 Hz")
+    md = bench.render(rows, ["# t"])
+    head = next(ln for ln in md.splitlines() if ln.startswith("| group | class |"))
+    assert "| fprlog p95 | fprlog p95 all | fprlog flagged |" in head
+    line = next(ln for ln in md.splitlines() if ln.startswith("| TARGET") and "| accel_bias |" in ln)
+    assert line.count("|") == head.count("|")
+    assert "| 0.0010 | 0.3000 | 33 % |" in line
+    assert "| fprlog p95 over all parameters ahead of the baseline on every class | " \
+           "gyro_bias, gyro_gain | FAIL |" in md
+
+
+def test_markdown_from_a_recorded_json(tmp_path):
+    """--from-json renders the tables again from the rows without running a flight."""
+    row = {"flight": "f", "status": "ok", "noise": {}, "truth": {n: 0.0 for n in bench.NAMES},
+           "log_kind": "bin", "target": False, "engine": "own", "vehicle": "fixed_wing",
+           "fmt": "bin", "imu": "raw", "latency": 0.0, "duration": 180.0, "rest": "",
+           "fprlog": _fake(1e-4, 1e-4), "baseline": _fake(2e-4, 1e-4)}
+    rec = tmp_path / "rows.json"
+    rec.write_text(json.dumps({"header": ["# recorded", "- date and machine: then"],
+                               "rows": [row]}))
+    md = tmp_path / "out.md"
+    assert bench.main(["--from-json", str(rec), "--md", str(md)]) == 0
+    text = md.read_text()
+    assert text.startswith("# recorded\n- date and machine: then\n- Markdown rendered again from ")
+    assert "(no flight re-run" in text and "| own fixed_wing | gyro_bias | 1 |" in text

@@ -39,3 +39,26 @@ def test_air_data_estimates_count_where_both_runs_have_them():
     before["rows"][0]["fprlog"]["air"] = {"pressure_scale": {"value": 1.083, "sigma": 0.002},
                                           "wind": {"n": 3.0, "e": -4.0}}
     assert abs(dict((r[0], r) for r in compare.changes(before, after))["f1"][1] - 1.5) < 1e-9
+
+
+def test_percentiles_identified_and_over_all_parameters():
+    """p95 per class before and after; a parameter flagged after counts at |nominal - truth| in
+    'p95 all' (bench_accuracy.score)."""
+    names = [f"{c}_{a}" for c in ("gyro_bias", "gyro_gain", "accel_bias", "accel_gain")
+             for a in "xyz"]
+
+    def run(flagged):
+        est = {"errors": {n: 1e-4 for n in names}, "sigmas": {n: 1e-4 for n in names},
+               "estimates": {n: 0.0 for n in names}, "flagged": flagged, "rmse": {},
+               "wall_s": 1.0, "cpu_s": 1.0}
+        return {"rows": [{"flight": "f1", "status": "ok", "noise": {},
+                          "truth": {n: (1.05 if n == "accel_gain_x" else
+                                        1.0 if "gain" in n else 0.0) for n in names},
+                          "fprlog": est}]}
+
+    n, rows = compare.percentiles(run([]), run(["accel_gain_x"]))
+    assert n == 1 and len(rows) == 2 + 4                       # no baseline in these runs
+    gain = next(r for r in rows if "| accel_gain |" in r)
+    cells = [c.strip() for c in gain.split("|")[1:-1]]
+    assert cells[2:4] == ["0.01 %", "0.01 %"]                    # identified-only: unchanged
+    assert cells[4] == "0.01 %" and float(cells[5].rstrip(" %")) > 4.0   # 5 % held, after
