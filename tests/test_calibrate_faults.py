@@ -6,29 +6,21 @@ parameter set is estimated: fitting the gyro biases alone leaves the acceleromet
 on the clean flight too (docs/robustness.md, "Estimation under bad data").
 """
 
-import numpy as np
 import pytest
+from fault_flights import RESET_T, boot, gps_and_yaw_faults, plane_150s, wrong_reset
 
 from fprlog.calibrate import CalibrationOptions, calibrate_log
-from fprlog.sim import simulate_flight
-from fprlog.sim import faults as inj
 
 GYRO = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
-RESET_T = 70.05          # s after the first IMU sample
 
 
 @pytest.fixture(scope="module")
 def runs():
-    f = simulate_flight("plane", seed=31, noise="mems", errors="random", imu_rate=50.0,
-                        gps_rate=5.0, att_rate=5.0, airspeed_rate=5.0, duration_s=150.0)
-    b = float(f.log.imu[0].time[0])
-    bad = inj.gps_glitch(f.log, b + 40, 3.0, (35.0, 10.0, 0.0))
-    bad = inj.gps_glitch(bad, b + 90.1, 0.2, (0.0, -40.0, 5.0))
-    bad = inj.attitude_reset(bad, b + RESET_T, np.radians(12.0))
+    f = plane_150s()
     opts = CalibrationOptions(ukf=False)
     assert opts.detect_faults          # on by default
     return f.truth["parameters"], calibrate_log(f.log, opts).report, \
-        calibrate_log(bad, opts).report, b
+        calibrate_log(gps_and_yaw_faults(f), opts).report, boot(f)
 
 
 def test_faults_in_warnings(runs):
@@ -85,10 +77,7 @@ def test_reset_onto_a_wrong_heading_is_realigned_the_other_way(runs):
     """A yaw reset that takes a right heading 12 deg off (beyond the +-5.7 deg the yaw
     offset can absorb): the fit realigns to the heading before the reset and says so."""
     truth, _, _, b = runs
-    f = simulate_flight("plane", seed=31, noise="mems", errors="random", imu_rate=50.0,
-                        gps_rate=5.0, att_rate=5.0, airspeed_rate=5.0, duration_s=150.0)
-    bad = inj.attitude_reset(f.log, b + RESET_T, np.radians(12.0), realigns=False)
-    rep = calibrate_log(bad, CalibrationOptions(ukf=False)).report
+    rep = calibrate_log(wrong_reset(plane_150s()), CalibrationOptions(ukf=False)).report
     assert any("before the first yaw reset fits the GPS" in w for w in rep["warnings"])
     for n in GYRO:
         assert abs(rep["parameters"][n]["value"] - truth[n]["value"]) < 0.001, n

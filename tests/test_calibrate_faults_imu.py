@@ -18,15 +18,11 @@ they were held too (docs/robustness.md, "Estimation under bad data").
 
 import numpy as np
 import pytest
+from fault_flights import CLIP, DEATH_T, DROP_T, boot, imu_faults, plane_150s
 
 from fprlog.calibrate import CalibrationOptions, calibrate_log
-from fprlog.sim import simulate_flight
-from fprlog.sim import faults as inj
 
 GYRO = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
-DROP_T, DROP_S = 20.0, 4.0     # s after the first IMU sample
-CLIP = 0.4                     # rad/s
-DEATH_T = 130.0                # s after the first IMU sample; the flight lasts 150 s
 #: the clean flight's gyro_bias_z sigma is 2.3e-4 rad/s; leaving out 20-30 s of the
 #: flight moves it by 1.3-1.9 of those (3.0e-4 and 4.4e-4 here), x and y by < 1e-4
 NEAR_CLEAN = 5e-4              # rad/s
@@ -34,13 +30,9 @@ NEAR_CLEAN = 5e-4              # rad/s
 
 @pytest.fixture(scope="module")
 def runs():
-    f = simulate_flight("plane", seed=31, noise="mems", errors="random", imu_rate=50.0,
-                        gps_rate=5.0, att_rate=5.0, airspeed_rate=5.0, duration_s=150.0)
-    b = float(f.log.imu[0].time[0])
-    dead = inj.imu_death(f.log, b + DEATH_T, "frozen")
-    logs = {"imu": inj.imu_clipping(dead, CLIP, ("gyro_x",)),
-            "gps": inj.gps_dropout(dead, b + DROP_T, DROP_S)}
-    logs["all"] = inj.gps_dropout(logs["imu"], b + DROP_T, DROP_S)
+    f = plane_150s()
+    b = boot(f)
+    logs = imu_faults(f)
     opts = CalibrationOptions(ukf=False)
     assert opts.detect_faults          # on by default
     reports = {k: calibrate_log(v, opts).report for k, v in logs.items()}

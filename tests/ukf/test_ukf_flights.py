@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from ukf_flights import synthetic_flight
+from ukf_flights import synthetic_flight, window
 
 from fprlog.errors import InsufficientDataError
 from fprlog.ukf import DEFAULT_PARAMS, run_ukf

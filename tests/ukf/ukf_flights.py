@@ -53,3 +53,49 @@ def synthetic_flight(profile: str, seed: int, *, t0: float = 0.0, t1: float = 12
         gps_s_acc=np.full(k, vel_sigma), t_att=ta, euler=euler, t_airspeed=t_as,
         airspeed=airspeed, ref=prof.ref, gravity=prof.gravity, imu_instance=0, log=log)
     return prepared, errors.as_params()
+
+
+#: the synthetic windows the UKF tests (tests/ukf/test_ukf_flights.py) run, by name:
+#: synthetic_flight keywords, the segments (None: the whole window) and run_ukf options;
+#: ``benchmarks/bench_test_flights.py`` records their bias errors
+WINDOWS: dict[str, dict] = {
+    "plane-1": dict(flight=dict(profile="plane", seed=1, t0=40.0, t1=100.0)),
+    "copter-2": dict(flight=dict(profile="copter", seed=2, t0=125.0, t1=185.0)),
+    "plane-4-two-segments": dict(flight=dict(profile="plane", seed=4, t0=0.0, t1=100.0),
+                                 segments=[(5.0, 35.0), (60.0, 95.0)]),
+    "plane-1-gps-glitches": dict(flight=dict(profile="plane", seed=1, t0=40.0, t1=100.0),
+                                 glitches=True),
+    "plane-6-airspeed-wind": dict(flight=dict(profile="plane", seed=6, t0=40.0, t1=100.0,
+                                              airspeed_sigma=0.5, wind_ned=(4.0, -3.0, 0.0))),
+}
+
+
+def window(name: str):
+    """(PreparedFlight, truth, segments) of :data:`WINDOWS` ``name``; the glitched window has
+    60 m GPS position jumps on every 37th fix from the 20th."""
+    case = WINDOWS[name]
+    prepared, truth = synthetic_flight(**case["flight"])
+    if case.get("glitches"):
+        glitch = np.arange(20, prepared.t_gps.size, 37)
+        prepared.pos_ned[glitch] += np.array([60.0, -45.0, 30.0])
+    return prepared, truth, case.get("segments")
+
+
+#: the simulator's one-minute UKF cases (tests/ukf/test_ukf_simulated.py): profile, seed,
+#: flight duration (s) and the window the filter runs on (s after boot)
+SIM_MINUTES: dict[str, tuple[str, int, float, tuple[float, float]]] = {
+    "plane-3": ("plane", 3, 110.0, (50.0, 110.0)),
+    "copter-4": ("copter", 4, 195.0, (135.0, 195.0)),
+}
+
+
+def sim_minute(name: str, noise="mems"):
+    """(PreparedFlight, truth, segments) of :data:`SIM_MINUTES` ``name`` through prepare()."""
+    from fprlog.prepare import prepare
+    from fprlog.sim.flight import simulate_flight
+
+    profile, seed, duration, seg = SIM_MINUTES[name]
+    sim = simulate_flight(profile, seed=seed, noise=noise, duration_s=duration)
+    b = sim.truth["boot_time_s"]
+    truth = {k: v["value"] for k, v in sim.truth["parameters"].items()}
+    return prepare(sim.log), truth, [(b + seg[0], b + seg[1])]

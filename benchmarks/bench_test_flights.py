@@ -1,0 +1,204 @@
+"""The errors of the flights the accuracy tests run, recorded: what their bounds are set from.
+
+Run: ``python benchmarks/bench_test_flights.py [--only calibrate,faults,ukf,real,coverage]
+[--out FILE.md]`` (default ``benchmarks/results/bench_test_flights.md``).
+
+Issue 30: each accuracy test bounds its errors at no more than twice the figure recorded
+here (beside its sigma check), so that a several-fold loss of accuracy fails CI. The flights
+are the tests' own, built by the same helpers (``tests/calibrate_cases.py``,
+``tests/fault_flights.py``, ``tests/ukf/ukf_flights.py``):
+
+* ``calibrate``: issue 8's acceptance flights (3-minute ``plane`` tlog, ``copter_cal`` and
+  ``copter`` .bin), every IMU parameter: estimate - truth, 1-sigma, held or not;
+* ``faults``: the 150 s plane flight clean, with GPS glitches and a yaw reset, with a wrong
+  yaw reset, and with the IMU faults (clipping, a dropout, a dead IMU), gyro biases;
+* ``ukf``: the UKF's synthetic 60 s windows and the simulator's one-minute windows, biases;
+* ``real``: the real logs' gyro biases against the onboard EKF and the rest windows (deg/s);
+* ``coverage``: the quick sigma-coverage study of tests/model/test_model_sigma_coverage.py
+  (8 flights, 40 IMU replays).
+
+The results file records date, commit, machine and load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+for p in (REPO, REPO / "benchmarks", REPO / "tests", REPO / "tests" / "ukf"):
+    sys.path.insert(0, str(p))
+
+from bench_accuracy import fprlog_commit  # noqa: E402
+from fprlog.bench.machine import machine_line  # noqa: E402
+
+RESULTS = REPO / "benchmarks" / "results" / "bench_test_flights.md"
+GROUPS = ("calibrate", "faults", "ukf", "real", "coverage")
+GYRO = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
+
+
+def _rows(flight: str, params: dict, truth: dict, names) -> list[str]:
+    """Markdown rows: parameter, estimate - truth, 1-sigma, |error|/sigma, held."""
+    out = []
+    for n in names:
+        p = params[n]
+        if not p.get("identifiable", True):
+            out.append(f"| {flight} | {n} | held at {p['value']:g} (truth "
+                       f"{truth[n]:+.4g}) | - | - | held |")
+            continue
+        e, s = p["value"] - truth[n], p.get("sigma")
+        out.append(f"| {flight} | {n} | {e:+.2e} | {s:.2e} | {abs(e) / s:.2f} | |"
+                   if s else f"| {flight} | {n} | {e:+.2e} | - | - | |")
+    return out
+
+
+HEAD = ["| flight | parameter | error | 1-sigma | abs(error)/sigma | held |",
+        "|---|---|---|---|---|---|"]
+
+
+def calibrate_group() -> list[str]:
+    from calibrate_cases import simulated_log
+    from fprlog.calibrate import CalibrationOptions, calibrate
+    from fprlog.model.parameters import IMU_PARAMS
+
+    out = ["## Issue 8's acceptance flights (tests/test_calibrate.py)", "",
+           "`calibrate(LOG, CalibrationOptions(ukf=False))` (the UKF does not change the "
+           "estimates).", "", *HEAD]
+    for name in ("plane", "copter_cal", "copter"):
+        path, truth = simulated_log(name)
+        rep = calibrate(str(path), CalibrationOptions(ukf=False)).report
+        t = {k: v["value"] for k, v in truth["parameters"].items()}
+        out += _rows(name, rep["parameters"], t, IMU_PARAMS)
+    return out
+
+
+def faults_group() -> list[str]:
+    from fault_flights import gps_and_yaw_faults, imu_faults, plane_150s, wrong_reset
+    from fprlog.calibrate import CalibrationOptions, calibrate_log
+
+    opts = CalibrationOptions(ukf=False)
+    f = plane_150s()
+    truth = {k: v["value"] for k, v in f.truth["parameters"].items()}
+    runs = {"clean": f.log, "GPS glitches + yaw reset": gps_and_yaw_faults(f),
+            "wrong yaw reset": wrong_reset(plane_150s())}
+    runs.update({f"IMU faults: {k}": v for k, v in imu_faults(plane_150s()).items()})
+    out = ["## The 150 s plane flight with faults (tests/test_calibrate_faults*.py)", "",
+           "Gyro biases, default options; the clean flight's values beside (difference).", "",
+           "| flight | parameter | error | 1-sigma | abs(error)/sigma | minus clean |",
+           "|---|---|---|---|---|---|"]
+    clean = None
+    for name, log in runs.items():
+        rep = calibrate_log(log, opts).report
+        if clean is None:
+            clean = rep
+        for n in GYRO:
+            p = rep["parameters"][n]
+            e = p["value"] - truth[n]
+            d = p["value"] - clean["parameters"][n]["value"]
+            out.append(f"| {name} | {n} | {e:+.2e} | {p['sigma']:.2e} | "
+                       f"{abs(e) / p['sigma']:.2f} | {d:+.2e} |")
+    return out
+
+
+def ukf_group() -> list[str]:
+    from ukf_flights import SIM_MINUTES, WINDOWS, sim_minute, window
+    from fprlog.ukf import DEFAULT_PARAMS, run_ukf
+
+    biases = tuple(p for p in DEFAULT_PARAMS if "_bias_" in p)
+    out = ["## The UKF's windows (tests/ukf/test_ukf_flights.py, test_ukf_simulated.py)", "",
+           "Synthetic 60 s windows, six biases estimated; the simulator's one-minute windows, "
+           "all twelve parameters.", "", *HEAD]
+    for name in WINDOWS:
+        prepared, truth, segs = window(name)
+        r = run_ukf(prepared, segments=segs, params=biases)
+        out += _rows(f"synthetic {name}", r.parameters, truth, biases)
+    for name in SIM_MINUTES:
+        prepared, truth, segs = sim_minute(name)
+        r = run_ukf(prepared, segments=segs)
+        out += _rows(f"simulator {name}", r.parameters, truth, biases)
+    return out
+
+
+def real_group() -> list[str]:
+    from calibrate_cases import real_calibration
+    from conftest import REAL_LOGS
+
+    out = ["## Real logs (tests/test_calibrate.py, test_calibrate_rest.py)", "",
+           "Gyro biases, deg/s, default options: the reported estimate minus the onboard EKF's; "
+           "where there is a rest window, the reported estimate and the flight's own one minus "
+           "the rest reading.", "",
+           "| log | axis | fprlog - onboard | fprlog - rest | flight alone - rest |",
+           "|---|---|---|---|---|"]
+    for name in ("uob_2023-07-06_10-12-18.bin", "dkla_log171.bin",
+                 "auterion_corrupt_unregistered_msg_id.ulg"):
+        path = REAL_LOGS / name
+        if not path.is_file():
+            out.append(f"| {name} | - | absent from {REAL_LOGS} | | |")
+            continue
+        rep = real_calibration(str(path)).report
+        onb = rep["onboard"]["parameters"]
+        rest = (rep.get("references") or {}).get("rest")
+        for n in GYRO:
+            v = rep["parameters"][n]["value"]
+            cells = [f"{math.degrees(v - onb[n]['value']):+.4f}"]
+            if rest:
+                r = rest["parameters"][n]["value"]
+                cells += [f"{math.degrees(v - r):+.4f}",
+                          f"{math.degrees(rest['flight_only'][n]['value'] - r):+.4f}"]
+            else:
+                cells += ["-", "-"]
+            out.append(f"| {name} | {n[-1]} | " + " | ".join(cells) + " |")
+    return out
+
+
+def coverage_group() -> list[str]:
+    import numpy as np
+
+    from fprlog.sim.simdata import ACCEL_BIASES, GYRO_BIASES, sigma_trial
+
+    z = [sigma_trial("m3", 1000 + k, n_segments=2, names=GYRO_BIASES + ACCEL_BIASES,
+                     replays=40) for k in range(8)]
+    out = ["## The quick sigma-coverage study (tests/model/test_model_sigma_coverage.py)", "",
+           "8 own-simulator flights (seeds 1000-1007), 40 IMU replays: |error| / sigma.", "",
+           "| sigmas | gyro biases within 2 sigma | accel biases within 2 sigma | median gyro "
+           "abs(z) |", "|---|---|---|---|"]
+    for key in ("z_colored", "z_residual", "z_white"):
+        a = np.abs([o[key] for o in z])
+        out.append(f"| {key} | {int(np.sum(a[:, :3] <= 2))} of {a[:, :3].size} | "
+                   f"{int(np.sum(a[:, 3:] <= 2))} of {a[:, 3:].size} | "
+                   f"{np.median(a[:, :3]):.2f} |")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", default=",".join(GROUPS), help="comma-separated: " + ", ".join(GROUPS))
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args(argv)
+    groups = [g.strip() for g in args.only.split(",") if g.strip()]
+    bad = [g for g in groups if g not in GROUPS]
+    if bad:
+        print(f"bench_test_flights: unknown group {bad[0]!r}", file=sys.stderr)
+        return 2
+    lines = ["# The accuracy tests' flights: errors against the truth", "",
+             f"- {machine_line()}; fprlog {fprlog_commit()}",
+             f"- command: `python benchmarks/bench_test_flights.py"
+             + (f" --only {','.join(groups)}" if groups != list(GROUPS) else "") + "`"]
+    fns = {"calibrate": calibrate_group, "faults": faults_group, "ukf": ukf_group,
+           "real": real_group, "coverage": coverage_group}
+    for g in groups:
+        t0 = time.perf_counter()
+        print(f"bench_test_flights: {g} ...", file=sys.stderr, flush=True)
+        body = fns[g]()
+        lines += ["", *body, "", f"({g}: {time.perf_counter() - t0:.0f} s)"]
+    text = "\n".join(lines) + "\n"
+    args.out.write_text(text, encoding="utf-8")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
