@@ -14,6 +14,9 @@ are the tests' own, built by the same helpers (``tests/calibrate_cases.py``,
   yaw reset, and with the IMU faults (clipping, a dropout, a dead IMU), gyro biases;
 * ``ukf``: the UKF's synthetic 60 s windows and the simulator's one-minute windows, biases;
 * ``real``: the real logs' gyro biases against the onboard EKF and the rest windows (deg/s);
+* ``independent``: tests/test_calibrate_independent.py's flights: the two shared flights of
+  another generator (flat Earth) and the 150 s JSBSim c172p flight as tlog, .bin and .ulg,
+  every IMU parameter;
 * ``coverage``: the quick sigma-coverage study of tests/model/test_model_sigma_coverage.py
   (8 flights, 40 IMU replays).
 
@@ -36,7 +39,7 @@ from bench_accuracy import fprlog_commit  # noqa: E402
 from fprlog.bench.machine import machine_line  # noqa: E402
 
 RESULTS = REPO / "benchmarks" / "results" / "bench_test_flights.md"
-GROUPS = ("calibrate", "faults", "ukf", "real", "coverage")
+GROUPS = ("calibrate", "faults", "ukf", "real", "independent", "coverage")
 GYRO = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
 
 
@@ -154,6 +157,28 @@ def real_group() -> list[str]:
     return out
 
 
+def independent_group() -> list[str]:
+    from test_calibrate_independent import _errors, _independent, _jsbsim_calibration
+
+    from fprlog.model.parameters import IMU_PARAMS
+
+    out = ["## Flights fprlog's simulator did not make (tests/test_calibrate_independent.py)",
+           "", "`calibrate(LOG, CalibrationOptions(ukf=False))`; the shared flights with "
+           "`earth_rotation=False`.", "", *HEAD]
+    runs = [(n, lambda n=n: _independent(n)) for n in ("fixedwing_raw50",
+                                                        "multirotor_highres100")]
+    runs += [(f"jsbsim c172p 150 s {fmt}", lambda fmt=fmt: _jsbsim_calibration(fmt))
+             for fmt in ("tlog", "bin", "ulg")]
+    for name, fn in runs:
+        cal, truth = fn()
+        err = _errors(cal, truth)
+        for n in IMU_PARAMS:
+            e, sg, ok = err[n]
+            out.append(f"| {name} | {n} | held | - | - | held |" if not ok else
+                       f"| {name} | {n} | {e:+.2e} | {sg:.2e} | {abs(e) / sg:.2f} | |")
+    return out
+
+
 def coverage_group() -> list[str]:
     import numpy as np
 
@@ -188,7 +213,8 @@ def main(argv: list[str] | None = None) -> int:
              f"- command: `python benchmarks/bench_test_flights.py"
              + (f" --only {','.join(groups)}" if groups != list(GROUPS) else "") + "`"]
     fns = {"calibrate": calibrate_group, "faults": faults_group, "ukf": ukf_group,
-           "real": real_group, "coverage": coverage_group}
+           "real": real_group, "independent": independent_group,
+           "coverage": coverage_group}
     for g in groups:
         t0 = time.perf_counter()
         print(f"bench_test_flights: {g} ...", file=sys.stderr, flush=True)

@@ -23,6 +23,22 @@ from fprlog.report.json_report import validate_report
 #: the acceptance limits of issue 8 (SI)
 LIMITS = {"gyro_bias": 0.0005, "accel_bias": 0.03, "gyro_gain": 0.005, "accel_gain": 0.01}
 
+#: the documented |error| per flight and parameter class (docs/calibrate.md, "Accuracy
+#: (measured)": the largest of the class's axes, rounded up), measured by
+#: ``python benchmarks/bench_test_flights.py --only calibrate``
+#: (benchmarks/results/bench_test_flights.md); each parameter is bounded at twice it
+#: (issue 30: a several-fold loss of accuracy fails), beside 3 reported sigmas
+DOCUMENTED = {("plane", "gyro_bias"): 1.2e-4, ("plane", "gyro_gain"): 3.0e-3,
+              ("plane", "accel_bias"): 8e-3, ("plane", "accel_gain"): 3e-4,
+              ("copter_cal", "gyro_bias"): 3.2e-4, ("copter_cal", "gyro_gain"): 1.3e-3,
+              ("copter_cal", "accel_bias"): 0.022, ("copter_cal", "accel_gain"): 2e-4}
+#: the parameters each flight holds at nominal (documented beside the figures); the count is
+#: bounded by that many, so that a flight holding more fails
+HELD = {"plane": {"accel_gain_x", "accel_gain_y"},
+        "copter_cal": {"gyro_gain_y", "accel_gain_x", "accel_gain_y"},
+        "copter": {"gyro_gain_y", "accel_bias_z", "accel_gain_x", "accel_gain_y",
+                   "accel_gain_z"}}
+
 #: what the estimator does not yet meet on these flights (see docs/calibrate.md, "Accuracy"):
 #: (flight, parameter) -> reason. strict: a fix makes the test fail until the entry goes.
 #: (The near-hover ``copter`` flight's z accelerometer bias, flagged because its gain cannot
@@ -48,9 +64,21 @@ def _check(flight: str, name: str) -> None:
         assert p["value"] == (1.0 if "_gain_" in name else 0.0)
         # biases must be right whether or not their gain could be identified
         assert "_gain_" in name, f"{name} not identifiable: {p['reason']}"
+        assert name in HELD[flight], f"{name} held: {p['reason']}"
         return
     assert abs(err) <= LIMITS[_family(name)], f"{name}: error {err:.3g}"
+    bound = 2.0 * DOCUMENTED[(flight, _family(name))]
+    assert abs(err) <= bound, f"{name}: error {err:.3g} > 2 x the documented {bound / 2:.2g}"
     assert abs(err) <= 3.0 * p["sigma"], f"{name}: error {err:.3g} > 3 sigma {p['sigma']:.3g}"
+
+
+@pytest.mark.parametrize("flight", sorted(HELD))
+def test_held_parameters_at_most_the_documented(flight):
+    """Each flight holds at most the parameters documented as held (a flight that holds more
+    has lost information, and the per-parameter test would skip them)."""
+    params = simulated_calibration(flight).report["parameters"]
+    held = {n for n in IMU_PARAMS if not params[n]["identifiable"]}
+    assert len(held) <= len(HELD[flight]) and held <= HELD[flight], held
 
 
 def _cases():
@@ -196,6 +224,19 @@ def test_imu_below_the_minimum_rate_is_refused_with_both_rates(tmp_path):
 
 # ---------------------------------------------------------------- real logs
 _EKF_LIMITS_DEG = {"gyro_bias_x": 0.1, "gyro_bias_y": 0.1, "gyro_bias_z": 0.3}
+#: |fprlog - onboard EKF| per gyro axis (deg/s) as documented in docs/calibrate.md ("Real
+#: logs"), measured by ``python benchmarks/bench_test_flights.py --only real``
+#: (benchmarks/results/bench_test_flights.md; default options, so the rest windows are in
+#: the fit where the log has them); each axis is bounded at twice it
+EKF_DOCUMENTED_DEG = {"uob_2023-07-06_10-12-18.bin": (0.020, 0.010, 0.005),
+                      "dkla_log171.bin": (0.14, 0.10, 0.065),
+                      "auterion_corrupt_unregistered_msg_id.ulg": (0.008, 0.011, 0.15)}
+
+
+def _within_documented(name: str, diff: dict) -> None:
+    for n, doc in zip(_EKF_LIMITS_DEG, EKF_DOCUMENTED_DEG[name]):
+        assert abs(diff[n]) <= 2.0 * doc, f"{n}: {diff[n]:+.4f} deg/s from the EKF, " \
+                                          f"documented {doc}"
 
 
 def _gyro_vs_onboard(cal):
@@ -215,6 +256,7 @@ def test_uob_ekf3_gyro_biases_agree(real_log):
     for n, lim in _EKF_LIMITS_DEG.items():
         assert rep["parameters"][n]["identifiable"]
         assert abs(diff[n]) <= lim, f"{n}: {diff[n]:.3f} deg/s from the EKF3"
+    _within_documented("uob_2023-07-06_10-12-18.bin", diff)
     assert not any("vs onboard" in w for w in rep["warnings"])
 
 
@@ -226,6 +268,9 @@ def test_dkla_ekf1_gyro_biases_and_the_named_cause(real_log):
     assert rep["onboard"]["source"].startswith("EKF1")
     diff = _gyro_vs_onboard(cal)
     assert abs(diff["gyro_bias_z"]) <= 0.3
+    # x and y differ from the EKF1 by more than its 0.1 deg/s (it runs on the mean of two
+    # IMUs, below), but not by more than twice what is documented
+    _within_documented("dkla_log171.bin", diff)
     # the log's EKF takes its GPS fixes as 200 ms late (EKF_POS_DELAY, EKF_VEL_DELAY, a
     # configured default, not a measurement): the fit finds a lag of that size (0.13 s with
     # the z accelerometer error fitted as an effective bias; 0.25 s when it was held at 0)
@@ -254,6 +299,7 @@ def test_px4_ulog_compared_with_estimator_sensor_bias(real_log):
     diff = _gyro_vs_onboard(cal)
     assert abs(diff["gyro_bias_x"]) < 0.1 and abs(diff["gyro_bias_y"]) < 0.1
     assert abs(diff["gyro_bias_z"]) < 0.3
+    _within_documented("auterion_corrupt_unregistered_msg_id.ulg", diff)
 
 
 @pytest.mark.realdata

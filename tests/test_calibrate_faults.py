@@ -12,6 +12,12 @@ from fault_flights import RESET_T, boot, gps_and_yaw_faults, plane_150s, wrong_r
 from fprlog.calibrate import CalibrationOptions, calibrate_log
 
 GYRO = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
+#: the documented gyro-bias errors (docs/robustness.md, "Accuracy with faults": the largest
+#: axis, rounded up), measured by ``python benchmarks/bench_test_flights.py --only faults``
+#: (benchmarks/results/bench_test_flights.md): the faulty flight 1.96e-4 rad/s, its
+#: difference from the clean flight 2.36e-4, the wrong-heading reset 1.17e-4; the tests
+#: bound each axis at twice the figure
+FAULTY_DOC, NEAR_CLEAN_DOC, WRONG_RESET_DOC = 2.0e-4, 2.4e-4, 1.2e-4   # rad/s
 
 
 @pytest.fixture(scope="module")
@@ -32,15 +38,15 @@ def test_faults_in_warnings(runs):
     assert len(faults) == 3
 
 
-def test_gyro_biases_within_0001_of_the_truth(runs):
+def test_gyro_biases_within_twice_the_documented_error(runs):
     truth, clean, bad, _ = runs
     for n in GYRO:
         p = bad["parameters"][n]
         err = p["value"] - truth[n]["value"]
-        assert p["identifiable"] and abs(err) < 0.001, f"{n}: error {err:.2g}"
+        assert p["identifiable"] and abs(err) <= 2 * FAULTY_DOC, f"{n}: error {err:.2g}"
         assert abs(err) < 3.0 * p["sigma"], f"{n}: error {err:.2g}, sigma {p['sigma']:.2g}"
         # the faulty flight gives what the clean one gives
-        assert abs(p["value"] - clean["parameters"][n]["value"]) < 5e-4, n
+        assert abs(p["value"] - clean["parameters"][n]["value"]) <= 2 * NEAR_CLEAN_DOC, n
 
 
 def test_segments_span_the_realigned_yaw_reset(runs):
@@ -80,4 +86,6 @@ def test_reset_onto_a_wrong_heading_is_realigned_the_other_way(runs):
     rep = calibrate_log(wrong_reset(plane_150s()), CalibrationOptions(ukf=False)).report
     assert any("before the first yaw reset fits the GPS" in w for w in rep["warnings"])
     for n in GYRO:
-        assert abs(rep["parameters"][n]["value"] - truth[n]["value"]) < 0.001, n
+        err = rep["parameters"][n]["value"] - truth[n]["value"]
+        assert abs(err) <= 2 * WRONG_RESET_DOC, (n, err)
+        assert abs(err) <= 3.0 * rep["parameters"][n]["sigma"], (n, err)

@@ -10,8 +10,8 @@ the last 20 s, and three variants get more faults on top:
 * ``all``: both.
 
 The detector must report each fault, keep the used segments off them, and the gyro
-biases must stay within 0.001 rad/s and 3 reported sigmas of the truth and near the
-clean flight's values. The ``all`` flight used to stop with "the identifiable parameter
+biases must stay within twice their documented errors and 3 reported sigmas of the truth
+and near the clean flight's values. The ``all`` flight used to stop with "the identifiable parameter
 set did not settle": each held parameter's range widened the other axes' sigmas until
 they were held too (docs/robustness.md, "Estimation under bad data").
 """
@@ -23,9 +23,15 @@ from fault_flights import CLIP, DEATH_T, DROP_T, boot, imu_faults, plane_150s
 from fprlog.calibrate import CalibrationOptions, calibrate_log
 
 GYRO = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z")
-#: the clean flight's gyro_bias_z sigma is 2.3e-4 rad/s; leaving out 20-30 s of the
-#: flight moves it by 1.3-1.9 of those (3.0e-4 and 4.4e-4 here), x and y by < 1e-4
-NEAR_CLEAN = 5e-4              # rad/s
+#: the documented gyro-bias error per variant (docs/robustness.md, "IMU clipping and a
+#: dying IMU": the largest axis, rounded up) and its largest difference from the clean
+#: flight's, measured by ``python benchmarks/bench_test_flights.py --only faults``
+#: (benchmarks/results/bench_test_flights.md: imu 7.0e-5 / 8e-6, gps 1.31e-4 / 1.71e-4,
+#: all 2.95e-4 / 2.32e-4 rad/s); each axis is bounded at twice the figure. Leaving out
+#: 20-30 s of the flight moves gyro_bias_z by up to one clean sigma (1.8e-4 rad/s), so the
+#: bound on the difference from the clean flight is one figure for every variant
+DOCUMENTED = {"imu": 7.5e-5, "gps": 1.4e-4, "all": 3.0e-4}       # rad/s
+NEAR_CLEAN_DOC = 2.4e-4                                          # rad/s
 
 
 @pytest.fixture(scope="module")
@@ -87,17 +93,17 @@ def test_used_segments_avoid_the_faults(runs, kind):
 
 
 @pytest.mark.parametrize("kind", ["imu", "gps", pytest.param("all", marks=pytest.mark.xfail(
-    strict=True, reason="gyro_bias_y error 3.3e-4 rad/s is 3.04 of its sigma (1.08e-4) on the "
-                        "flight with every fault; the other variants' errors are below 1e-4"))])
+    strict=True, reason="gyro_bias_y error 2.95e-4 rad/s is 3.35 of its sigma (8.8e-5) on the "
+                        "flight with every fault (benchmarks/results/bench_test_flights.md)"))])
 def test_gyro_biases_stay_accurate(runs, kind):
     truth, clean, reports, *_ = runs
     for n in GYRO:
         p = reports[kind]["parameters"][n]
         err = p["value"] - truth[n]["value"]
-        assert p["identifiable"] and abs(err) < 0.001, f"{n}: error {err:.2g}"
+        assert p["identifiable"] and abs(err) <= 2 * DOCUMENTED[kind], f"{n}: error {err:.2g}"
         assert abs(err) < 3.0 * p["sigma"], f"{n}: error {err:.2g}, sigma {p['sigma']:.2g}"
         diff = p["value"] - clean["parameters"][n]["value"]
-        assert abs(diff) < NEAR_CLEAN, f"{n}: {diff:.2g} from the clean flight's"
+        assert abs(diff) <= 2 * NEAR_CLEAN_DOC, f"{n}: {diff:.2g} from the clean flight's"
 
 
 def test_clipped_roll_gain_is_held_not_fitted(runs):

@@ -57,16 +57,26 @@ def _independent(name: str) -> tuple[Calibration, dict]:
 
 
 #: flight -> (gyro-bias limit rad/s, gyro-gain limit, accel-bias x/y limit m/s^2,
-#: altitude noise of the generator m)
-INDEPENDENT_LIMITS = {"fixedwing_raw50": (2.0e-4, 3e-3, 0.03, 0.8),
-                      "multirotor_highres100": (5.0e-5, 5e-3, 0.03, 0.8)}
+#: accel-gain limit, altitude noise of the generator m): twice the largest error of the
+#: class as documented (docs/calibrate.md, "Accuracy on independent flights": 1.1e-4 rad/s,
+#: 0.0011, 0.009 m/s^2 on the fixed wing; 1.4e-5 rad/s, 0.0008, 0.009 m/s^2, 0.004 on the
+#: multirotor), measured by ``python benchmarks/bench_test_flights.py --only independent``
+#: (benchmarks/results/bench_test_flights.md)
+INDEPENDENT_LIMITS = {"fixedwing_raw50": (2.2e-4, 2.2e-3, 0.018, 0.01, 0.8),
+                      "multirotor_highres100": (2.8e-5, 1.6e-3, 0.018, 8e-3, 0.8)}
+#: the parameters each holds at nominal (the same record); a flight holding more fails
+INDEPENDENT_HELD = {"fixedwing_raw50": {"accel_bias_z", "accel_gain_x", "accel_gain_y",
+                                        "accel_gain_z"},
+                    "multirotor_highres100": {"accel_bias_z", "accel_gain_z"}}
 
 
 @pytest.mark.parametrize("name", sorted(INDEPENDENT_LIMITS))
 def test_independent_flight_scored_against_its_truth(name):
     cal, truth = _independent(name)
-    gb, gg, ab, alt_noise = INDEPENDENT_LIMITS[name]
+    gb, gg, ab, ag, alt_noise = INDEPENDENT_LIMITS[name]
     err = _errors(cal, truth)
+    held = {n for n, (_, _, ok) in err.items() if not ok}
+    assert held <= INDEPENDENT_HELD[name], held
     for axis in "xyz":
         e, s, ok = err[f"gyro_bias_{axis}"]
         assert ok, f"gyro_bias_{axis} flagged"
@@ -79,6 +89,8 @@ def test_independent_flight_scored_against_its_truth(name):
             assert abs(e) <= gg, (n, e)
         if n in ("accel_bias_x", "accel_bias_y"):
             assert abs(e) <= ab, (n, e)
+        if n.startswith("accel_gain"):
+            assert abs(e) <= ag, (n, e)
     # the altitude fits to its noise: with a z bias / gain pair the flight cannot separate,
     # the bias is kept as an effective bias (gain held), not dropped with it
     rmse_d = cal.report["fit"]["pos_d"]["rmse"]
@@ -121,8 +133,12 @@ def _jsbsim_calibration(fmt: str) -> tuple[Calibration, dict]:
     return calibrate(str(path), CalibrationOptions(ukf=False)), json.loads(tpath.read_text())
 
 
-#: SI limits on a 150-s JSBSim flight (turns, climbs, doublets; light turbulence)
-JSBSIM_LIMITS = {"gyro_bias": 3.0e-4, "gyro_gain": 8e-3, "accel_bias": 0.08, "accel_gain": 0.015}
+#: SI limits on a 150-s JSBSim flight (turns, climbs, doublets; light turbulence), each at
+#: most twice the largest error of the class over the three formats (2.7e-4 rad/s, 0.0051,
+#: 0.033 m/s^2, 0.0096: ``python benchmarks/bench_test_flights.py --only independent``,
+#: benchmarks/results/bench_test_flights.md); at most 2 parameters held (1 there:
+#: accel_gain_y)
+JSBSIM_LIMITS = {"gyro_bias": 3.0e-4, "gyro_gain": 8e-3, "accel_bias": 0.066, "accel_gain": 0.015}
 
 
 @pytest.mark.parametrize("fmt", ["tlog", "bin", "ulg"])

@@ -1,8 +1,11 @@
 """Honest sigmas: 2-sigma coverage of the gyro biases over noisy simulated flights.
 
 The study (``benchmarks/bench_sigma_coverage.py``, results in
-benchmarks/results/bench_sigma_coverage.md) runs 50 flights; CI runs 8 with fewer IMU
-replays and a looser check.
+benchmarks/results/bench_sigma_coverage.md) runs 50 flights: 98.0 % of the 150 gyro and of
+the 150 accelerometer biases within 2 sigmas (3 outside). CI runs 8 with fewer IMU replays:
+23 of 24 each (``python benchmarks/bench_test_flights.py --only coverage``,
+benchmarks/results/bench_test_flights.md). Both bound the share outside 2 sigmas at twice
+the recorded one.
 """
 
 import numpy as np
@@ -23,11 +26,11 @@ def test_error_model_sigmas_quick():
     z = _study(8, 1000, replays=40)
     gyro = {k: v[:, :3] for k, v in z.items()}
     coverage = {k: float(np.mean(v <= 2)) for k, v in gyro.items()}
-    assert coverage["z_colored"] > 0.75
+    assert np.sum(gyro["z_colored"] > 2) <= 2                  # recorded: 1 of 24
     assert coverage["z_white"] < 0.3
     assert coverage["z_colored"] > coverage["z_residual"] + 0.15
     assert 0.35 < np.median(gyro["z_colored"]) < 1.3 < np.median(gyro["z_residual"])
-    assert np.mean(z["z_colored"][:, 3:] <= 2) > 0.75        # accelerometer biases too
+    assert np.sum(z["z_colored"][:, 3:] > 2) <= 2              # accelerometer biases too
 
 
 @pytest.mark.slow
@@ -38,6 +41,6 @@ def test_error_model_sigmas_cover_the_truth_over_50_flights():
     others = {k: np.mean(z[k][:, :3] <= 2) for k in ("z_residual", "z_white")}
     print(f"2-sigma coverage of gyro biases: error model {coverage:.1%}, residual colour "
           f"{others['z_residual']:.1%}, white {others['z_white']:.1%}")
-    assert 0.85 <= coverage <= 0.99
+    assert 0.96 <= coverage <= 0.99                 # recorded 98.0 %: 3 of 150 outside
     assert 0.5 < np.median(gyro) < 0.9
-    assert np.mean(z["z_colored"][:, 3:] <= 2) >= 0.85
+    assert np.mean(z["z_colored"][:, 3:] <= 2) >= 0.96

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from ukf_flights import synthetic_flight, window
+from ukf_flights import WINDOWS, synthetic_flight, window
 
 from fprlog.errors import InsufficientDataError
 from fprlog.ukf import DEFAULT_PARAMS, run_ukf
@@ -14,6 +14,15 @@ from fprlog.ukf.strapdown import SENSOR_PARAMS
 
 BIASES = tuple(p for p in DEFAULT_PARAMS if "_bias_" in p)
 GYRO = [p for p in BIASES if p.startswith("gyro")]
+
+
+#: the largest gyro-bias error of each window (ukf_flights.WINDOWS), rounded up, as
+#: documented in docs/ukf.md and measured by ``python benchmarks/bench_test_flights.py
+#: --only ukf`` (benchmarks/results/bench_test_flights.md); each axis is bounded at twice it
+#: (the 3-minute flights of benchmarks/bench_ukf.py are documented at 3e-5 and 5.7e-5: these
+#: 60 s windows know less)
+GYRO_DOCUMENTED = {"plane-1": 8e-5, "copter-2": 1.2e-4, "plane-4-two-segments": 1.2e-4,
+                   "plane-1-gps-glitches": 9e-5, "plane-6-airspeed-wind": 1.4e-4}
 
 
 def _check_biases(result, truth, gyro_tol=0.002):
@@ -35,13 +44,12 @@ def _check_nis(result, kinds):
         assert 0.85 <= st.frac_in_95 <= 1.0, (kind, st)
 
 
-@pytest.mark.parametrize("profile,seed,window", [("plane", 1, (40.0, 100.0)),
-                                                 ("copter", 2, (125.0, 185.0))])
-def test_biases_and_consistency_on_simulated_flights(profile, seed, window):
+@pytest.mark.parametrize("name", ["plane-1", "copter-2"])
+def test_biases_and_consistency_on_simulated_flights(name):
     """60 s windows (the copter's holds a full 360 deg yaw turn across +-180 deg)."""
-    prepared, truth = synthetic_flight(profile, seed, t0=window[0], t1=window[1])
+    prepared, truth, _ = window(name)
     result = run_ukf(prepared, params=BIASES)
-    _check_biases(result, truth)
+    _check_biases(result, truth, 2 * GYRO_DOCUMENTED[name])
     _check_nis(result, ("gps_pos", "gps_vel", "attitude"))
     # the smoother carried the information back to the start, where the filter knew nothing
     truth_v = np.array([truth[n] for n in BIASES])
@@ -75,38 +83,35 @@ def test_gps_only_still_bounds_the_biases():
 
 
 def test_segments_share_the_sensor_parameters():
-    prepared, truth = synthetic_flight("plane", 4, t0=0.0, t1=100.0)
-    segs = [(5.0, 35.0), (60.0, 95.0)]
+    prepared, truth, segs = window("plane-4-two-segments")
     result = run_ukf(prepared, segments=segs, params=BIASES)
     assert result.segments == segs
     assert result.times[0] == pytest.approx(5.0) and result.times[-1] == pytest.approx(95.0)
     assert not np.any((result.times > 35.0) & (result.times < 60.0))
-    _check_biases(result, truth)
+    _check_biases(result, truth, 2 * GYRO_DOCUMENTED["plane-4-two-segments"])
     one = run_ukf(prepared, segments=segs[:1], params=BIASES)
     # two segments know the parameters better than the first alone
     assert all(result.parameters[n]["sigma"] < one.parameters[n]["sigma"] for n in BIASES)
 
 
 def test_gps_outliers_are_gated_and_counted():
-    prepared, truth = synthetic_flight("plane", 1, t0=40.0, t1=100.0)
+    prepared, truth, _ = window("plane-1-gps-glitches")
     glitch = np.arange(20, prepared.t_gps.size, 37)
-    prepared.pos_ned[glitch] += np.array([60.0, -45.0, 30.0])
     result = run_ukf(prepared, params=BIASES)
     assert result.nis["gps_pos"].rejected == glitch.size
-    _check_biases(result, truth)
+    _check_biases(result, truth, 2 * GYRO_DOCUMENTED["plane-1-gps-glitches"])
     ungated = run_ukf(prepared, params=BIASES, options={"gate_probability": 0.0})
     assert ungated.nis["gps_pos"].mean_square > 20.0
 
 
 def test_airspeed_with_wind_states():
-    wind = (4.0, -3.0, 0.0)
-    prepared, truth = synthetic_flight("plane", 6, t0=40.0, t1=100.0, airspeed_sigma=0.5,
-                                       wind_ned=wind)
+    prepared, truth, _ = window("plane-6-airspeed-wind")
+    wind = WINDOWS["plane-6-airspeed-wind"]["flight"]["wind_ned"]
     result = run_ukf(prepared, params=BIASES)
     assert "airspeed" in result.nis
     assert 0.5 <= result.nis["airspeed"].mean_square <= 2.0
     np.testing.assert_allclose(result.wind[result.times.size // 2], wind[:2], atol=0.5)
-    _check_biases(result, truth)
+    _check_biases(result, truth, 2 * GYRO_DOCUMENTED["plane-6-airspeed-wind"])
 
 
 def test_as_json_is_the_report_block():

@@ -10,6 +10,7 @@ All twelve sensor parameters are estimated (gains left out would bias the biases
 from __future__ import annotations
 
 import pytest
+from ukf_flights import sim_minute
 
 from fprlog.prepare import prepare
 from fprlog.sim.flight import simulate_flight
@@ -28,14 +29,20 @@ def _run(profile: str, seed: int, noise, duration: float, segment):
     return run_ukf(prepared, segments=segments), truth, sim
 
 
-def _check(result, truth, kinds):
+#: the largest gyro-bias error of each one-minute window (ukf_flights.SIM_MINUTES), rounded
+#: up, as documented in docs/ukf.md and measured by ``python benchmarks/bench_test_flights.py
+#: --only ukf`` (benchmarks/results/bench_test_flights.md); each axis is bounded at twice it
+GYRO_DOCUMENTED = {"plane-3": 9e-5, "copter-4": 3e-4}
+
+
+def _check(result, truth, kinds, gyro_tol=0.002):
     for name in BIASES:
         est = result.parameters[name]
         err = est["value"] - truth[name]
         assert est["identifiable"], name
         assert abs(err) <= 3.0 * est["sigma"], (name, err, est["sigma"])
         if name.startswith("gyro"):
-            assert abs(err) <= 0.002, (name, err)
+            assert abs(err) <= gyro_tol, (name, err)
     for name, est in result.parameters.items():
         if est["identifiable"]:
             assert abs(est["value"] - truth[name]) <= 3.0 * est["sigma"], name
@@ -46,23 +53,24 @@ def _check(result, truth, kinds):
         assert 0.5 <= result.nis[kind].mean_square <= 2.0, (kind, result.nis[kind])
 
 
-@pytest.mark.parametrize("profile,seed,duration,segment,kinds", [
-    # the plane's pitot logs an indicated airspeed with a hidden pressure scale, which the
-    # filter has no state for: it runs on GPS and attitude
-    ("plane", 3, 110.0, (50.0, 110.0), ("gps_pos", "gps_vel", "attitude")),
-    ("copter", 4, 195.0, (135.0, 195.0), ("gps_pos", "gps_vel", "attitude")),
-])
-def test_one_minute_of_simulated_flight_mems_imu(profile, seed, duration, segment, kinds):
-    """One minute (a turn / a yaw spin with steps) with a MEMS-grade IMU."""
-    result, truth, _ = _run(profile, seed, "mems", duration, segment)
-    _check(result, truth, kinds)
+@pytest.mark.parametrize("name", ["plane-3", "copter-4"])
+def test_one_minute_of_simulated_flight_mems_imu(name):
+    """One minute (a turn / a yaw spin with steps) with a MEMS-grade IMU. The plane's pitot
+    logs an indicated airspeed with a hidden pressure scale, which the filter has no state
+    for: it runs on GPS and attitude."""
+    prepared, truth, segments = sim_minute(name)
+    result = run_ukf(prepared, segments=segments)
+    _check(result, truth, ("gps_pos", "gps_vel", "attitude"), 2 * GYRO_DOCUMENTED[name])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("profile,seed", [("plane", 1), ("plane", 5), ("copter", 1),
                                           ("copter", 6)])
 def test_three_minute_flights_study_noise(profile, seed):
-    """Three-minute flights with the source study's IMU noise (0.07 rad/s, 0.12 m/s^2)."""
+    """Three-minute flights with the source study's IMU noise (0.07 rad/s, 0.12 m/s^2).
+    Seed 1 is benchmarks/bench_ukf.py's flight, documented at 9.7e-4 (plane) and 1.1e-3 rad/s
+    (copter) of gyro-bias error (benchmarks/results/bench_ukf.md): the 2e-3 bound is twice
+    that."""
     kinds = ("gps_pos", "gps_vel", "attitude")
     result, truth, _ = _run(profile, seed, 1.0, 180.0, None)
-    _check(result, truth, kinds)
+    _check(result, truth, kinds, gyro_tol=2e-3)
