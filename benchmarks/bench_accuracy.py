@@ -346,9 +346,11 @@ _cal_help: list[str] = []
 
 def flat_earth_args(f: Flight, log: Path) -> list[str]:
     """``--no-earth-rotation`` for a log from a flat, non-rotating-Earth generator (the shared
-    flights, by their README; a truth file saying ``earth_rotation: false``), when fprlog has it."""
+    flights, by their README, but for its JSBSim ones, whose truth names JSBSim and which fly
+    a rotating Earth; a truth file saying ``earth_rotation: false``), when fprlog has it."""
     if f.engine == "shared":
-        flat = True
+        t = json.loads(log.with_name(log.stem + ".truth.json").read_text())
+        flat = "jsbsim" not in str(t.get("generator", "")).lower()
     else:
         flat = json.loads(log.with_name(log.stem + ".truth.json").read_text()).get(
             "earth_rotation", True) is False

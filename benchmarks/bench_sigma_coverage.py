@@ -139,13 +139,12 @@ class DrawnGpsNoise(GpsNoise):
     def sample(self, rng, time, pos, vel, scale=1.0):
         if self.kind == "gm":
             return super().sample(rng, time, pos, vel, scale)
-        n = time.shape[0]
-        wh = np.array([self.pos_white_h, self.pos_white_h, self.pos_white_v])
+        white = GpsNoise(pos_white_h=self.pos_white_h, pos_white_v=self.pos_white_v,
+                         wander_h=0.0, wander_v=0.0, vel_white_h=self.vel_white_h,
+                         vel_white_v=self.vel_white_v, latency=self.latency)
+        p, v = white.sample(rng, time, pos, vel, scale)
         lv = np.array([self.wander_h, self.wander_h, self.wander_v])
-        vw = np.array([self.vel_white_h, self.vel_white_h, self.vel_white_v])
-        p = pos + scale * (wh * rng.standard_normal((n, 3))
-                           + random_walk(rng, time, lv, self.wander_tau))
-        return p, vel + scale * vw * rng.standard_normal((n, 3))
+        return p + scale * random_walk(rng, time, lv, self.wander_tau), v
 
 
 def _log_uniform(rng: np.random.Generator, lo: float, hi: float, size=None):

@@ -265,3 +265,18 @@ def test_markdown_from_a_recorded_json(tmp_path):
     text = md.read_text()
     assert text.startswith("# recorded\n- date and machine: then\n- Markdown rendered again from ")
     assert "(no flight re-run" in text and "| own fixed_wing | gyro_bias | 1 |" in text
+
+
+def test_shared_jsbsim_flights_keep_the_earth_rotation(tmp_path, monkeypatch):
+    """The shared folder's older flights come from a flat, non-rotating Earth; its JSBSim
+    flights (truth ``generator`` naming JSBSim) from a rotating one: only the first get
+    ``--no-earth-rotation``."""
+    monkeypatch.setattr(bench, "_cal_help", ["  --no-earth-rotation  ..."])
+    for stem, generator, flat in (("old", None, True),
+                                  ("jsb", "JSBSim 1.3.3 flight dynamics, own autopilot", False)):
+        log = tmp_path / f"{stem}.tlog"
+        log.write_bytes(b"")
+        truth = {} if generator is None else {"generator": generator}
+        (tmp_path / f"{stem}.truth.json").write_text(json.dumps(truth))
+        f = bench.Flight(engine="shared", model=stem, vehicle="fixed_wing")
+        assert bench.flat_earth_args(f, log) == (["--no-earth-rotation"] if flat else [])
