@@ -21,6 +21,12 @@ in a fresh process. Variants:
 * ``calm``: no turbulence.
 
 For each: the gyro-bias errors against the truth, their reported 1-sigma and |error|/sigma.
+``--frame-check`` instead compares the engine's truth gyro (JSBSim's inertial rates
+``velocities/{pi,qi,ri}-rad_sec``) over a flight of ``--minutes`` with what the truth
+trajectory implies: the body rate relative to the local-level frame (from the logged truth
+attitude, differentiated) plus ``C_bn^T (omega_ie^n + omega_en^n)``, the Earth rate and the
+transport rate at the aircraft's position (Titterton & Weston 2004, eq. 3.51); the mean
+difference per axis says whether the gyro's frame or Earth-rate terms are off.
 The results file records date, commit, machine and load.
 """
 
@@ -100,6 +106,40 @@ def run(name: str, minutes: float, folder: Path) -> dict:
     return res
 
 
+def frame_check(minutes: float) -> list[str]:
+    """Markdown rows: truth gyro minus the rate the trajectory implies, mean and sd per axis,
+    with and without the Earth and transport rates."""
+    from fprlog.geodesy import ned2geodetic
+    from fprlog.rotations import euler2dcm
+    from fprlog.sim.jsbsim_engine import simulate_jsbsim_flight
+
+    fl = simulate_jsbsim_flight("c172p", seed=SEED, duration_s=minutes * 60.0, imu_rate=RATE)
+    tr = fl.trajectory
+    t, dcm = tr.time, euler2dcm(tr.euler)                     # body -> local NED
+    lat, _, h = ned2geodetic(tr.pos_ned[:, 0], tr.pos_ned[:, 1], tr.pos_ned[:, 2], *tr.ref)
+    la = np.radians(np.asarray(lat))
+    omega, a, e2 = 7.292115e-5, 6378137.0, 6.69437999014e-3
+    rn = a / np.sqrt(1 - e2 * np.sin(la) ** 2)
+    rm = rn * (1 - e2) / (1 - e2 * np.sin(la) ** 2)
+    vn, ve = tr.vel_ned[:, 0], tr.vel_ned[:, 1]
+    w_ie = np.column_stack([omega * np.cos(la), np.zeros_like(la), -omega * np.sin(la)])
+    w_en = np.column_stack([ve / (rn + h), -vn / (rm + h), -ve * np.tan(la) / (rn + h)])
+    skew = np.einsum("kji,kjl->kil", dcm, np.gradient(dcm, t, axis=0))   # C^T dC/dt
+    w_nb = np.column_stack([skew[:, 2, 1], skew[:, 0, 2], skew[:, 1, 0]])
+    body = lambda w: np.einsum("kji,kj->ki", dcm, w)              # noqa: E731
+    inner = slice(5, -5)                                          # the gradient's ends
+    out = [f"Truth gyro minus the implied rate, {minutes:g} min, mean (sd) per axis, rad/s "
+           f"(latitude {tr.ref[0]:.2f} deg):", "",
+           "| implied rate | x | y | z |", "|---|---|---|---|"]
+    for label, w in (("w_nb + C^T (w_ie + w_en)", w_nb + body(w_ie + w_en)),
+                     ("w_nb + C^T w_ie (no transport rate)", w_nb + body(w_ie)),
+                     ("w_nb (no Earth rate)", w_nb)):
+        d = (tr.gyro - w)[inner]
+        out.append(f"| {label} | " + " | ".join(
+            f"{m:+.2e} ({sd:.1e})" for m, sd in zip(d.mean(0), d.std(0))) + " |")
+    return out
+
+
 def rows(results: list[dict], minutes: float) -> list[str]:
     out = []
     for r in results:
@@ -118,7 +158,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default=DEFAULT_VARIANTS)
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--append", action="store_true", help="add the rows to --out")
+    ap.add_argument("--frame-check", action="store_true",
+                    help="the truth gyro against the trajectory's rates instead of calibrations")
     args = ap.parse_args(argv)
+    if args.frame_check:
+        cmd = "python benchmarks/bench_gyro_z_levelling.py " + " ".join(
+            sys.argv[1:] if argv is None else argv)
+        body = ["", f"- {machine_line()}; fprlog {fprlog_commit()}; `{cmd.strip()}`", "",
+                *frame_check(args.minutes)]
+        old = args.out.read_text().rstrip("\n") + "\n" if args.append and args.out.exists() \
+            else "# The JSBSim c172p gyro-z error against what the simulator writes (issue 30)\n"
+        args.out.write_text(old + "\n".join(body) + "\n", encoding="utf-8")
+        print("\n".join(body))
+        return 0
     names = [v.strip() for v in args.variants.split(",") if v.strip()]
     for n in names:
         variant_kwargs(n)                  # unknown names fail before any flight

@@ -2,7 +2,8 @@
 
 Run: ``python benchmarks/bench_sigma_coverage.py [--flights 50] [--profile m3]
 [--segments 2] [--rate 50] [--replays 100] [--only imu|attitude|gps|white]
-[--models prior,gm,walk] [--shared] [--quick] [--json FILE] [--out FILE.md]``. Each flight has random MEMS-range sensor errors, MEMS IMU
+[--models prior,gm,walk] [--shared] [--shared-pattern GLOB] [--calibrate-args ARGS]
+[--quick] [--json FILE] [--out FILE.md]``. Each flight has random MEMS-range sensor errors, MEMS IMU
 noise and the simulator's default GPS (white + Gauss-Markov wander), attitude
 (Gauss-Markov + white) and airspeed noise; all 12 IMU parameters and the
 segments' initial states are fitted (:func:`fprlog.sim.simdata.sigma_trial`).
@@ -186,7 +187,7 @@ def class_coverage(z: np.ndarray, names) -> dict[str, dict]:
     return out
 
 
-def shared_z(log: Path) -> dict:
+def shared_z(log: Path, extra: tuple[str, ...] = ()) -> dict:
     """One shared flight through ``fprlog calibrate --json --no-ukf``: (estimate - truth) /
     sigma per parameter reported identifiable, NaN for a held one. A generator whose truth
     names JSBSim flies a rotating Earth; the others a flat, non-rotating one (their
@@ -196,7 +197,7 @@ def shared_z(log: Path) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "r.json"
         cmd = [sys.executable, "-m", "fprlog", "calibrate", str(log), "--json", str(out),
-               "--no-ukf", "-q"] + (["--no-earth-rotation"] if flat else [])
+               "--no-ukf", "-q", *extra] + (["--no-earth-rotation"] if flat else [])
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=str(REPO))
         if not out.exists():
             return {"flight": log.stem, "error": (proc.stderr.strip().splitlines() or ["?"])[-1]}
@@ -237,7 +238,7 @@ def independence(args) -> str:
     replays = args.replays if args.replays is not None else (40 if args.quick else None)
     t0 = time.perf_counter()
     rows, record = [], {"own": {}, "shared": []}
-    for model in models:
+    for model in models if flights else ():
         zs, drawn = [], []
         for k in range(flights):
             seed = args.seed0 + k
@@ -253,15 +254,18 @@ def independence(args) -> str:
         print(f"bench_sigma_coverage: {model} done ({time.perf_counter() - t0:.0f} s)",
               file=sys.stderr, flush=True)
     if args.shared or args.quick:
-        logs = sorted(SHARED.glob("jsbsim_*.tlog")) if args.quick else sorted(SHARED.glob("*.tlog"))
-        runs = [shared_z(p) for p in logs if p.with_name(p.stem + ".truth.json").is_file()]
+        pattern = args.shared_pattern or ("jsbsim_*.tlog" if args.quick else "*.tlog")
+        extra = tuple(args.calibrate_args.split())
+        runs = [shared_z(p, extra) for p in sorted(SHARED.glob(pattern))
+                if p.with_name(p.stem + ".truth.json").is_file()]
         record["shared"] = runs
         for r in runs:
             if "error" in r:
                 rows.append((f"shared {r['flight']}: {r['error']}", 1, None))
             else:
                 rows.append((f"shared {r['flight']} ({'rotating' if r['earth'] else 'flat'} "
-                             "Earth; identifiable only)", 1,
+                             "Earth; identifiable only"
+                             + (f"; `{args.calibrate_args}`" if extra else "") + ")", 1,
                              class_coverage(np.array([r["z"]]), r["names"])))
         ok = [r for r in runs if "error" not in r]
         if len(ok) > 1:
@@ -271,11 +275,12 @@ def independence(args) -> str:
     cmd = "python benchmarks/bench_sigma_coverage.py " + " ".join(sys.argv[1:])
     lines = [f"# Sigma coverage on noise the estimator did not assume{' (QUICK)' if args.quick else ''}",
              "", f"- {machine_line()}; fprlog {fprlog_commit()}", f"- command: `{cmd.strip()}`",
-             f"- own simulator: profile {args.profile}, {args.segments} segment(s), IMU "
-             f"{args.rate:g} Hz, seeds {args.seed0}-{args.seed0 + flights - 1}, "
-             f"{replays or 'default'} IMU replays, all 12 IMU parameters fitted; the error "
-             "model keeps its default priors (attitude 0.2 / 0.2 / 1.0 deg, 30 s; GPS wander "
-             "1 / 1.5 m, 120 s) and estimates the levels from the residuals",
+             (f"- own simulator: profile {args.profile}, {args.segments} segment(s), IMU "
+              f"{args.rate:g} Hz, seeds {args.seed0}-{args.seed0 + flights - 1}, "
+              f"{replays or 'default'} IMU replays, all 12 IMU parameters fitted; the error "
+              "model keeps its default priors (attitude 0.2 / 0.2 / 1.0 deg, 30 s; GPS wander "
+              "1 / 1.5 m, 120 s) and estimates the levels from the residuals" if flights
+              else "- own simulator: no flights (--flights 0)"),
              f"- error models: prior = the simulator's defaults (the priors); gm = Gauss-Markov "
              f"with levels x{LEVEL_FACTOR[0]:g}-{LEVEL_FACTOR[1]:g} the defaults per axis and "
              f"tau {TAU_S[0]:g}-{TAU_S[1]:g} s (log-uniform, per flight); walk = random walks "
@@ -310,6 +315,11 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true",
                     help="every model, 8 flights each, 40 replays, the shared JSBSim flights")
     ap.add_argument("--json", default=None, help="per-flight z values (with --models)")
+    ap.add_argument("--shared-pattern", default=None,
+                    help="which shared flights [*.tlog; --quick: jsbsim_*.tlog]")
+    ap.add_argument("--calibrate-args", default="",
+                    help="extra fprlog calibrate arguments for the shared flights (a diagnosis: "
+                    "e.g. '--outputs position,velocity')")
     args = ap.parse_args()
     if args.models or args.shared or args.quick:
         text = independence(args)
