@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -163,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.frame_check:
         cmd = "python benchmarks/bench_gyro_z_levelling.py " + " ".join(
-            sys.argv[1:] if argv is None else argv)
+            map(shlex.quote, sys.argv[1:] if argv is None else argv))
         body = ["", f"- {machine_line()}; fprlog {fprlog_commit()}; `{cmd.strip()}`", "",
                 *frame_check(args.minutes)]
         old = args.out.read_text().rstrip("\n") + "\n" if args.append and args.out.exists() \
@@ -181,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
                   flush=True)
             results.append(run(n, args.minutes, Path(tmp)))
     cmd = "python benchmarks/bench_gyro_z_levelling.py " + " ".join(
-        sys.argv[1:] if argv is None else argv)
+        map(shlex.quote, sys.argv[1:] if argv is None else argv))
     block = ["", f"- {machine_line()}; fprlog {fprlog_commit()}; `{cmd.strip()}`", ""]
     if args.append and args.out.exists():
         text = args.out.read_text().rstrip("\n") + "\n" + "\n".join(block + [

@@ -43,6 +43,7 @@ import datetime
 import json
 import math
 import os
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -272,7 +273,7 @@ def independence(args) -> str:
             rows.append(("shared, all", len(ok), class_coverage(
                 np.array([r["z"] for r in ok]), IMU_PARAMS)))
     elapsed = time.perf_counter() - t0
-    cmd = "python benchmarks/bench_sigma_coverage.py " + " ".join(sys.argv[1:])
+    cmd = "python benchmarks/bench_sigma_coverage.py " + " ".join(map(shlex.quote, sys.argv[1:]))
     lines = [f"# Sigma coverage on noise the estimator did not assume{' (QUICK)' if args.quick else ''}",
              "", f"- {machine_line()}; fprlog {fprlog_commit()}", f"- command: `{cmd.strip()}`",
              (f"- own simulator: profile {args.profile}, {args.segments} segment(s), IMU "
