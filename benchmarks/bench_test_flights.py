@@ -118,11 +118,15 @@ def ukf_group() -> list[str]:
         prepared, truth, segs = window(name)
         r = run_ukf(prepared, segments=segs, params=biases)
         out += _rows(f"synthetic {name}", r.parameters, truth, biases)
+    held = []
     for name in SIM_MINUTES:
         prepared, truth, segs = sim_minute(name)
         r = run_ukf(prepared, segments=segs)
         out += _rows(f"simulator {name}", r.parameters, truth, biases)
-    return out
+        held.append(f"- simulator {name}: held (not identifiable) "
+                    + (", ".join(n for n, p in r.parameters.items() if not p["identifiable"])
+                       or "none"))
+    return out + ["", *held]
 
 
 def real_group() -> list[str]:
