@@ -33,6 +33,8 @@ def _run(profile: str, seed: int, noise, duration: float, segment):
 #: up, as documented in docs/ukf.md and measured by ``python benchmarks/bench_test_flights.py
 #: --only ukf`` (benchmarks/results/bench_test_flights.md); each axis is bounded at twice it
 GYRO_DOCUMENTED = {"plane-3": 9e-5, "copter-4": 3e-4}
+#: the parameters each window holds (the same record): holding more fails
+HELD = {"plane-3": {"accel_gain_x"}, "copter-4": {"accel_gain_x", "accel_gain_y"}}
 
 
 def _check(result, truth, kinds, gyro_tol=0.002):
@@ -61,6 +63,8 @@ def test_one_minute_of_simulated_flight_mems_imu(name):
     prepared, truth, segments = sim_minute(name)
     result = run_ukf(prepared, segments=segments)
     _check(result, truth, ("gps_pos", "gps_vel", "attitude"), 2 * GYRO_DOCUMENTED[name])
+    held = {n for n, est in result.parameters.items() if not est["identifiable"]}
+    assert held <= HELD[name], held
 
 
 @pytest.mark.slow
