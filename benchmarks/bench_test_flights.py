@@ -70,12 +70,23 @@ def calibrate_group() -> list[str]:
     out = ["## Issue 8's acceptance flights (tests/test_calibrate.py)", "",
            "`calibrate(LOG, CalibrationOptions(ukf=False))` (the UKF does not change the "
            "estimates).", "", *HEAD]
+    notes = []
     for name in ("plane", "copter_cal", "copter"):
         path, truth = simulated_log(name)
         rep = calibrate(str(path), CalibrationOptions(ukf=False)).report
         t = {k: v["value"] for k, v in truth["parameters"].items()}
         out += _rows(name, rep["parameters"], t, IMU_PARAMS)
-    return out
+        air, pitot = rep.get("air_data") or {}, (truth.get("air_data") or {}).get("pitot")
+        ratio = ((air.get("airspeed") or {}).get("ratio") or {})
+        if pitot and ratio.get("estimate") is not None:
+            tw = truth["air_data"]["wind_ned_mps"]
+            w = air["wind"]
+            werr = math.hypot(w["wind_n"]["value"] - tw[0], w["wind_e"]["value"] - tw[1])
+            notes.append(f"- {name}: {ratio['parameter']} error "
+                         f"{100 * (ratio['estimate'] / pitot['ratio_true'] - 1):+.2f} % "
+                         f"(1-sigma {100 * ratio['sigma'] / pitot['ratio_true']:.2f} %), "
+                         f"wind error {werr:.2f} m/s against the steady wind")
+    return out + (["", *notes] if notes else [])
 
 
 def faults_group() -> list[str]:
@@ -212,22 +223,44 @@ def main(argv: list[str] | None = None) -> int:
     if bad:
         print(f"bench_test_flights: unknown group {bad[0]!r}", file=sys.stderr)
         return 2
-    lines = ["# The accuracy tests' flights: errors against the truth", "",
-             f"- {machine_line()}; fprlog {fprlog_commit()}",
-             f"- command: `python benchmarks/bench_test_flights.py"
-             + (f" --only {','.join(groups)}" if groups != list(GROUPS) else "") + "`"]
+    run_line = (f"- {machine_line()}; fprlog {fprlog_commit()}; `python "
+                f"benchmarks/bench_test_flights.py"
+                + (f" --only {','.join(groups)}" if groups != list(GROUPS) else "") + "`")
     fns = {"calibrate": calibrate_group, "faults": faults_group, "ukf": ukf_group,
            "real": real_group, "independent": independent_group,
            "coverage": coverage_group}
+    blocks = sections(args.out.read_text()) if args.out.exists() else {}
     for g in groups:
         t0 = time.perf_counter()
         print(f"bench_test_flights: {g} ...", file=sys.stderr, flush=True)
         body = fns[g]()
-        lines += ["", *body, "", f"({g}: {time.perf_counter() - t0:.0f} s)"]
+        blocks[g] = [f"<!-- group: {g} -->", body[0], "", run_line, *body[1:], "",
+                     f"({g}: {time.perf_counter() - t0:.0f} s)", f"<!-- end: {g} -->"]
+    lines = ["# The accuracy tests' flights: errors against the truth", "",
+             "Each section names the run that wrote it (`--only` re-runs some and keeps "
+             "the others)."]
+    for g in GROUPS:
+        if g in blocks:
+            lines += ["", *blocks[g]]
     text = "\n".join(lines) + "\n"
     args.out.write_text(text, encoding="utf-8")
     print(text)
     return 0
+
+
+def sections(text: str) -> dict[str, list[str]]:
+    """The group blocks of a results file written by :func:`main` (pure): name -> lines,
+    markers included; a file without markers has none."""
+    out, cur = {}, None
+    for ln in text.splitlines():
+        if ln.startswith("<!-- group: "):
+            cur = ln[len("<!-- group: "):-len(" -->")]
+            out[cur] = []
+        if cur is not None:
+            out[cur].append(ln)
+        if ln.startswith("<!-- end: "):
+            cur = None
+    return out
 
 
 if __name__ == "__main__":
