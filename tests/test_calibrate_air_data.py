@@ -95,7 +95,10 @@ def test_warnings_name_what_the_flight_could_not_give():
 def test_simulated_pitot_ratio_and_wind_against_the_truth():
     """The 3-minute simulated plane tlog (VFR_HUD indicated airspeed from a pitot with a
     hidden ratio and zero offset, SCALED_PRESSURE for the density): the ARSPD_RATIO estimate
-    within 3 sigma and 1 % of the true ratio, the wind within 0.3 m/s (issue 22's targets)."""
+    within 3 sigma and 1 % of the true ratio, the wind within 0.3 m/s (issue 22's targets),
+    and both within twice their documented errors on this flight (docs/calibrate.md,
+    "Accuracy (measured)": ratio 0.15 %, wind 0.02 m/s, measured +0.14 % and 0.01 m/s by
+    ``python benchmarks/bench_test_flights.py --only calibrate``)."""
     from calibrate_cases import simulated_calibration, simulated_log
 
     _, truth = simulated_log("plane")
@@ -107,6 +110,7 @@ def test_simulated_pitot_ratio_and_wind_against_the_truth():
     assert ratio["logged"] == pytest.approx(pitot["ratio_logged"])
     err = ratio["estimate"] - pitot["ratio_true"]
     assert abs(err) <= 3 * ratio["sigma"] and abs(err) <= 0.01 * pitot["ratio_true"]
+    assert abs(err) <= 2 * 0.0015 * pitot["ratio_true"]
     wn, we = air["wind"]["wind_n"]["value"], air["wind"]["wind_e"]["value"]
     tw = truth["air_data"]["wind_ned_mps"]
-    assert math.hypot(wn - tw[0], we - tw[1]) <= 0.3                      # m/s
+    assert math.hypot(wn - tw[0], we - tw[1]) <= min(0.3, 2 * 0.02)       # m/s
