@@ -12,6 +12,8 @@ from pathlib import Path
 
 import click
 
+from fprlog.cli._options import check_outputs
+from fprlog.cli.sections import SectionedCommand
 from fprlog.sim.profiles import PROFILE_NAMES
 
 __all__ = ["simulate"]
@@ -20,6 +22,15 @@ __all__ = ["simulate"]
 #: CLI loads without importing the engine)
 JSBSIM_AIRCRAFT = ("c172p", "c172x", "J3Cub", "F450")
 TURBULENCE_LEVELS = ("none", "light", "moderate")
+#: ``--help``'s sections
+SECTIONS = (
+    ("Flight", ["engine", "profile", "aircraft", "turbulence", "seed", "duration", "wind",
+                "rest_s"]),
+    ("IMU", ["noise", "imu_rate", "errors", "error_ranges", "bias_drift", "gyro_bias_ramp"]),
+    ("GPS, attitude and air data", ["gps_rate", "att_rate", "gps_latency", "aux_noise",
+                                    "pressure_scale", "offset_pa", "noise_pa", "vanes"]),
+    ("Output", ["fmt", "imu_message"]),
+)
 
 
 def _floats(value: str | None, n: tuple[int, ...], what: str):
@@ -53,6 +64,21 @@ def _ramp(ctx, param, value: str | None):
     if parts is not None and not all(abs(v) < float("inf") for v in parts):
         raise click.BadParameter(f"expected finite values, got {value!r}")
     return parts
+
+
+def _vec3(ctx, param, value: str | None):
+    parts = _floats(value, (3,), "X,Y,Z in mGauss")
+    if parts is not None and not all(abs(v) < float("inf") for v in parts):
+        raise click.BadParameter(f"expected finite values, got {value!r}")
+    return parts
+
+
+def _soft_iron(ctx, param, value: str | None):
+    parts = _floats(value, (6,), "XX,YY,ZZ,XY,XZ,YZ (the symmetric matrix's six entries)")
+    if parts is None:
+        return None
+    xx, yy, zz, xy, xz, yz = parts
+    return ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
 
 
 def _noise(ctx, param, value: str | None):
@@ -108,7 +134,7 @@ def _finite(ctx, param, value):
     return value
 
 
-@click.command("simulate")
+@click.command("simulate", cls=SectionedCommand, sections=SECTIONS)
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--engine", type=click.Choice(["own", "jsbsim"], case_sensitive=False),
               default="own", show_default=True,
@@ -116,7 +142,9 @@ def _finite(ctx, param, value):
                    "physics on a rotating WGS-84 Earth, flown by an autopilot (--aircraft).")
 @click.option("--profile", "profile", default=None,
               type=click.Choice(PROFILE_NAMES, case_sensitive=False),
-              help="Own engine: the study's m1, m2, m3, or the longer plane / copter flights.")
+              help="Own engine: the study's m1, m2, m3, or the longer plane, copter and "
+                   "copter_cal (the copter flight with vertical pumps: the multirotor "
+                   "calibration flight) flights.")
 @click.option("--aircraft", default=None,
               type=click.Choice(JSBSIM_AIRCRAFT, case_sensitive=False),
               help="JSBSim engine: the aircraft model [default: c172p].")
@@ -126,7 +154,8 @@ def _finite(ctx, param, value):
 @click.option("--seed", type=int, required=True, help="Seeds every random draw.")
 @click.option("--noise", default=None, callback=_noise,
               help="IMU white noise: K x the study's sigmas (0.07 rad/s, 0.12 m/s^2), or "
-                   "'mems' [default: 1 with the own engine, mems with jsbsim].")
+                   "'mems' (0.003 rad/s, 0.03 m/s^2) [default: 1 with the own engine, mems "
+                   "with jsbsim].")
 @click.option("--imu-rate", type=float, default=None, callback=_positive,
               help="IMU rate, Hz [default: 20 for m1-m3, 50 for plane/copter and jsbsim].")
 @click.option("--gps-rate", type=float, default=5.0, show_default=True, callback=_positive,
@@ -175,6 +204,27 @@ def _finite(ctx, param, value):
 @click.option("--gyro-bias-ramp", default=None, callback=_ramp, metavar="X,Y,Z",
               help="Linear gyro-bias change over the log, rad/s per s per axis (zero at "
                    "the flight's start) [default: 0].")
+@click.option("--no-compass", "no_compass", is_flag=True,
+              help="Fit no magnetometer (the tlog's compass fields then hold the error-free "
+                   "field, as before compasses were simulated).")
+@click.option("--compass-errors", type=click.Choice(["random", "none"], case_sensitive=False),
+              default="random", show_default=True,
+              help="The compass's hidden errors: seeded (hard iron +-250 mGauss, soft iron "
+                   "1 +- 0.06 / +-0.03, motor +-40 mGauss per throttle) or none (noise only); "
+                   "the options below set single parts.")
+@click.option("--compass-hard-iron", default=None, callback=_vec3, metavar="X,Y,Z",
+              help="The compass's hidden hard iron b, mGauss (body FRD).")
+@click.option("--compass-soft-iron", default=None, callback=_soft_iron,
+              metavar="XX,YY,ZZ,XY,XZ,YZ", help="The compass's hidden soft iron A (symmetric).")
+@click.option("--compass-motor", default=None, callback=_vec3, metavar="X,Y,Z",
+              help="The compass's hidden motor interference c, mGauss per unit of throttle.")
+@click.option("--compass-noise", type=float, default=None, callback=_non_negative,
+              metavar="MGAUSS", help="The compass's white noise, mGauss [default: 1.5].")
+@click.option("--compass-in-effect", type=click.Choice(["stale", "exact", "none"],
+                                                       case_sensitive=False),
+              default="stale", show_default=True,
+              help="The COMPASS_* calibration the autopilot applies in flight (and the log "
+                   "records): the exact one perturbed, the exact one, or none.")
 @click.option("--imu-message", type=click.Choice(["raw", "highres"], case_sensitive=False),
               default="raw", show_default=True,
               help="tlog IMU message: RAW_IMU (milli-g, mrad/s) or HIGHRES_IMU (float SI units).")
@@ -182,10 +232,11 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              turbulence: str | None, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
              pressure_scale, offset_pa, noise_pa, vanes, rest_s, gyro_bias_ramp,
-             imu_message) -> None:
+             no_compass, compass_errors, compass_hard_iron, compass_soft_iron, compass_motor,
+             compass_noise, compass_in_effect, imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import AirspeedNoise, GpsNoise
-    from fprlog.sim.writers import check_format_holds, format_from_path, write_log
+    from fprlog.sim.writers import check_format_holds, format_from_path, truth_path, write_log
 
     engine = engine.lower()
     if engine == "own":
@@ -200,8 +251,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
             fmt = format_from_path(out)
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint="OUT") from None
-    if not out.parent.resolve().is_dir():
-        raise click.BadParameter(f"{out}: directory {out.parent} does not exist", param_hint="OUT")
+    check_outputs(("OUT", out), ("OUT's truth file", truth_path(out)))
     if imu_message.lower() != "raw" and fmt.lower() != "tlog":
         raise click.UsageError("--imu-message is for tlog output only")
     check_format_holds(fmt.lower(), vanes=vanes)
@@ -218,6 +268,9 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
     extra["vanes"] = vanes
     if noise_pa is not None:
         extra["airspeed_noise"] = AirspeedNoise(pressure_sigma=noise_pa)
+    extra["compass"] = None if no_compass else _compass_spec(
+        compass_errors.lower(), compass_hard_iron, compass_soft_iron, compass_motor,
+        compass_noise, compass_in_effect.lower())
     try:
         if engine == "own":
             from fprlog.sim.flight import simulate_flight
@@ -256,6 +309,9 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
     click.echo(f"wrote {log_path} ({fmt.lower()}, {size / 1e6:.2f} MB): {what}, "
                f"{t['duration_s']:g} s, {t['imu_samples']} IMU samples at "
                f"{t['rates_hz']['imu']:g} Hz")
+    if engine == "own" and noise is None:
+        click.echo("IMU noise: the source study's (0.07 rad/s, 0.12 m/s^2 per sample, 23 and 4 "
+                   "times a MEMS IMU's); --noise mems gives a MEMS-grade IMU")
     if t.get("rest_windows"):
         spans = ", ".join(f"{a:g}-{b:g} s" for a, b in t["rest_windows"])
         click.echo(f"rest on the ground at {spans} (log clock), {t['rest']['gap_s']:g} s "
@@ -265,4 +321,28 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
         click.echo(f"pitot: hidden pressure scale {pit['pressure_scale']:.4f} (indicated "
                    f"airspeed x {pit['airspeed_scale']:.4f}), offset {pit['offset_pa']:+.2f} Pa"
                    + (", vanes with hidden biases and scales" if t["air_data"]["vanes"] else ""))
+    mag = t.get("mag")
+    if mag is not None:
+        click.echo("compass: hidden hard iron " + _vec_text(mag["b_mgauss"]) + " mGauss, soft "
+                   "iron diagonal " + _vec_text([mag["A"][i][i] for i in range(3)], "{:.3f}")
+                   + ", motor " + _vec_text(mag["c_mgauss_per_throttle"])
+                   + " mGauss per throttle; field " + _vec_text(mag["field_ned_mgauss"])
+                   + f" mGauss NED ({mag['field_source'].split(' (')[0]})")
     click.echo(f"wrote {truth_path} (true sensor errors and noise levels)")
+
+
+def _vec_text(v, fmt: str = "{:.1f}") -> str:
+    return "(" + ", ".join(fmt.format(x) for x in v) + ")"
+
+
+def _compass_spec(errors: str, hard_iron, soft_iron, motor, noise, in_effect: str) -> dict:
+    """The ``compass`` argument of the engines from the --compass-* options."""
+    spec: dict = {"in_effect": in_effect}
+    if errors == "none":
+        spec.update(soft_iron=((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)),
+                    hard_iron_mgauss=(0.0, 0.0, 0.0), motor_mgauss_per_throttle=(0.0, 0.0, 0.0))
+    for key, value in (("hard_iron_mgauss", hard_iron), ("soft_iron", soft_iron),
+                       ("motor_mgauss_per_throttle", motor), ("noise_mgauss", noise)):
+        if value is not None:
+            spec[key] = value
+    return spec

@@ -57,7 +57,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import fftconvolve, lfilter
+import scipy.fft
+
+from fprlog.jit import njit
 
 __all__ = [
     "Covariance",
@@ -263,6 +265,31 @@ def _prior_information(J: np.ndarray, groups: list[slice]) -> np.ndarray:
     return Jo.T @ Jo
 
 
+def _convolve_full(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Full linear convolution along axis 0 by real FFTs (``b`` 1-D, ``a`` 1-D or 2-D).
+
+    The same numbers as ``scipy.signal.fftconvolve(a, b[:, None], mode="full", axes=0)``
+    to rounding; ``scipy.fft`` alone, because importing ``scipy.signal`` costs a second.
+    """
+    n = a.shape[0] + b.shape[0] - 1
+    nfft = scipy.fft.next_fast_len(n, real=True)
+    fb = scipy.fft.rfft(b, nfft)
+    fa = scipy.fft.rfft(a, nfft, axis=0)
+    return scipy.fft.irfft(fa * (fb if a.ndim == 1 else fb[:, None]), nfft, axis=0)[:n]
+
+
+def _ar1_anticausal(J: np.ndarray, phi: float) -> np.ndarray:
+    """``G[t] = J[t] + phi G[t + 1]`` along axis 0 (``G[N-1] = J[N-1]``): the anti-causal
+    AR(1) filter, as the FFT convolution with its impulse response ``phi^k``, cut where
+    ``phi^k`` falls below 1e-17 (exact to rounding)."""
+    n = J.shape[0]
+    if phi <= 0.0:
+        return J.copy()
+    k = int(min(n, np.ceil(np.log(1e-17) / np.log(phi)) + 1))
+    h = phi ** np.arange(k)
+    return _convolve_full(J[::-1], h)[:n][::-1]
+
+
 def correlation_length(v: np.ndarray, *, threshold: float = 0.05, max_frac: float = 0.25) -> int:
     """Lag (samples) at which the residual autocorrelation first falls below ``threshold``.
 
@@ -284,7 +311,7 @@ def correlation_length(v: np.ndarray, *, threshold: float = 0.05, max_frac: floa
     if n < 4:
         return 0
     v = v - v.mean()
-    acf = fftconvolve(v, v[::-1], mode="full")[n - 1:]
+    acf = _convolve_full(v, v[::-1])[n - 1:]
     if acf[0] <= 0:
         return 0
     rho = acf / acf[0]
@@ -327,16 +354,16 @@ def _hac_middle(Jg: np.ndarray, v: np.ndarray, lag: int | None,
     e = v.copy()
     e[1:] = v[1:] - phi * v[:-1]
     e[0] = v[0] * np.sqrt(max(1.0 - phi * phi, 1e-6))
-    G = lfilter([1.0], [1.0, -phi], Jg[::-1], axis=0)[::-1]
+    G = _ar1_anticausal(Jg, phi)
     L = correlation_length(e, threshold=threshold) if lag is None else int(min(lag, n - 1))
     r0 = float(e @ e) / n
     if L == 0 or r0 <= 0:
         mid, rho_sum = r0 * (G.T @ G), 1.0
     else:
-        full = fftconvolve(e, e[::-1], mode="full")[n - 1: n + L] / n
+        full = _convolve_full(e, e[::-1])[n - 1: n + L] / n
         h_half = full * (1.0 - np.arange(L + 1) / (L + 1.0))
         kernel = np.concatenate([h_half[:0:-1], h_half])
-        mid = G.T @ fftconvolve(G, kernel[:, None], mode="same", axes=0)
+        mid = G.T @ _convolve_full(G, kernel)[L:L + n]   # the "same" part (kernel 2L + 1)
         rho_sum = max(float(kernel.sum()) / r0, 1.0)
     tau = rho_sum * (1.0 + phi) / (1.0 - phi)
     return 0.5 * (mid + mid.T), tau, L
@@ -360,13 +387,27 @@ def exp_correlation_apply(G: np.ndarray, time: np.ndarray, tau: float) -> np.nda
     """
     G = np.asarray(G, float)
     a = np.exp(-np.diff(np.asarray(time, float)) / float(tau))
-    f = G.copy()
-    b = G.copy()
-    for i in range(1, G.shape[0]):
-        f[i] += a[i - 1] * f[i - 1]
-    for i in range(G.shape[0] - 2, -1, -1):
-        b[i] += a[i] * b[i + 1]
-    return f + b - G
+    G2 = np.ascontiguousarray(G.reshape(G.shape[0], -1))
+    f = G2.copy()
+    b = G2.copy()
+    _first_order(f, a, True)
+    _first_order(b, a, False)
+    return (f + b - G2).reshape(G.shape)
+
+
+@njit(nogil=True, error_model="numpy")
+def _first_order(x, a, forward):
+    """In place along axis 0 of ``x`` (k, p): ``x_i += a_(i-1) x_(i-1)`` (forward) or
+    ``x_i += a_i x_(i+1)`` (backward), ``a`` (k - 1,)."""
+    k, p = x.shape
+    if forward:
+        for i in range(1, k):
+            for j in range(p):
+                x[i, j] += a[i - 1] * x[i - 1, j]
+    else:
+        for i in range(k - 2, -1, -1):
+            for j in range(p):
+                x[i, j] += a[i] * x[i + 1, j]
 
 
 #: moving-average window (s) of the low band in which :func:`markov_levels` compares
@@ -402,9 +443,9 @@ def _gauss_markov_draws(time: np.ndarray, tau: float, k: int, rng: np.random.Gen
     a = np.exp(-np.diff(time) / tau)
     w = rng.standard_normal((k, time.size))
     w[:, 1:] *= np.sqrt(1.0 - a * a)
-    for i in range(1, time.size):
-        w[:, i] += a[i - 1] * w[:, i - 1]
-    return w
+    wt = np.ascontiguousarray(w.T)
+    _first_order(wt, a, True)
+    return wt.T
 
 
 @dataclass

@@ -62,3 +62,10 @@ def test_percentiles_identified_and_over_all_parameters():
     cells = [c.strip() for c in gain.split("|")[1:-1]]
     assert cells[2:4] == ["0.01 %", "0.01 %"]                    # identified-only: unchanged
     assert cells[4] == "0.01 %" and float(cells[5].rstrip(" %")) > 4.0   # 5 % held, after
+
+
+def test_sigma_changes_are_relative_and_skip_flights_without_sigmas():
+    before, after = _run(1e-3), _run(1e-3)
+    assert compare.sigma_changes(before, after) == {"f1": 0.0}
+    after["rows"][0]["fprlog"]["sigmas"]["gyro_bias_x"] = 1.1e-4
+    assert abs(compare.sigma_changes(before, after)["f1"] - 0.1) < 1e-12
