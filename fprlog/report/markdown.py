@@ -14,6 +14,7 @@ from fprlog.report.rows.parameters import (fit_rows, fly_hint, parameter_rows, r
                                            split_warnings)
 from fprlog.report.rows.segments import segment_rows
 from fprlog.report.rows.summary import log_info
+from fprlog.report.magnetometer import compass_tables
 from fprlog.report.templating import template_environment
 
 __all__ = ["render_markdown"]
@@ -37,4 +38,5 @@ def render_markdown(result: Mapping[str, Any], *, html_link: str | None = None) 
         fit=fit_rows(result), warnings=warnings, reasons=reasons,
         method=str(method.get("name", method) if isinstance(method, Mapping) else method),
         version=str(result.get("fprlog_version", "?")), html_link=html_link,
-        rest=rest_lines(result), air=air_data_rows(result), air_info=air_data_info(result))
+        rest=rest_lines(result), air=air_data_rows(result), air_info=air_data_info(result),
+        compass=compass_tables(result))
