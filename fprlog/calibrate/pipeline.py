@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import subprocess
 import time
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator
@@ -59,8 +60,11 @@ class StageClock:
 
 def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                   progress: ProgressCallback | None = None,
-                  clock: StageClock | None = None) -> Calibration:
-    """Calibrate from an already read FlightLog (see :func:`calibrate`)."""
+                  clock: StageClock | None = None,
+                  kernel_job: subprocess.Popen | None = None) -> Calibration:
+    """Calibrate from an already read FlightLog (see :func:`calibrate`); ``kernel_job``,
+    the model kernel being compiled in another process
+    (:func:`fprlog.model.kernels.compile_sweep_elsewhere`), is waited for at the fit."""
     from fprlog.optimizers import DEFAULT_METHOD
     from fprlog.calibrate.summary import build_report
     from fprlog.segments import find_segments, require_usable
@@ -99,7 +103,7 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
     with clock.stage("fit"):
         from fprlog.model.kernels import compile_sweep
 
-        compile_sweep()
+        compile_sweep(kernel_job)
         problem = build_problem(prep, windows, params, outputs, o.gps_time_offset,
                                 yaw_reset=has_yaw_reset(faults),
                                 earth_rotation=o.earth_rotation)
@@ -192,11 +196,19 @@ def calibrate(path: str, options: CalibrationOptions | None = None, *,
         (exit code 3).
     """
     from fprlog.io import read_log
+    from fprlog.model.kernels import compile_sweep_elsewhere
 
     clock = StageClock(progress)
-    with clock.stage("read"):
-        log = read_log(path)
-    return calibrate_log(log, options, clock=clock)
+    # a first run compiles the model kernel on the other core while the log is read
+    job = compile_sweep_elsewhere()
+    try:
+        with clock.stage("read"):
+            log = read_log(path)
+        return calibrate_log(log, options, clock=clock, kernel_job=job)
+    finally:
+        if job is not None and job.poll() is None:
+            job.kill()
+            job.wait()
 
 
 #: the least-squares steps are small dense problems, and a multithreaded BLAS competing
