@@ -30,7 +30,8 @@ import threading
 from pathlib import Path
 from typing import Any, Callable
 
-__all__ = ["CACHE_ENV", "cache_dir", "njit", "compile_stats", "is_cached"]
+__all__ = ["CACHE_ENV", "cache_dir", "njit", "compile_stats", "is_cached",
+           "compile_elsewhere", "wait_until"]
 
 _logger = logging.getLogger(__name__)
 
@@ -196,3 +197,36 @@ def is_cached(dispatcher: Any) -> bool:
         return bool(dispatcher._cache._cache_file._load_index())
     except Exception:  # noqa: BLE001 - a hint only: no cache, or an unreadable one
         return False
+
+
+def compile_elsewhere(calls: "list[str]") -> "subprocess.Popen | None":
+    """Run ``"module:function"`` calls, each compiling kernels into the on-disk cache, in
+    order in a child process; None when there are none or the process cannot start.
+
+    A first run compiles there, on another core, while this process goes on (numba
+    compiles one function at a time per process, under one lock); :func:`wait_until`
+    then waits for the kernel it needs, which it loads from the cache. Output is
+    discarded: where the child fails, the kernel is compiled here as it would have been.
+    """
+    import subprocess
+
+    if not calls:
+        return None
+    code = "; ".join(f"import {m.split(':')[0]} as _m{i}; _m{i}.{m.split(':')[1]}()"
+                     for i, m in enumerate(calls))
+    try:
+        return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:
+        return None
+
+
+def wait_until(job: "subprocess.Popen | None", ready: Callable[[], bool],
+               poll_s: float = 0.05) -> None:
+    """Wait until ``ready()`` (a kernel is in the cache) or the child ``job`` has ended."""
+    import time
+
+    if job is None:
+        return
+    while job.poll() is None and not ready():
+        time.sleep(poll_s)

@@ -62,9 +62,9 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                   progress: ProgressCallback | None = None,
                   clock: StageClock | None = None,
                   kernel_job: subprocess.Popen | None = None) -> Calibration:
-    """Calibrate from an already read FlightLog (see :func:`calibrate`); ``kernel_job``,
-    the model kernel being compiled in another process
-    (:func:`fprlog.model.kernels.compile_sweep_elsewhere`), is waited for at the fit."""
+    """Calibrate from an already read FlightLog (see :func:`calibrate`); ``kernel_job``, a
+    child compiling the kernels (:func:`fprlog.jit.compile_elsewhere`), is waited for where
+    each kernel is first needed."""
     from fprlog.optimizers import DEFAULT_METHOD
     from fprlog.calibrate.summary import build_report
     from fprlog.segments import find_segments, require_usable
@@ -155,6 +155,10 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
         onboard = onboard_summary(log, windows, o.imu)
     with clock.stage("compass"):
         from fprlog.calibrate.compass import calibrate_compasses
+        from fprlog.magnetometer.fit import compile_kalman
+
+        if log.mag:
+            compile_kalman(kernel_job)
 
         compass, compass_traces, compass_warnings = calibrate_compasses(log, prep, problem, x,
                                                                         a)
@@ -196,11 +200,15 @@ def calibrate(path: str, options: CalibrationOptions | None = None, *,
         (exit code 3).
     """
     from fprlog.io import read_log
-    from fprlog.model.kernels import compile_sweep_elsewhere
+    from fprlog.jit import compile_elsewhere
+    from fprlog.magnetometer.fit import kalman_is_cached
+    from fprlog.model.kernels import sweep_is_cached
 
     clock = StageClock(progress)
-    # a first run compiles the model kernel on the other core while the log is read
-    job = compile_sweep_elsewhere()
+    # a first run compiles the kernels on the other core while the log is read and fitted
+    job = compile_elsewhere([call for call, cached in (
+        ("fprlog.model.kernels:compile_sweep", sweep_is_cached()),
+        ("fprlog.magnetometer.fit:compile_kalman", kalman_is_cached())) if not cached])
     try:
         with clock.stage("read"):
             log = read_log(path)

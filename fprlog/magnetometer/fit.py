@@ -55,6 +55,7 @@ from typing import Sequence
 
 import numpy as np
 
+from fprlog.jit import is_cached, njit, wait_until
 from fprlog.noise import white_noise_sigma
 from fprlog.rotations import euler2dcm
 
@@ -280,38 +281,63 @@ def _kalman(B: _Blocks, keep: np.ndarray, x0: np.ndarray, p0: np.ndarray, R: np.
     """The filter over the blocks ``keep``: theta's estimate and covariance at the end,
     and the innovations' log-likelihood (the first blocks, where theta is still diffuse,
     left out). ``s_att`` (3,): the attitude error's 1-sigma at a segment's start (rad);
-    ``walk``: its random walk's variance per second (rad^2/s)."""
+    ``walk``: its random walk's variance per second (rad^2/s). The loop is
+    :func:`_kalman_loop` (numba, cached): the filter runs dozens of times per compass (the
+    level search, the consider parameters, the delete-one-segment jackknife)."""
+    X = np.ascontiguousarray(B.X, dtype=np.float64)
+    return _kalman_loop(X, np.ascontiguousarray(B.G, dtype=np.float64),
+                        np.ascontiguousarray(B.y, dtype=np.float64),
+                        np.ascontiguousarray(B.t, dtype=np.float64),
+                        np.ascontiguousarray(B.segment, dtype=np.float64),
+                        np.flatnonzero(keep).astype(np.int64),
+                        np.ascontiguousarray(x0, dtype=np.float64),
+                        np.ascontiguousarray(p0, dtype=np.float64),
+                        np.ascontiguousarray(R, dtype=np.float64),
+                        np.ascontiguousarray(np.diag(np.asarray(s_att, float) ** 2)),
+                        float(walk), int(LL_SKIP))
+
+
+@njit(nogil=True)
+def _kalman_loop(X, G, y, t, seg, idx, x0, p0, R, Q, walk, ll_skip):
+    """:func:`_kalman`'s loop: state theta (p) and the three attitude-error angles, reset at
+    each segment's first block; Joseph-form update."""
     p = x0.size
     n = p + 3
-    z = np.r_[x0, np.zeros(3)]
+    z = np.zeros(n)
+    z[:p] = x0
     P = np.zeros((n, n))
-    P[:p, :p] = np.diag(p0 ** 2)
-    Q = np.diag(s_att ** 2)
+    for a in range(p):
+        P[a, a] = p0[a] ** 2
     eye = np.eye(n)
+    H = np.zeros((3, n))
+    Ht = np.zeros((n, 3))
     ll = 0.0
-    prev_t, prev_s = None, None
-    idx = np.flatnonzero(keep)
-    for j, i in enumerate(idx):
-        if prev_s is None or B.segment[i] != prev_s:
+    prev_t, prev_s = 0.0, 0.0
+    for j in range(idx.size):
+        i = idx[j]
+        if j == 0 or seg[i] != prev_s:
             z[p:] = 0.0
             P[p:, :] = 0.0
             P[:, p:] = 0.0
             P[p:, p:] = Q
         else:
-            P[p:, p:] += np.eye(3) * walk * (B.t[i] - prev_t)
-        prev_t, prev_s = B.t[i], B.segment[i]
-        H = np.hstack([B.X[i], B.G[i]])
-        PHt = P @ H.T
+            for a in range(3):
+                P[p + a, p + a] += walk * (t[i] - prev_t)
+        prev_t, prev_s = t[i], seg[i]
+        H[:, :p] = X[i]
+        H[:, p:] = G[i]
+        Ht[:, :] = H.T
+        PHt = P @ Ht
         S = H @ PHt + R
-        v = B.y[i] - H @ z
+        v = y[i] - H @ z
         Si = np.linalg.inv(S)
         K = PHt @ Si
         z = z + K @ v
         IKH = eye - K @ H
-        P = IKH @ P @ IKH.T + K @ R @ K.T
-        if j >= LL_SKIP:
+        P = IKH @ P @ np.ascontiguousarray(IKH.T) + K @ R @ np.ascontiguousarray(K.T)
+        if j >= ll_skip:
             ll -= 0.5 * (v @ Si @ v + np.log(np.linalg.det(S)))
-    return z[:p], P[:p, :p], ll
+    return z[:p].copy(), P[:p, :p].copy(), ll
 
 
 def gyro_regressors(t: np.ndarray, euler: np.ndarray, gyro: np.ndarray,
@@ -559,3 +585,20 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
                       s_seg, s_gyro, ident, reasons, effective, s_w, s_att, level,
                       load_kind if u is not None else None, int(segs.size), resid, loglik,
                       int(B.t.size))
+
+
+def kalman_is_cached() -> bool:
+    """Whether the filter's loop is compiled here or in the on-disk cache."""
+    return bool(_kalman_loop.signatures) or is_cached(_kalman_loop)
+
+
+def compile_kalman(elsewhere=None) -> None:
+    """Compile (or load) :func:`_kalman_loop` for its one signature, after waiting for a
+    child compiling it (``elsewhere``, :func:`fprlog.jit.compile_elsewhere`)."""
+    from numba import types as t
+
+    wait_until(elsewhere, kalman_is_cached)
+    if not _kalman_loop.signatures:
+        f1, f2, f3 = t.float64[::1], t.float64[:, ::1], t.float64[:, :, ::1]
+        _kalman_loop.compile((f3, f3, f2, f1, f1, t.int64[::1], f1, f1, f2, f2, t.float64,
+                              t.int64))

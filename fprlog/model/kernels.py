@@ -49,10 +49,9 @@ import subprocess
 import numpy as np
 from numba import njit as _numba_njit, types as _t
 
-from fprlog.jit import is_cached, njit as _cached_njit
+from fprlog.jit import is_cached, njit as _cached_njit, wait_until
 
-__all__ = ["sweep", "SIGNATURE", "compile_sweep", "sweep_is_cached", "compile_sweep_elsewhere",
-           "midpoint_weights"]
+__all__ = ["sweep", "SIGNATURE", "compile_sweep", "sweep_is_cached", "midpoint_weights"]
 
 _PI = np.pi
 _TWO_PI = 2.0 * np.pi
@@ -445,38 +444,10 @@ def sweep_is_cached() -> bool:
     return bool(sweep.signatures) or is_cached(sweep)
 
 
-def compile_sweep_elsewhere() -> subprocess.Popen | None:
-    """Start compiling :func:`sweep` into the on-disk cache in another process, when it is
-    not cached; None when it is (or the process cannot be started).
-
-    A first run compiles the kernel there, on the other core, while this process reads the
-    log (compiling the readers' scanners: numba compiles one function at a time per
-    process, under one lock) and prepares it; :func:`compile_sweep` then waits for it and
-    loads the result. Its output is discarded: if it fails, :func:`compile_sweep` compiles
-    here as it would have anyway.
-    """
-    import sys
-
-    if sweep_is_cached():
-        return None
-    try:
-        return subprocess.Popen(
-            [sys.executable, "-c", "from fprlog.model.kernels import compile_sweep; compile_sweep()"],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    except OSError:
-        return None
-
-
 def compile_sweep(elsewhere: subprocess.Popen | None = None) -> None:
     """Compile :func:`sweep` for :data:`SIGNATURE`, or load it from the on-disk cache
-    (seconds the first time, about 0.1 s after); with ``elsewhere`` (the process of
-    :func:`compile_sweep_elsewhere`), wait for it first, so that the kernel is loaded
-    from the cache it filled."""
-    if elsewhere is not None:
-        try:
-            elsewhere.wait()
-        except BaseException:
-            elsewhere.kill()
-            raise
+    (seconds the first time, about 0.1 s after); with ``elsewhere`` (a child compiling it:
+    :func:`fprlog.jit.compile_elsewhere`), wait until it is in the cache first."""
+    wait_until(elsewhere, sweep_is_cached)
     if not sweep.signatures:
         sweep.compile(SIGNATURE)

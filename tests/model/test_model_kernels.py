@@ -113,18 +113,18 @@ def test_threads_give_the_same_residuals_bit_for_bit_as_one_thread():
 
 
 def test_a_first_run_compiles_the_kernel_in_another_process_and_loads_it(tmp_path):
-    """``compile_sweep_elsewhere`` fills an empty cache from a child process; the waiting
-    ``compile_sweep`` then loads the kernel (a cache hit, no compile here), and a cached
-    kernel starts no process."""
+    """``fprlog.jit.compile_elsewhere`` fills an empty cache from a child process; the
+    waiting ``compile_sweep`` then loads the kernel (a cache hit, no compile here)."""
     import os
     import subprocess
     import sys
 
-    code = ("from fprlog.model.kernels import compile_sweep, compile_sweep_elsewhere, sweep\n"
-            "job = compile_sweep_elsewhere(); assert job is not None\n"
-            "compile_sweep(job); assert job.returncode == 0\n"
+    code = ("from fprlog.jit import compile_elsewhere\n"
+            "from fprlog.model.kernels import compile_sweep, sweep\n"
+            "job = compile_elsewhere(['fprlog.model.kernels:compile_sweep'])\n"
+            "compile_sweep(job); job.wait(); assert job.returncode == 0\n"
             "st = sweep.stats; print(sum(st.cache_hits.values()), sum(st.cache_misses.values()),"
-            " compile_sweep_elsewhere())")
+            " compile_elsewhere([]))")
     env = {**os.environ, "FPRLOG_CACHE_DIR": str(tmp_path / "cache")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          timeout=600)
