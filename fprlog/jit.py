@@ -199,34 +199,35 @@ def is_cached(dispatcher: Any) -> bool:
         return False
 
 
-def compile_elsewhere(calls: "list[str]") -> "subprocess.Popen | None":
-    """Run ``"module:function"`` calls, each compiling kernels into the on-disk cache, in
-    order in a child process; None when there are none or the process cannot start.
+def compile_elsewhere(calls: "list[str]") -> "list[subprocess.Popen]":
+    """Run each ``"module:function"`` call, which compiles kernels into the on-disk cache,
+    in a child process of its own; the children started (none where there are no calls or
+    a process cannot start).
 
-    A first run compiles there, on another core, while this process goes on (numba
+    A first run compiles there, on the other core, while this process goes on (numba
     compiles one function at a time per process, under one lock); :func:`wait_until`
-    then waits for the kernel it needs, which it loads from the cache. Output is
-    discarded: where the child fails, the kernel is compiled here as it would have been.
+    then waits for the kernel it needs and it is loaded from the cache. Output is
+    discarded: where a child fails, the kernel is compiled here as it would have been.
     """
     import subprocess
 
-    if not calls:
-        return None
-    code = "; ".join(f"import {m.split(':')[0]} as _m{i}; _m{i}.{m.split(':')[1]}()"
-                     for i, m in enumerate(calls))
-    try:
-        return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    except OSError:
-        return None
+    jobs = []
+    for call in calls:
+        module, function = call.split(":")
+        try:
+            jobs.append(subprocess.Popen(
+                [sys.executable, "-c", f"import {module} as m; m.{function}()"],
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        except OSError:
+            pass
+    return jobs
 
 
-def wait_until(job: "subprocess.Popen | None", ready: Callable[[], bool],
+def wait_until(jobs: "list[subprocess.Popen] | None", ready: Callable[[], bool],
                poll_s: float = 0.05) -> None:
-    """Wait until ``ready()`` (a kernel is in the cache) or the child ``job`` has ended."""
+    """Wait until ``ready()`` (a kernel is in the cache) or every child in ``jobs`` has
+    ended."""
     import time
 
-    if job is None:
-        return
-    while job.poll() is None and not ready():
+    while jobs and any(j.poll() is None for j in jobs) and not ready():
         time.sleep(poll_s)

@@ -61,10 +61,10 @@ class StageClock:
 def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                   progress: ProgressCallback | None = None,
                   clock: StageClock | None = None,
-                  kernel_job: subprocess.Popen | None = None) -> Calibration:
-    """Calibrate from an already read FlightLog (see :func:`calibrate`); ``kernel_job``, a
-    child compiling the kernels (:func:`fprlog.jit.compile_elsewhere`), is waited for where
-    each kernel is first needed."""
+                  kernel_job: list[subprocess.Popen] | None = None) -> Calibration:
+    """Calibrate from an already read FlightLog (see :func:`calibrate`); ``kernel_job``,
+    children compiling the kernels (:func:`fprlog.jit.compile_elsewhere`), are waited for
+    where each kernel is first needed."""
     from fprlog.optimizers import DEFAULT_METHOD
     from fprlog.calibrate.summary import build_report
     from fprlog.segments import find_segments, require_usable
@@ -214,9 +214,10 @@ def calibrate(path: str, options: CalibrationOptions | None = None, *,
             log = read_log(path)
         return calibrate_log(log, options, clock=clock, kernel_job=job)
     finally:
-        if job is not None and job.poll() is None:
-            job.kill()
-            job.wait()
+        for j in job:
+            if j.poll() is None:
+                j.kill()
+                j.wait()
 
 
 #: the least-squares steps are small dense problems, and a multithreaded BLAS competing

@@ -594,7 +594,7 @@ def kalman_is_cached() -> bool:
 
 def compile_kalman(elsewhere=None) -> None:
     """Compile (or load) :func:`_kalman_loop` for its one signature, after waiting for a
-    child compiling it (``elsewhere``, :func:`fprlog.jit.compile_elsewhere`)."""
+    child compiling it (``elsewhere``, the children of :func:`fprlog.jit.compile_elsewhere`)."""
     from numba import types as t
 
     wait_until(elsewhere, kalman_is_cached)

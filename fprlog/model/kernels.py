@@ -444,10 +444,10 @@ def sweep_is_cached() -> bool:
     return bool(sweep.signatures) or is_cached(sweep)
 
 
-def compile_sweep(elsewhere: subprocess.Popen | None = None) -> None:
+def compile_sweep(elsewhere: list[subprocess.Popen] | None = None) -> None:
     """Compile :func:`sweep` for :data:`SIGNATURE`, or load it from the on-disk cache
-    (seconds the first time, about 0.1 s after); with ``elsewhere`` (a child compiling it:
-    :func:`fprlog.jit.compile_elsewhere`), wait until it is in the cache first."""
+    (seconds the first time, about 0.1 s after); with ``elsewhere`` (children compiling
+    it: :func:`fprlog.jit.compile_elsewhere`), wait until it is in the cache first."""
     wait_until(elsewhere, sweep_is_cached)
     if not sweep.signatures:
         sweep.compile(SIGNATURE)

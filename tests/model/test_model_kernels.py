@@ -122,11 +122,11 @@ def test_a_first_run_compiles_the_kernel_in_another_process_and_loads_it(tmp_pat
     code = ("from fprlog.jit import compile_elsewhere\n"
             "from fprlog.model.kernels import compile_sweep, sweep\n"
             "job = compile_elsewhere(['fprlog.model.kernels:compile_sweep'])\n"
-            "compile_sweep(job); job.wait(); assert job.returncode == 0\n"
+            "compile_sweep(job); job[0].wait(); assert job[0].returncode == 0\n"
             "st = sweep.stats; print(sum(st.cache_hits.values()), sum(st.cache_misses.values()),"
             " compile_elsewhere([]))")
     env = {**os.environ, "FPRLOG_CACHE_DIR": str(tmp_path / "cache")}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          timeout=600)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["1", "0", "None"]
+    assert out.stdout.split() == ["1", "0", "[]"]
