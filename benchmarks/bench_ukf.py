@@ -1,6 +1,6 @@
 """Runtime and accuracy of the UKF baseline (fprlog.ukf.run_ukf) on 3-minute simulated flights.
 
-Run: ``/tmp/venv/bin/python benchmarks/bench_ukf.py [--write]``. For the
+Run: ``python benchmarks/bench_ukf.py [--write]``. For the
 simulator's ``plane`` and ``copter`` profiles (180 s, seed 1, IMU at 50 Hz,
 GPS 5 Hz, attitude 10 Hz, airspeed 10 Hz on the plane) and two IMU noise
 levels, it times ``run_ukf`` (filter + RTS smoother, all twelve sensor
@@ -91,15 +91,21 @@ def step_rows(n_steps: int = 200) -> list[str]:
 
 
 def main(write: bool) -> None:
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_accuracy import fprlog_commit
+
+    from fprlog.bench.machine import machine_line
+
+    start = machine_line()
     load = os.getloadavg()[0]
     print(f"load average (1 min) at start: {load:.2f} on {os.cpu_count()} cores", flush=True)
     steps = step_rows()
     flights = flight_rows()
     if write:
         text = ["# UKF baseline: runtime and accuracy", "",
-                "Command: `/tmp/venv/bin/python benchmarks/bench_ukf.py --write`", "",
-                f"Load average at start: {load:.2f} on {os.cpu_count()} cores (a shared machine: "
-                "other jobs were running; wall-clock times are upper bounds).", "",
+                f"Command: `python benchmarks/bench_ukf.py --write` at {fprlog_commit()}", "",
+                f"- start: {start}", f"- end: {machine_line()}",
+                "- wall-clock times; on a loaded machine they are upper bounds", "",
                 "## One filter step", "", *steps, "",
                 "## 3-minute simulated flights (180 s, seed 1, all 12 sensor parameters)", "",
                 "run_ukf time is filter + RTS smoother + parameter extraction.", "", *flights, ""]
