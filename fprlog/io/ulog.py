@@ -279,7 +279,10 @@ def _parse(path: pathlib.Path, data: bytes) -> tuple[Any, list[str]]:
 
 
 def _datasets(ulog: Any, name: str) -> list[Any]:
-    return sorted((d for d in ulog.data_list if d.name == name), key=lambda d: d.multi_id)
+    """The topic's instances, in instance order; an instance without a ``timestamp`` field
+    (a format definition damaged in the file) is left out: it cannot be placed in time."""
+    return sorted((d for d in ulog.data_list if d.name == name and "timestamp" in d.data),
+                  key=lambda d: d.multi_id)
 
 
 def _time_field(d: Any, prefer_sample: bool) -> str:

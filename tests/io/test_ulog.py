@@ -457,3 +457,19 @@ def test_real_quadrotors_have_no_airspeed(real_log, name):
     flight = _read(real_log(name))
     assert flight.airspeed is None and flight.params["ASPD_SCALE_1"] == 1.0
     assert not {"differential_pressure", "onboard_wind", "onboard_airspeed_scale"} & set(flight.extra)
+
+
+def test_a_topic_instance_without_timestamp_is_left_out():
+    """A damaged format definition can lose a topic's ``timestamp`` field (the fuzzer's
+    non-UTF-8 mutation did, cases 596 and 908 of ``fuzz_readers.py --cases 20000``): such an
+    instance cannot be placed in time and is skipped, not a KeyError."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from fprlog.io.ulog import _datasets
+
+    good = SimpleNamespace(name="sensor_mag", multi_id=1, data={"timestamp": np.arange(3)})
+    bad = SimpleNamespace(name="sensor_mag", multi_id=0, data={"x": np.arange(3)})
+    other = SimpleNamespace(name="sensor_gyro", multi_id=0, data={"timestamp": np.arange(3)})
+    assert _datasets(SimpleNamespace(data_list=[bad, other, good]), "sensor_mag") == [good]

@@ -82,3 +82,4 @@ def test_raw_field_recalibrated_is_vehicle_magnetometer(real_log, name, tol):
     assert np.all(diff < tol), diff
     # and the raw field itself is not the calibrated one (the test can tell them apart)
     assert np.any(np.median(np.abs(s.stack(MAG_COLUMNS) - v[j]), axis=0) > tol)
+
