@@ -408,12 +408,13 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run", *, tag: str =
     params = rep["parameters"]
     est = {n: params[n]["value"] for n in NAMES if n in params}
     sig = {n: params[n]["sigma"] for n in NAMES if n in params}
+    crlbs = {n: params[n]["crlb"] for n in NAMES if params.get(n, {}).get("crlb") is not None}
     flagged = [n for n in NAMES if n in params and not params[n]["identifiable"]]
     rmse = {ch: v["rmse"] for ch, v in (rep.get("fit") or {}).items() if v.get("rmse") is not None}
     rest = (rep.get("references") or {}).get("rest") or {}
     drift = {n: params[n] for n in ("gyro_drift_x", "gyro_drift_y", "gyro_drift_z") if n in params}
     return {"status": ("ok" if code == 0 else f"ok (exit {code})") + (" (cached)" if cached else ""),
-            "estimates": est, "sigmas": sig, "flagged": flagged, "rmse": rmse, "wall_s": wall,
+            "estimates": est, "sigmas": sig, "crlbs": crlbs, "flagged": flagged, "rmse": rmse, "wall_s": wall,
             "cpu_s": cpu, "commit": commit,
             "reasons": {n: params[n].get("reason", "") for n in flagged},
             "rest_s": sum(w["duration_s"] for w in rest.get("windows") or []),
@@ -501,7 +502,8 @@ def run_baseline(f: Flight, log: Path, out: Path) -> dict:
     return row
 
 
-def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run") -> dict:
+def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run",
+               variants: dict[str, str] | None = None) -> dict:
     row = {"flight": f.name, **asdict(f), "log_kind": f.log_kind, "target": f.is_target}
     log, how = ensure_log(f, out)
     row["log"] = how
@@ -515,6 +517,8 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
     row["truth"], row["noise"] = truth, noise
     row["air_truth"] = air_truth_of(log)
     runs = [("fprlog", lambda *a: run_fprlog(*a, mode=fprlog_mode)), ("baseline", run_baseline)]
+    if variants:
+        runs = variant_runs(variants, fprlog_mode) + runs[1:]
     if f.rest:
         runs.insert(1, ("fprlog_norest", lambda *a: run_fprlog(
             *a, mode=fprlog_mode, tag="fprlog_norest", extra_args=("--no-rest-fit",))))
@@ -537,6 +541,49 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
     if mag and "estimates" in (row.get("fprlog") or {}) and js.is_file():
         row["compass"] = score_compass(js, log, mag)
     return row
+
+
+def variant_runs(variants: dict[str, str], fprlog_mode: str) -> list:
+    """``--variant TAG=ARGS``: one fprlog run per variant, as row key ``fprlog_TAG``."""
+    return [(f"fprlog_{tag}", lambda *a, tag=tag, args=args: run_fprlog(
+        *a, mode=fprlog_mode, tag=f"fprlog_{tag}", extra_args=tuple(shlex.split(args))))
+            for tag, args in variants.items()]
+
+
+def render_variants(rows: list[dict], tags: list[str]) -> list[str]:
+    """The ``--variant`` runs side by side per group and class: |error| median and p95,
+    2-sigma coverage, the ensemble's RMS error over the RMS Cramer-Rao bound, and the
+    median efficiency crlb / sigma (issue 33)."""
+    if not tags:
+        return []
+    L = ["", "## Estimators side by side (--variant)", "",
+         "Over the parameters each run reports identifiable. RMS err / RMS crlb: the "
+         "ensemble's root-mean-square error over the root-mean-square Cramer-Rao bound "
+         "(1 = the bound reached); eff. = median crlb / sigma.", "",
+         "| group | class | variant | n | median | p95 | cov 2 sigma | RMS err / RMS crlb | eff. |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for g, rs in groups(rows):
+        for c in CLASSES:
+            for tag in tags:
+                e, s, b = [], [], []
+                for row in rs:
+                    r = row.get(f"fprlog_{tag}") or {}
+                    for n in (f"{c}_{a}" for a in "xyz"):
+                        if n in r.get("errors", {}) and n not in r["flagged"]:
+                            e.append(abs(r["errors"][n]))
+                            s.append(r["sigmas"].get(n) or math.nan)
+                            b.append((r.get("crlbs") or {}).get(n, math.nan))
+                if not e:
+                    continue
+                e, s, b = map(np.asarray, (e, s, b))
+                ok = np.isfinite(b)
+                ratio = (np.sqrt(np.mean(e[ok] ** 2) / np.mean(b[ok] ** 2)) if ok.any()
+                         else math.nan)
+                eff = float(np.median(b[ok] / s[ok])) if ok.any() else math.nan
+                L.append(f"| {g} | {c} | {tag} | {e.size} | {_fmt(c, float(np.median(e)))} | "
+                         f"{_fmt(c, _pct(e, 95))} | {_share(float(np.mean(e <= 2 * s)))} | "
+                         f"{ratio:.2f} | {eff:.2f} |")
+    return L
 
 
 def air_truth_of(log: Path) -> dict | None:
@@ -975,6 +1022,8 @@ def render(rows: list[dict], header: list[str]) -> str:
                      < stats[tg]["baseline"][c]["p95_all"]]
             L.append(f"| fprlog p95 over all parameters ahead of the baseline on every class | "
                      f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
+    L += render_variants(rows, sorted({k[len("fprlog_"):] for r in rows for k in r
+                                       if k.startswith("fprlog_") and k != "fprlog_norest"}))
     L += render_rest(rows)
     L += render_air(rows)
     L += render_compass(rows)
@@ -1031,6 +1080,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-shared", action="store_true", help="leave out the shared flights")
     ap.add_argument("--select", default=None, metavar="REGEX",
                     help="only the flights whose name matches (e.g. 'jsbsim-c172x|shared')")
+    ap.add_argument("--variant", action="append", default=[], metavar="TAG=ARGS",
+                    help="run fprlog once per variant with these calibrate arguments instead of "
+                    "the default run, e.g. gls='--estimator gls' (repeatable; issue 33)")
     ap.add_argument("--fprlog", dest="fprlog_mode", choices=["run", "reuse", "cached"],
                     default="run", help="run fprlog calibrate always; reuse a result in OUT "
                     "when there is one; or only report cached ones (their commit is listed)")
@@ -1087,7 +1139,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     rows: list[dict | None] = [None] * len(flights)
     with cf.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        futs = {pool.submit(run_flight, f, args.out, args.only, args.fprlog_mode): i
+        variants = dict(v.split("=", 1) for v in args.variant)
+        futs = {pool.submit(run_flight, f, args.out, args.only, args.fprlog_mode, variants): i
                 for i, f in enumerate(flights)}
         for fut in cf.as_completed(futs):
             i = futs[fut]

@@ -229,6 +229,11 @@ class Assessment:
     sources : dict of str -> str
         What determined each sensor parameter whose estimate is not the flight's alone:
         ``"flight and rest windows"`` or ``"rest windows"`` (:func:`_use_rest`).
+    crlb : dict of str -> float
+        Cramer-Rao bound of each free common parameter under the full error model
+        (:mod:`fprlog.calibrate.efficient`); empty until it is computed.
+    estimator : str
+        ``"output-error"`` or ``"gls"`` (:data:`fprlog.model.whitening.ESTIMATORS`).
     """
 
     identifiable: dict[str, bool]
@@ -239,6 +244,8 @@ class Assessment:
     effective: list[str] = field(default_factory=list)
     covariance: np.ndarray | None = None
     sources: dict[str, str] = field(default_factory=dict)
+    crlb: dict[str, float] = field(default_factory=dict)
+    estimator: str = "output-error"
 
 
 def _held_for_sigma(s: dict[str, float]) -> float:

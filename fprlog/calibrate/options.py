@@ -94,6 +94,10 @@ class CalibrationOptions:
         (CLI ``--bias-drift``); identifiability decides whether it is reported.
     rest_options : RestOptions
         Thresholds of rest detection.
+    estimator : str
+        ``"output-error"`` (residuals weighted as white) or ``"gls"`` (generalised least
+        squares under the error model, :mod:`fprlog.calibrate.efficient`; CLI
+        ``--estimator``).
     """
 
     method: str | None = None
@@ -120,6 +124,7 @@ class CalibrationOptions:
     rest_stability: float | None = None
     bias_drift: bool = False
     rest_options: RestOptions = field(default_factory=RestOptions)
+    estimator: str = "output-error"
 
 
 def parse_params(text: str | Sequence[str]) -> tuple[str, ...]:

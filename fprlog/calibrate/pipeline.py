@@ -13,6 +13,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from fprlog.calibrate.checks import check_duration, check_imu_rate, prepare_or_refuse
+from fprlog.calibrate.efficient import efficient_estimate
 from fprlog.calibrate.identify import assess_nuisance, identify
 from fprlog.calibrate.options import CalibrationOptions
 from fprlog.calibrate.problem import (air_data_calibration, build_problem, decimate_imu,
@@ -132,6 +133,7 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                                  log.path)
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
         free = [n for n in params if a.identifiable[n]]
+        x, a = efficient_estimate(problem, x, a, prep, method, mopts, o)
         warnings += yaw_offset_warnings(problem, x, faults)
     rest, fusion = None, None
     with clock.stage("rest"):

@@ -10,10 +10,12 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
 ``segments``       one entry per segment found: t_start, t_end, duration_s, kind,
                    excitation (0..1 per parameter), expected_sigma, used, reason
 ``method``         optimizer name, options, and what it did (nfev, nit, rounds,
-                   success, message, elapsed_s), the outputs fitted and the
-                   robust-loss settings
+                   success, message, elapsed_s), the outputs fitted, the
+                   robust-loss settings and the ``estimator`` (output-error or gls)
 ``parameters``     name -> {value, sigma, unit, identifiable[, reason]} for the
-                   sensor parameters asked for (SI: rad/s, m/s^2, 1), plus the
+                   sensor parameters asked for (SI: rad/s, m/s^2, 1; an identified
+                   one also has ``crlb``, its Cramer-Rao bound under the full error
+                   model, and ``efficiency`` = crlb / sigma), plus the
                    common nuisance parameters ``gps_time_offset`` (s) and
                    ``wind_n|e`` (m/s) when estimated; a parameter the flight cannot
                    determine has identifiable = false, its nominal value and sigma
@@ -117,6 +119,15 @@ def unit_of(name: str) -> str:
     return _NUISANCE.get(name) or _UNITS.get(name[:-2], "")
 
 
+def _bound_entry(assessment, name: str, sigma: float) -> dict[str, float]:
+    """``crlb`` (the Cramer-Rao bound under the full error model) and ``efficiency``
+    (crlb / sigma) of a parameter, where the bound was computed."""
+    bound = getattr(assessment, "crlb", {}).get(name)
+    if bound is None:
+        return {}
+    return {"crlb": float(bound), "efficiency": float(bound / sigma) if sigma > 0 else None}
+
+
 def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]:
     values = problem.full_parameters(x)
     sig = assessment.sigma
@@ -130,6 +141,7 @@ def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]
             entry["sigma_output_noise"] = float(sig[n]["sigma_output_noise"])
             entry["sigma_imu_noise"] = float(sig[n]["sigma_imu_noise"])
             entry["sigma_held_parameters"] = float(sig[n]["sigma_held"])
+            entry.update(_bound_entry(assessment, n, entry["sigma"]))
             source = getattr(assessment, "sources", {}).get(n)
             if source:
                 entry["from"] = source
@@ -236,7 +248,8 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
                 "imu_rate_hz": 1.0 / dt_imu, "imu_decimation": int(imu_decimation),
                 "corrupt_packets": int(log.corrupt_packets)},
         "segments": [s.as_dict() for s in segments],
-        "method": _method(method, method_options, fit, outputs, problem),
+        "method": {**_method(method, method_options, fit, outputs, problem),
+                   "estimator": getattr(assessment, "estimator", "output-error")},
         "parameters": parameters,
         "ukf": ukf.as_json() if ukf is not None else None,
         "onboard": onboard,

@@ -25,8 +25,8 @@ __all__ = ["calibrate"]
 #: ``--help``'s sections: what is read, how it is estimated, what it is set beside, what
 #: is written
 SECTIONS = (
-    ("Input", ["imu", "segments", "gps_offset", "fault_detection"]),
-    ("Estimation", ["method", "params", "outputs", "earth_rotation", "bias_drift", "seed"]),
+    ("Input", ["imu", "segments", "segment_length", "gps_offset", "fault_detection"]),
+    ("Estimation", ["method", "estimator", "params", "outputs", "earth_rotation", "bias_drift", "seed"]),
     ("References", ["ukf", "rest", "rest_fit"]),
     ("Outputs", ["json_file", "out_dir", "html_file", "params_out", "fail_on", "quiet"]),
 )
@@ -61,6 +61,14 @@ def _segments(text: str):
                    "flow_angles (the vanes).")
 @click.option("--segments", "segments", default="auto", show_default=True,
               metavar="auto|T0:T1,...", help="Segments (s on the log's clock) or auto.")
+@click.option("--segment-length", "segment_length", default=30.0, show_default=True,
+              type=click.FloatRange(min=10.0), metavar="SECONDS",
+              help="Target length of the automatic segments (each has its own initial state); "
+                   "with --estimator gls longer arcs keep their information.")
+@click.option("--estimator", default="output-error", show_default=True,
+              type=click.Choice(["output-error", "gls"]),
+              help="output-error: residuals weighted as white; gls: generalised least squares "
+                   "with the slow errors and the IMU noise in the residuals' covariance.")
 @click.option("--imu", default=0, show_default=True, type=click.IntRange(min=0),
               help="IMU instance.")
 @click.option("--ukf/--no-ukf", default=True, show_default=True,
@@ -103,7 +111,8 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
               ukf: bool, json_file: str | None, out_dir: str | None, html_file: str | None,
               params_out: str | None, fail_on: str | None, gps_offset: str, seed: int,
               fault_detection: bool, earth_rotation: bool, rest: bool, rest_fit: bool,
-              bias_drift: bool, quiet: bool) -> int:
+              bias_drift: bool, quiet: bool, segment_length: float = 30.0,
+              estimator: str = "output-error") -> int:
     """Estimate the IMU's gains and biases of LOG by output-error flight path reconstruction."""
     from fprlog.calibrate import CalibrationOptions, calibrate as run, parse_outputs, parse_params
     from fprlog.report.json_report import write_report
@@ -117,7 +126,8 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
                                   gps_time_offset=parse_gps_offset(gps_offset),
                                   detect_faults=fault_detection,
                                   earth_rotation=earth_rotation, rest=rest,
-                                  rest_fit=rest_fit, bias_drift=bias_drift)
+                                  rest_fit=rest_fit, bias_drift=bias_drift,
+                                  segment_length=segment_length, estimator=estimator)
         checks = parse_fail_on(fail_on) if fail_on is not None else None
     except ValueError as exc:
         raise click.UsageError(str(exc)) from None

@@ -35,14 +35,17 @@ def render_table(report: Mapping[str, Any]) -> str:
     """The parameter table of a ``fprlog.calibration/1`` report, as text."""
     rows = parameter_rows(report, names=list(report.get("parameters") or {}))
     rest = bool(((report.get("references") or {}).get("rest") or {}).get("parameters"))
-    head = (f"{'parameter':<16} {'unit':<6} {'estimate':>9} {'1-sigma':>9} {'ident.':>6} "
+    head = (f"{'parameter':<16} {'unit':<6} {'estimate':>9} {'1-sigma':>9} {'CRLB':>9} "
+            f"{'eff.':>5} {'ident.':>6} "
             f"{'UKF':>9} {'UKF sigma':>9} {'onboard':>9}" + (f" {'rest':>9}" if rest else ""))
     lines = [head, "-" * len(head)]
     for r in rows:
         est = "held".rjust(9) if r["held"] else _cell(r["shown"])
         ident = "yes" if r["identifiable"] == "yes" else "no"
         rv = f" {_cell(r['rest_shown'])}" if rest else ""
+        eff = r["efficiency_shown"]
         lines.append(f"{r['name']:<16} {r['unit']:<6} {est} {_cell(r['sigma_shown'])} "
+                     f"{_cell(r['crlb_shown'])} {_cell(eff, 5) if eff is None else f'{eff:5.2f}'} "
                      f"{ident:>6} {_cell(r['ukf_shown'])} {_cell(r['ukf_sigma_shown'])} "
                      f"{_cell(r['onboard_shown'])}{rv}")
     return "\n".join(lines)

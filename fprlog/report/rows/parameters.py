@@ -85,7 +85,9 @@ def parameter_rows(result: Mapping[str, Any],
     when the UKF could not identify it), onboard, rest (the rest windows'
     ``references.rest``), from (what determined the estimate). Number keys, in the display
     unit (None when absent): shown (None when held), sigma_shown, ukf_shown (None when the
-    UKF could not identify it), ukf_sigma_shown, onboard_shown, rest_shown. ``held``: bool.
+    UKF could not identify it), ukf_sigma_shown, onboard_shown, rest_shown, crlb_shown (the
+    Cramer-Rao bound under the full error model) and efficiency (crlb / sigma); text keys
+    crlb and efficiency ("–" when absent). ``held``: bool.
     """
     oe = result.get("parameters") or {}
     ukf = estimator_parameters(result.get("ukf"))
@@ -108,6 +110,7 @@ def parameter_rows(result: Mapping[str, Any],
                          fmt(p.get("value"), p.get("sigma") if ident else None, f, off)),
             "value": "held" if held else fmt(p.get("value"), None, f, off),
             "sigma": f"{s * f:.2g}" if s is not None else "–",
+            **_bound_cells(n, p if ident else {}, f),
             "held": held, "reason": str(p.get("reason") or "") if not ident else "",
             "fly": fly_hint(n) if not ident else "",
             "identifiable": "yes" if ident else ("no" if ident is not None else "–"),
@@ -125,6 +128,14 @@ def parameter_rows(result: Mapping[str, Any],
             "rest_shown": to_human(n, num((rest.get(n) or {}).get("value"))),
         })
     return rows
+
+
+def _bound_cells(name: str, p: Mapping[str, Any], factor: float) -> dict[str, Any]:
+    """The Cramer-Rao bound and the efficiency crlb / sigma of one parameter's entry."""
+    b, e = num(p.get("crlb")), num(p.get("efficiency"))
+    return {"crlb": f"{b * factor:.2g}" if b is not None else "–",
+            "efficiency": f"{e:.2f}" if e is not None else "–",
+            "crlb_shown": to_human(name, b, sigma=True), "efficiency_shown": e}
 
 
 def nuisance_rows(result: Mapping[str, Any]) -> list[dict[str, str]]:
