@@ -6,8 +6,8 @@ model of the output-error estimate becomes the residuals' covariance
 either estimator (``crlb`` beside ``sigma``); with ``--estimator gls`` the estimate is
 refitted by generalised least squares (:class:`fprlog.model.whitening.GLSProblem`,
 the same optimizer) and its sigmas are the GLS step's under the error model
-(:func:`fprlog.model.whitening.gls_covariance`), the held parameters' share kept from
-the output-error assessment.
+(:func:`fprlog.model.whitening.gls_covariance`) plus the held parameters' share, their
+consider sensitivity taken through the same whitening (:func:`gls_consider`).
 """
 
 from __future__ import annotations
@@ -23,9 +23,34 @@ from fprlog.model.whitening import GLSProblem, crlb, gls_covariance, noise_model
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 
-__all__ = ["efficient_estimate"]
+__all__ = ["efficient_estimate", "gls_consider"]
 
 _logger = logging.getLogger(__name__)
+
+
+def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str]
+                 ) -> np.ndarray:
+    """Variance of each common parameter (rows) due to each held parameter (columns) for
+    the GLS estimate: ``K = -(J_w^T J_w)^-1 J_w^T J_w,h`` (the whitened consider
+    sensitivity, Maine & Iliff 1986 sec. 5.3) times the held parameter's prior variance
+    (its range / sqrt(3), as :mod:`fprlog.calibrate.identify` takes it)."""
+    if not held:
+        return np.zeros((problem.n_common, 0))
+    nc = problem.n_common
+    wide = problem.with_common(list(problem.common) + list(held), {})
+    xw = np.concatenate([x[:nc], wide.x_nominal[nc:nc + len(held)], x[nc:]])
+    r, J = wide.raw_residuals_and_jacobian(xw)
+    use, _ = wide.used_rows()
+    Jw = whitener.apply(J[use] * wide.row_weight[use][:, None])
+    h = np.zeros(wide.n_params, bool)
+    h[nc:nc + len(held)] = True
+    Jf, Jh = Jw[:, ~h], Jw[:, h]
+    norms = np.linalg.norm(Jf, axis=0)
+    norms[norms == 0] = 1.0
+    Jn = Jf / norms
+    K = -(np.linalg.pinv(Jn.T @ Jn, rcond=1e-12, hermitian=True) @ (Jn.T @ Jh)) / norms[:, None]
+    prior = wide.scale[nc:nc + len(held)] ** 2 / 3.0
+    return K[:nc] ** 2 * prior[None, :]
 
 
 def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
@@ -63,14 +88,17 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
     c_out = np.diag(parts["output"])[:nc]
     c_imu = np.diag(parts["process"])[:nc]
     full = (parts["output"] + parts["process"])[:nc, :nc]
+    held = [n for n, ok in a.identifiable.items()
+            if not ok and n not in a.effective and n not in problem.common]
+    c_held = gls_consider(problem, x, whitener, held).sum(axis=1)
     for i, n in enumerate(problem.common):
         s = a.sigma.get(n)
         if s is None:
             continue
-        held = float(s.get("sigma_held", 0.0))
-        full[i, i] += held * held
-        a.sigma[n] = {**s, "sigma": float(np.sqrt(c_out[i] + c_imu[i] + held * held)),
+        full[i, i] += c_held[i]
+        a.sigma[n] = {**s, "sigma": float(np.sqrt(c_out[i] + c_imu[i] + c_held[i])),
                       "sigma_output_noise": float(np.sqrt(max(c_out[i], 0.0))),
-                      "sigma_imu_noise": float(np.sqrt(max(c_imu[i], 0.0)))}
+                      "sigma_imu_noise": float(np.sqrt(max(c_imu[i], 0.0))),
+                      "sigma_held": float(np.sqrt(max(c_held[i], 0.0)))}
     a.covariance = full
     return x, a

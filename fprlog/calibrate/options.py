@@ -95,9 +95,13 @@ class CalibrationOptions:
     rest_options : RestOptions
         Thresholds of rest detection.
     estimator : str
-        ``"output-error"`` (residuals weighted as white) or ``"gls"`` (generalised least
-        squares under the error model, :mod:`fprlog.calibrate.efficient`; CLI
-        ``--estimator``).
+        ``"output-error"`` (default: residuals weighted as white) or ``"gls"``
+        (generalised least squares under the error model,
+        :mod:`fprlog.calibrate.efficient`); CLI ``--estimator``. GLS is ahead on every
+        class of the 3-minute JSBSim target group
+        (``benchmarks/results/bench_accuracy_issue33_gls.md``) but not yet the default:
+        on the acceptance flight ``copter_cal`` of ``tests/test_calibrate.py`` its
+        accel_bias_x is 3.4 sigmas off (docs/model.md).
     """
 
     method: str | None = None

@@ -4,7 +4,8 @@ Lays out the display rows of :mod:`fprlog.report.rows` as plain text (units for 
 :mod:`fprlog.report.units`: gyro biases in deg/s, accelerometer biases in mg, gains as
 the error ``gain - 1`` in %; the JSON report stays SI). Columns: estimate, 1-sigma,
 identifiable, the UKF's value and its 1-sigma (``UKF sigma``), the onboard estimator's
-value and, where the log has rest windows, their reading (``rest``). A sensor parameter the flight cannot determine shows
+value and, where the log has rest windows, their reading (``rest``), then the Cramer-Rao
+bound under the full error model (``CRLB``) and the efficiency crlb / 1-sigma (``eff.``). A sensor parameter the flight cannot determine shows
 ``held`` (it stays at its nominal value) and ``no``, with the reason once, below the
 table (not again among the warnings). Fit RMSEs are in the table's units (attitude in
 deg). docs/reading-the-table.md explains every column.
@@ -31,23 +32,27 @@ def _cell(v: float | None, width: int = 9) -> str:
     return f"{v:{width}.4f}" if abs(v) < 1000 else f"{v:{width}.1f}"
 
 
+def _bound_cells(r: Mapping[str, Any]) -> str:
+    """The Cramer-Rao bound (display unit) and the efficiency crlb / sigma of a row."""
+    eff = r.get("efficiency_shown")
+    return f"{_cell(r.get('crlb_shown'))} " + ("-".rjust(5) if eff is None else f"{eff:5.2f}")
+
+
 def render_table(report: Mapping[str, Any]) -> str:
     """The parameter table of a ``fprlog.calibration/1`` report, as text."""
     rows = parameter_rows(report, names=list(report.get("parameters") or {}))
     rest = bool(((report.get("references") or {}).get("rest") or {}).get("parameters"))
-    head = (f"{'parameter':<16} {'unit':<6} {'estimate':>9} {'1-sigma':>9} {'CRLB':>9} "
-            f"{'eff.':>5} {'ident.':>6} "
-            f"{'UKF':>9} {'UKF sigma':>9} {'onboard':>9}" + (f" {'rest':>9}" if rest else ""))
+    head = (f"{'parameter':<16} {'unit':<6} {'estimate':>9} {'1-sigma':>9} {'ident.':>6} "
+            f"{'UKF':>9} {'UKF sigma':>9} {'onboard':>9}" + (f" {'rest':>9}" if rest else "")
+            + f" {'CRLB':>9} {'eff.':>5}")
     lines = [head, "-" * len(head)]
     for r in rows:
         est = "held".rjust(9) if r["held"] else _cell(r["shown"])
         ident = "yes" if r["identifiable"] == "yes" else "no"
         rv = f" {_cell(r['rest_shown'])}" if rest else ""
-        eff = r["efficiency_shown"]
         lines.append(f"{r['name']:<16} {r['unit']:<6} {est} {_cell(r['sigma_shown'])} "
-                     f"{_cell(r['crlb_shown'])} {_cell(eff, 5) if eff is None else f'{eff:5.2f}'} "
                      f"{ident:>6} {_cell(r['ukf_shown'])} {_cell(r['ukf_sigma_shown'])} "
-                     f"{_cell(r['onboard_shown'])}{rv}")
+                     f"{_cell(r['onboard_shown'])}{rv} {_bound_cells(r)}")
     return "\n".join(lines)
 
 

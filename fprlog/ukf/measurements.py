@@ -8,9 +8,12 @@ kind           model h(x)                   noise (1 sigma)
                                             scaled per fix by the receiver's
                                             h_acc / v_acc; wander state: the rest
                                             of h_acc / v_acc (or ``gps_pos_sigma``)
-``gps_vel``    NED velocity (m/s); down     the receiver's s_acc per fix (else
-               dropped when not logged      ``gps_vel_sigma``), times
-                                            ``gps_vel_vertical_factor`` for down
+``gps_vel``    NED velocity (m/s); down     the receiver's s_acc per fix, times
+               dropped when not logged      ``gps_vel_vertical_factor`` for down;
+                                            without s_acc ``gps_vel_sigma`` if
+                                            given, else the velocities' own
+                                            high-frequency noise per axis
+                                            (floored)
 ``attitude``   roll, pitch, yaw + error     white part: the logged angles'
                state (rad), residuals       high-frequency noise, floored at
                wrapped                      ``attitude_sigma_floor`` (or
@@ -167,6 +170,33 @@ def _gps_pos(prepared, m: np.ndarray, o, out: list) -> dict:
     return info
 
 
+def _gps_vel_sigma(prepared, m: np.ndarray, o) -> tuple[np.ndarray, str]:
+    """Per-fix GPS velocity sigma (k, 3) (m/s) and where it came from.
+
+    The receiver's s_acc where logged; else ``gps_vel_sigma`` when given; else the
+    velocities' own white noise per axis (second differences,
+    :func:`~fprlog.noise.white_noise_sigma`), floored: a fixed fallback of 0.3 m/s was
+    3-4 times the 0.08 m/s of the JSBSim flights' receivers, which made the filter's
+    velocity innovations 12 times too small in mean square (issue 33).
+    """
+    tg = np.asarray(prepared.t_gps, float)
+    k = int(np.count_nonzero(m))
+    floor = o.gps_sigma_floor[1]
+    if prepared.gps_s_acc is not None or o.gps_vel_sigma is not None:
+        fallback = o.gps_vel_sigma if o.gps_vel_sigma is not None else GPS_VEL_SIGMA_FALLBACK
+        s = _accuracy(prepared.gps_s_acc, tg.size, fallback, floor)[m]
+        src = "receiver s_acc" if prepared.gps_s_acc is not None else "option gps_vel_sigma"
+        return np.column_stack([s, s, s * o.gps_vel_vertical_factor]), src
+    est = white_noise_sigma(np.asarray(prepared.vel_ned, float)[m])
+    white = np.maximum(np.nan_to_num(est, nan=GPS_VEL_SIGMA_FALLBACK), floor)
+    return (np.tile(white, (k, 1)),
+            "high-frequency content of the GPS velocities (floored)")
+
+
+#: GPS velocity sigma (m/s) when neither the receiver nor the data can give one
+GPS_VEL_SIGMA_FALLBACK = 0.3
+
+
 def _attitude(prepared, t0: float, t1: float, o, out: list) -> dict | None:
     ta = np.asarray(prepared.t_att, float)
     m = (ta >= t0) & (ta <= t1)
@@ -236,10 +266,8 @@ def build_measurements(prepared, use: tuple[str, ...], options,
     if "gps_pos" in use and np.count_nonzero(mg) >= 2:
         noise["gps_pos"] = _gps_pos(prepared, mg, o, out)
     if "gps_vel" in use and prepared.vel_ned is not None and np.any(mg):
-        s = _accuracy(prepared.gps_s_acc, tg.size, o.gps_vel_sigma, o.gps_sigma_floor[1])[mg]
-        sig = np.column_stack([s, s, s * o.gps_vel_vertical_factor])
+        sig, src = _gps_vel_sigma(prepared, mg, o)
         _add(out, "gps_vel", tg[mg], np.asarray(prepared.vel_ned, float)[mg], sig)
-        src = "receiver s_acc" if prepared.gps_s_acc is not None else "option gps_vel_sigma"
         noise["gps_vel"] = {"sigma_mps": [float(x) for x in np.median(sig, axis=0)],
                             "source": src}
     if "attitude" in use and prepared.euler is not None:

@@ -73,8 +73,9 @@ class UkfOptions:
         Wind random walk (m/s/sqrt(s)) and prior sigma (m/s), airspeed only.
     gps_pos_sigma : (float, float)
         Horizontal, vertical GPS sigma (m) when the receiver gives no accuracy.
-    gps_vel_sigma : float
-        GPS velocity sigma (m/s) when the receiver gives no accuracy.
+    gps_vel_sigma : float or None
+        GPS velocity sigma (m/s) when the receiver gives no accuracy; None: the
+        velocities' own white noise per axis (:mod:`fprlog.ukf.measurements`).
     gps_sigma_floor : (float, float)
         Least GPS position (m) and velocity (m/s) sigma used.
     gps_vel_vertical_factor : float
@@ -126,7 +127,7 @@ class UkfOptions:
     wind_walk: float = 0.05
     wind_sigma0: float = 8.0
     gps_pos_sigma: tuple[float, float] = (2.0, 3.0)
-    gps_vel_sigma: float = 0.3
+    gps_vel_sigma: float | None = None
     gps_sigma_floor: tuple[float, float] = (0.1, 0.02)
     gps_vel_vertical_factor: float = 1.5
     gps_wander: bool = True
