@@ -414,7 +414,8 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run", *, tag: str =
     rest = (rep.get("references") or {}).get("rest") or {}
     drift = {n: params[n] for n in ("gyro_drift_x", "gyro_drift_y", "gyro_drift_z") if n in params}
     return {"status": ("ok" if code == 0 else f"ok (exit {code})") + (" (cached)" if cached else ""),
-            "estimates": est, "sigmas": sig, "crlbs": crlbs, "flagged": flagged, "rmse": rmse, "wall_s": wall,
+            "estimates": est, "sigmas": sig, "crlbs": crlbs, "flagged": flagged, "rmse": rmse,
+            "wall_s": wall,
             "cpu_s": cpu, "commit": commit,
             "reasons": {n: params[n].get("reason", "") for n in flagged},
             "rest_s": sum(w["duration_s"] for w in rest.get("windows") or []),

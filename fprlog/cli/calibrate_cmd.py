@@ -26,7 +26,8 @@ __all__ = ["calibrate"]
 #: is written
 SECTIONS = (
     ("Input", ["imu", "segments", "segment_length", "gps_offset", "fault_detection"]),
-    ("Estimation", ["method", "estimator", "params", "outputs", "earth_rotation", "bias_drift", "seed"]),
+    ("Estimation", ["method", "estimator", "params", "outputs", "earth_rotation", "bias_drift",
+                    "seed"]),
     ("References", ["ukf", "rest", "rest_fit"]),
     ("Outputs", ["json_file", "out_dir", "html_file", "params_out", "fail_on", "quiet"]),
 )
@@ -63,8 +64,8 @@ def _segments(text: str):
               metavar="auto|T0:T1,...", help="Segments (s on the log's clock) or auto.")
 @click.option("--segment-length", "segment_length", default=30.0, show_default=True,
               type=click.FloatRange(min=10.0), metavar="SECONDS",
-              help="Target length of the automatic segments (each has its own initial state); "
-                   "with --estimator gls longer arcs keep their information.")
+              help="Target length of the automatic segments (each has its own initial "
+                   "state).")
 @click.option("--estimator", default="output-error", show_default=True,
               type=click.Choice(["output-error", "gls"]),
               help="output-error: residuals weighted as white; gls: generalised least squares "

@@ -45,9 +45,9 @@ velocity and position then integrate), and one GPS receiver's wander is common t
 its axes; each channel is whitened as if its noise were independent of the others'.
 The bound is that of this per-channel model: where channels share an error it counts
 their information as independent, so it is optimistic (on the JSBSim 3-minute flights the
-GLS errors are 1.3-1.5 times it, docs/model.md). :func:`gls_covariance` therefore does not trust ``(J_w^T J_w)^-1`` for the GLS
-estimate's sigma: it replays the multi-channel IMU noise (and draws of the modelled
-slow and white errors) through the GLS step.
+GLS errors are 1.3-1.5 times it, docs/model.md). :func:`gls_covariance` therefore does not
+trust ``(J_w^T J_w)^-1`` for the GLS estimate's sigma: it replays the multi-channel IMU
+noise (and draws of the modelled slow and white errors) through the GLS step.
 """
 
 from __future__ import annotations

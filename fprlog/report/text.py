@@ -5,10 +5,11 @@ Lays out the display rows of :mod:`fprlog.report.rows` as plain text (units for 
 the error ``gain - 1`` in %; the JSON report stays SI). Columns: estimate, 1-sigma,
 identifiable, the UKF's value and its 1-sigma (``UKF sigma``), the onboard estimator's
 value and, where the log has rest windows, their reading (``rest``), then the Cramer-Rao
-bound under the full error model (``CRLB``) and the efficiency crlb / 1-sigma (``eff.``). A sensor parameter the flight cannot determine shows
-``held`` (it stays at its nominal value) and ``no``, with the reason once, below the
-table (not again among the warnings). Fit RMSEs are in the table's units (attitude in
-deg). docs/reading-the-table.md explains every column.
+bound under the full error model (``CRLB``) and the efficiency crlb / 1-sigma (``eff.``).
+A sensor parameter the flight cannot determine shows ``held`` (it stays at its nominal
+value) and ``no``, with the reason once, below the table (not again among the warnings).
+Fit RMSEs are in the table's units (attitude in deg). docs/reading-the-table.md explains
+every column.
 """
 
 from __future__ import annotations

@@ -14,7 +14,8 @@ def _flight(s_acc=None, noise=0.08, seed=0):
     t = np.arange(0.0, 120.0, 0.2)
     vel = np.column_stack([20 * np.cos(0.05 * t), 20 * np.sin(0.05 * t), 0.5 * np.sin(0.2 * t)])
     pos = np.cumsum(vel, axis=0) * 0.2
-    return SimpleNamespace(t_gps=t, pos_ned=pos, vel_ned=vel + noise * rng.standard_normal(vel.shape),
+    noisy = vel + noise * rng.standard_normal(vel.shape)
+    return SimpleNamespace(t_gps=t, pos_ned=pos, vel_ned=noisy,
                            gps_h_acc=None, gps_v_acc=None,
                            gps_s_acc=None if s_acc is None else np.full(t.size, s_acc),
                            euler=None, airspeed=None)
