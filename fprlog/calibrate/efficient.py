@@ -66,9 +66,17 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
     """
     from fprlog.optimizers import minimize
 
+    a.estimator = o.estimator
     imu_sigma = np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)])
     errors = problem.error_model(x, imu_sigma=imu_sigma, seed=o.seed, reuse=True)
-    whitener = noise_model(problem, x, errors, seed=o.seed)
+    try:
+        whitener = noise_model(problem, x, errors, seed=o.seed)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        if o.estimator == "gls":
+            raise
+        # the bound is a figure beside the output-error estimate, not needed for it
+        _logger.warning("Cramer-Rao bound not computed: %s", exc)
+        return x, a
     gls = GLSProblem(problem, whitener)
     if o.estimator == "gls":
         res = minimize(gls, x, method=method, rng=o.seed, options=mopts)
@@ -81,7 +89,6 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
     nc = problem.n_common
     bound = crlb(Jw, np.arange(nc))
     a.crlb = {n: float(b) for n, b in zip(problem.common, bound)}
-    a.estimator = o.estimator
     if o.estimator != "gls":
         return x, a
     parts = gls_covariance(Jw, whitener, errors, seed=o.seed)
