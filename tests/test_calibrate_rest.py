@@ -99,7 +99,7 @@ def test_no_rest_option(real_log):
     assert rep["references"]["rest"] is None
     assert "from" not in rep["parameters"]["gyro_bias_x"]
     header = next(ln for ln in render_report(rep).splitlines() if ln.startswith("parameter"))
-    assert header.split()[-1] == "onboard"
+    assert "onboard" in header.split() and "rest" not in header.split()
 
 
 def test_disagreement_warns():

@@ -14,8 +14,9 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    robust-loss settings and the ``estimator`` (output-error or gls)
 ``parameters``     name -> {value, sigma, unit, identifiable[, reason]} for the
                    sensor parameters asked for (SI: rad/s, m/s^2, 1; an identified
-                   one also has ``crlb``, its Cramer-Rao bound under the full error
-                   model, and ``efficiency`` = crlb / sigma), plus the
+                   one also has ``crlb``, the flight's Cramer-Rao bound under the full
+                   error model, and ``efficiency`` = crlb / the flight's own sigma),
+                   plus the
                    common nuisance parameters ``gps_time_offset`` (s) and
                    ``wind_n|e`` (m/s) when estimated; a parameter the flight cannot
                    determine has identifiable = false, its nominal value and sigma
@@ -120,8 +121,9 @@ def unit_of(name: str) -> str:
 
 
 def _bound_entry(assessment, name: str, sigma: float) -> dict[str, float]:
-    """``crlb`` (the Cramer-Rao bound under the full error model) and ``efficiency``
-    (crlb / sigma) of a parameter, where the bound was computed."""
+    """``crlb`` (the flight's Cramer-Rao bound under the full error model) and
+    ``efficiency`` (crlb / the flight's own sigma, before any rest-window update) of a
+    parameter, where the bound was computed."""
     bound = getattr(assessment, "crlb", {}).get(name)
     if bound is None:
         return {}
@@ -141,7 +143,8 @@ def _parameters(problem, x, assessment, params: Sequence[str]) -> dict[str, Any]
             entry["sigma_output_noise"] = float(sig[n]["sigma_output_noise"])
             entry["sigma_imu_noise"] = float(sig[n]["sigma_imu_noise"])
             entry["sigma_held_parameters"] = float(sig[n]["sigma_held"])
-            entry.update(_bound_entry(assessment, n, entry["sigma"]))
+            entry.update(_bound_entry(assessment, n,
+                                      float(sig[n].get("sigma_flight_only", sig[n]["sigma"]))))
             source = getattr(assessment, "sources", {}).get(n)
             if source:
                 entry["from"] = source

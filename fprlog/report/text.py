@@ -4,8 +4,8 @@ Lays out the display rows of :mod:`fprlog.report.rows` as plain text (units for 
 :mod:`fprlog.report.units`: gyro biases in deg/s, accelerometer biases in mg, gains as
 the error ``gain - 1`` in %; the JSON report stays SI). Columns: estimate, 1-sigma,
 identifiable, the UKF's value and its 1-sigma (``UKF sigma``), the onboard estimator's
-value and, where the log has rest windows, their reading (``rest``), then the Cramer-Rao
-bound under the full error model (``CRLB``) and the efficiency crlb / 1-sigma (``eff.``).
+value, the Cramer-Rao bound under the full error model (``CRLB``) and the efficiency
+crlb / 1-sigma (``eff.``), and, where the log has rest windows, their reading (``rest``).
 A sensor parameter the flight cannot determine shows ``held`` (it stays at its nominal
 value) and ``no``, with the reason once, below the table (not again among the warnings).
 Fit RMSEs are in the table's units (attitude in deg). docs/reading-the-table.md explains
@@ -44,8 +44,8 @@ def render_table(report: Mapping[str, Any]) -> str:
     rows = parameter_rows(report, names=list(report.get("parameters") or {}))
     rest = bool(((report.get("references") or {}).get("rest") or {}).get("parameters"))
     head = (f"{'parameter':<16} {'unit':<6} {'estimate':>9} {'1-sigma':>9} {'ident.':>6} "
-            f"{'UKF':>9} {'UKF sigma':>9} {'onboard':>9}" + (f" {'rest':>9}" if rest else "")
-            + f" {'CRLB':>9} {'eff.':>5}")
+            f"{'UKF':>9} {'UKF sigma':>9} {'onboard':>9} {'CRLB':>9} {'eff.':>5}"
+            + (f" {'rest':>9}" if rest else ""))
     lines = [head, "-" * len(head)]
     for r in rows:
         est = "held".rjust(9) if r["held"] else _cell(r["shown"])
@@ -53,7 +53,7 @@ def render_table(report: Mapping[str, Any]) -> str:
         rv = f" {_cell(r['rest_shown'])}" if rest else ""
         lines.append(f"{r['name']:<16} {r['unit']:<6} {est} {_cell(r['sigma_shown'])} "
                      f"{ident:>6} {_cell(r['ukf_shown'])} {_cell(r['ukf_sigma_shown'])} "
-                     f"{_cell(r['onboard_shown'])}{rv} {_bound_cells(r)}")
+                     f"{_cell(r['onboard_shown'])} {_bound_cells(r)}{rv}")
     return "\n".join(lines)
 
 
