@@ -20,7 +20,7 @@ The layers, bottom to top (README, Architecture)::
     ukf         the UKF + RTS baseline
     sim         the own simulator and log writers (truth only; above base)
     simdata     sim/simdata.py: segments from the simulator (model + sim)
-    estimators  rest, rest_fusion, onboard, wind_triangle, magnetometer/
+    estimators  rest, rest_fusion, imu_noise, onboard, wind_triangle, magnetometer/
     inspect     the log summary of ``fprlog inspect``
     calibrate   the orchestration of ``fprlog calibrate``
     report_rows the report's display units, rows and figures (report/units.py, rows/, plots.py):
@@ -69,6 +69,7 @@ LAYER_OF: dict[str, str] = {
     "fprlog.sim.simdata": "simdata",
     "fprlog.rest": "estimators",
     "fprlog.rest_fusion": "estimators",
+    "fprlog.imu_noise": "estimators",   # Allan deviation, random walk, temperature slope
     "fprlog.onboard": "estimators",
     "fprlog.wind_triangle": "estimators",  # the plain air-data baseline (GPS wind triangle)
     "fprlog.magnetometer": "estimators",   # the compass: reference field, fit, baselines

@@ -17,11 +17,12 @@ from fprlog.calibrate.options import CalibrationOptions
 from fprlog.errors import InsufficientDataError
 from fprlog.model.joint import JointProblem, RobustFit, robust_fit
 from fprlog.model.problem import IMU_REPLAYS
+from fprlog.imu_noise import MeasuredImuNoise, error_model_sigma
 from fprlog.model.uncertainty import ErrorModel, identifiability
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 
-__all__ = ["identify", "screen", "uncertainty", "assess_nuisance", "nuisance_entry", "Assessment",
+__all__ = ["identify", "screen", "uncertainty", "imu_noise_sigma", "assess_nuisance", "nuisance_entry", "Assessment",
            "REL_SIGMA_MAX",
            "EFFECTIVE_NOTE"]
 
@@ -229,6 +230,9 @@ class Assessment:
     sources : dict of str -> str
         What determined each sensor parameter whose estimate is not the flight's alone:
         ``"flight and rest windows"`` or ``"rest windows"`` (:func:`_use_rest`).
+    imu_sigma : ndarray (6,) or None
+        The IMU white-noise sigma per sample the error model used (gyro rad/s, accel
+        m/s^2; :func:`imu_noise_sigma`), and ``imu_sigma_source`` where each came from.
     """
 
     identifiable: dict[str, bool]
@@ -239,6 +243,21 @@ class Assessment:
     effective: list[str] = field(default_factory=list)
     covariance: np.ndarray | None = None
     sources: dict[str, str] = field(default_factory=dict)
+    imu_sigma: np.ndarray | None = None
+    imu_sigma_source: list[str] = field(default_factory=list)
+
+
+def imu_noise_sigma(prep: PreparedFlight, measured: MeasuredImuNoise | None = None
+                    ) -> tuple[tuple[np.ndarray, np.ndarray], list[str]]:
+    """The IMU noise of the error model: the flight's white-noise level
+    (:func:`fprlog.noise.white_noise_sigma`, second differences of the model's IMU samples),
+    replaced per axis by the rest windows' measured random walk where they are long
+    enough (:func:`fprlog.imu_noise.error_model_sigma`). Returns ((gyro, accel), source
+    per axis)."""
+    assumed = np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)])
+    rate_hz = 1.0 / float(np.median(np.diff(prep.t_imu)))
+    sigma, source = error_model_sigma(measured, assumed, rate_hz)
+    return (sigma[:3], sigma[3:]), source
 
 
 def _held_for_sigma(s: dict[str, float]) -> float:
@@ -281,7 +300,8 @@ def _effective_biases(held: dict[str, float], ok: dict[str, bool],
 
 def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Sequence[str],
               prep: PreparedFlight, method: str, mopts: dict, o: CalibrationOptions,
-              path: str) -> tuple[JointProblem, np.ndarray, Assessment]:
+              path: str, *, imu_noise: MeasuredImuNoise | None = None
+              ) -> tuple[JointProblem, np.ndarray, Assessment]:
     """Screen, hold the non-identifiable at nominal, refit, until the free set is stable.
 
     Parameters
@@ -298,6 +318,8 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
         For the seed.
     path : str
         The log, named in the error.
+    imu_noise : MeasuredImuNoise, optional
+        The rest windows' measured IMU noise (:func:`imu_noise_sigma`).
 
     Returns
     -------
@@ -309,7 +331,7 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
     InsufficientDataError
         No parameter asked for is identifiable, or the set does not settle in 4 rounds.
     """
-    imu_sigma = (white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel))
+    imu_sigma, imu_source = imu_noise_sigma(prep, imu_noise)
     scale = dict(zip(problem.param_names, problem.scale))
     nominal = dict(zip(problem.param_names, problem.x_nominal))
     ok = {n: True for n in params}
@@ -341,7 +363,8 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
             reasons[n] += EFFECTIVE_NOTE
         if not held:
             return problem, x, Assessment(ok, reasons, sig, cond, levels, sorted(effective),
-                                          cov)
+                                          cov, imu_sigma=np.concatenate(imu_sigma),
+                                          imu_sigma_source=imu_source)
         if not any(ok.values()):
             raise InsufficientDataError(
                 "no excitation for the requested parameters (" + "; ".join(

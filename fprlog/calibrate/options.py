@@ -25,8 +25,8 @@ PARAM_PRESETS: dict[str, tuple[str, ...]] = {
 #: angle-of-attack and sideslip vanes, which segment selection does not score)
 OUTPUTS = ("position", "velocity", "attitude", "airspeed", "flow_angles")
 #: the stages, in order (the keys of the report's ``timing``)
-STAGES = ("read", "prepare", "segments", "fit", "identifiability", "rest", "ukf", "onboard",
-          "compass", "report")
+STAGES = ("read", "prepare", "segments", "noise", "fit", "identifiability", "rest", "ukf",
+          "onboard", "compass", "report")
 
 @dataclass
 class CalibrationOptions:

@@ -1,5 +1,5 @@
 """The calibration pipeline, top to bottom in the order it runs: read -> prepare -> segments
--> fit -> identifiability -> rest -> ukf -> onboard -> compass -> report (:data:`STAGES`)."""
+-> noise -> fit -> identifiability -> rest -> ukf -> onboard -> compass -> report (:data:`STAGES`)."""
 
 from __future__ import annotations
 
@@ -100,6 +100,12 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
             warnings.append(f"{len(capped)} usable segment(s) dropped by max_segments="
                             f"{o.max_segments} ({sum(s.duration for s in capped):.0f} s of "
                             f"flight): the estimate uses {len(used)}")
+    imu_noise = None
+    with clock.stage("noise"):
+        if o.rest:
+            from fprlog.imu_noise import measure_imu_noise
+
+            imu_noise = measure_imu_noise(log, o.imu, options=o.rest_options)
     with clock.stage("fit"):
         from fprlog.model.kernels import compile_sweep
 
@@ -129,7 +135,7 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
         air = air_data_calibration(problem.common)
         held_air = tuple(n for n in air if n == "out.pitot_airspeed.bias")
         problem, x, a = identify(problem, x, fit, params + held_air, prep, method, mopts, o,
-                                 log.path)
+                                 log.path, imu_noise=imu_noise)
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
         free = [n for n in params if a.identifiable[n]]
         warnings += yaw_offset_warnings(problem, x, faults)
@@ -169,7 +175,8 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                               method=method, method_options=mopts, ukf=ukf_res,
                               onboard=onboard, warnings=warnings, timing=clock.timing,
                               options=o, outputs=outputs, imu_decimation=factor,
-                              rest=rest, fusion=fusion, compass=compass)
+                              rest=rest, fusion=fusion, compass=compass,
+                              imu_noise=imu_noise)
     return Calibration(report, log, prep, segs, problem, x, fit, a, ukf_res, clock.timing,
                        rest, fusion, compass_traces)
 

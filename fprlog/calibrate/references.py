@@ -8,11 +8,10 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from fprlog.calibrate.identify import REL_SIGMA_MAX, Assessment, uncertainty
+from fprlog.calibrate.identify import REL_SIGMA_MAX, Assessment, imu_noise_sigma, uncertainty
 from fprlog.calibrate.options import CalibrationOptions
 from fprlog.model.joint import JointProblem, RobustFit, robust_fit
 from fprlog.model.parameters import RANGE_PRESETS
-from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 from fprlog.rest import RestReference
 from fprlog.rest_fusion import RestFusion, fuse_rest, stability_sigma
@@ -45,7 +44,8 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
         fit.nfev += refit.nfev
         x = refit.x
         held_sigma = {n: float(np.hypot(v["sigma"], stab)) for n, v in from_rest.items()}
-        imu_sigma = (white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel))
+        imu_sigma = ((a.imu_sigma[:3], a.imu_sigma[3:]) if a.imu_sigma is not None
+                     else imu_noise_sigma(prep)[0])
         # the held ones: not identifiable and not free (an air-data nuisance such as the
         # pitot's pressure scale may be undetermined yet free)
         held = [n for n, ok in a.identifiable.items()

@@ -48,6 +48,13 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    residual RMS, heading error, intensity), baselines, the
                    ArduPilot and PX4 parameters and the logged ones; null
                    without a compass
+``imu_noise``      the IMU's noise measured in the longest rest window
+                   (:meth:`fprlog.imu_noise.MeasuredImuNoise.as_json`: per axis the
+                   Allan deviation, random walk, bias instability and its tau, with
+                   the rule and status of each; the temperature slopes), and ``used``:
+                   the white-noise sigma per sample the error model used per axis and
+                   its source (``"measured: rest 42 s"`` or ``"assumed: ..."``); null
+                   when rest detection is off
 ``warnings``       list of one-line strings
 ``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
 =================  ==============================================================
@@ -76,7 +83,8 @@ SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
                   "onboard", "fit", "warnings", "timing")
 #: keys a report may have beyond TOP_LEVEL_KEYS (added in version 0.1: older reports lack them)
-OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data", "magnetometer")
+OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data", "magnetometer",
+                 "imu_noise")
 _UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1",
           "gyro_drift": "rad/s/s"}
 _NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
@@ -186,7 +194,8 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
                  method: str, method_options: Mapping[str, Any], ukf,
                  onboard, warnings: list[str], timing: Mapping[str, float], options,
                  outputs: Sequence[str], imu_decimation: int = 1, rest=None,
-                 fusion=None, compass: list | None = None) -> dict[str, Any]:
+                 fusion=None, compass: list | None = None,
+                 imu_noise=None) -> dict[str, Any]:
     """Assemble the ``fprlog.calibration/1`` dictionary from a calibration's pieces.
 
     Adds the warnings that follow from the pieces: outliers rejected,
@@ -245,6 +254,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "references": {"rest": rest_json},
         "air_data": air,
         "magnetometer": compass or None,
+        "imu_noise": imu_noise_block(imu_noise, assessment),
         "error_model": [{"channel": lv.name, "scale_of_prior": lv.scale,
                          "variance_factor": lv.estimate, "variance_factor_sd": lv.sd}
                         for lv in getattr(assessment, "error_levels", [])],
@@ -252,6 +262,22 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "timing": {**{k: float(v) for k, v in timing.items()}},
     }
     return to_jsonable(report)
+
+
+def imu_noise_block(imu_noise, assessment) -> dict[str, Any] | None:
+    """The report's ``imu_noise`` block: the measurement and what the error model used."""
+    if imu_noise is None:
+        return None
+    from fprlog.imu_noise import IMU_AXES
+
+    out = imu_noise.as_json()
+    used = getattr(assessment, "imu_sigma", None)
+    if used is not None:
+        out["used"] = {a: {"sigma_per_sample": float(v),
+                           "unit": "rad/s" if a.startswith("gyro") else "m/s^2",
+                           "source": src}
+                       for a, v, src in zip(IMU_AXES, used, assessment.imu_sigma_source)}
+    return out
 
 
 #: streams that autopilots log as their own filter's output, never fitted as measurements

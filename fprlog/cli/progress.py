@@ -38,6 +38,7 @@ STAGE_TEXT = {
     "read": "reading the log",
     "prepare": "cleaning time stamps, GPS to NED, fault detection",
     "segments": "finding maneuver segments",
+    "noise": "IMU noise: Allan deviation of the rest windows",
     "fit": "output-error fit",
     "identifiability": "identifiability check, refit with held parameters",
     "rest": "rest windows: the gyro bias at standstill",

@@ -138,7 +138,9 @@ def _imu_records(flight) -> list:
     g = imu.stack(("gyro_x", "gyro_y", "gyro_z"))
     a = imu.stack(("accel_x", "accel_y", "accel_z"))
     rate = int(round(imu.median_rate_hz))
-    return [(int(us), 5, "IMU", (int(us), 0, *g[k], *a[k], 0, 0, 40.0, 1, 1, rate, rate))
+    temp = (np.asarray(imu["temperature"], float) if "temperature" in imu
+            else np.full(len(imu), 40.0))
+    return [(int(us), 5, "IMU", (int(us), 0, *g[k], *a[k], 0, 0, temp[k], 1, 1, rate, rate))
             for k, us in enumerate(_us(imu.time))]
 
 
