@@ -24,7 +24,8 @@ from fprlog.report.rows.parameters import PARAM_ORDER, estimator_parameters
 from fprlog.report.units import channel_unit, human_unit
 
 __all__ = ["to_data_uri", "track_figure", "output_figure", "bias_figure", "comparison_figure",
-           "airspeed_figure", "wind_figure", "flow_angle_figure", "AIRSPEED_CHANNELS"]
+           "airspeed_figure", "wind_figure", "flow_angle_figure", "AIRSPEED_CHANNELS",
+           "allan_figure"]
 
 #: the airspeed channels of the fit (a pitot's reading, a true airspeed)
 AIRSPEED_CHANNELS = ("pitot_airspeed", "airspeed")
@@ -338,4 +339,56 @@ def flow_angle_figure(h: Histories, vanes: Mapping[str, Any] | None = None) -> s
     for a in ax.flat:
         a.grid(alpha=0.3)
     _legend_outside(fig, handles, labels, loc="outside upper right")
+    return to_data_uri(fig)
+
+
+def allan_figure(block: Mapping[str, Any] | None) -> str | None:
+    """Log-log overlapping Allan deviation of each axis, one panel per sensor (gyro in
+    deg/h, accelerometer in mg), from the result's ``imu_noise`` block: solid over the
+    reliable range (tau <= T/10), dotted beyond; the slope -1/2 line of the random walk
+    read at tau = 1 s (dashed) and the bias instability's floor 0.664 B (a marker at its
+    tau). None without a measurement."""
+    from matplotlib.lines import Line2D
+
+    if not block or not block.get("axes"):
+        return None
+    axes_b = block["axes"]
+    tmax = float(block.get("reliable_tau_max_s") or 0.0)
+    fig, ax = _figure(10, 3.8, 1, 2)
+    panels = (("gyro", np.degrees(1.0) * 3600.0, "Allan deviation (deg/h)"),
+              ("accel", 1000.0 / 9.80665, "Allan deviation (mg)"))
+    for k, (sensor, scale, label) in enumerate(panels):
+        a = ax[0, k]
+        for c, axis in zip(_colors(3), (f"{sensor}_{x}" for x in "xyz")):
+            v = axes_b.get(axis)
+            if not v:
+                continue
+            tau = np.asarray(v["allan"]["tau_s"], float)
+            adev = np.asarray(v["allan"]["adev"], float) * scale
+            ok = tau <= tmax * (1.0 + 1e-9)
+            a.loglog(tau[ok], adev[ok], "-o", color=c, ms=3, lw=1.3, label=axis[-1])
+            beyond = np.flatnonzero(~ok)
+            if beyond.size:
+                j = np.arange(max(beyond[0] - 1, 0), tau.size)
+                a.loglog(tau[j], adev[j], ":", color=c, lw=1.0)
+            if v.get("random_walk") is not None:
+                n = float(v["random_walk"]) * scale
+                a.loglog(tau, n / np.sqrt(tau), "--", color=c, lw=0.8, alpha=0.8)
+                a.plot([1.0], [n], "s", color=c, ms=4, mfc="none")
+            if v.get("bias_instability") is not None:
+                b = float(v["bias_instability"]) * 0.664 * scale
+                a.plot([float(v["bias_instability_tau_s"])], [b], "v", color=c, ms=6)
+        if tmax > 0:
+            a.axvline(tmax, color="0.6", lw=0.8)
+        a.set(xlabel="tau (s)", ylabel=label)
+        a.set_title(f"{sensor}: rest window {block.get('window_s', 0):.0f} s", fontsize=9)
+        a.grid(alpha=0.3, which="both")
+    handles = [Line2D([], [], color=c, lw=1.3) for c in _colors(3)] + [
+        Line2D([], [], color="0.3", ls="--", lw=0.8),
+        Line2D([], [], color="0.3", marker="s", mfc="none", ls=""),
+        Line2D([], [], color="0.3", marker="v", ls=""),
+        Line2D([], [], color="0.6", lw=0.8)]
+    labels = ["x", "y", "z", "slope -1/2 (random walk)", "random walk N at tau = 1 s",
+              "bias instability floor 0.664 B", "tau = T/10 (reliable to here)"]
+    _legend_outside(fig, handles, labels, max_cols=7)
     return to_data_uri(fig)

@@ -17,6 +17,7 @@ from typing import Any, Mapping
 
 from fprlog.report.magnetometer import render_compass
 from fprlog.report.rows.air_data import airspeed_scale_error, pressure_scale_sigmas, wind_speed
+from fprlog.report.rows.imu_noise import imu_noise_lines
 from fprlog.report.rows.parameters import (fit_in_display_units, not_identifiable_notes,
                                            parameter_rows, rest_lines, split_warnings)
 from fprlog.report.rows.summary import verdict
@@ -51,6 +52,12 @@ def render_table(report: Mapping[str, Any]) -> str:
 def render_rest(result: Mapping[str, Any]) -> list[str]:
     """The lines under the table about the rest windows (none without a rest window)."""
     lines = rest_lines(result)
+    return ["", lines[0], *(f"  {ln}" for ln in lines[1:])] if lines else []
+
+
+def render_imu_noise(result: Mapping[str, Any]) -> list[str]:
+    """The lines about the IMU noise measured at rest (none without a measurement)."""
+    lines = imu_noise_lines(result)
     return ["", lines[0], *(f"  {ln}" for ln in lines[1:])] if lines else []
 
 
@@ -161,6 +168,7 @@ def render_report(report: Mapping[str, Any]) -> str:
     if onb:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
     out += render_rest(report)
+    out += render_imu_noise(report)
     out += render_air_data(report.get("air_data"))
     out += render_compass(report)
     fit = fit_in_display_units(report.get("fit") or {})
