@@ -307,8 +307,9 @@ def read_random_walk(c: AllanCurve, rate_hz: float
     """The random walk ``N``: the slope -1/2 line through the white region at tau = 1 s.
 
     The white region is the run of reliable points from ``WHITE_MIN_SAMPLES`` samples on
-    whose local slope is within :data:`WHITE_SLOPE_TOLERANCE` of -1/2. On it each point
-    gives ``adev * sqrt(tau)``; ``N`` is their mean weighted by ``edf``, in logs. The points
+    whose local slope is within :data:`WHITE_SLOPE_TOLERANCE` of -1/2, plus twice the
+    slope's own spread (neighbours ``1 / sqrt(2 edf)`` uncertain, ``2 ln 2`` apart). On
+    it each point gives ``adev * sqrt(tau)``; ``N`` is their mean weighted by ``edf``, in logs. The points
     share the data, so the 1-sigma is the best single point's, ``N / sqrt(2 edf_max)``.
 
     Returns
@@ -321,7 +322,10 @@ def read_random_walk(c: AllanCurve, rate_hz: float
     if idx.size == 0:
         return None, None, None, f"too short: no reliable tau past {WHITE_MIN_SAMPLES} samples"
     s = _slopes(c)
-    white = [k for k in idx if abs(s[k] + 0.5) <= WHITE_SLOPE_TOLERANCE]
+    # the local slope's own spread: two points ~1/sqrt(2 edf) apart over 2 ln 2
+    tol = (WHITE_SLOPE_TOLERANCE
+           + 2.0 * math.sqrt(2.0) / np.sqrt(2.0 * c.edf) / (2.0 * math.log(2.0)))
+    white = [k for k in idx if abs(s[k] + 0.5) <= tol[k]]
     if not white:
         return None, None, None, "no white region (no slope -1/2 in the reliable range)"
     run = [white[0]]

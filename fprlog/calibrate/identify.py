@@ -22,7 +22,8 @@ from fprlog.model.uncertainty import ErrorModel, identifiability
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 
-__all__ = ["identify", "screen", "uncertainty", "imu_noise_sigma", "assess_nuisance", "nuisance_entry", "Assessment",
+__all__ = ["identify", "screen", "uncertainty", "imu_noise_sigma", "assess_nuisance",
+           "nuisance_entry", "Assessment",
            "REL_SIGMA_MAX",
            "EFFECTIVE_NOTE"]
 

@@ -1,5 +1,6 @@
 """The calibration pipeline, top to bottom in the order it runs: read -> prepare -> segments
--> noise -> fit -> identifiability -> rest -> ukf -> onboard -> compass -> report (:data:`STAGES`)."""
+-> noise -> fit -> identifiability -> rest -> ukf -> onboard -> compass -> report
+(:data:`STAGES`)."""
 
 from __future__ import annotations
 

@@ -71,7 +71,7 @@ def test_live_mode_redraws_one_line_and_erases_it(monkeypatch):
     p.close()
     text = out.getvalue()
     assert "\n" not in text                    # redrawn in place, never scrolled
-    assert f"[4/{len(STAGES)}] fit" in text and "round 2" in text
+    assert f"[{STAGES.index('fit') + 1}/{len(STAGES)}] fit" in text and "round 2" in text
     assert text.endswith("\r\x1b[K")          # the next output starts on a clean line
 
 

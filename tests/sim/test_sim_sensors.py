@@ -75,3 +75,31 @@ def test_noise_levels_and_bias_drift():
     assert ImuNoise.mems(drift=True).gyro_bias_walk > 0 and ImuNoise.mems().accel_bias_walk == 0
     with pytest.raises(ValueError):
         ImuNoise.study(-1.0)
+
+
+def test_imu_environment_default_adds_only_the_temperature_and_truth_records_it():
+    """ImuEnvironment() leaves the IMU's samples as they were (40 degC, no slope, no
+    bias instability); a warm-up with slopes shifts the bias by slope x (T - T at the
+    flight's start), so the truth's parameters stay the flight-start biases."""
+    from fprlog.sim.flight import simulate_flight
+    from fprlog.sim.sensors import ImuEnvironment, apply_imu_environment
+
+    f = simulate_flight("m1", seed=2, rest_s=(20.0, 0.0))
+    before = f.log.imu[0].stack(("gyro_x", "accel_z")).copy()
+    apply_imu_environment(f, ImuEnvironment(), seed=2)
+    assert np.array_equal(f.log.imu[0].stack(("gyro_x", "accel_z")), before)
+    assert np.all(f.log.imu[0]["temperature"] == 40.0)
+    assert f.truth["imu_environment"]["gyro_bias_instability"] == 0.0
+
+    g = simulate_flight("m1", seed=2, rest_s=(20.0, 0.0))
+    env = ImuEnvironment(start_c=20.0, end_c=50.0, time_constant_s=100.0,
+                         gyro_temp_slope=[1e-3, 0.0, 0.0])
+    apply_imu_environment(g, env, seed=2)
+    imu = g.log.imu[0]
+    temp = np.asarray(imu["temperature"])
+    k0 = int(np.searchsorted(imu.time, g.trajectory.time[0]))
+    shift = np.asarray(imu["gyro_x"]) - before[:, 0]
+    assert shift[k0] == pytest.approx(0.0, abs=1e-6)
+    assert shift == pytest.approx(1e-3 * (temp - temp[k0]), abs=1e-6)
+    assert g.truth["imu_environment"]["gyro_temp_slope"] == [1e-3, 0.0, 0.0]
+    assert temp[0] == 20.0 and temp[-1] > temp[0]
