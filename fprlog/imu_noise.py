@@ -351,10 +351,9 @@ def read_bias_instability(c: AllanCurve) -> tuple[float | None, float | None, st
 
     The floor is the minimum of the reliable points and every reliable point within the
     estimator's spread of it (``adev <= min x (1 + 2 / sqrt(2 edf))``), averaged with
-    ``edf`` weights: the minimum of several noisy points alone is biased low. It is a
-    floor when it holds two points or the curve rises after it; a minimum at the last
-    reliable point with the curve still falling (local slope below -1/4) may go on falling
-    beyond the window, and ``B`` is then an upper bound, status ``"too short: ..."``.
+    ``edf`` weights: the minimum of several noisy points alone is biased low. A minimum
+    at the last reliable point (tau = T/10) may go on falling beyond the window: ``B`` is
+    then an upper bound, status ``"too short: ..."``.
 
     Returns
     -------
@@ -369,8 +368,7 @@ def read_bias_instability(c: AllanCurve) -> tuple[float | None, float | None, st
     flat = k[c.adev[k] <= lo * (1.0 + 2.0 / np.sqrt(2.0 * c.edf[k]))]
     value = float(np.sum(c.edf[flat] * c.adev[flat]) / np.sum(c.edf[flat])) / FLICKER_FACTOR
     tmax = RELIABLE_FRACTION * c.window_s
-    falling = j == k[-1] and _slopes(c)[j] < -0.25
-    if falling or (flat.size < 2 and j == k[-1]):
+    if j == k[-1]:
         return value, float(c.tau_s[j]), (f"too short: the curve still falls at tau = "
                                           f"{tmax:.2g} s (T/10 of {c.window_s:.0f} s); "
                                           "an upper bound")

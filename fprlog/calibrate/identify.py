@@ -233,7 +233,8 @@ class Assessment:
         ``"flight and rest windows"`` or ``"rest windows"`` (:func:`_use_rest`).
     imu_sigma : ndarray (6,) or None
         The IMU white-noise sigma per sample the error model used (gyro rad/s, accel
-        m/s^2; :func:`imu_noise_sigma`), and ``imu_sigma_source`` where each came from.
+        m/s^2; :func:`imu_noise_sigma`), ``imu_sigma_source`` where each came from and
+        ``imu_sigma_flight`` the flight's own high-frequency level.
     """
 
     identifiable: dict[str, bool]
@@ -246,19 +247,20 @@ class Assessment:
     sources: dict[str, str] = field(default_factory=dict)
     imu_sigma: np.ndarray | None = None
     imu_sigma_source: list[str] = field(default_factory=list)
+    imu_sigma_flight: np.ndarray | None = None
 
 
 def imu_noise_sigma(prep: PreparedFlight, measured: MeasuredImuNoise | None = None
-                    ) -> tuple[tuple[np.ndarray, np.ndarray], list[str]]:
+                    ) -> tuple[tuple[np.ndarray, np.ndarray], list[str], np.ndarray]:
     """The IMU noise of the error model: the flight's white-noise level
     (:func:`fprlog.noise.white_noise_sigma`, second differences of the model's IMU samples),
     replaced per axis by the rest windows' measured random walk where they are long
     enough (:func:`fprlog.imu_noise.error_model_sigma`). Returns ((gyro, accel), source
-    per axis)."""
+    per axis, the flight's level (6,))."""
     assumed = np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)])
     rate_hz = 1.0 / float(np.median(np.diff(prep.t_imu)))
     sigma, source = error_model_sigma(measured, assumed, rate_hz)
-    return (sigma[:3], sigma[3:]), source
+    return (sigma[:3], sigma[3:]), source, assumed
 
 
 def _held_for_sigma(s: dict[str, float]) -> float:
@@ -332,7 +334,7 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
     InsufficientDataError
         No parameter asked for is identifiable, or the set does not settle in 4 rounds.
     """
-    imu_sigma, imu_source = imu_noise_sigma(prep, imu_noise)
+    imu_sigma, imu_source, imu_flight = imu_noise_sigma(prep, imu_noise)
     scale = dict(zip(problem.param_names, problem.scale))
     nominal = dict(zip(problem.param_names, problem.x_nominal))
     ok = {n: True for n in params}
@@ -365,7 +367,8 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
         if not held:
             return problem, x, Assessment(ok, reasons, sig, cond, levels, sorted(effective),
                                           cov, imu_sigma=np.concatenate(imu_sigma),
-                                          imu_sigma_source=imu_source)
+                                          imu_sigma_source=imu_source,
+                                          imu_sigma_flight=imu_flight)
         if not any(ok.values()):
             raise InsufficientDataError(
                 "no excitation for the requested parameters (" + "; ".join(

@@ -52,9 +52,9 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    (:meth:`fprlog.imu_noise.MeasuredImuNoise.as_json`: per axis the
                    Allan deviation, random walk, bias instability and its tau, with
                    the rule and status of each; the temperature slopes), and ``used``:
-                   the white-noise sigma per sample the error model used per axis and
-                   its source (``"measured: rest 42 s"`` or ``"assumed: ..."``); null
-                   when rest detection is off
+                   the white-noise sigma per sample the error model used per axis, its
+                   source (``"measured: rest 42 s"`` or ``"assumed: ..."``) and the
+                   flight's own high-frequency level; null when rest detection is off
 ``warnings``       list of one-line strings
 ``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
 =================  ==============================================================
@@ -273,10 +273,13 @@ def imu_noise_block(imu_noise, assessment) -> dict[str, Any] | None:
     out = imu_noise.as_json()
     used = getattr(assessment, "imu_sigma", None)
     if used is not None:
+        flight = assessment.imu_sigma_flight
         out["used"] = {a: {"sigma_per_sample": float(v),
+                           "flight_sigma_per_sample": float(flight[i]),
                            "unit": "rad/s" if a.startswith("gyro") else "m/s^2",
                            "source": src}
-                       for a, v, src in zip(IMU_AXES, used, assessment.imu_sigma_source)}
+                       for i, (a, v, src) in enumerate(zip(IMU_AXES, used,
+                                                           assessment.imu_sigma_source))}
     return out
 
 

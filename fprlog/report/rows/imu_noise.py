@@ -7,6 +7,7 @@ m/s/sqrt(s) and mg (display units; the JSON stays SI)."""
 from __future__ import annotations
 
 import math
+import re
 from typing import Any, Mapping
 
 from fprlog.report.units import G0
@@ -59,11 +60,19 @@ def imu_noise_lines(result: Mapping[str, Any]) -> list[str]:
            for a in axes):
         out.append("'<': too short, the curve still falls at T/10 (an upper bound)")
     used = block.get("used") or {}
+    rate = float((result.get("log") or {}).get("imu_rate_hz") or 0.0)
+    ratios = [f"{a} {u['flight_sigma_per_sample'] / (axes[a]['random_walk'] * rate ** 0.5):.2g}"
+              for a, u in used.items() if "flight_sigma_per_sample" in u and rate > 0
+              and (axes.get(a) or {}).get("random_walk")]
+    if ratios:
+        out.append("flight's white noise over the rest's (above 2: vibration or motion, the "
+                   "flight's kept): " + ", ".join(ratios))
     if used:
-        srcs = sorted({u["source"] for u in used.values()})
+        # the ratio is on the line above: one group per kind of source
+        kind = {a: re.sub(r"[\d.]+ x the rest's: ", "", u["source"]) for a, u in used.items()}
         out.append("error model's IMU noise: " + "; ".join(
-            f"{src} ({', '.join(a for a in used if used[a]['source'] == src)})"
-            for src in srcs))
+            f"{src} ({', '.join(a for a in used if kind[a] == src)})"
+            for src in dict.fromkeys(kind.values())))
     temp = block.get("temperature") or {}
     tax = temp.get("axes") or {}
     if tax:
