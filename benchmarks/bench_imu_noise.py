@@ -1,7 +1,8 @@
 """The IMU noise fprlog measures in the rest windows (issue 32 items 3-4), against the
 simulator's truth, and what real IMUs give.
 
-Run: ``python benchmarks/bench_imu_noise.py [--seeds 5] [--rest-s 300] [--out FILE.md]``
+Run: ``python benchmarks/bench_imu_noise.py [--seeds 5] [--rest-s 300] [--short-rest-s 40]
+[--out FILE.md]``
 (default ``benchmarks/results/bench_imu_noise.md``).
 
 1. **Simulator**: the own engine's ``plane`` and ``copter`` profiles with the ``mems`` IMU
@@ -9,7 +10,8 @@ Run: ``python benchmarks/bench_imu_noise.py [--seeds 5] [--rest-s 300] [--out FI
    flight and 60 s after, plus :class:`fprlog.sim.sensors.ImuEnvironment`: flicker bias
    instability B = 5e-4 rad/s and 5e-3 m/s^2 and a board warming from 30 towards 45 degC
    (time constant 200 s) with seeded bias temperature slopes; written as DataFlash
-   (float32) and read back. Per flight and sensor: the measured random walk, bias
+   (float32) and read back; then the plane again with ``--short-rest-s`` of rest, too
+   short for the floor. Per flight and sensor: the measured random walk, bias
    instability and temperature slope over the truth (ratio, and the error over the
    reported sigma for the slope), the worst axis shown.
 2. **Real logs** in ``../shared/real_logs`` (skipped when absent): ``fprlog calibrate LOG
@@ -51,7 +53,7 @@ def _worst(values: list[float]) -> float:
     return max(values, key=lambda v: abs(math.log(v)) if v > 0 else math.inf)
 
 
-def sim_rows(seeds: int, rest_s: float) -> list[str]:
+def sim_rows(seeds: int, rest_s: float, profiles=("plane", "copter")) -> list[str]:
     from fprlog.imu_noise import measure_imu_noise
     from fprlog.io import read_log
     from fprlog.sim.flight import simulate_flight
@@ -60,7 +62,7 @@ def sim_rows(seeds: int, rest_s: float) -> list[str]:
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for profile in ("plane", "copter"):
+        for profile in profiles:
             for seed in range(1, seeds + 1):
                 t0 = time.perf_counter()
                 rng = np.random.default_rng(1000 + seed)
@@ -124,8 +126,9 @@ def real_rows() -> list[str]:
                        for a in GYRO if ax[a]["bias_instability"] is not None)
         used = b.get("used") or {}
         rate = float(rep["log"]["imu_rate_hz"])
-        ratio = ", ".join(f"{used[a]['flight_sigma_per_sample'] / (ax[a]['random_walk'] * math.sqrt(rate)):.2g}"
-                          for a in GYRO + ACCEL if a in used and ax[a]["random_walk"])
+        ratio = ", ".join(
+            f"{used[a]['flight_sigma_per_sample'] / (ax[a]['random_walk'] * math.sqrt(rate)):.2g}"
+            for a in GYRO + ACCEL if a in used and ax[a]["random_walk"])
         measured = sum(u["source"].startswith("measured") for u in used.values())
         span = (b.get("temperature") or {}).get("span_c")
         rows.append(f"| {path.name} | {b['window_s']:.0f} s at {b['rate_hz']:.0f} Hz | {arw} | "
@@ -138,9 +141,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--rest-s", type=float, default=300.0)
+    ap.add_argument("--short-rest-s", type=float, default=40.0)
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "bench_imu_noise.md"))
     args = ap.parse_args(argv)
-    cmd = "python benchmarks/bench_imu_noise.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    cmd = "python benchmarks/bench_imu_noise.py " + " ".join(
+        shlex.quote(a) for a in (argv or sys.argv[1:]))
     head = ["# IMU noise from the rest windows against the simulator's truth, and real IMUs "
             "(issue 32 items 3-4)", "",
             f"- {machine_line()}; fprlog {fprlog_commit()}; `{cmd.strip()}`", "",
@@ -154,6 +159,9 @@ def main(argv: list[str] | None = None) -> int:
             "| B too short | slope identifiable | max abs(err)/sigma | s |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     body = sim_rows(args.seeds, args.rest_s)
+    body += ["", f"The same with a {args.short_rest_s:.0f} s rest (plane): T/10 = "
+             f"{args.short_rest_s / 10:.0f} s, short of the floor.", "", *head[-2:],
+             *sim_rows(args.seeds, args.short_rest_s, ("plane",))]
     real = ["", "## Real logs (../shared/real_logs)", "",
             "Gyro angle random walk in deg/sqrt(h) (x, y, z), accel velocity random walk in "
             "m/s/sqrt(s), gyro bias instability in deg/h ('<': an upper bound, the window "

@@ -9,27 +9,33 @@ by the rules of IEEE Std 952-1997, annex C (gyros) and IEEE Std 1293-2018 (accel
 * **random walk** (angle random walk ``N``, rad/s/sqrt(Hz), for a gyro; velocity random
   walk, m/s/sqrt(s) = m/s^2/sqrt(Hz), for an accelerometer): white rate noise gives
   ``sigma(tau) = N / sqrt(tau)``, a line of slope -1/2 in log-log, and ``N`` is that
-  line's value at ``tau = 1 s``. The line is fitted over the white region (see
-  :func:`read_random_walk`); in deg/sqrt(h) a gyro's ``N`` is ``N * 180/pi * 60``.
+  line's value at ``tau = 1 s``; in deg/sqrt(h) a gyro's ``N`` is ``N * 180/pi * 60``.
 * **bias instability** ``B`` (rad/s, m/s^2): flicker noise gives a flat floor
-  ``sigma = sqrt(2 ln 2 / pi) B = 0.664 B``, so ``B = min sigma(tau) / 0.664``, with
-  the ``tau`` of the minimum (:func:`read_bias_instability`).
+  ``sigma = sqrt(2 ln 2 / pi) B = 0.664 B``, so ``B = floor / 0.664``, with the ``tau``
+  of the curve's minimum.
+
+The line and the floor are the terms of one least-squares fit of the Allan variance,
+``N^2 / tau + (0.664 B)^2 + K^2 tau / 3`` (:func:`fit_allan_variance`; ``K`` the rate
+random walk, slope +1/2): read off the raw curve, the line near its bottom and the
+minimum itself each carry some of the other terms (the minimum by 41 % where the white
+noise equals the floor there).
 
 Limits, stated where a figure is given: a window of ``T`` seconds holds ``T / tau``
 independent clusters at ``tau``, so the curve is read only up to ``tau = T / 10``
-(:data:`RELIABLE_FRACTION`); a minimum that is not followed by a rise within that range
-is no minimum, and ``B`` is then only bounded ("too short"). The random walk needs
-``tau = 1 s`` inside the range, a window of at least :data:`MIN_WINDOW_S`.
+(:data:`RELIABLE_FRACTION`); a minimum at that end may not be one, and ``B`` is then
+only bounded ("too short"). The random walk is read at ``tau = 1 s`` inside the range
+in a window of at least :data:`MIN_WINDOW_S`.
 
 The same numbers are the error model's IMU noise where the window is long enough
 (:func:`error_model_sigma`): white noise of sigma ``N sqrt(f)`` per sample at the
 model's rate ``f``.
 
 **Temperature** (:func:`temperature_slopes`): where the logged IMU temperature spans at
-least :data:`TEMPERATURE_SPAN_MIN_C` over the rest windows, each axis's reading is
+least :data:`TEMPERATURE_SPAN_MIN_C` within the rest windows, each axis's reading is
 regressed on the temperature in blocks of :data:`TEMPERATURE_BLOCK_S` (one intercept
 per window, since the vehicle's attitude, and so the gravity an accelerometer axis
-reads, differs between windows), giving the bias's slope in unit/degC with its 1-sigma.
+reads, differs between windows), giving the bias's slope in unit/degC with its 1-sigma;
+the Allan deviation is then that of the reading with the slope's share removed.
 """
 
 from __future__ import annotations
@@ -45,7 +51,8 @@ from fprlog.flightlog import FlightLog
 from fprlog.rest import RestOptions, find_rest_windows, mean_standard_error
 
 __all__ = ["AllanCurve", "AxisNoise", "TemperatureSlope", "MeasuredImuNoise",
-           "allan_curve", "read_random_walk", "read_bias_instability", "measure_imu_noise",
+           "allan_curve", "fit_allan_variance", "read_random_walk", "read_bias_instability",
+           "measure_imu_noise",
            "temperature_slopes", "error_model_sigma", "IMU_AXES", "FLICKER_FACTOR",
            "MIN_WINDOW_S", "RELIABLE_FRACTION", "TEMPERATURE_SPAN_MIN_C"]
 
@@ -61,8 +68,6 @@ FLICKER_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
 RELIABLE_FRACTION = 0.1
 #: the random walk is read at tau = 1 s, reliable in a window of 1 s / RELIABLE_FRACTION
 MIN_WINDOW_S = 1.0 / RELIABLE_FRACTION
-#: local log-log slope allowed in the white region: -1/2 +- this
-WHITE_SLOPE_TOLERANCE = 0.2
 #: shortest tau of the white region, in samples: the autopilot's low-pass filter
 #: (ArduPilot's INS_GYRO_FILTER, 20 Hz by default) correlates neighbouring samples
 WHITE_MIN_SAMPLES = 4
@@ -135,6 +140,9 @@ class AxisNoise:
         Where the minimum is (s).
     bias_instability_status : str
         ``"measured"``, ``"too short: ..."`` or why not.
+    rate_random_walk : float
+        ``K`` (rad/s/sqrt(s), m/s^2/sqrt(s)) of the fit (:func:`fit_allan_variance`), the
+        slope +1/2 term; 0 where the window shows none.
     """
 
     axis: str
@@ -146,6 +154,7 @@ class AxisNoise:
     bias_instability: float | None
     bias_instability_tau_s: float | None
     bias_instability_status: str
+    rate_random_walk: float = 0.0
 
     @property
     def unit(self) -> str:
@@ -160,12 +169,16 @@ class AxisNoise:
             "random_walk_unit": "rad/s/sqrt(Hz)" if gyro else "m/s/sqrt(s)",
             "random_walk_tau_s": (list(self.random_walk_tau_s)
                                   if self.random_walk_tau_s is not None else None),
-            "random_walk_rule": "the slope -1/2 line read at tau = 1 s (IEEE Std 952 / 1293)",
+            "random_walk_rule": ("the slope -1/2 line read at tau = 1 s, fitted with the "
+                                 "floor and the rate random walk (IEEE Std 952 / 1293)"),
             "random_walk_status": self.random_walk_status,
             "bias_instability": self.bias_instability,
             "bias_instability_unit": self.unit,
             "bias_instability_tau_s": self.bias_instability_tau_s,
-            "bias_instability_rule": "the flat minimum of the Allan deviation / 0.664",
+            "bias_instability_rule": ("the flat floor of the Allan deviation / 0.664 (the "
+                                      "fitted flicker term; the minimum's bound if none)"),
+            "rate_random_walk": self.rate_random_walk,
+            "rate_random_walk_unit": self.unit + "/sqrt(s)",
             "bias_instability_status": self.bias_instability_status,
             "allan": self.curve.as_json()}
         if gyro and self.random_walk is not None:
@@ -296,69 +309,83 @@ def allan_curve(x: np.ndarray, rate_hz: float) -> AllanCurve:
     return AllanCurve(np.asarray(tau, float), np.asarray(adev, float), edf, x.size / rate_hz)
 
 
-def _slopes(c: AllanCurve) -> np.ndarray:
-    """Local log-log slope at each point (central where possible)."""
-    lt, la = np.log(c.tau_s), np.log(c.adev)
-    return np.gradient(la, lt) if lt.size >= 2 else np.zeros(lt.size)
+def fit_allan_variance(c: AllanCurve, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """The Allan variance's terms by non-negative least squares over the reliable points
+    past the autopilot's filter (``tau >= WHITE_MIN_SAMPLES`` samples):
+
+        sigma^2(tau) = N^2 / tau + (0.664 B)^2 + K^2 tau / 3,
+
+    white rate noise ``N``, flicker ``B`` and rate random walk ``K`` (IEEE Std 952-1997,
+    annex C, table C.2; the terms are independent, so their variances add). Each point is
+    weighted by its relative uncertainty ``sqrt(2 / edf)``.
+
+    Returns
+    -------
+    (ndarray (3,), ndarray of int)
+        ``(N, B, K)`` (unit/sqrt(Hz), unit, unit/s/sqrt(s)), and the indices of the
+        points fitted (empty: none).
+    """
+    from scipy.optimize import nnls
+
+    k = np.flatnonzero(c.reliable & (c.tau_s >= WHITE_MIN_SAMPLES / rate_hz)
+                       & np.isfinite(c.adev) & (c.adev > 0))
+    if k.size == 0:
+        return np.zeros(3), k
+    tau, y = c.tau_s[k], c.adev[k] ** 2
+    w = 1.0 / (y * np.sqrt(2.0 / c.edf[k]))
+    basis = np.column_stack([1.0 / tau, np.full(tau.size, FLICKER_FACTOR ** 2), tau / 3.0])
+    coef, _ = nnls(basis * w[:, None], y * w)
+    return np.sqrt(coef), k
 
 
 def read_random_walk(c: AllanCurve, rate_hz: float
                      ) -> tuple[float | None, float | None, tuple[float, float] | None, str]:
-    """The random walk ``N``: the slope -1/2 line through the white region at tau = 1 s.
+    """The random walk ``N``: the slope -1/2 line at tau = 1 s, its level fitted with the
+    floor and the rate random walk (:func:`fit_allan_variance`) so that neither lifts it.
 
-    The white region is the run of reliable points from ``WHITE_MIN_SAMPLES`` samples on
-    whose local slope is within :data:`WHITE_SLOPE_TOLERANCE` of -1/2, plus twice the
-    slope's own spread (neighbours ``1 / sqrt(2 edf)`` uncertain, ``2 ln 2`` apart). On
-    it each point gives ``adev * sqrt(tau)``; ``N`` is their mean weighted by ``edf``, in logs. The points
-    share the data, so the 1-sigma is the best single point's, ``N / sqrt(2 edf_max)``.
+    The white term must carry more than half the Allan variance at the shortest tau fitted
+    (else: "no white region"). The fitted points share the data, so the 1-sigma is that
+    of the best single point where the white term dominates, ``N / sqrt(2 edf_max)``.
 
     Returns
     -------
-    (N, sigma, (tau_min, tau_max), status)
+    (N, sigma, (tau_min, tau_max) fitted, status)
     """
-    ok = c.reliable & (c.tau_s >= WHITE_MIN_SAMPLES / rate_hz) & np.isfinite(c.adev) \
-        & (c.adev > 0)
-    idx = np.flatnonzero(ok)
-    if idx.size == 0:
+    (n, b, kk), k = fit_allan_variance(c, rate_hz)
+    if k.size == 0:
         return None, None, None, f"too short: no reliable tau past {WHITE_MIN_SAMPLES} samples"
-    s = _slopes(c)
-    # the local slope's own spread: two points ~1/sqrt(2 edf) apart over 2 ln 2
-    tol = (WHITE_SLOPE_TOLERANCE
-           + 2.0 * math.sqrt(2.0) / np.sqrt(2.0 * c.edf) / (2.0 * math.log(2.0)))
-    white = [k for k in idx if abs(s[k] + 0.5) <= tol[k]]
-    if not white:
+    tau = c.tau_s[k]
+    white = n * n / tau
+    share = white / (white + (FLICKER_FACTOR * b) ** 2 + kk * kk * tau / 3.0)
+    if n <= 0.0 or share[0] <= 0.5:
         return None, None, None, "no white region (no slope -1/2 in the reliable range)"
-    run = [white[0]]
-    for k in white[1:]:
-        if k != run[-1] + 1:
-            break
-        run.append(k)
-    k = np.array(run)
-    w = c.edf[k]
-    n = float(np.exp(np.sum(w * np.log(c.adev[k] * np.sqrt(c.tau_s[k]))) / np.sum(w)))
-    sigma = n / math.sqrt(2.0 * float(w.max()))
+    sigma = n / math.sqrt(2.0 * float(c.edf[k][share > 0.5].max()))
     status = "measured"
-    if c.tau_s[k[-1]] < 1.0 <= RELIABLE_FRACTION * c.window_s:
-        status = f"measured (the -1/2 line extended from tau <= {c.tau_s[k[-1]]:.2g} s to 1 s)"
-    elif RELIABLE_FRACTION * c.window_s < 1.0:
-        status = (f"too short for tau = 1 s (window {c.window_s:.0f} s, reliable to "
-                  f"{RELIABLE_FRACTION * c.window_s:.2g} s): the -1/2 line extended")
-    return n, sigma, (float(c.tau_s[k[0]]), float(c.tau_s[k[-1]])), status
+    if RELIABLE_FRACTION * c.window_s < 1.0:
+        status = (f"measured, the -1/2 line extended to tau = 1 s (window {c.window_s:.0f} s, "
+                  f"reliable to {RELIABLE_FRACTION * c.window_s:.2g} s)")
+    return n, sigma, (float(tau[0]), float(tau[-1])), status
 
 
-def read_bias_instability(c: AllanCurve) -> tuple[float | None, float | None, str]:
-    """The bias instability ``B = floor / 0.664`` (IEEE Std 952, C.1.5) and its tau.
+def read_bias_instability(c: AllanCurve, rate_hz: float | None = None
+                          ) -> tuple[float | None, float | None, str]:
+    """The bias instability ``B``: the flat floor over 0.664 (IEEE Std 952, C.1.5), and
+    the tau of the curve's minimum.
 
-    The floor is the minimum of the reliable points and every reliable point within the
-    estimator's spread of it (``adev <= min x (1 + 2 / sqrt(2 edf))``), averaged with
-    ``edf`` weights: the minimum of several noisy points alone is biased low. A minimum
-    at the last reliable point (tau = T/10) may go on falling beyond the window: ``B`` is
-    then an upper bound, status ``"too short: ..."``.
+    With ``rate_hz``, the floor is the fitted flicker term (:func:`fit_allan_variance`):
+    the minimum itself holds some white noise and rate random walk, and reading it alone
+    overstates ``B`` (by 41 % where the white term equals the floor there). It is
+    measured when the fit has a floor that carries more of the variance than the white
+    term at the last reliable tau (T/10); otherwise the curve may still fall beyond the
+    window and ``B`` is the minimum's bound, status ``"too short: ..."``. The bound: the
+    minimum of the reliable points and every point within the estimator's spread of it
+    (``adev <= min x (1 + 2 / sqrt(2 edf))``), averaged with ``edf`` weights, over 0.664.
+    Without ``rate_hz`` the bound is read alone, "too short" when the minimum is the
+    last reliable point.
 
     Returns
     -------
     (B, tau_s, status)
-        ``tau_s`` is the minimum's.
     """
     k = np.flatnonzero(c.reliable & np.isfinite(c.adev) & (c.adev > 0))
     if k.size < 2:
@@ -366,20 +393,27 @@ def read_bias_instability(c: AllanCurve) -> tuple[float | None, float | None, st
     j = int(k[np.argmin(c.adev[k])])
     lo = c.adev[j]
     flat = k[c.adev[k] <= lo * (1.0 + 2.0 / np.sqrt(2.0 * c.edf[k]))]
-    value = float(np.sum(c.edf[flat] * c.adev[flat]) / np.sum(c.edf[flat])) / FLICKER_FACTOR
+    bound = float(np.sum(c.edf[flat] * c.adev[flat]) / np.sum(c.edf[flat])) / FLICKER_FACTOR
     tmax = RELIABLE_FRACTION * c.window_s
-    if j == k[-1]:
-        return value, float(c.tau_s[j]), (f"too short: the curve still falls at tau = "
-                                          f"{tmax:.2g} s (T/10 of {c.window_s:.0f} s); "
-                                          "an upper bound")
-    return value, float(c.tau_s[j]), "measured"
+    short = (bound, float(c.tau_s[j]), f"too short: the curve still falls at tau = "
+             f"{tmax:.2g} s (T/10 of {c.window_s:.0f} s); an upper bound")
+    if rate_hz is None:
+        return short if j == k[-1] else (bound, float(c.tau_s[j]), "measured")
+    (n, b, _), fitted = fit_allan_variance(c, rate_hz)
+    if b <= 0.0 or fitted.size == 0:
+        return short if j == k[-1] else (bound, float(c.tau_s[j]),
+                                         "measured: no flat floor fitted; the minimum's bound")
+    if n * n / c.tau_s[k[-1]] > (FLICKER_FACTOR * b) ** 2:
+        return short
+    return b, float(c.tau_s[j]), "measured"
 
 
 def _axis(name: str, x: np.ndarray, rate_hz: float) -> AxisNoise:
     c = allan_curve(x, rate_hz)
     n, ns, tr, st = read_random_walk(c, rate_hz)
-    b, bt, bst = read_bias_instability(c)
-    return AxisNoise(name, c, n, ns, tr, st, b, bt, bst)
+    b, bt, bst = read_bias_instability(c, rate_hz)
+    k = float(fit_allan_variance(c, rate_hz)[0][2])
+    return AxisNoise(name, c, n, ns, tr, st, b, bt, bst, k)
 
 
 # ------------------------------------------------------------------ from a log
@@ -428,13 +462,23 @@ def measure_imu_noise(log: FlightLog, imu: int = 0, *,
         return MeasuredImuNoise(imu, (a, b), 0.0, windows=spans,
                                 reason="rest window holds fewer than 16 IMU samples")
     rate = 1.0 / float(np.median(np.diff(t[m])))
-    axes = {name: _axis(name, np.asarray(s[name], float)[m], rate) for name in IMU_AXES}
     slopes, span = temperature_slopes(log, imu, spans)
+    temp = np.asarray(s["temperature"], float)[m] if slopes else None
+    axes = {}
+    for name in IMU_AXES:
+        x = np.asarray(s[name], float)[m]
+        k = slopes.get(name)
+        if k is not None and k.identifiable and np.all(np.isfinite(temp)):
+            x = x - k.slope * (temp - temp.mean())
+        axes[name] = _axis(name, x, rate)
+    if slopes:
+        slopes, span = temperature_slopes(log, imu, spans, noise=axes)
     return MeasuredImuNoise(imu, (float(t[m[0]]), float(t[m[-1]])), rate, axes, spans,
                             slopes, span)
 
 
-def temperature_slopes(log: FlightLog, imu: int, windows: Sequence[tuple[float, float]]
+def temperature_slopes(log: FlightLog, imu: int, windows: Sequence[tuple[float, float]], *,
+                       noise: dict[str, AxisNoise] | None = None
                        ) -> tuple[dict[str, TemperatureSlope], float | None]:
     """The bias's temperature slope per axis from the rest windows.
 
@@ -445,7 +489,13 @@ def temperature_slopes(log: FlightLog, imu: int, windows: Sequence[tuple[float, 
     within a window and may differ between windows). Its 1-sigma is the textbook one
     from the blocks' residual scatter, widened by the square root of the residuals'
     integrated autocorrelation time in blocks (:func:`fprlog.rest.mean_standard_error`'s
-    estimator) for noise slower than a block.
+    estimator) for noise slower than a block. A bias that wanders (flicker, rate random
+    walk) over the window's own length is slower than a series that short can show, so
+    with ``noise`` (the axes' Allan terms) the 1-sigma is at least the slope that wander
+    alone gives: per window the two halves' mean readings differ by
+    ``sqrt(2 sigma_A^2(T_w / 2))`` (the Allan variance's definition) against their mean
+    temperatures' difference ``dT_w``, so ``sigma_k^-2 >= sum_w dT_w^2 / (2 sigma_A^2)``,
+    ``sigma_A^2(tau) = N^2 / tau + (0.664 B)^2 + K^2 tau / 3``.
 
     Identifiable when the temperature spans :data:`TEMPERATURE_SPAN_MIN_C` within a
     window (between windows the intercepts take it) and the fit keeps at least 3 degrees
@@ -504,6 +554,13 @@ def temperature_slopes(log: FlightLog, imu: int, windows: Sequence[tuple[float, 
     caveat = ("" if corr < 0.9 else
               f"; the temperature moved with time (correlation {corr:.2f}), so a bias "
               "drift in time would give the same slope")
+    halves = []                                   # (dT_w, T_w / 2) per window
+    for j in groups:
+        g = np.flatnonzero(wid_a == j)
+        if g.size >= 2:
+            h = g.size // 2
+            halves.append((float(T[g[h:]].mean() - T[g[:h]].mean()),
+                           0.5 * (tt[g[-1]] - tt[g[0]] + TEMPERATURE_BLOCK_S)))
     out = {}
     for i, a in enumerate(IMU_AXES):
         k = float(Tc @ Yc[:, i]) / stt
@@ -512,6 +569,14 @@ def temperature_slopes(log: FlightLog, imu: int, windows: Sequence[tuple[float, 
         tau = (mean_standard_error(res) / math.sqrt(max(float(np.var(res)), 1e-300)
                                                    / res.size)) ** 2 if s2 > 0 else 1.0
         sigma = math.sqrt(s2 / stt * max(tau, 1.0))
+        v = (noise or {}).get(a)
+        if v is not None:
+            terms = (v.random_walk or 0.0, v.bias_instability or 0.0, v.rate_random_walk)
+            info = sum(dt * dt / (2.0 * (terms[0] ** 2 / th + (FLICKER_FACTOR * terms[1]) ** 2
+                                         + terms[2] ** 2 * th / 3.0))
+                       for dt, th in halves if th > 0) if any(terms) else 0.0
+            if info > 0:
+                sigma = max(sigma, 1.0 / math.sqrt(info))
         out[a] = TemperatureSlope(a, k, sigma, True,
                                   f"from {T.size} blocks of {TEMPERATURE_BLOCK_S:g} s over "
                                   f"{within:.1f} degC" + caveat)

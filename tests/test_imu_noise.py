@@ -47,21 +47,38 @@ def test_random_walk_on_white_noise_and_rate_random_walk():
 
 def test_bias_instability_on_flicker_noise():
     """B of 20 seeded 300 s series of white noise (1e-4) plus flicker of B = 5e-4 (its
-    Allan floor 0.664 B): the mean within 3 standard errors (from the estimates' spread,
-    11 % of B per series when written), and the spread itself under 20 %."""
+    Allan floor 0.664 B), read as the fitted floor: the mean within 3 standard errors (from
+    the estimates' spread, 7.6 % of B per series when written; the mean then 0.96 B), and
+    the spread itself under 15 %."""
     truth = 5e-4
     got = []
     for seed in range(SEEDS):
         rng = np.random.default_rng(100 + seed)
         n = int(300 * FS)
         x = 1e-4 * math.sqrt(FS) * rng.standard_normal(n) + flicker_noise(rng, n, FS, truth)[:, 0]
-        b, tau, _ = read_bias_instability(allan_curve(x, FS))
+        b, tau, _ = read_bias_instability(allan_curve(x, FS), FS)
         assert 1.0 < tau <= 30.0
         got.append(b)
     got = np.array(got)
     spread = got.std(ddof=1)
     assert abs(got.mean() - truth) < 3.0 * spread / math.sqrt(SEEDS)
-    assert spread < 0.2 * truth
+    assert spread < 0.15 * truth
+
+
+def test_random_walk_is_not_lifted_by_the_floor():
+    """White noise N = 4.24e-4 with flicker whose floor (0.664 x 5e-4) equals the white
+    line at tau = 1.6 s: the fitted N of 20 seeded 300 s series within 3 standard errors
+    of the truth (spread 0.9 % when written; reading the -1/2 line off the raw curve
+    near 1 s gave N 8 % high)."""
+    truth = 4.24e-4
+    got = []
+    for seed in range(SEEDS):
+        rng = np.random.default_rng(200 + seed)
+        n = int(300 * FS)
+        x = truth * math.sqrt(FS) * rng.standard_normal(n) + flicker_noise(rng, n, FS, 5e-4)[:, 0]
+        got.append(read_random_walk(allan_curve(x, FS), FS)[0])
+    got = np.array(got)
+    assert abs(got.mean() - truth) < 3.0 * got.std(ddof=1) / math.sqrt(SEEDS)
 
 
 def test_flicker_floor_is_0664_b():
