@@ -84,6 +84,10 @@ def sim_rows(seeds: int, rest_s: float, profiles=("plane", "copter")) -> list[st
                 vrw = _worst([m.axes[a].random_walk / n_a for a in ACCEL])
                 big = _worst([m.axes[a].bias_instability / B_GYRO for a in GYRO])
                 bia = _worst([m.axes[a].bias_instability / B_ACCEL for a in ACCEL])
+                zb = [abs(m.axes[a].bias_instability - bt) / m.axes[a].bias_instability_sigma
+                      for a, bt in zip(GYRO + ACCEL, [B_GYRO] * 3 + [B_ACCEL] * 3)
+                      if m.axes[a].bias_instability_sigma]
+                zbm = max(zb) if zb else float("nan")
                 short = sum(m.axes[a].bias_instability_status.startswith("too short")
                             for a in GYRO + ACCEL)
                 k = list(env.gyro_temp_slope) + list(env.accel_temp_slope)
@@ -91,7 +95,7 @@ def sim_rows(seeds: int, rest_s: float, profiles=("plane", "copter")) -> list[st
                      for a, kk in zip(GYRO + ACCEL, k) if m.temperature[a].identifiable]
                 zmax = max(abs(v) for v in z) if z else float("nan")
                 rows.append(f"| {profile} | {seed} | {m.window_s:.0f} | {rate:.0f} | "
-                            f"{arw:.3f} | {vrw:.3f} | {big:.2f} | {bia:.2f} | {short} of 6 | "
+                            f"{arw:.3f} | {vrw:.3f} | {big:.2f} | {bia:.2f} | {zbm:.1f} | {short} of 6 | "
                             f"{len(z)} of 6 | {zmax:.1f} | {time.perf_counter() - t0:.1f} |")
     return rows
 
@@ -153,11 +157,13 @@ def main(argv: list[str] | None = None) -> int:
             f"30 -> 45 degC warm-up, {args.rest_s:.0f} s rest before the flight", "",
             "Measured over truth, the worst of the three axes: random walk (ARW for the gyro, "
             "VRW for the accelerometer), bias instability; 'too short': axes whose minimum is "
-            "at tau = T/10 (an upper bound); temperature slope: identifiable axes and the "
-            "largest |error| / reported sigma.", "",
+            "at tau = T/10 (an upper bound); the largest |error| / reported sigma of the "
+            "measured B; temperature slope: identifiable axes and the largest |error| / "
+            "reported sigma.", "",
             "| profile | seed | window s | rate Hz | gyro ARW | accel VRW | gyro B | accel B "
-            "| B too short | slope identifiable | max abs(err)/sigma | s |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| B max abs(err)/sigma | B too short | slope identifiable | slope max abs(err)/sigma "
+            "| s |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     body = sim_rows(args.seeds, args.rest_s)
     body += ["", f"The same with a {args.short_rest_s:.0f} s rest (plane): T/10 = "
              f"{args.short_rest_s / 10:.0f} s, short of the floor.", "", *head[-2:],

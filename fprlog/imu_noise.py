@@ -143,6 +143,8 @@ class AxisNoise:
     rate_random_walk : float
         ``K`` (rad/s/sqrt(s), m/s^2/sqrt(s)) of the fit (:func:`fit_allan_variance`), the
         slope +1/2 term; 0 where the window shows none.
+    bias_instability_sigma : float or None
+        1-sigma of a measured ``B``.
     """
 
     axis: str
@@ -155,6 +157,7 @@ class AxisNoise:
     bias_instability_tau_s: float | None
     bias_instability_status: str
     rate_random_walk: float = 0.0
+    bias_instability_sigma: float | None = None
 
     @property
     def unit(self) -> str:
@@ -173,6 +176,7 @@ class AxisNoise:
                                  "floor and the rate random walk (IEEE Std 952 / 1293)"),
             "random_walk_status": self.random_walk_status,
             "bias_instability": self.bias_instability,
+            "bias_instability_sigma": self.bias_instability_sigma,
             "bias_instability_unit": self.unit,
             "bias_instability_tau_s": self.bias_instability_tau_s,
             "bias_instability_rule": ("the flat floor of the Allan deviation / 0.664 (the "
@@ -375,9 +379,11 @@ def read_bias_instability(c: AllanCurve, rate_hz: float | None = None
     With ``rate_hz``, the floor is the fitted flicker term (:func:`fit_allan_variance`):
     the minimum itself holds some white noise and rate random walk, and reading it alone
     overstates ``B`` (by 41 % where the white term equals the floor there). It is
-    measured when the fit has a floor that carries more of the variance than the white
-    term at the last reliable tau (T/10); otherwise the curve may still fall beyond the
-    window and ``B`` is the minimum's bound, status ``"too short: ..."``. The bound: the
+    measured when the fitted floor carries more of the variance than the white term at
+    two reliable points at least (the last at tau <= T/10); otherwise the curve may still
+    fall beyond the window and ``B`` is the minimum's bound, status ``"too short: ..."``.
+    Its 1-sigma is the best of those points', ``B / sqrt(2 edf)`` with the equivalent
+    degrees of freedom of flicker noise (``allantools.edf_greenhall``, alpha = -1). The bound: the
     minimum of the reliable points and every point within the estimator's spread of it
     (``adev <= min x (1 + 2 / sqrt(2 edf))``), averaged with ``edf`` weights, over 0.664.
     Without ``rate_hz`` the bound is read alone, "too short" when the minimum is the
@@ -385,35 +391,43 @@ def read_bias_instability(c: AllanCurve, rate_hz: float | None = None
 
     Returns
     -------
-    (B, tau_s, status)
+    (B, tau_s, status, sigma)
+        ``sigma`` None unless measured from the fit.
     """
     k = np.flatnonzero(c.reliable & np.isfinite(c.adev) & (c.adev > 0))
     if k.size < 2:
-        return None, None, "too short: fewer than 2 reliable points"
+        return None, None, "too short: fewer than 2 reliable points", None
     j = int(k[np.argmin(c.adev[k])])
     lo = c.adev[j]
     flat = k[c.adev[k] <= lo * (1.0 + 2.0 / np.sqrt(2.0 * c.edf[k]))]
     bound = float(np.sum(c.edf[flat] * c.adev[flat]) / np.sum(c.edf[flat])) / FLICKER_FACTOR
     tmax = RELIABLE_FRACTION * c.window_s
     short = (bound, float(c.tau_s[j]), f"too short: the curve still falls at tau = "
-             f"{tmax:.2g} s (T/10 of {c.window_s:.0f} s); an upper bound")
+             f"{tmax:.2g} s (T/10 of {c.window_s:.0f} s); an upper bound", None)
     if rate_hz is None:
-        return short if j == k[-1] else (bound, float(c.tau_s[j]), "measured")
+        return short if j == k[-1] else (bound, float(c.tau_s[j]), "measured", None)
     (n, b, _), fitted = fit_allan_variance(c, rate_hz)
     if b <= 0.0 or fitted.size == 0:
         return short if j == k[-1] else (bound, float(c.tau_s[j]),
-                                         "measured: no flat floor fitted; the minimum's bound")
-    if n * n / c.tau_s[k[-1]] > (FLICKER_FACTOR * b) ** 2:
+                                         "measured: no flat floor fitted; the minimum's bound",
+                                         None)
+    floor = fitted[n * n / c.tau_s[fitted] < (FLICKER_FACTOR * b) ** 2]
+    if floor.size < 2:
         return short
-    return b, float(c.tau_s[j]), "measured"
+    import allantools
+
+    n_phase = int(round(c.window_s * rate_hz)) + 1
+    edf = max(allantools.edf_greenhall(alpha=-1, d=2, m=int(round(c.tau_s[i] * rate_hz)),
+                                       N=n_phase, overlapping=True) for i in floor)
+    return b, float(c.tau_s[j]), "measured", b / math.sqrt(2.0 * edf)
 
 
 def _axis(name: str, x: np.ndarray, rate_hz: float) -> AxisNoise:
     c = allan_curve(x, rate_hz)
     n, ns, tr, st = read_random_walk(c, rate_hz)
-    b, bt, bst = read_bias_instability(c, rate_hz)
+    b, bt, bst, bs = read_bias_instability(c, rate_hz)
     k = float(fit_allan_variance(c, rate_hz)[0][2])
-    return AxisNoise(name, c, n, ns, tr, st, b, bt, bst, k)
+    return AxisNoise(name, c, n, ns, tr, st, b, bt, bst, k, bs)
 
 
 # ------------------------------------------------------------------ from a log

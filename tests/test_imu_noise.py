@@ -56,7 +56,7 @@ def test_bias_instability_on_flicker_noise():
         rng = np.random.default_rng(100 + seed)
         n = int(300 * FS)
         x = 1e-4 * math.sqrt(FS) * rng.standard_normal(n) + flicker_noise(rng, n, FS, truth)[:, 0]
-        b, tau, _ = read_bias_instability(allan_curve(x, FS), FS)
+        b, tau, _, _ = read_bias_instability(allan_curve(x, FS), FS)
         assert 1.0 < tau <= 30.0
         got.append(b)
     got = np.array(got)
@@ -95,7 +95,7 @@ def test_a_short_window_says_too_short():
     rng = np.random.default_rng(3)
     n = int(20 * FS)
     x = 4e-3 * math.sqrt(FS) * rng.standard_normal(n) + flicker_noise(rng, n, FS, 1e-4)[:, 0]
-    b, _, status = read_bias_instability(allan_curve(x, FS))
+    b, _, status, _ = read_bias_instability(allan_curve(x, FS))
     assert status.startswith("too short") and b > 1e-4
 
 

@@ -113,7 +113,9 @@ def test_real_log_report(real_log):
     assert len(hist.onboard) == 3
     # + three figures per compass (intensity, heading error, the samples on the sphere)
     assert len(hist.compass) == len(result["magnetometer"]) == 2
-    assert len(images) == 2 + len(hist.channels()) + 3 + 3 * len(hist.compass)
+    # + the Allan deviation of its rest window
+    assert result["imu_noise"]["axes"]
+    assert len(images) == 2 + len(hist.channels()) + 3 + 3 * len(hist.compass) + 1
     assert result.get("air_data") is None and hist.air == []
     assert "This result has no air-data block" in page
     health = next(s for s in doc.iter(f"{NS}section") if s.get("id") == "health")

@@ -32,9 +32,11 @@ def _bi(a: str, v: Mapping[str, Any]) -> str:
     b = v.get("bias_instability")
     if b is None:
         return f"{a[-1]} - ({v.get('bias_instability_status')})"
-    value = b * _DEG_H if a.startswith("gyro") else b * 1000.0 / G0
+    k = _DEG_H if a.startswith("gyro") else 1000.0 / G0
     bound = "< " if str(v.get("bias_instability_status", "")).startswith("too short") else ""
-    return f"{a[-1]} {bound}{value:.3g} at {v.get('bias_instability_tau_s'):.3g} s"
+    s = v.get("bias_instability_sigma")
+    pm = f" +- {s * k:.2g}" if s else ""
+    return f"{a[-1]} {bound}{b * k:.3g}{pm} at {v.get('bias_instability_tau_s'):.3g} s"
 
 
 def imu_noise_lines(result: Mapping[str, Any]) -> list[str]:
