@@ -68,8 +68,7 @@ def test_bias_instability_on_flicker_noise():
 def test_random_walk_is_not_lifted_by_the_floor():
     """White noise N = 4.24e-4 with flicker whose floor (0.664 x 5e-4) equals the white
     line at tau = 1.6 s: the fitted N of 20 seeded 300 s series within 3 standard errors
-    of the truth (spread 0.9 % when written; reading the -1/2 line off the raw curve
-    near 1 s gave N 8 % high)."""
+    of the truth (spread 0.9 % when written)."""
     truth = 4.24e-4
     got = []
     for seed in range(SEEDS):
