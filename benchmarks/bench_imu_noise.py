@@ -165,8 +165,9 @@ def main(argv: list[str] | None = None) -> int:
             "| s |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     body = sim_rows(args.seeds, args.rest_s)
-    body += ["", f"The same with a {args.short_rest_s:.0f} s rest (plane): T/10 = "
-             f"{args.short_rest_s / 10:.0f} s, short of the floor.", "", *head[-2:],
+    body += ["", f"The plane with {args.short_rest_s:.0f} s of rest before the flight (the "
+             "60 s after it is then the longest window, T/10 = 6 s): short of the floor on "
+             "some axes; B there is the bound where 'too short'.", "", *head[-2:],
              *sim_rows(args.seeds, args.short_rest_s, ("plane",))]
     real = ["", "## Real logs (../shared/real_logs)", "",
             "Gyro angle random walk in deg/sqrt(h) (x, y, z), accel velocity random walk in "
