@@ -180,3 +180,21 @@ def test_pipeline_block(warm_flight, tmp_path):
     text = render_report(report)
     assert "gyro angle random walk (deg/sqrt(h))" in text
     assert "INS_TCAL1_ENABLE" in text
+
+
+def test_real_pixhawk_rest_and_its_vibrating_flight(real_log):
+    """dkla_log171.bin (Pixhawk 1, 28 s of rest at 50 Hz): the gyro's angle random walk is
+    a MEMS gyro's (0.1-0.5 deg/sqrt(h); 0.20-0.28 when written), the bias instability only a
+    bound (the window is too short for the floor), and the flight, several times noisier
+    than the rest on every axis, keeps the error model at the flight's level."""
+    from fprlog.calibrate import CalibrationOptions, calibrate
+
+    report = calibrate(str(real_log("dkla_log171.bin")), CalibrationOptions(ukf=False)).report
+    block = report["imu_noise"]
+    for a in ("gyro_x", "gyro_y", "gyro_z"):
+        v = block["axes"][a]
+        assert 0.1 < v["random_walk_deg_per_sqrt_h"] < 0.5
+        assert v["bias_instability_status"].startswith("too short")
+    for u in block["used"].values():
+        assert u["source"].startswith("assumed") and "vibration" in u["source"]
+        assert u["sigma_per_sample"] == u["flight_sigma_per_sample"]
