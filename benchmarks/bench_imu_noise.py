@@ -95,7 +95,8 @@ def sim_rows(seeds: int, rest_s: float, profiles=("plane", "copter")) -> list[st
                      for a, kk in zip(GYRO + ACCEL, k) if m.temperature[a].identifiable]
                 zmax = max(abs(v) for v in z) if z else float("nan")
                 rows.append(f"| {profile} | {seed} | {m.window_s:.0f} | {rate:.0f} | "
-                            f"{arw:.3f} | {vrw:.3f} | {big:.2f} | {bia:.2f} | {zbm:.1f} | {short} of 6 | "
+                            f"{arw:.3f} | {vrw:.3f} | {big:.2f} | {bia:.2f} | {zbm:.1f} | "
+                            f"{short} of 6 | "
                             f"{len(z)} of 6 | {zmax:.1f} | {time.perf_counter() - t0:.1f} |")
     return rows
 
