@@ -29,6 +29,7 @@ The layers, bottom to top (README, Architecture)::
     batch       fleet runs
     bench       the study's scenarios and indices
     testing     the optimizer conformance check for plugin authors
+    plan        calibration flight design (plan/; its advice table plan/advice.py is base)
     cli         the click commands, __main__
 """
 
@@ -81,6 +82,8 @@ LAYER_OF: dict[str, str] = {
     "fprlog.batch": "batch",
     "fprlog.bench": "bench",
     "fprlog.testing": "testing",
+    "fprlog.plan": "plan",           # calibration flight design (``fprlog plan``)
+    "fprlog.plan.advice": "base",    # its precomputed table, read by calibrate
     "fprlog.cli": "cli",
     "fprlog.__main__": "cli",
 }
@@ -105,7 +108,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     "batch": {"report"},
     "bench": {"report", "simdata"},
     "testing": {"bench"},
-    "cli": {"batch", "bench", "testing"},
+    "plan": {"calibrate", "simdata", "report_rows"},
+    "cli": {"batch", "bench", "testing", "plan"},
 }
 
 #: (importing module or package, imported module or package) -> why the back-import stays.

@@ -67,7 +67,9 @@ import numpy as np
 
 from fprlog import __version__
 from fprlog.calibrate.identify import nuisance_entry
+from fprlog.io.vehicle import vehicle_class
 from fprlog.model.channels import CHANNEL_UNITS
+from fprlog.plan.advice import add_plan_advice
 
 __all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "OPTIONAL_KEYS", "build_report", "sha256_of",
            "to_jsonable", "measurement_sources", "unit_of", "log_damage_notes"]
@@ -199,6 +201,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
                                           ukf_warnings)
 
     parameters = _parameters(problem, x, assessment, params)
+    add_plan_advice(parameters, vehicle_class(log.meta.get("vehicle_type")))
     if fusion is not None:
         parameters.update(fusion.drift)
     fit_block = _fit(problem, x, fit)

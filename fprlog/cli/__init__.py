@@ -31,6 +31,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "bench": ("bench_cmd", "bench", "Rerun the source study's 260-scenario comparison with the Cramer-Rao bound."),
     "batch": ("batch_cmd", "batch", "Calibrate many logs (resumable; process pool or Dask) with a fleet summary."),
     "cache": ("cache_cmd", "cache", "Show or clear the folder of fprlog's compiled kernels."),
+    "plan": ("plan_cmd", "plan", "Design a calibration flight and write it as a mission (.waypoints, .plan)."),
 }
 
 

@@ -24,8 +24,8 @@ JSBSIM_AIRCRAFT = ("c172p", "c172x", "J3Cub", "F450")
 TURBULENCE_LEVELS = ("none", "light", "moderate")
 #: ``--help``'s sections
 SECTIONS = (
-    ("Flight", ["engine", "profile", "aircraft", "turbulence", "seed", "duration", "wind",
-                "rest_s"]),
+    ("Flight", ["engine", "profile", "aircraft", "plan", "turbulence", "seed", "duration",
+                "wind", "rest_s"]),
     ("IMU", ["noise", "imu_rate", "errors", "error_ranges", "bias_drift", "gyro_bias_ramp"]),
     ("GPS, attitude and air data", ["gps_rate", "att_rate", "gps_latency", "aux_noise",
                                     "pressure_scale", "offset_pa", "noise_pa", "vanes"]),
@@ -43,6 +43,26 @@ def _floats(value: str | None, n: tuple[int, ...], what: str):
     if len(parts) not in n:
         raise click.BadParameter(f"expected {what}, got {value!r}")
     return parts
+
+
+def _plan_flight(path: Path, aircraft: str | None, duration: float | None):
+    """(aircraft, duration s, schedule, home) of a plan file (``fprlog plan``)."""
+    from fprlog.plan.library import AIRCRAFT_OF, schedule_from_steps
+    from fprlog.plan.mission import read_mission, steps_from_items
+
+    try:
+        items, vehicle = read_mission(path)
+        steps = steps_from_items(items, vehicle)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--plan") from None
+    aircraft = aircraft or AIRCRAFT_OF[vehicle]
+    plane = aircraft.lower() != "f450"
+    if plane != (vehicle == "fixed_wing"):
+        raise click.BadParameter(f"{path} is a {vehicle} plan; --aircraft {aircraft} is not",
+                                 param_hint="--plan")
+    schedule = schedule_from_steps(steps, vehicle)
+    home = (items[0].lat, items[0].lon, items[0].alt)
+    return aircraft, duration or schedule[-1].t_end, schedule, home
 
 
 def _wind(ctx, param, value: str | None):
@@ -225,6 +245,10 @@ def _finite(ctx, param, value):
               default="stale", show_default=True,
               help="The COMPASS_* calibration the autopilot applies in flight (and the log "
                    "records): the exact one perturbed, the exact one, or none.")
+@click.option("--plan", "plan", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Fly this calibration plan (.waypoints or .plan from `fprlog plan`) with "
+                   "--engine jsbsim: its manoeuvres, home and length; the aircraft defaults to "
+                   "the plan's class (c172p, F450).")
 @click.option("--imu-message", type=click.Choice(["raw", "highres"], case_sensitive=False),
               default="raw", show_default=True,
               help="tlog IMU message: RAW_IMU (milli-g, mrad/s) or HIGHRES_IMU (float SI units).")
@@ -233,7 +257,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
              pressure_scale, offset_pa, noise_pa, vanes, rest_s, gyro_bias_ramp,
              no_compass, compass_errors, compass_hard_iron, compass_soft_iron, compass_motor,
-             compass_noise, compass_in_effect, imu_message) -> None:
+             compass_noise, compass_in_effect, imu_message, plan) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import AirspeedNoise, GpsNoise
     from fprlog.sim.writers import check_format_holds, format_from_path, truth_path, write_log
@@ -271,6 +295,11 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
     extra["compass"] = None if no_compass else _compass_spec(
         compass_errors.lower(), compass_hard_iron, compass_soft_iron, compass_motor,
         compass_noise, compass_in_effect.lower())
+    if plan is not None:
+        if engine != "jsbsim":
+            raise click.UsageError("--plan needs --engine jsbsim")
+        aircraft, duration, extra["schedule"], extra["home"] = _plan_flight(plan, aircraft,
+                                                                            duration)
     try:
         if engine == "own":
             from fprlog.sim.flight import simulate_flight

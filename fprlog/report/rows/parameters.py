@@ -109,7 +109,7 @@ def parameter_rows(result: Mapping[str, Any],
             "value": "held" if held else fmt(p.get("value"), None, f, off),
             "sigma": f"{s * f:.2g}" if s is not None else "–",
             "held": held, "reason": str(p.get("reason") or "") if not ident else "",
-            "fly": fly_hint(n) if not ident else "",
+            "fly": (p.get("fly") or fly_hint(n)) if not ident else "",
             "identifiable": "yes" if ident else ("no" if ident is not None else "–"),
             "ukf": fmt(u.get("value"), u.get("sigma") if u_ident else None,
                        f, off) + ("" if u_ident else " (n.i.)") if u else "–",
@@ -158,7 +158,8 @@ def not_identifiable_notes(result: Mapping[str, Any]) -> list[dict[str, Any]]:
         if p.get("effective_value") is not None:
             eff = (f"{to_human(n, p['effective_value']):.4g} +- "
                    f"{to_human(n, p['effective_sigma'], sigma=True):.2g} {human_unit(n)[0]}")
-        out.append({"name": n, "reason": r, "held": is_held(n, p), "fly": fly_hint(n),
+        out.append({"name": n, "reason": r, "held": is_held(n, p),
+                    "fly": p.get("fly") or fly_hint(n),
                     "effective": eff})
     return out
 
