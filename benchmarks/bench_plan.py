@@ -3,7 +3,9 @@
 For each vehicle class: design the plan (:func:`fprlog.plan.design.design_plan`, predicted on
 JSBSim flights with seed 0), write it as a ``.waypoints`` mission, read the mission back, fly
 it in JSBSim (``fprlog simulate --engine jsbsim --plan``'s path: other seeds, so other sensor
-errors, noise, wind and turbulence), calibrate each flight (the pipeline, UKF off) and compare
+errors, noise, wind and turbulence), write each flight as a DataFlash ``.bin`` log (the
+format the plan is predicted for, ``fprlog plan --log-format bin``), calibrate the file
+(``fprlog calibrate``'s pipeline, UKF off) and compare
 per parameter the predicted 1-sigma with the achieved (reported) one and count the
 identified parameters.
 
@@ -36,8 +38,9 @@ MULTIROTOR_MUST = ("gyro_gain_x", "gyro_gain_y", "gyro_gain_z", "accel_bias_z", 
 
 def run_vehicle(vehicle: str, seeds: list[int], folder: Path) -> dict:
     from fprlog.calibrate.options import CalibrationOptions
-    from fprlog.calibrate.pipeline import calibrate_log
+    from fprlog.calibrate.pipeline import calibrate
     from fprlog.plan.design import design_plan, fly_steps
+    from fprlog.sim.writers import write_log
     from fprlog.plan.mission import items_from_steps, read_mission, steps_from_items, write_mission
 
     t0 = time.perf_counter()
@@ -49,8 +52,8 @@ def run_vehicle(vehicle: str, seeds: list[int], folder: Path) -> dict:
     steps = steps_from_items(items, v_back)
     flights = []
     for s in seeds:
-        flight = fly_steps(steps, v_back, HOME, seed=s)
-        cal = calibrate_log(flight.log, CalibrationOptions(ukf=False, seed=s))
+        log, _ = write_log(fly_steps(steps, v_back, HOME, seed=s), folder / f"{vehicle}{s}.bin")
+        cal = calibrate(str(log), CalibrationOptions(ukf=False, seed=s))
         params = cal.report["parameters"]
         flights.append({"seed": s, "params": params})
     return {"plan": plan, "flights": flights, "t_plan": t_plan}

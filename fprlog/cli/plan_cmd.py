@@ -18,7 +18,7 @@ __all__ = ["plan", "render_plan"]
 
 SECTIONS = (
     ("Flight", ["vehicle", "home", "max_s"]),
-    ("Prediction", ["seed", "turbulence"]),
+    ("Prediction", ["log_format", "seed", "turbulence"]),
     ("Output", ["out", "json_file"]),
 )
 
@@ -33,7 +33,7 @@ def _home(ctx, param, value: str):
     return lat, lon, alt
 
 
-def render_plan(p, out: Path) -> str:
+def render_plan(p, out: Path, log_format: str = "bin") -> str:
     """The terminal text of a designed plan ``p`` (:class:`fprlog.plan.design.Plan`)."""
     from fprlog.plan.library import BLOCKS
     from fprlog.report.units import human_unit
@@ -55,8 +55,8 @@ def render_plan(p, out: Path) -> str:
                      f"{pred.sigma['out.pitot_airspeed.gain'] * 100:>18.3g}")
     n_ok = sum(pred.identifiable(n) for n in pred.threshold)
     lines += ["", f"{n_ok} of {len(pred.threshold)} predicted identifiable (1-sigma at most "
-                  f"0.1 x the instrument range); predicted for a JSBSim flight of the plan, "
-                  f"light turbulence, MEMS IMU noise",
+                  f"0.1 x the instrument range); predicted for a JSBSim flight of the plan "
+                  f"logged as .{log_format}, MEMS IMU noise",
               f"mission written to {out}"]
     return "\n".join(lines)
 
@@ -75,10 +75,15 @@ def render_plan(p, out: Path) -> str:
               help="Seed of the simulated flights the prediction is made on.")
 @click.option("--turbulence", type=click.Choice(["none", "light", "moderate"]),
               default="light", show_default=True, help="Turbulence of those flights.")
+@click.option("--log-format", "log_format", type=click.Choice(["bin", "tlog", "ulg"]),
+              default="bin", show_default=True,
+              help="The log the calibration will read: bin (the autopilot's DataFlash log), "
+                   "tlog (telemetry: no GPS vertical velocity, weaker on vertical "
+                   "accelerometer terms), ulg.")
 @click.option("--json", "json_file", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Also write the plan and its prediction as JSON (SI units).")
 def plan(vehicle: str, home, out: Path, max_s: float, seed: int, turbulence: str,
-         json_file: Path | None) -> None:
+         log_format: str, json_file: Path | None) -> None:
     """Design the shortest calibration flight from the simulator's manoeuvre library by the
     predicted 1-sigma of the 12 IMU parameters, and write it as a mission."""
     from fprlog.atomic import atomic_write_text
@@ -93,7 +98,8 @@ def plan(vehicle: str, home, out: Path, max_s: float, seed: int, turbulence: str
     from fprlog.sim.jsbsim_engine import JsbsimUnavailable
 
     try:
-        p = design_plan(vehicle, home, max_s=max_s, seed=seed, turbulence=turbulence)
+        p = design_plan(vehicle, home, max_s=max_s, seed=seed, turbulence=turbulence,
+                        log_format=log_format)
     except JsbsimUnavailable as exc:
         click.echo(f"fprlog: error: {exc}", err=True)
         raise click.exceptions.Exit(2) from None
@@ -102,10 +108,11 @@ def plan(vehicle: str, home, out: Path, max_s: float, seed: int, turbulence: str
     atomic_write_text(out, write_mission(out, items_from_steps(p.steps, vehicle, home), vehicle))
     if json_file is not None:
         doc = {"schema": "fprlog.plan/1", "vehicle": vehicle, "home": list(home),
+               "log_format": log_format, "turbulence": turbulence, "seed": seed,
                "blocks": p.blocks, "duration_s": p.duration_s, "unreachable": p.unreachable,
                "predicted": {n: {"sigma": p.prediction.sigma[n],
                                  "threshold": p.prediction.threshold.get(n),
                                  "identifiable": p.prediction.identifiable(n)}
                              for n in p.prediction.sigma}}
         atomic_write_text(json_file, json.dumps(doc, indent=1) + "\n")
-    click.echo(render_plan(p, out))
+    click.echo(render_plan(p, out, log_format))

@@ -3,9 +3,9 @@
 A precomputed table (``advice_table.json`` beside this module, written by
 ``python benchmarks/bench_plan.py --write-advice``, which designs the plan of each vehicle
 class with :func:`fprlog.plan.design.design_plan`) gives, per vehicle class and IMU
-parameter, the library block with the most information on it and the 1-sigma the whole plan
-is predicted to give. Reading it costs a file read once per process: ``calibrate`` does not
-get slower. This module imports nothing from fprlog, so the pipeline may use it.
+parameter, the plan's block it depends on most (:func:`fprlog.plan.design.advice_entries`)
+and the 1-sigma the whole plan is predicted to give. Reading it costs a file read once per
+process: ``calibrate`` does not get slower. This module imports nothing from fprlog, so the pipeline may use it.
 """
 
 from __future__ import annotations
@@ -33,15 +33,15 @@ def load_table(path: str = str(ADVICE_FILE)) -> dict[str, Any]:
 
 def advice(vehicle: str | None, name: str, table: Mapping[str, Any] | None = None) -> str:
     """The 'fly' text for ``name`` on a ``vehicle`` class (``fixed_wing``, ``multirotor``),
-    e.g. ``one loiter turn left, then one right, ... (block loiter_pair of `fprlog plan
-    --vehicle fixed_wing`: 1-sigma 0.13 % predicted for its 328 s flight)``; '' when the
+    e.g. ``one loiter turn left, then one right, ... (block loiter_pair of the 328 s flight
+    of `fprlog plan --vehicle fixed_wing`, which predicts 1-sigma 0.13 %)``; '' when the
     table has none (the parameter is out of the plan's reach, or another class)."""
     t = load_table() if table is None else table
     e = ((t.get("vehicles") or {}).get(vehicle or "") or {}).get(name)
     if not e:
         return ""
-    return (f"{e['text']} (block {e['block']} of `fprlog plan --vehicle {vehicle}`: 1-sigma "
-            f"{e['shown']} predicted for its {e['plan_s']:.0f} s flight)")
+    return (f"{e['text']} (block {e['block']} of the {e['plan_s']:.0f} s flight of `fprlog "
+            f"plan --vehicle {vehicle}`, which predicts 1-sigma {e['shown']})")
 
 
 def add_plan_advice(parameters: MutableMapping[str, Any], vehicle: str | None) -> None:

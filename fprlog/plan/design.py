@@ -35,7 +35,7 @@ from fprlog.plan.library import (AIRCRAFT_OF, BLOCKS, LEAD_IN_S, VEHICLES, sched
 from fprlog.plan.predict import Prediction, predict
 
 __all__ = ["Plan", "LibraryInformation", "fly_steps", "library_information", "design_plan",
-           "advice_entries",
+           "advice_entries", "logged", "LOG_FORMATS",
            "plan_steps", "block_spans", "MAX_FLIGHT_S"]
 
 #: the longest plan (s): the issue's six minutes
@@ -73,7 +73,8 @@ class Plan:
     duration_s : float
         The flight's length, lead-in included (s).
     best_block : dict of str -> str
-        For each IMU parameter, the block with the most information on it.
+        For each IMU parameter, the plan's block without which its predicted sigma would
+        widen most (:func:`_key_blocks`).
     """
 
     vehicle: str
@@ -118,6 +119,28 @@ def fly_steps(steps: Sequence[tuple], vehicle: str, home: tuple[float, float, fl
                                   home=tuple(home), schedule=schedule, **kwargs)
 
 
+#: the log formats a plan can be predicted for (``fprlog simulate``'s writers)
+LOG_FORMATS = ("bin", "tlog", "ulg")
+
+
+def logged(flight, fmt: str = "bin"):
+    """``flight``'s log as ``calibrate`` would read it after ``fprlog simulate`` wrote it in
+    ``fmt`` (``bin`` DataFlash, ``tlog`` MAVLink telemetry, ``ulg`` ULog): what each format
+    keeps matters (a tlog's GPS_RAW_INT has no vertical velocity, and a multirotor's
+    accelerometer z then stays held on a flight whose .bin log identifies it)."""
+    import tempfile
+    from pathlib import Path
+
+    from fprlog.io import read_log
+    from fprlog.sim.writers import write_log
+
+    if fmt not in LOG_FORMATS:
+        raise ValueError(f"unknown log format {fmt!r}; choose {', '.join(LOG_FORMATS)}")
+    with tempfile.TemporaryDirectory(prefix="fprlog_plan_") as tmp:
+        path, _ = write_log(flight, Path(tmp) / f"plan.{fmt}", fmt)
+        return read_log(str(path))
+
+
 def _windows(t0: float, t1: float, length: float) -> list[tuple[float, float]]:
     n = max(1, int(math.ceil((t1 - t0) / length - 1e-9)))
     edges = np.linspace(t0, t1, n + 1)
@@ -125,12 +148,14 @@ def _windows(t0: float, t1: float, length: float) -> list[tuple[float, float]]:
 
 
 def library_information(vehicle: str, home: tuple[float, float, float], *, seed: int = 0,
-                        turbulence: str = "light", replays: int | None = None
-                        ) -> LibraryInformation:
-    """Step 1 of the module docstring: every block of ``vehicle`` flown once."""
+                        turbulence: str = "light", replays: int | None = None,
+                        log_format: str = "bin") -> LibraryInformation:
+    """Step 1 of the module docstring: every block of ``vehicle`` flown once, logged in
+    ``log_format`` (:func:`logged`)."""
     names = [b for b, blk in BLOCKS.items() if blk.vehicle == vehicle]
-    flight = fly_steps(plan_steps(names), vehicle, home, seed=seed, turbulence=turbulence)
-    t_log0 = float(flight.log.imu[0].time[0])
+    log = logged(fly_steps(plan_steps(names), vehicle, home, seed=seed, turbulence=turbulence),
+                 log_format)
+    t_log0 = float(log.imu[0].time[0])
     length = CalibrationOptions().segment_length
     spans = block_spans(names, vehicle, t_log0)
     windows, owner = [], []
@@ -138,7 +163,7 @@ def library_information(vehicle: str, home: tuple[float, float, float], *, seed:
         for w in _windows(a, e, length):
             windows.append(w)
             owner.append(b)
-    pred = predict(flight.log, windows=windows, replays=replays)
+    pred = predict(log, windows=windows, replays=replays)
     nc = len(pred.common)
     info = {b: np.zeros((nc, nc)) for b in names}
     for b, I in zip(owner, pred.information):
@@ -168,6 +193,21 @@ def _excess(sig: dict[str, float], lib: LibraryInformation, names: Sequence[str]
 def _best_block(lib: LibraryInformation, name: str) -> str:
     i = lib.common.index(name)
     return max(lib.information, key=lambda b: lib.information[b][i, i] / lib.duration_s[b])
+
+
+def _key_blocks(lib: LibraryInformation, counts: dict[str, int]) -> dict[str, str]:
+    """For each parameter, the block of the plan ``counts`` whose removal would widen its
+    predicted sigma most (the manoeuvre that identifies it; a gain and its bias share it),
+    or the block with the most information per second when the plan has none."""
+    base = _predicted(lib, counts)
+    used = [b for b, c in counts.items() if c]
+    out = {}
+    for n in lib.threshold:
+        if not used:
+            out[n] = _best_block(lib, n)
+            continue
+        out[n] = max(used, key=lambda b: _predicted(lib, dict(counts, **{b: 0}))[n] / base[n])
+    return out
 
 
 def _greedy(lib: LibraryInformation, max_s: float, margin: float
@@ -212,13 +252,15 @@ def _order(counts: dict[str, int]) -> list[str]:
 
 def design_plan(vehicle: str, home: tuple[float, float, float], *, max_s: float = MAX_FLIGHT_S,
                 seed: int = 0, turbulence: str = "light", margin: float = 0.8,
-                check_rounds: int = 3, replays: int | None = None) -> Plan:
+                check_rounds: int = 3, replays: int | None = None,
+                log_format: str = "bin") -> Plan:
     """The shortest plan (module docstring) of at most ``max_s`` s for ``vehicle`` from
     ``home`` (lat deg, lon deg, height m).
 
     ``margin`` (< 1) is the share of the threshold the greedy step aims for, so that the
     check (a flown prediction with the pipeline's own segments) passes; ``seed`` and
-    ``turbulence`` are the predicted flights' (:func:`fly_steps`).
+    ``turbulence`` are the predicted flights' (:func:`fly_steps`), ``log_format`` the log
+    they are predicted from (:func:`logged`).
 
     Raises
     ------
@@ -227,30 +269,31 @@ def design_plan(vehicle: str, home: tuple[float, float, float], *, max_s: float 
     """
     if vehicle not in VEHICLES:
         raise ValueError(f"unknown vehicle class {vehicle!r}; choose {', '.join(VEHICLES)}")
-    lib = library_information(vehicle, home, seed=seed, turbulence=turbulence, replays=replays)
+    lib = library_information(vehicle, home, seed=seed, turbulence=turbulence, replays=replays,
+                              log_format=log_format)
     if min(lib.duration_s.values()) + LEAD_IN_S > max_s:
         raise ValueError(f"--max-s {max_s:g} s is shorter than the shortest block "
                          f"({min(lib.duration_s.values()) + LEAD_IN_S:.0f} s with the lead-in)")
     counts, unreachable = _greedy(lib, max_s, margin)
     if not any(counts.values()):
         counts[max(lib.duration_s, key=lambda b: -lib.duration_s[b])] = 1
-    best = {n: _best_block(lib, n) for n in lib.threshold}
+    best = _key_blocks(lib, counts)
     for _ in range(check_rounds + 1):
         blocks = _order(counts)
         flight = fly_steps(plan_steps(blocks), vehicle, home, seed=seed, turbulence=turbulence)
-        pred = predict(flight.log, replays=replays)
+        pred = predict(logged(flight, log_format), replays=replays)
         over = [n for n in pred.threshold if n not in unreachable and not pred.identifiable(n)]
         length = steps_duration(plan_steps(blocks), vehicle)
         if not over:
             break
         worst = max(over, key=lambda n: pred.sigma[n] / pred.threshold[n])
-        b = best[worst]
+        b = _key_blocks(lib, counts)[worst]
         if length + lib.duration_s[b] > max_s:
             break
         counts[b] += 1
     return Plan(vehicle, tuple(home), blocks, pred,
                 [n for n in IMU_PARAMS if n in unreachable or not pred.identifiable(n)],
-                length, best)
+                length, _key_blocks(lib, counts))
 
 
 def advice_entries(plan: Plan) -> dict[str, dict]:

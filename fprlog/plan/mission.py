@@ -146,10 +146,11 @@ def steps_from_items(items: Sequence[MissionItem], vehicle: str) -> list[tuple]:
     prev = items[2]
     yaw: tuple[float, float] | None = None
     known = set(MAV_CMD.values())
+    used = ", ".join(f"{n} {c}" for n, c in MAV_CMD.items())
     for k, it in enumerate(items[3:], start=3):
         if it.command not in known:
             raise ValueError(f"mission item {k}: MAV_CMD {it.command} is not one a "
-                             f"calibration plan uses ({', '.join(f'{n} {c}' for n, c in MAV_CMD.items())})")
+                             f"calibration plan uses ({used})")
         if it.command == MAV_CMD["NAV_WAYPOINT"]:
             n0, e0, _ = geodetic2ned(prev.lat, prev.lon, 0.0, *home)
             n1, e1, _ = geodetic2ned(it.lat, it.lon, 0.0, *home)
