@@ -16,8 +16,8 @@
    ``max_s`` of flight would leave it above ``t_i``; it is left out of the sum and
    reported. Reachable is judged on the mix of every block in equal shares of ``max_s``.
 3. *Check*: the chosen plan is flown (:func:`fly_steps`) and predicted with the segments
-   ``calibrate`` would choose; while a reachable parameter is still above its threshold and
-   time is left, the block with the most information on it is added and the check repeated.
+   ``calibrate`` would choose; while a reachable parameter is still above ``check_margin``
+   of its threshold and time is left, the block with the most information on it is added and the check repeated.
 """
 
 from __future__ import annotations
@@ -253,12 +253,14 @@ def _order(counts: dict[str, int]) -> list[str]:
 def design_plan(vehicle: str, home: tuple[float, float, float], *, max_s: float = MAX_FLIGHT_S,
                 seed: int = 0, turbulence: str = "light", margin: float = 0.8,
                 check_rounds: int = 3, replays: int | None = None,
-                log_format: str = "bin") -> Plan:
+                log_format: str = "bin", check_margin: float = 0.9) -> Plan:
     """The shortest plan (module docstring) of at most ``max_s`` s for ``vehicle`` from
     ``home`` (lat deg, lon deg, height m).
 
     ``margin`` (< 1) is the share of the threshold the greedy step aims for, so that the
-    check (a flown prediction with the pipeline's own segments) passes; ``seed`` and
+    check (a flown prediction with the pipeline's own segments) passes; the check asks for
+    ``check_margin`` x the threshold, since the achieved sigma of one flight scatters about
+    the predicted one by some 10-20 % (wind, turbulence, how the autopilot flies); ``seed`` and
     ``turbulence`` are the predicted flights' (:func:`fly_steps`), ``log_format`` the log
     they are predicted from (:func:`logged`).
 
@@ -282,7 +284,8 @@ def design_plan(vehicle: str, home: tuple[float, float, float], *, max_s: float 
         blocks = _order(counts)
         flight = fly_steps(plan_steps(blocks), vehicle, home, seed=seed, turbulence=turbulence)
         pred = predict(logged(flight, log_format), replays=replays)
-        over = [n for n in pred.threshold if n not in unreachable and not pred.identifiable(n)]
+        over = [n for n in pred.threshold if n not in unreachable
+                and pred.sigma[n] > check_margin * pred.threshold[n]]
         length = steps_duration(plan_steps(blocks), vehicle)
         if not over:
             break
