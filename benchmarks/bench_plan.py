@@ -68,7 +68,7 @@ def _table(vehicle: str, res: dict) -> list[str]:
     out = [f"### {vehicle}: {plan.duration_s:.0f} s plan, blocks {', '.join(plan.blocks)}", "",
            f"Designed in {res['t_plan']:.1f} s. Achieved: seeds {', '.join(map(str, seeds))}.", "",
            "| parameter | unit | predicted 1-sigma | achieved 1-sigma (mean) | achieved / predicted"
-           " | identified (of seeds) |", "|---|---|---|---|---|---|"]
+           " (mean; flights' range) | identified (of seeds) |", "|---|---|---|---|---|---|"]
     rel = {}
     for n, th in pred.threshold.items():
         unit, f, _ = human_unit(n)
@@ -76,11 +76,14 @@ def _table(vehicle: str, res: dict) -> list[str]:
                if fl["params"][n].get("identifiable") and fl["params"][n].get("sigma")]
         ident = sum(bool(fl["params"][n].get("identifiable")) for fl in res["flights"])
         mean = float(np.mean(ach)) if ach else None
+        ratio = "-"
         if mean is not None:
             rel[n] = mean / pred.sigma[n]
+            ratio = (f"{rel[n]:.2f} ({min(ach) / pred.sigma[n]:.2f}-"
+                     f"{max(ach) / pred.sigma[n]:.2f})")
         out.append(f"| {n} | {unit} | {pred.sigma[n] * f:.3g} | "
-                   f"{'-' if mean is None else f'{mean * f:.3g}'} | "
-                   f"{'-' if mean is None else f'{rel[n]:.2f}'} | {ident}/{len(seeds)} |")
+                   f"{'-' if mean is None else f'{mean * f:.3g}'} | {ratio} | "
+                   f"{ident}/{len(seeds)} |")
     counts = [sum(bool(fl["params"][n].get("identifiable")) for n in pred.threshold)
               for fl in res["flights"]]
     within = [n for n, r in rel.items() if abs(r - 1.0) <= TARGET_REL]
