@@ -48,15 +48,19 @@ def render_plan(p, out: Path, log_format: str = "bin") -> str:
               f"{'threshold':>11}  identifiable"]
     for n, th in pred.threshold.items():
         unit, f, _ = human_unit(n)
-        ok = "yes" if pred.identifiable(n) else "no (out of the library's reach)"
+        ok = "yes" if pred.identifiable(n) else "no"
         lines.append(f"{n:<15}{unit:<7}{pred.sigma[n] * f:>18.3g}{th * f:>11.3g}  {ok}")
     if "out.pitot_airspeed.gain" in pred.sigma:
         lines.append(f"{'pitot scale':<15}{'%':<7}"
                      f"{pred.sigma['out.pitot_airspeed.gain'] * 100:>18.3g}")
     n_ok = sum(pred.identifiable(n) for n in pred.threshold)
+    if p.unreachable:
+        lines += ["", "not identifiable with this library in the time allowed: "
+                  + ", ".join(p.unreachable)]
     lines += ["", f"{n_ok} of {len(pred.threshold)} predicted identifiable (1-sigma at most "
-                  f"0.1 x the instrument range); predicted for a JSBSim flight of the plan "
-                  f"logged as .{log_format}, MEMS IMU noise",
+                  f"0.1 x the instrument range),",
+              f"predicted for a JSBSim flight of the plan logged as .{log_format}, MEMS IMU "
+              f"noise",
               f"mission written to {out}"]
     return "\n".join(lines)
 
