@@ -29,6 +29,7 @@ from fprlog.timestamps import (GAP_FACTOR, MAX_OUTLIER_RUN, _repairs_copy,  # no
 
 __all__ = [
     "PreparedFlight",
+    "with_imu",
     "clean_timestamps",
     "time_outliers",
     "data_gaps",
@@ -370,6 +371,26 @@ def prepare(log: FlightLog, *, imu: int = 0, gps: int = 0,
         t_vane=None if vane is None else vane.time,
         vane=None if vane is None else vane.stack(("alpha", "beta")),
     )
+
+
+def with_imu(prep: PreparedFlight, index: int) -> PreparedFlight:
+    """The same prepared flight (GPS, attitude, airspeed, vanes, reference and the repairs
+    already made to them) with IMU instance ``index`` of its log instead: the input of a
+    further IMU's fit against the same flight (:mod:`fprlog.calibrate.imus`).
+
+    Raises
+    ------
+    MissingStreamError
+        The log has no such instance, or it has fewer than 2 valid samples.
+    """
+    import dataclasses
+
+    imu_s = _imu(prep.log, index)
+    return dataclasses.replace(
+        prep, t_imu=imu_s.time, gyro=imu_s.stack(("gyro_x", "gyro_y", "gyro_z")),
+        accel=imu_s.stack(("accel_x", "accel_y", "accel_z")), imu_instance=index,
+        repairs={**{k: v for k, v in prep.repairs.items() if not k.startswith("imu[")},
+                 f"imu[{index}]": imu_s.repairs})
 
 
 def _vanes(log: FlightLog) -> Stream | None:

@@ -25,8 +25,8 @@ PARAM_PRESETS: dict[str, tuple[str, ...]] = {
 #: angle-of-attack and sideslip vanes, which segment selection does not score)
 OUTPUTS = ("position", "velocity", "attitude", "airspeed", "flow_angles")
 #: the stages, in order (the keys of the report's ``timing``)
-STAGES = ("read", "prepare", "segments", "fit", "identifiability", "rest", "ukf", "onboard",
-          "compass", "report")
+STAGES = ("read", "prepare", "segments", "fit", "identifiability", "imus", "rest", "ukf",
+          "onboard", "compass", "report")
 
 @dataclass
 class CalibrationOptions:
@@ -45,7 +45,11 @@ class CalibrationOptions:
     segments : "auto" or list of (t0, t1)
         Segment selection.
     imu : int
-        IMU instance.
+        IMU instance: the primary, whose fit chooses the segments and gives the
+        top-level parameters.
+    all_imus : bool
+        Also calibrate every other IMU instance of the log against the same flight
+        (:mod:`fprlog.calibrate.imus`; CLI ``--imu all``, the CLI's default).
     ukf : bool
         Run the UKF baseline.
     seed : int
@@ -102,6 +106,7 @@ class CalibrationOptions:
     outputs: str | Sequence[str] = "auto"
     segments: str | list[tuple[float, float]] = "auto"
     imu: int = 0
+    all_imus: bool = False
     ukf: bool = True
     seed: int = 0
     gps_time_offset: float | None = None

@@ -1,5 +1,5 @@
 """The calibration pipeline, top to bottom in the order it runs: read -> prepare -> segments
--> fit -> identifiability -> rest -> ukf -> onboard -> compass -> report (:data:`STAGES`)."""
+-> fit -> identifiability -> imus -> rest -> ukf -> onboard -> compass -> report (:data:`STAGES`)."""
 
 from __future__ import annotations
 
@@ -133,6 +133,14 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
         free = [n for n in params if a.identifiable[n]]
         warnings += yaw_offset_warnings(problem, x, faults)
+    with clock.stage("imus"):
+        from fprlog.calibrate.imus import calibrate_imus
+
+        imus, imu_warnings = (calibrate_imus(log, prep, windows, (problem, x, a), params,
+                                             outputs, method, mopts, o,
+                                             yaw_reset=has_yaw_reset(faults))
+                              if o.all_imus else ([], []))
+        warnings += imu_warnings
     rest, fusion = None, None
     with clock.stage("rest"):
         flight = (min(w[0] for w in windows), max(w[1] for w in windows))
@@ -169,9 +177,9 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                               method=method, method_options=mopts, ukf=ukf_res,
                               onboard=onboard, warnings=warnings, timing=clock.timing,
                               options=o, outputs=outputs, imu_decimation=factor,
-                              rest=rest, fusion=fusion, compass=compass)
+                              rest=rest, fusion=fusion, compass=compass, imus=imus)
     return Calibration(report, log, prep, segs, problem, x, fit, a, ukf_res, clock.timing,
-                       rest, fusion, compass_traces)
+                       rest, fusion, compass_traces, imus)
 
 
 def calibrate(path: str, options: CalibrationOptions | None = None, *,

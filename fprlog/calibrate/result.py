@@ -43,6 +43,9 @@ class Calibration:
         The rest windows and their update of the estimate.
     compass : list of CompassTrace
         One per compass calibrated (:mod:`fprlog.calibrate.compass`).
+    imus : list of ImuFit
+        One per further IMU instance calibrated against the same flight
+        (:mod:`fprlog.calibrate.imus`), empty unless asked for.
 
     The series a report plots (residuals from ``problem`` at ``x``, the UKF's and the onboard
     estimator's parameter histories, the log's health) are
@@ -62,6 +65,7 @@ class Calibration:
     rest: RestReference | None = None
     fusion: RestFusion | None = None
     compass: list["CompassTrace"] = field(default_factory=list)
+    imus: list[Any] = field(default_factory=list)
 
 
 @dataclass

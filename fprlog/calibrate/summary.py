@@ -48,6 +48,14 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    residual RMS, heading error, intensity), baselines, the
                    ArduPilot and PX4 parameters and the logged ones; null
                    without a compass
+``imus``           with more than one IMU calibrated (:mod:`fprlog.calibrate.imus`):
+                   one block per instance, the primary first: instance, source,
+                   primary, parameters (the top-level ``parameters``' schema; the
+                   primary's are the top-level ones), and for each further one its
+                   fit (as ``fit``) and ``differences`` to the primary (name ->
+                   value, sigma, sigma_independent, sigma_output_errors,
+                   expected_from_positions, z, correlated), or ``skipped`` (why);
+                   absent otherwise
 ``warnings``       list of one-line strings
 ``timing``         seconds per stage (:data:`fprlog.calibrate.STAGES`) and ``total``
 =================  ==============================================================
@@ -70,13 +78,14 @@ from fprlog.calibrate.identify import nuisance_entry
 from fprlog.model.channels import CHANNEL_UNITS
 
 __all__ = ["SCHEMA", "TOP_LEVEL_KEYS", "OPTIONAL_KEYS", "build_report", "sha256_of",
-           "to_jsonable", "measurement_sources", "unit_of", "log_damage_notes"]
+           "to_jsonable", "measurement_sources", "unit_of", "log_damage_notes", "imus_block"]
 
 SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
                   "onboard", "fit", "warnings", "timing")
 #: keys a report may have beyond TOP_LEVEL_KEYS (added in version 0.1: older reports lack them)
-OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data", "magnetometer")
+OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data", "magnetometer",
+                 "imus")
 _UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1",
           "gyro_drift": "rad/s/s"}
 _NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
@@ -186,7 +195,8 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
                  method: str, method_options: Mapping[str, Any], ukf,
                  onboard, warnings: list[str], timing: Mapping[str, float], options,
                  outputs: Sequence[str], imu_decimation: int = 1, rest=None,
-                 fusion=None, compass: list | None = None) -> dict[str, Any]:
+                 fusion=None, compass: list | None = None,
+                 imus: list | None = None) -> dict[str, Any]:
     """Assemble the ``fprlog.calibration/1`` dictionary from a calibration's pieces.
 
     Adds the warnings that follow from the pieces: outliers rejected,
@@ -251,7 +261,35 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "warnings": warns,
         "timing": {**{k: float(v) for k, v in timing.items()}},
     }
+    if imus:
+        report["imus"] = imus_block(log, options.imu, parameters, imus, params)
     return to_jsonable(report)
+
+
+def imus_block(log, primary: int, parameters: dict[str, Any], imus: list,
+               params: Sequence[str]) -> list[dict[str, Any]]:
+    """The ``imus`` list: the primary's block (the top-level ``parameters``), then one per
+    :class:`fprlog.calibrate.imus.ImuFit`."""
+    out: list[dict[str, Any]] = [{"instance": int(primary),
+                                  "source": log.imu[primary].source or f"imu[{primary}]",
+                                  "primary": True, "parameters": parameters}]
+    for f in imus:
+        block: dict[str, Any] = {"instance": int(f.instance), "source": f.source,
+                                 "primary": False}
+        if f.skipped:
+            block["skipped"] = f.skipped
+        else:
+            block["parameters"] = _parameters(f.problem, f.x, f.assessment, params)
+            block["fit"] = _fit(f.problem, f.x, f.fit)
+            block["differences"] = {
+                d.name: {"value": d.value, "sigma": d.sigma,
+                         "sigma_independent": d.sigma_independent,
+                         "sigma_output_errors": d.sigma_output_errors,
+                         "expected_from_positions": d.expected_from_positions,
+                         "z": d.z, "unit": unit_of(d.name), "correlated": d.correlated}
+                for d in f.differences}
+        out.append(block)
+    return out
 
 
 #: streams that autopilots log as their own filter's output, never fitted as measurements

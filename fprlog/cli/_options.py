@@ -7,7 +7,28 @@ import os
 
 import click
 
-__all__ = ["parse_gps_offset", "check_method", "check_outputs"]
+__all__ = ["parse_gps_offset", "check_method", "check_outputs", "parse_imu", "IMU_HELP"]
+
+#: the help of ``--imu`` wherever a calibration takes it
+IMU_HELP = ("IMU instance: 'all' (every instance against the one flight, instance 0 the "
+            "primary; a log with one IMU: that one) or N (that one only).")
+
+
+def parse_imu(text: str | int) -> tuple[int, bool]:
+    """``--imu``: ``all`` -> (0, True): instance 0 the primary and every other one fitted
+    against the same flight; ``N`` -> (N, False).
+
+    Raises
+    ------
+    click.UsageError
+        Neither ``all`` nor an instance number >= 0.
+    """
+    t = str(text).strip().lower()
+    if t == "all":
+        return 0, True
+    if t.isdigit():
+        return int(t), False
+    raise click.UsageError(f"--imu: {text!r} is neither 'all' nor an IMU instance number (0, 1, ...)")
 
 
 def check_outputs(*targets: tuple[str, str | os.PathLike | None],

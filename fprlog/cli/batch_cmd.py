@@ -17,7 +17,7 @@ from pathlib import Path
 
 import click
 
-from fprlog.cli._options import check_method, check_outputs, parse_gps_offset
+from fprlog.cli._options import IMU_HELP, check_method, check_outputs, parse_gps_offset, parse_imu
 from fprlog.cli.sections import SectionedCommand
 
 __all__ = ["batch", "find_logs", "LOG_EXTENSIONS"]
@@ -65,7 +65,9 @@ def _settings(method, params, outputs, imu, ukf, gps_offset, seed, max_segments,
     from fprlog.calibrate import parse_outputs, parse_params
 
     try:
-        out = {"method": method, "params": list(parse_params(params)), "imu": imu, "ukf": ukf,
+        imu_n, every = parse_imu(imu)
+        out = {"method": method, "params": list(parse_params(params)), "imu": imu_n,
+               "all_imus": every, "ukf": ukf,
                "seed": seed, "robust_rounds": robust_rounds, "max_segments": max_segments,
                "detect_faults": fault_detection}
         outs = parse_outputs(outputs)
@@ -130,8 +132,7 @@ class _Progress:
 @click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
               help="Outputs to fit, comma-separated: position, velocity, attitude, airspeed, "
                    "flow_angles.")
-@click.option("--imu", default=0, show_default=True, type=click.IntRange(min=0),
-              help="IMU instance.")
+@click.option("--imu", default="all", show_default=True, metavar="all|N", help=IMU_HELP)
 @click.option("--ukf/--no-ukf", default=True, show_default=True, help="Run the UKF baseline.")
 @click.option("--gps-time-offset", "gps_offset", default="auto", show_default=True,
               metavar="auto|SECONDS", help="GPS time offset: estimate it, or fix it (s).")

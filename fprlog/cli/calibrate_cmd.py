@@ -17,7 +17,7 @@ from pathlib import Path
 
 import click
 
-from fprlog.cli._options import check_method, check_outputs, parse_gps_offset
+from fprlog.cli._options import IMU_HELP, check_method, check_outputs, parse_gps_offset, parse_imu
 from fprlog.cli.sections import SectionedCommand
 
 __all__ = ["calibrate"]
@@ -61,8 +61,7 @@ def _segments(text: str):
                    "flow_angles (the vanes).")
 @click.option("--segments", "segments", default="auto", show_default=True,
               metavar="auto|T0:T1,...", help="Segments (s on the log's clock) or auto.")
-@click.option("--imu", default=0, show_default=True, type=click.IntRange(min=0),
-              help="IMU instance.")
+@click.option("--imu", default="all", show_default=True, metavar="all|N", help=IMU_HELP)
 @click.option("--ukf/--no-ukf", default=True, show_default=True,
               help="Run the UKF baseline.")
 @click.option("--json", "json_file", default=None, metavar="FILE",
@@ -99,7 +98,7 @@ def _segments(text: str):
               help="Estimate a linear gyro-bias drift from rest windows before and after the "
                    "flight (reported only where identifiable).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress and no table.")
-def calibrate(log: str, method: str | None, params: str, outputs: str, segments: str, imu: int,
+def calibrate(log: str, method: str | None, params: str, outputs: str, segments: str, imu: str,
               ukf: bool, json_file: str | None, out_dir: str | None, html_file: str | None,
               params_out: str | None, fail_on: str | None, gps_offset: str, seed: int,
               fault_detection: bool, earth_rotation: bool, rest: bool, rest_fit: bool,
@@ -110,10 +109,11 @@ def calibrate(log: str, method: str | None, params: str, outputs: str, segments:
     from fprlog.report.text import render_report
     from fprlog.thresholds import enforce_thresholds, parse_fail_on
 
+    imu_n, all_imus = parse_imu(imu)
     try:
         opts = CalibrationOptions(method=method, params=parse_params(params),
                                   outputs=parse_outputs(outputs), segments=_segments(segments),
-                                  imu=imu, ukf=ukf, seed=seed,
+                                  imu=imu_n, all_imus=all_imus, ukf=ukf, seed=seed,
                                   gps_time_offset=parse_gps_offset(gps_offset),
                                   detect_faults=fault_detection,
                                   earth_rotation=earth_rotation, rest=rest,

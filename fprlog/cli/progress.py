@@ -40,6 +40,7 @@ STAGE_TEXT = {
     "segments": "finding maneuver segments",
     "fit": "output-error fit",
     "identifiability": "identifiability check, refit with held parameters",
+    "imus": "every further IMU against the same flight",
     "rest": "rest windows: the gyro bias at standstill",
     "ukf": "UKF + RTS smoother baseline",
     "onboard": "onboard estimator's biases",

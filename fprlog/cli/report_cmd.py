@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from fprlog.cli._options import check_outputs
+from fprlog.cli._options import IMU_HELP, check_outputs, parse_imu
 from fprlog.errors import FprlogError, LogFormatError
 
 __all__ = ["report", "load_result", "write_text_atomic", "params_text"]
@@ -46,14 +46,15 @@ def write_text_atomic(path: Path, text: str) -> None:
     write_params(path, text)
 
 
-def _calibrate(log: Path, *, quiet: bool = False):
+def _calibrate(log: Path, *, quiet: bool = False, imu: str = "all"):
     """Run ``fprlog calibrate``'s default calibration on a log (progress on stderr) and
     return the :class:`fprlog.calibrate.Calibration` (its ``report`` is the JSON dict)."""
-    from fprlog.calibrate import STAGES, calibrate
+    from fprlog.calibrate import STAGES, CalibrationOptions, calibrate
     from fprlog.cli.progress import StageProgress
 
+    n, every = parse_imu(imu)
     with StageProgress("fprlog report", STAGES, quiet=quiet) as progress:
-        return calibrate(str(log), progress=progress)
+        return calibrate(str(log), CalibrationOptions(imu=n, all_imus=every), progress=progress)
 
 
 def _flight_info(result: dict[str, Any], flog) -> dict[str, Any]:
@@ -72,19 +73,39 @@ def _flight_info(result: dict[str, Any], flog) -> dict[str, Any]:
 
 def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
                 imu: int | None = None) -> str:
-    """The parameter-file text of a result for the log it came from (see params_export)."""
+    """The parameter-file text of a result for the log it came from (see params_export).
+
+    ``imu`` None: the primary IMU (the top-level ``parameters``, with the airspeed and
+    compass parameters) and then every further instance of the result's ``imus`` under its
+    own names (INS_GYR2OFFS_*, CAL_GYRO1_*...); an instance the result has a block for:
+    that one; another number: the top-level estimate written for that instance."""
     from fprlog.calibrate.histories import imu_instance
+    from fprlog.errors import CalibrationExportError
     from fprlog.report.params_export import format_params, plan_export
 
     ap = (flog.meta.get("autopilot") or "") if autopilot == "auto" else autopilot
     if ap not in ("ardupilot", "px4"):
         raise FprlogError(f"the log does not say whether it is ArduPilot or PX4 (autopilot "
                           f"{ap or 'unknown'!r}): give --autopilot", flog.path)
-    instance = imu_instance(result) if imu is None else imu
+    primary = imu_instance(result)
+    further = {int(b["instance"]): b for b in result.get("imus") or []
+               if not b.get("primary") and b.get("parameters")}
+    info = _flight_info(result, flog)
+    if imu is not None and imu in further:
+        return format_params(plan_export(further[imu]["parameters"], flog.params, ap, imu),
+                             info)
+    instance = primary if imu is None else imu
     export = plan_export(result["parameters"], flog.params, ap, instance,
                          air_data=result.get("air_data"),
                          magnetometer=result.get("magnetometer"))
-    return format_params(export, _flight_info(result, flog))
+    text = format_params(export, info)
+    for k, block in (further.items() if imu is None else ()):
+        try:
+            text += "#\n" + format_params(plan_export(block["parameters"], flog.params, ap, k),
+                                          info)
+        except CalibrationExportError as exc:
+            text += f"#\n# IMU instance {k} ({block.get('source')}): nothing written: {exc}\n"
+    return text
 
 
 @click.command("report")
@@ -99,13 +120,14 @@ def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
               help="Also write the corrections as the autopilot's parameter file.")
 @click.option("--autopilot", type=click.Choice(["auto", "ardupilot", "px4"]), default="auto",
               show_default=True, help="Parameter names for --params-out (auto: from the log).")
-@click.option("--imu", type=int, default=None, help="IMU instance for --params-out "
-              "(default: the one the result was computed on).")
+@click.option("--imu", default="all", show_default=True, metavar="all|N",
+              help=IMU_HELP + " For a LOG: as fprlog calibrate; for --params-out: every "
+              "instance the result has, or instance N.")
 @click.option("--ukf/--no-ukf", "rerun_ukf", default=True, show_default=True,
               help="Re-run the UKF for its parameter histories (HTML, when the result has one).")
 @click.option("--quiet", "-q", is_flag=True, help="No progress and no 'written to' lines.")
 def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
-           params_out: Path | None, autopilot: str, imu: int | None, rerun_ukf: bool,
+           params_out: Path | None, autopilot: str, imu: str, rerun_ukf: bool,
            quiet: bool) -> int:
     """Write the post-flight report of SOURCE (a calibration RESULT.json, or a LOG to calibrate).
 
@@ -125,7 +147,7 @@ def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
     if source.suffix.lower() == ".json":
         result = load_result(source)
     else:
-        run = _calibrate(source, quiet=quiet)
+        run = _calibrate(source, quiet=quiet, imu=imu)
         result = run.report
         log_path = log_path or source
     log_file = log_path or Path((result.get("log") or {}).get("path") or "")
@@ -137,7 +159,9 @@ def report(source: Path, output: Path | None, fmt: str, log_path: Path | None,
                                  "give it with --log", source)
         flog = read_log(log_file)
     # build everything first, then write: nothing half-written on error
-    param_file = params_text(result, flog, autopilot, imu) if params_out is not None else None
+    imu_n, every = parse_imu(imu)
+    param_file = (params_text(result, flog, autopilot, None if every else imu_n)
+                  if params_out is not None else None)
     if fmt == "md":
         text = render_markdown(result)
     else:

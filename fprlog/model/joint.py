@@ -45,7 +45,8 @@ from fprlog.model.uncertainty import (Covariance, ErrorModel, LocalSpace, Markov
 from fprlog.optimizers.block_angular import BlockAngularJacobian
 
 __all__ = ["JointProblem", "RobustFit", "robust_fit", "huber_weights", "project_out",
-           "common_system", "joint_covariance", "HUBER_K", "REJECT_Z"]
+           "common_system", "joint_covariance", "estimate_sensitivity", "output_errors",
+           "HUBER_K", "REJECT_Z"]
 
 _logger = logging.getLogger(__name__)
 
@@ -521,6 +522,50 @@ def joint_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[s
                       full.lags, full.residual_var,
                       {k: sub(v) for k, v in full.components.items()}, full.white_var,
                       full.markov_levels)
+
+
+def estimate_sensitivity(problem: JointProblem, theta: np.ndarray, names: Sequence[str]
+                         ) -> np.ndarray:
+    """How an error on each measurement moves the estimate of the common parameters ``names``.
+
+    At a least-squares optimum a small error ``e`` on the normalised residuals (before the
+    robust weights, on the rows that hold a measurement or a prior, ``problem.valid``)
+    moves the estimate by the Gauss-Newton step ``d theta = -S^T e``, with every other
+    parameter free (the segments' local ones eliminated, :func:`common_system`)::
+
+        S = W J_p (J_p^T J_p)^-1      (rows not used: zero)
+
+    ``W`` the robust row weights. Two estimates fitted to the same measurements (two IMUs
+    against one flight) share ``e``, and the covariance of their difference is
+    ``(S_1 - S_0)^T C (S_1 - S_0)`` (:func:`fprlog.model.uncertainty.sensitivity_covariance`).
+
+    Returns
+    -------
+    ndarray (n_valid, len(names))
+        Parameter units per unit normalised error, in the order of ``names``.
+    """
+    J, _, _, _ = common_system(problem, theta)
+    norms = np.linalg.norm(J, axis=0)
+    norms[norms == 0] = 1.0
+    Jn = J / norms
+    G = (Jn @ np.linalg.pinv(Jn.T @ Jn, rcond=1e-12, hermitian=True)) / norms
+    use, _ = problem.used_rows()
+    cols = [problem.common.index(n) for n in names]
+    S = np.zeros((problem.n_residuals, len(cols)))
+    S[use] = G[:, cols] * problem.row_weight[use][:, None]
+    return S[problem.valid]
+
+
+def output_errors(problem: JointProblem, theta: np.ndarray) -> list[MarkovError]:
+    """The slow Gauss-Markov output errors of :meth:`JointProblem.error_model` in normalised
+    residual units (no robust weights), on the rows of ``problem.valid`` (the row space of
+    :func:`estimate_sensitivity`); the problem's cached error model is left as it was."""
+    saved, weights = problem._errors, problem.row_weight
+    try:
+        problem.row_weight = problem.valid.astype(float)
+        return problem.error_model(theta, replays=0).markov
+    finally:
+        problem._errors, problem.row_weight = saved, weights
 
 
 @dataclass

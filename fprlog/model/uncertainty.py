@@ -76,6 +76,7 @@ __all__ = [
     "MarkovLevel",
     "markov_levels",
     "LocalSpace",
+    "sensitivity_covariance",
 ]
 
 
@@ -652,6 +653,36 @@ def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.n
     parts = {"process": 0.5 * (cov_proc + cov_proc.T), "markov": Ainv @ mid_mk @ Ainv,
              "white": Ainv @ mid_white @ Ainv}
     return parts, np.array(white_var)
+
+
+def sensitivity_covariance(S: np.ndarray, markov: list[MarkovError], white_var: np.ndarray
+                           ) -> np.ndarray:
+    """Covariance ``S^T C S`` of a linear function ``S^T e`` of the residual errors ``e``.
+
+    ``C`` is the sum of the first-order Gauss-Markov errors (``C(i, j) = s_i s_j
+    exp(-|t_i - t_j| / tau)`` per error, applied in O(k) by :func:`exp_correlation_apply`)
+    and of white noise of variance ``white_var`` per row.
+
+    Parameters
+    ----------
+    S : ndarray (m, p)
+        Sensitivity of the ``p`` quantities to each residual row.
+    markov : list of MarkovError
+        Their rows index the rows of ``S``; sigma in the residuals' units.
+    white_var : ndarray (m,)
+
+    Returns
+    -------
+    ndarray (p, p)
+    """
+    S = np.asarray(S, float)
+    out = S.T @ (np.asarray(white_var, float)[:, None] * S)
+    for mk in markov:
+        order = np.argsort(mk.time, kind="stable")
+        rows = np.asarray(mk.rows)[order]
+        G = np.asarray(mk.sigma, float)[order][:, None] * S[rows]
+        out += G.T @ exp_correlation_apply(G, np.asarray(mk.time, float)[order], mk.tau)
+    return 0.5 * (out + out.T)
 
 
 def parameter_covariance(J: np.ndarray, r: np.ndarray, output_slices: list[slice] | None = None,

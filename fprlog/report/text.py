@@ -16,13 +16,14 @@ import math
 from typing import Any, Mapping
 
 from fprlog.report.magnetometer import render_compass
+from fprlog.report.rows.imus import imu_columns, imu_rows
 from fprlog.report.rows.air_data import airspeed_scale_error, pressure_scale_sigmas, wind_speed
 from fprlog.report.rows.parameters import (fit_in_display_units, not_identifiable_notes,
                                            parameter_rows, rest_lines, split_warnings)
 from fprlog.report.rows.summary import verdict
 from fprlog.report.units import UNITS_LEGEND, pm
 
-__all__ = ["render_table", "render_report", "render_rest", "render_air_data"]
+__all__ = ["render_table", "render_report", "render_rest", "render_air_data", "render_imus"]
 
 
 def _cell(v: float | None, width: int = 9) -> str:
@@ -124,6 +125,32 @@ def render_air_data(block: Mapping[str, Any] | None) -> list[str]:
     return out
 
 
+def render_imus(report: Mapping[str, Any]) -> list[str]:
+    """Every IMU instance side by side, a column per IMU and one per difference to the
+    primary (``!`` beyond 3 sigma); none with a single IMU."""
+    cols, rows = imu_columns(report), imu_rows(report)
+    if len(cols) < 2:
+        return []
+    prim = next((c for c in cols if c["primary"]), cols[0])
+    further = [c for c in cols if not c["primary"]]
+    w = max(20, *(len(c["label"]) for c in cols))
+    head = (f"{'parameter':<16} {'unit':<6} " + " ".join(f"{c['label']:>{w}}" for c in cols)
+            + "".join(f" {'IMU %s - IMU %s' % (c['instance'], prim['instance']):>20} {'z':>6}"
+                      for c in further))
+    out = ["", "IMUs side by side (the difference's 1-sigma is correlated through the common "
+               "flight):", head, "-" * len(head)]
+    for r in rows:
+        line = f"{r['name']:<16} {r['unit']:<6} " + " ".join(
+            f"{c.replace('±', '+-'):>{w}}" for c in r["cells"])
+        for d in r["diffs"]:
+            z = "-" if d["z"] is None else f"{d['z']:.1f}" + ("!" if abs(d["z"]) > 3 else " ")
+            line += f" {d['text'].replace('±', '+-'):>20} {z:>6}"
+        out.append(line)
+    out += [f"  IMU {c['instance']} not calibrated: {c['skipped']}" for c in further
+            if c["skipped"]]
+    return out
+
+
 def _rate(hz: Any) -> str:
     hz = float(hz or 0.0)
     return f"{hz:.0f}" if hz >= 20 else f"{hz:.1f}"
@@ -160,6 +187,7 @@ def render_report(report: Mapping[str, Any]) -> str:
         out += ["", "not identifiable (estimated, no sigma):", *free]
     if onb:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
+    out += render_imus(report)
     out += render_rest(report)
     out += render_air_data(report.get("air_data"))
     out += render_compass(report)

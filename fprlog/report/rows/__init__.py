@@ -14,6 +14,7 @@ One module per part of the report:
                    fit RMSEs, the rest windows' lines, the split of the warnings
 ``air_data``       the airspeed sensor, its ratio parameter, the wind, the vanes
 ``segments``       the segments, their excitation, the outputs' captions
+``imus``           every IMU instance side by side, their differences with sigmas
 =================  ===================================================================
 
 A new part (a sensor family, say the compass) is a new module here with its rows, a
