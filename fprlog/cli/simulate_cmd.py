@@ -26,7 +26,8 @@ TURBULENCE_LEVELS = ("none", "light", "moderate")
 SECTIONS = (
     ("Flight", ["engine", "profile", "aircraft", "turbulence", "seed", "duration", "wind",
                 "rest_s"]),
-    ("IMU", ["noise", "imu_rate", "errors", "error_ranges", "bias_drift", "gyro_bias_ramp"]),
+    ("IMU", ["noise", "imu_rate", "errors", "error_ranges", "bias_drift", "gyro_bias_ramp",
+             "imus"]),
     ("GPS, attitude and air data", ["gps_rate", "att_rate", "gps_latency", "aux_noise",
                                     "pressure_scale", "offset_pa", "noise_pa", "vanes"]),
     ("Output", ["fmt", "imu_message"]),
@@ -225,6 +226,9 @@ def _finite(ctx, param, value):
               default="stale", show_default=True,
               help="The COMPASS_* calibration the autopilot applies in flight (and the log "
                    "records): the exact one perturbed, the exact one, or none.")
+@click.option("--imus", type=click.IntRange(1, 3), default=1, show_default=True,
+              help="IMU instances, each with its own hidden gains, biases and noise (tlog: "
+                   "SCALED_IMU2/3; .bin: IMU instances; truth imu2, imu3).")
 @click.option("--imu-message", type=click.Choice(["raw", "highres"], case_sensitive=False),
               default="raw", show_default=True,
               help="tlog IMU message: RAW_IMU (milli-g, mrad/s) or HIGHRES_IMU (float SI units).")
@@ -233,7 +237,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
              pressure_scale, offset_pa, noise_pa, vanes, rest_s, gyro_bias_ramp,
              no_compass, compass_errors, compass_hard_iron, compass_soft_iron, compass_motor,
-             compass_noise, compass_in_effect, imu_message) -> None:
+             compass_noise, compass_in_effect, imu_message, imus) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import AirspeedNoise, GpsNoise
     from fprlog.sim.writers import check_format_holds, format_from_path, truth_path, write_log
@@ -282,7 +286,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
                                      wind_ned=(0.0, 0.0, 0.0) if wind is None else wind,
                                      error_ranges=error_ranges, bias_drift=bias_drift,
                                      gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise,
-                                     **extra)
+                                     imus=imus, **extra)
         else:
             from fprlog.sim.jsbsim_engine import JsbsimUnavailable, simulate_jsbsim_flight
 
@@ -294,7 +298,8 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
                     airspeed_rate=att_rate, baro_rate=att_rate,
                     noise="mems" if noise is None else noise,
                     errors=errors, error_ranges=error_ranges, bias_drift=bias_drift,
-                    gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise, **extra)
+                    gps=GpsNoise(latency=gps_latency), aux_noise=aux_noise, imus=imus,
+                    **extra)
             except JsbsimUnavailable as exc:
                 click.echo(f"fprlog: error: {exc}", err=True)
                 raise click.exceptions.Exit(2) from None

@@ -42,8 +42,8 @@ from fprlog.sim.rest import (GroundSite, extend_flight, flight_start_offset, res
 from fprlog.sim.sensors import PARAM_UNITS, ImuNoise, SensorErrors, corrupt_imu
 from fprlog.sim.trajectory import Trajectory
 
-__all__ = ["SimulatedFlight", "simulate_flight", "sensor_log", "WALL_EPOCH", "TRUTH_SCHEMA",
-           "firmware_for", "DENSITY_MODEL"]
+__all__ = ["SimulatedFlight", "simulate_flight", "sensor_log", "add_imus", "WALL_EPOCH",
+           "TRUTH_SCHEMA", "firmware_for", "DENSITY_MODEL"]
 
 #: Unix time (s) of the autopilot's boot in every simulated log: 2024-01-01T00:00:00Z
 WALL_EPOCH = 1704067200.0
@@ -144,8 +144,8 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                     gyro_bias_ramp: float | tuple[float, float, float] = 0.0,
                     pitot: str | dict | PitotErrors = "random",
                     vanes: bool | str | dict | VaneErrors | None = False,
-                    compass: bool | str | dict | CompassErrors | None = None
-                    ) -> SimulatedFlight:
+                    compass: bool | str | dict | CompassErrors | None = None,
+                    imus: int = 1) -> SimulatedFlight:
     """Simulate a flight of ``profile`` with known sensor errors.
 
     Parameters
@@ -218,6 +218,11 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
         a perfect one (:func:`fprlog.sim.compass.resolve_compass`); the throttle is
         :func:`fprlog.sim.compass.own_engine_throttle`. The truth gives ``mag``.
 
+    imus : int
+        IMU instances (1-3): each further one senses the same motion with its own hidden
+        gains and biases (drawn like the first's, from a generator of its own, so the first
+        IMU and everything else are as with ``imus=1``) and its own white noise; truth
+        ``imu2``, ``imu3`` (:func:`add_imus`). Not with rest periods or a bias ramp.
     Returns
     -------
     SimulatedFlight
@@ -271,6 +276,9 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     b = flight_start_offset(boot_time_s, rest)
     log = sensor_log(t_imu + b, gyro, accel, imu_rate, t_gps + b, (lat, lon, h), vel_g,
                      gps.accuracy(aux_noise), t_att + b, euler)
+    more_imus = add_imus(log, imus, seed, errors, error_ranges, error_scale, imu_noise,
+                         (t_imu + b, gyro_true, accel_true), rest_or_ramp=any(rest) or
+                         bool(np.any(ramp != 0.0)))
     t_baro = _uniform_times(dur, baro_rate)
     p_baro, temp_baro = isa_pressure_temperature(_height(prof.evaluate(t_baro).pos_ned, prof.ref))
     as_true = None
@@ -297,6 +305,7 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                     "airspeed": float(airspeed_rate) if log.airspeed is not None else None,
                     "barometer": float(baro_rate)},
                    gps, attitude_noise, airspeed_noise, aux_noise, b, len(t_imu))
+    truth.update(more_imus)
     truth["air_data"] = air_data_truth(
         air, noise_pa=aux_noise * airspeed_noise.pressure_sigma if log.airspeed is not None
         else None, density_model=DENSITY_MODEL, wind_ned=prof.wind_ned)
@@ -331,6 +340,44 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
         flight.truth["mag"]["throttle_model"] = ("own engine: fprlog.sim.compass."
                                                  "own_engine_throttle (specific force, airspeed)")
     return flight
+
+
+def add_imus(log: FlightLog, n: int, seed: int, errors, error_ranges: str, error_scale: float,
+             noise: ImuNoise, true_imu: tuple[np.ndarray, np.ndarray, np.ndarray], *,
+             rest_or_ramp: bool = False) -> dict[str, Any]:
+    """IMU instances 1..n-1 appended to ``log.imu``: the true rates and specific forces
+    ``true_imu`` (time s, rad/s, m/s^2) corrupted by each instance's own hidden errors
+    (``SensorErrors.random`` from ``SeedSequence([seed, 32, k])``, or none with
+    ``errors="none"``; any other ``errors`` is the first IMU's only) and white noise.
+
+    Returns the truth entries ``imu2``, ``imu3``: ``instance``, ``message`` (what the
+    writers log it as) and ``parameters`` (as the truth's top-level ``parameters``).
+
+    Raises
+    ------
+    ValueError
+        ``n`` outside 1-3, or further IMUs with rest periods or a bias ramp.
+    """
+    if not 1 <= int(n) <= 3:
+        raise ValueError(f"imus must be 1, 2 or 3, got {n}")
+    if n > 1 and rest_or_ramp:
+        raise ValueError("further IMUs are not simulated with rest periods or a bias ramp")
+    t, gyro_true, accel_true = true_imu
+    out: dict[str, Any] = {}
+    for k in range(1, int(n)):
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), 32, k]))
+        err = (SensorErrors.none() if isinstance(errors, str) and errors == "none"
+               else SensorErrors.random(rng, error_scale, error_ranges))
+        gyro, accel, _, _ = corrupt_imu(err, noise, t - t[0], gyro_true, accel_true, rng)
+        cols = {f"{kind}_{a}": v[:, i] for kind, v in (("gyro", gyro), ("accel", accel))
+                for i, a in enumerate("xyz")}
+        log.imu.append(Stream("imu", t, cols, source=f"sim imu{k}", instance=k,
+                              notes=dict(log.imu[0].notes)))
+        out[f"imu{k + 1}"] = {"instance": k, "message": f"SCALED_IMU{k + 1} (tlog), IMU I={k} "
+                                                        "(DataFlash)",
+                              "parameters": {p: {"value": v, "unit": PARAM_UNITS[p]}
+                                             for p, v in err.as_params().items()}}
+    return out
 
 
 def sensor_log(t_imu: np.ndarray, gyro: np.ndarray, accel: np.ndarray, imu_rate: float,

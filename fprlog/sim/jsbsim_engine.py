@@ -66,8 +66,8 @@ from fprlog.sim.airdata import (PitotErrors, VaneErrors, air_data_truth,
 from fprlog.sim.autopilot import (AirState, Controls, FixedWingAutopilot, Manoeuvre,
                                   MultirotorAutopilot, make_schedule)
 from fprlog.sim.flight import (TRUTH_SCHEMA, WALL_EPOCH, SimulatedFlight, _resolve_errors,
-                               _resolve_noise, _uniform_times, calibration_params, firmware_for,
-                               sensor_log)
+                               _resolve_noise, _uniform_times, add_imus, calibration_params,
+                               firmware_for, sensor_log)
 from fprlog.sim.profiles import SITL_REF
 from fprlog.sim.rest import (GroundSite, extend_flight, flight_start_offset, resolve_ramp,
                              resolve_rest)
@@ -369,8 +369,8 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                            gyro_bias_ramp: float | tuple[float, float, float] = 0.0,
                            pitot: str | dict | PitotErrors = "random",
                            vanes: bool | str | dict | VaneErrors | None = False,
-                           compass: bool | str | dict | CompassErrors | None = None
-                           ) -> SimulatedFlight:
+                           compass: bool | str | dict | CompassErrors | None = None,
+                           imus: int = 1) -> SimulatedFlight:
     """Fly ``aircraft`` in JSBSim through a seeded manoeuvre schedule; return the logged flight.
 
     Parameters
@@ -432,6 +432,10 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         Fit a magnetometer, as :func:`~fprlog.sim.flight.simulate_flight` (the same seed
         draws the same errors); the motor interference follows JSBSim's throttle command
         ``fcs/throttle-cmd-norm`` (0..1).
+
+    imus : int
+        IMU instances (1-3), as :func:`~fprlog.sim.flight.simulate_flight`'s (the further
+        ones sense JSBSim's rates and specific force at the CG, like the first).
 
     Returns
     -------
@@ -590,6 +594,9 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     b = flight_start_offset(boot_time_s, rest)
     log = sensor_log(t_imu + b, gyro, accel, imu_rate, t_gps + b, (lat, lon, h), vel_g,
                      gps.accuracy(aux_noise), t_att + b, euler)
+    more_imus = add_imus(log, imus, seed, errors, error_ranges, error_scale, imu_noise,
+                         (t_imu + b, traj.gyro, traj.accel),
+                         rest_or_ramp=any(rest) or bool(np.any(ramp != 0.0)))
     t_baro = _uniform_times(duration_s, baro_rate)
     as_true = None
     if fixed_wing:
@@ -673,6 +680,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
               "earth_relative_rates": np.column_stack([cols["p"], cols["q"], cols["r"]])[sl],
               "wind_total_ned": np.column_stack([cols["wn"], cols["we"], cols["wd"]])[sl],
               "jsbsim_wall_s": wall}
+    truth.update(more_imus)
     flight = SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
                              air_data=air, extras=extras)
     if any(rest) or np.any(ramp != 0.0):

@@ -134,12 +134,16 @@ def _us(t: np.ndarray) -> np.ndarray:
 
 
 def _imu_records(flight) -> list:
-    imu = flight.log.imu[0]
-    g = imu.stack(("gyro_x", "gyro_y", "gyro_z"))
-    a = imu.stack(("accel_x", "accel_y", "accel_z"))
-    rate = int(round(imu.median_rate_hz))
-    return [(int(us), 5, "IMU", (int(us), 0, *g[k], *a[k], 0, 0, 40.0, 1, 1, rate, rate))
-            for k, us in enumerate(_us(imu.time))]
+    """IMU records of every simulated IMU instance (field I = the instance)."""
+    recs = []
+    for imu in flight.log.imu[:3]:
+        g = imu.stack(("gyro_x", "gyro_y", "gyro_z"))
+        a = imu.stack(("accel_x", "accel_y", "accel_z"))
+        rate = int(round(imu.median_rate_hz))
+        recs += [(int(us), 5, "IMU", (int(us), imu.instance, *g[k], *a[k], 0, 0, 40.0, 1, 1,
+                                      rate, rate))
+                 for k, us in enumerate(_us(imu.time))]
+    return recs
 
 
 def _gps_records(flight) -> list:

@@ -106,6 +106,23 @@ def _raw_imu(flight) -> list:
     return recs
 
 
+def _scaled_imus(flight) -> list:
+    """SCALED_IMU2 / SCALED_IMU3 (mG, mrad/s, time_boot_ms) of the further IMU instances
+    (no compass fields: the simulated compass is compass 0's)."""
+    recs = []
+    for imu in flight.log.imu[1:3]:
+        t_ms = np.rint(imu.time * 1e3).astype(np.int64)
+        acc = _i16(imu.stack(("accel_x", "accel_y", "accel_z")) / GRAVITY_MSS * 1000.0)
+        gyr = _i16(imu.stack(("gyro_x", "gyro_y", "gyro_z")) * 1000.0)
+        enc = "scaled_imu2_encode" if imu.instance == 1 else "scaled_imu3_encode"
+        for k in range(len(imu)):
+            a, g = acc[k].tolist(), gyr[k].tolist()
+            recs.append((int(np.rint(imu.time[k] * 1e6)), 5,
+                         lambda mv, k=k, a=a, g=g, enc=enc: getattr(mv, enc)(
+                             int(t_ms[k]), *a, *g, 0, 0, 0, 4000)))
+    return recs
+
+
 def _highres_imu(flight) -> list:
     imu = flight.log.imu[0]
     t_us = np.rint(imu.time * 1e6).astype(np.int64)
@@ -239,7 +256,8 @@ def tlog_bytes(flight, imu_message: str = "raw") -> tuple[bytes, dict]:
     if imu_message not in ("raw", "highres"):
         raise ValueError(f"imu_message must be 'raw' or 'highres', got {imu_message!r}")
     check_format_holds("tlog", vanes="flow_angles" in flight.log.extra)
-    imu_recs = _raw_imu(flight) if imu_message == "raw" else _highres_imu(flight)
+    imu_recs = (_raw_imu(flight) if imu_message == "raw" else _highres_imu(flight)) \
+        + _scaled_imus(flight)
     recs = (_housekeeping(flight) + imu_recs + _gps_raw(flight) + _attitude_group(flight)
             + _scaled_pressure(flight))
     order = sorted(range(len(recs)), key=lambda i: (recs[i][0], recs[i][1], i))
