@@ -97,3 +97,10 @@ def test_params_file_has_each_instance_under_its_own_names():
     assert any(n.startswith("CAL_ACC1_") for n in px4)
     one = params_text(run.report, run.log, "ardupilot", 1)
     assert "INS_ACC2OFFS_" in one and "INS_ACCOFFS_" not in one.replace("INS_ACC2", "")
+
+
+def test_markdown_and_html_reports_have_the_imu_table():
+    from fprlog.report.markdown import render_markdown
+
+    md = render_markdown(_run().report)
+    assert "| IMU 0 (RAW_IMU) | IMU 1 (SCALED_IMU2) | IMU 1 − primary | z |" in md
