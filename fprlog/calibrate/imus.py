@@ -32,8 +32,10 @@ may also use the rest windows), has the variance
   parameters' parts ``s_held`` of the two fits add: each IMU's noise and each IMU's own
   held gains are independent of the other's.
 
-Where the two fits do not have the same measurement rows (IMU clocks that cover the windows
-differently) the correlation is left out and ``var(d) = s_k^2 + s_p^2``, which is larger.
+The two fits' rows are matched by output channel, segment and measurement time (an IMU whose
+samples end a little earlier in a window has one measurement fewer there; a measurement only
+one fit holds adds its own white part). Where the two fits do not have the same outputs at
+all the correlation is left out and ``var(d) = s_k^2 + s_p^2``, which is larger.
 A difference beyond :data:`DISAGREE_SIGMA` sigmas is a warning: a failing IMU, or one with
 a calibration of its own that the other lacks.
 
@@ -168,16 +170,32 @@ def _fit_instance(k: int, log: FlightLog, prep: PreparedFlight,
     return out
 
 
+def _common_rows(p0: JointProblem, pk: JointProblem) -> tuple[np.ndarray, np.ndarray] | None:
+    """Row indices (in ``p0``, in ``pk``) of the measurements both problems hold: the same
+    output channel of the same segment at the same time, and the prior rows in order; None
+    when the problems do not have the same outputs and priors."""
+    if (p0.output_names != pk.output_names
+            or np.count_nonzero(p0.prior_rows) != np.count_nonzero(pk.prior_rows)):
+        return None
+    t0, tk = p0.row_times(), pk.row_times()
+    i0, ik = [np.flatnonzero(p0.prior_rows)], [np.flatnonzero(pk.prior_rows)]
+    for s0, sk in zip(p0.output_slices, pk.output_slices):
+        _, a, b = np.intersect1d(t0[s0], tk[sk], assume_unique=True, return_indices=True)
+        i0.append(s0.start + a)
+        ik.append(sk.start + b)
+    return np.concatenate(i0), np.concatenate(ik)
+
+
 def _white_var(problem: JointProblem, x: np.ndarray) -> np.ndarray:
-    """Per valid row: the mean square normalised residual of its output slice (1 on prior
-    rows), an upper bound of the white measurement noise."""
+    """Per residual row: the mean square normalised residual of its output slice over the
+    rows it holds (1 on prior rows), an upper bound of the white measurement noise."""
     r = problem.raw_residuals_batch(np.asarray(x, float)[None, :])[0]
     var = np.where(problem.prior_rows, 1.0, 0.0)
     for s in problem.output_slices:
         v = problem.valid[s]
         if np.any(v):
             var[s] = np.where(v, float(np.mean(r[s][v] ** 2)), 0.0)
-    return var[problem.valid]
+    return var
 
 
 def _differences(primary: tuple[JointProblem, np.ndarray, Assessment], f: ImuFit,
@@ -190,11 +208,18 @@ def _differences(primary: tuple[JointProblem, np.ndarray, Assessment], f: ImuFit
     if not names:
         return []
     v0, vk = p0.full_parameters(x0), pk.full_parameters(xk)
-    same_rows = (p0.n_residuals == pk.n_residuals and np.array_equal(p0.valid, pk.valid))
+    rows = _common_rows(p0, pk)
     out_var = None
-    if same_rows:
-        D = estimate_sensitivity(pk, xk, names) - estimate_sensitivity(p0, x0, names)
+    if rows is not None:
+        i0, ik = rows
+        Sk = estimate_sensitivity(pk, xk, names)
+        D = -estimate_sensitivity(p0, x0, names)
+        D[i0] += Sk[ik]
         out_var = np.diag(sensitivity_covariance(D, markov, white))
+        # measurements only instance k's fit has (one more sample at a window's end)
+        alone = np.ones(pk.n_residuals, bool)
+        alone[ik] = False
+        out_var = out_var + np.sum(Sk[alone] ** 2 * _white_var(pk, xk)[alone][:, None], axis=0)
     diffs = []
     for j, n in enumerate(names):
         s0, sk = a0.sigma[n], ak.sigma[n]

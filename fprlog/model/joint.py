@@ -186,6 +186,15 @@ class JointProblem(BatchedMethods):
         cols = self.n_common + self.n_local * k + self._prior_idx
         return (thetas[:, cols] - self.x_nominal[cols]) * self._prior_inv
 
+    def row_times(self) -> np.ndarray:
+        """Measurement time (s, before any GPS time offset) of each residual row; NaN on
+        the prior rows."""
+        parts = []
+        for p in self.problems:
+            parts.append(p.row_times())
+            parts.append(np.full(self._prior_idx.size, np.nan))
+        return np.concatenate(parts) if parts else np.zeros(0)
+
     def sigmas(self) -> np.ndarray:
         """Noise sigma of each row (inf where not used), the prior rows' their prior's."""
         parts = []
@@ -535,13 +544,17 @@ def estimate_sensitivity(problem: JointProblem, theta: np.ndarray, names: Sequen
 
         S = W J_p (J_p^T J_p)^-1      (rows not used: zero)
 
+    On every residual row (``problem.n_residuals``), so that two problems over the same
+    windows and measurements share the row space even where one of them cannot use a row
+    (a measurement past its last IMU sample).
+
     ``W`` the robust row weights. Two estimates fitted to the same measurements (two IMUs
     against one flight) share ``e``, and the covariance of their difference is
     ``(S_1 - S_0)^T C (S_1 - S_0)`` (:func:`fprlog.model.uncertainty.sensitivity_covariance`).
 
     Returns
     -------
-    ndarray (n_valid, len(names))
+    ndarray (n_residuals, len(names))
         Parameter units per unit normalised error, in the order of ``names``.
     """
     J, _, _, _ = common_system(problem, theta)
@@ -553,19 +566,22 @@ def estimate_sensitivity(problem: JointProblem, theta: np.ndarray, names: Sequen
     cols = [problem.common.index(n) for n in names]
     S = np.zeros((problem.n_residuals, len(cols)))
     S[use] = G[:, cols] * problem.row_weight[use][:, None]
-    return S[problem.valid]
+    return S
 
 
 def output_errors(problem: JointProblem, theta: np.ndarray) -> list[MarkovError]:
     """The slow Gauss-Markov output errors of :meth:`JointProblem.error_model` in normalised
-    residual units (no robust weights), on the rows of ``problem.valid`` (the row space of
-    :func:`estimate_sensitivity`); the problem's cached error model is left as it was."""
+    residual units (no robust weights), their rows indexing every residual row (the row
+    space of :func:`estimate_sensitivity`); the problem's cached error model is left as it
+    was."""
     saved, weights = problem._errors, problem.row_weight
     try:
         problem.row_weight = problem.valid.astype(float)
-        return problem.error_model(theta, replays=0).markov
+        markov = problem.error_model(theta, replays=0).markov
     finally:
         problem._errors, problem.row_weight = saved, weights
+    full = np.flatnonzero(problem.valid)
+    return [MarkovError(full[mk.rows], mk.time, mk.sigma, mk.tau, mk.name) for mk in markov]
 
 
 @dataclass
