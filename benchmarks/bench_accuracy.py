@@ -108,6 +108,7 @@ class Flight:
     cal_args: str = ""          # extra fprlog calibrate arguments (e.g. --bias-drift)
     wind: str = ""              # "N,E" m/s steady wind (fprlog simulate --wind)
     vanes: bool = False         # angle-of-attack and sideslip vanes (ulg only)
+    imus: int = 1               # IMU instances (fprlog simulate --imus)
 
     @property
     def name(self) -> str:
@@ -119,8 +120,9 @@ class Flight:
         ramp = "-ramp" if self.ramp else ""
         wind = f"-wind{self.wind.replace(',', '_')}" if self.wind else ""
         vanes = "-vanes" if self.vanes else ""
+        imus = f"-{self.imus}imu" if self.imus > 1 else ""
         return (f"{self.engine}-{self.model}-s{self.seed}-{self.fmt}{imu}-{self.rate:g}hz"
-                f"-lat{self.latency:g}-{self.duration:g}s{turb}{rest}{ramp}{wind}{vanes}")
+                f"-lat{self.latency:g}-{self.duration:g}s{turb}{rest}{ramp}{wind}{vanes}{imus}")
 
     @property
     def log_kind(self) -> str:
@@ -152,6 +154,8 @@ class Flight:
             a += ["--wind", self.wind]
         if self.vanes:
             a += ["--vanes"]
+        if self.imus > 1:
+            a += ["--imus", str(self.imus)]
         return a
 
 
@@ -192,7 +196,13 @@ def full_flights() -> list[Flight]:
     out = []
     for i in range(max(map(len, kinds))):
         out += [k[i] for k in kinds if i < len(k)]
-    return out + compass_flights()
+    return out + compass_flights() + imu_flights()
+
+
+def imu_flights() -> list[Flight]:
+    """Issue 32: an own-simulator 3-minute fixed wing with a second IMU (the shared JSBSim
+    compass flights have one too: SCALED_IMU2, truth ``imu2``)."""
+    return [Flight(engine="own", model="plane", vehicle="fixed_wing", seed=61, imus=2)]
 
 
 def compass_flights() -> list[Flight]:
@@ -417,7 +427,65 @@ def run_fprlog(f: Flight, log: Path, out: Path, mode: str = "run", *, tag: str =
             "cpu_s": cpu, "commit": commit,
             "reasons": {n: params[n].get("reason", "") for n in flagged},
             "rest_s": sum(w["duration_s"] for w in rest.get("windows") or []),
-            "drift": drift, "air": fprlog_air(rep)}
+            "drift": drift, "air": fprlog_air(rep), "imus": fprlog_imus(rep)}
+
+
+def fprlog_imus(rep: dict) -> list[dict]:
+    """The further IMU blocks of a result (``imus``, issue 32): instance, estimates, sigmas,
+    flagged, and the differences to the primary (value, sigma, sigma_independent)."""
+    out = []
+    for b in rep.get("imus") or []:
+        p = b.get("parameters")
+        if b.get("primary") or not p:
+            continue
+        out.append({"instance": b["instance"], "source": b.get("source"),
+                    "estimates": {n: p[n]["value"] for n in NAMES if n in p},
+                    "sigmas": {n: p[n]["sigma"] for n in NAMES if n in p},
+                    "flagged": [n for n in NAMES if n in p and not p[n]["identifiable"]],
+                    "rmse": {ch: v["rmse"] for ch, v in (b.get("fit") or {}).items()
+                             if v.get("rmse") is not None},
+                    "differences": b.get("differences") or {}})
+    return out
+
+
+def imu_truths(f: Flight, log: Path) -> dict[int, dict[str, float]]:
+    """Instance -> parameter -> true value of the further IMUs in a truth file: ``imu2``,
+    ``imu3`` as the shared generator writes them (vectors per class) or as fprlog's simulator
+    does (``instance``, ``parameters``)."""
+    t = json.loads(log.with_name(log.stem + ".truth.json").read_text())
+    out = {}
+    for k in (1, 2):
+        b = t.get(f"imu{k + 1}")
+        if not b:
+            continue
+        if "parameters" in b:
+            out[int(b.get("instance", k))] = {n: float(v["value"]) for n, v in
+                                              b["parameters"].items() if n in NAMES}
+        else:
+            out[k] = {f"{c}_{a}": float(b[c][i]) for c in CLASSES for i, a in enumerate("xyz")
+                      if c in b}
+    return out
+
+
+def score_imus(row: dict, f: Flight, log: Path) -> None:
+    """``fprlog_imu<k>`` entries of a row, scored like ``fprlog``: the errors of each further
+    IMU against its truth, and of its differences to the primary (in their sigma, correlated
+    and independent)."""
+    fp = row.get("fprlog") or {}
+    truths = imu_truths(f, log)
+    for b in fp.get("imus") or []:
+        t = truths.get(b["instance"])
+        if not t:
+            continue
+        r = {**b, "status": fp["status"], "wall_s": fp["wall_s"], "cpu_s": fp["cpu_s"],
+             "errors": {n: b["estimates"][n] - t[n] for n in NAMES
+                        if n in t and n in b["estimates"]}}
+        r["difference_z"] = {
+            n: {"correlated": (d["value"] - (t[n] - row["truth"][n])) / d["sigma"],
+                "independent": (d["value"] - (t[n] - row["truth"][n])) / d["sigma_independent"]}
+            for n, d in b["differences"].items() if n in t and n in row["truth"] and d["sigma"]}
+        row[f"fprlog_imu{b['instance']}"] = r
+
 
 
 def fprlog_air(rep: dict) -> dict | None:
@@ -532,6 +600,7 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
     if row["air_truth"] and any((row.get(e) or {}).get("air") for e in ("fprlog",
                                                                        "fprlog_norest")):
         row["turns"] = track_turns(log)
+    score_imus(row, f, log)
     mag = mag_truth(log)
     js = out / f"{f.name}.fprlog.json"
     if mag and "estimates" in (row.get("fprlog") or {}) and js.is_file():
@@ -975,6 +1044,7 @@ def render(rows: list[dict], header: list[str]) -> str:
                      < stats[tg]["baseline"][c]["p95_all"]]
             L.append(f"| fprlog p95 over all parameters ahead of the baseline on every class | "
                      f"{', '.join(ahead) or 'none'} | {'PASS' if len(ahead) == 4 else 'FAIL'} | | |")
+    L += render_imus(rows)
     L += render_rest(rows)
     L += render_air(rows)
     L += render_compass(rows)
@@ -1005,6 +1075,41 @@ def render(rows: list[dict], header: list[str]) -> str:
                           f"{max(z):.1f}" if z else "-"]
         L.append(f"| {r['flight']} | {r['log_kind']} | {r['status'][:90]} | " + " | ".join(cells) + " |")
     return "\n".join(L) + "\n"
+
+
+def render_imus(rows: list[dict]) -> list[str]:
+    """Issue 32: the second IMU (``imu 1``) scored like the first on the flights that have
+    one, and its differences to the first within 2 of their sigmas."""
+    have = [r for r in rows if r.get("status") == "ok" and "fprlog_imu1" in r]
+    if not have:
+        return []
+    L = ["", "## The second IMU (issue 32)", "",
+         "Flights with a second IMU (`fprlog calibrate` calibrates every instance, `--imu all`). "
+         "imu 0 / imu 1: |error| over the parameters reported identifiable (median, p95), "
+         "cov = share within 2 reported sigmas. diff cov: share of the differences imu 1 - imu 0 "
+         "within 2 of their sigma, correlated through the common flight / as if independent; "
+         "diff RMS z: the RMS of the differences' errors in those sigmas (1 = honest).",
+         "", "| flights | class | n fl. | imu 0 median | imu 0 p95 | imu 0 cov | imu 1 median "
+         "| imu 1 p95 | imu 1 flagged | imu 1 cov | diff cov (corr.) | diff cov (indep.) "
+         "| diff RMS z (corr. / indep.) |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    sets = [("all with a second IMU", have)] + [
+        (r["flight"], [r]) for r in have]
+    for g, rs in sets:
+        s0, s1 = score(rs, "fprlog"), score(rs, "fprlog_imu1")
+        for c in CLASSES:
+            z = [v for r in rs for n, v in r["fprlog_imu1"]["difference_z"].items()
+                 if n.startswith(c)]
+            dc = _share(np.mean([abs(v["correlated"]) <= 2 for v in z])) if z else "-"
+            di = _share(np.mean([abs(v["independent"]) <= 2 for v in z])) if z else "-"
+            rz = (" / ".join(f"{np.sqrt(np.mean([v[k] ** 2 for v in z])):.2f}"
+                             for k in ("correlated", "independent")) if z else "-")
+            L.append(f"| {g} | {c} | {len(rs)} | {_fmt(c, s0[c]['median'])} | "
+                     f"{_fmt(c, s0[c]['p95'])} | {_share(s0[c]['coverage'])} | "
+                     f"{_fmt(c, s1[c]['median'])} | {_fmt(c, s1[c]['p95'])} | "
+                     f"{_share(s1[c]['flagged'])} | {_share(s1[c]['coverage'])} | {dc} | {di} "
+                     f"| {rz} |")
+    return L
 
 
 def fprlog_commit() -> str:

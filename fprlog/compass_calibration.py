@@ -178,23 +178,26 @@ _PX4_ROTATIONS = (
        (90, 180, 90), (90, 0, 270), (90, 68, 293), (0, 315, 0), (90, 315, 0), (270, 0, 180)])
 
 
-def px4_rotation(params: dict[str, float], slot: int | None) -> tuple[np.ndarray | None, str]:
+def px4_rotation(params: dict[str, float], slot: int | None, prefix: str = "CAL_MAG"
+                 ) -> tuple[np.ndarray | None, str]:
     """The rotation (3x3, sensor -> body FRD) PX4 applies to ``sensor_mag`` of calibration
     slot ``slot`` in ``vehicle_magnetometer``: ``CAL_MAG{slot}_ROT`` (an external compass's,
     the enum of :data:`_PX4_ROTATIONS`), or for an internal one (ROT -1) the board's,
     ``SENS_BOARD_X|Y|Z_OFF`` (deg) after ``SENS_BOARD_ROT``; (None, why) when it cannot be
-    told (no parameters, a custom rotation)."""
+    told (no parameters, a custom rotation). ``prefix`` ``CAL_GYRO`` / ``CAL_ACC``: the same
+    rule for ``sensor_gyro`` / ``sensor_accel`` (PX4 >= 1.12's ``calibration::Gyroscope``,
+    ``Accelerometer``)."""
     def dcm(rpy_deg) -> np.ndarray:
         return euler2dcm(np.radians(np.asarray(rpy_deg, dtype=float)))[0]
 
-    rot = params.get(f"CAL_MAG{slot}_ROT") if slot is not None else None
+    rot = params.get(f"{prefix}{slot}_ROT") if slot is not None else None
     if rot is None:
-        return None, "no CAL_MAG{n}_ROT for this compass: left in the sensor frame"
+        return None, f"no {prefix}{{n}}_ROT for this sensor: left in the sensor frame"
     rot = int(rot)
     if rot >= 0:
         if rot >= len(_PX4_ROTATIONS):
-            return None, f"CAL_MAG{slot}_ROT {rot} (custom) not applied: left in the sensor frame"
-        return dcm(_PX4_ROTATIONS[rot]), f"CAL_MAG{slot}_ROT {rot} (external)"
+            return None, f"{prefix}{slot}_ROT {rot} (custom) not applied: left in the sensor frame"
+        return dcm(_PX4_ROTATIONS[rot]), f"{prefix}{slot}_ROT {rot} (external)"
     board = int(params.get("SENS_BOARD_ROT", 0))
     if board >= len(_PX4_ROTATIONS):
         return None, f"SENS_BOARD_ROT {board} not applied: left in the sensor frame"

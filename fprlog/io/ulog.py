@@ -338,6 +338,71 @@ def _temperature_topic(ulog: Any, multi_id: int) -> tuple[Any, str] | None:
     return None
 
 
+def _instance_imu_streams(ulog: Any, params: dict[str, float], skipped: list[str]
+                          ) -> list[Stream]:
+    """The further IMU instances: one stream per ``sensor_gyro`` instance with the
+    ``sensor_accel`` of the same multi_id, but the pair behind ``sensor_combined`` (the gyro
+    whose device_id is ``sensor_selection.gyro_device_id``; multi_id 0 without
+    sensor_selection). Time: the gyro's ``timestamp_sample``; the accelerometer interpolated
+    onto it; temperature: the gyro's (degC). PX4 >= 1.12 logs these raw (the calibration is
+    applied only in vehicle_angular_velocity / vehicle_acceleration): gyro = R (raw - OFF),
+    accel = R ((raw - OFF) .* SCALE), with CAL_GYRO{n}_* / CAL_ACC{n}_* of the slot holding
+    the device id and R their ``_ROT`` (:func:`~fprlog.compass_calibration.px4_rotation`);
+    before 1.12 the driver had applied the offsets and scales. Most logs hold these topics at
+    1 Hz (for the temperature): such an instance is read, and the calibration refuses it as
+    too slow to integrate."""
+    version = _px4_version(ulog)
+    old = version is not None and version < (1, 12)
+    gyros = {d.multi_id: d for d in _datasets(ulog, "sensor_gyro")}
+    accels = {d.multi_id: d for d in _datasets(ulog, "sensor_accel")}
+    sel = _datasets(ulog, "sensor_selection")
+    used = (int(sel[0].data["gyro_device_id"][-1])
+            if sel and "gyro_device_id" in sel[0].data and len(sel[0].data["gyro_device_id"])
+            else None)
+
+    def corrected(d, prefix: str, scale: bool) -> tuple[np.ndarray, dict[str, Any]]:
+        raw = np.column_stack([d.data[a].astype(np.float64) for a in "xyz"])
+        dev = int(d.data["device_id"][0]) if "device_id" in d.data and len(d.data["device_id"]) else 0
+        slot, why = _cal_slot(params, dev, d.multi_id, prefix)
+        notes = {f"{prefix.lower()}_device_id": dev, f"{prefix.lower()}_slot": slot,
+                 f"{prefix.lower()}_match": why}
+        if slot is None or old:
+            notes[f"{prefix.lower()}_correction"] = ("PX4 < 1.12: corrected in the driver"
+                                                     if old else "none (no calibration slot)")
+            return raw, notes
+        off = np.array([params.get(f"{prefix}{slot}_{a}OFF", 0.0) for a in "XYZ"])
+        sc = np.array([params.get(f"{prefix}{slot}_{a}SCALE", 1.0) or 1.0 for a in "XYZ"])
+        out = (raw - off) * (sc if scale else 1.0)
+        rot, why_rot = px4_rotation(params, slot, prefix)
+        notes[f"{prefix.lower()}_frame"] = why_rot
+        return (out if rot is None else out @ rot.T), notes
+
+    def build(g) -> Stream:
+        a = accels[g.multi_id]
+        t = _time(g, prefer_sample=True)
+        gyro, notes = corrected(g, "CAL_GYRO", False)
+        acc, anotes = corrected(a, "CAL_ACC", True)
+        ta = _time(a, prefer_sample=True)
+        acc = np.column_stack([np.interp(t, ta, acc[:, i], left=np.nan, right=np.nan)
+                               for i in range(3)])
+        cols = {"gyro_x": gyro[:, 0], "gyro_y": gyro[:, 1], "gyro_z": gyro[:, 2],
+                "accel_x": acc[:, 0], "accel_y": acc[:, 1], "accel_z": acc[:, 2]}
+        if "temperature" in g.data:
+            cols["temperature"] = g.data["temperature"].astype(np.float64)
+        return Stream("imu", t, cols, source=f"sensor_gyro[{g.multi_id}]+sensor_accel",
+                      instance=g.multi_id, notes={**notes, **anotes,
+                                                  "time_field": _time_field(g, True)})
+
+    def behind_combined(d) -> bool:
+        if used is not None and "device_id" in d.data and len(d.data["device_id"]):
+            return int(d.data["device_id"][-1]) == used
+        return d.multi_id == 0
+
+    pairs = [g for m, g in sorted(gyros.items()) if m in accels and not behind_combined(g)]
+    return [_drop_nonfinite(s, _IMU_COLUMNS) for s in _convert(build, pairs, skipped)
+            if len(s) >= 2]
+
+
 def _add_temperature(stream: Stream, ulog: Any) -> None:
     """The IMU temperature column (degC), where the log holds it (see the module docstring)."""
     got = _temperature_topic(ulog, stream.instance)
@@ -658,16 +723,18 @@ def _px4_version(ulog: Any) -> tuple[int, int] | None:
     return int(v) >> 24 & 0xFF, int(v) >> 16 & 0xFF
 
 
-def _cal_slot(params: dict[str, float], device_id: int, multi_id: int) -> tuple[int | None, str]:
-    """The CAL_MAG{n} slot of a compass: the one whose CAL_MAG{n}_ID is its device id (PX4
-    matches calibrations by device), else its multi_id when that slot has no ID."""
+def _cal_slot(params: dict[str, float], device_id: int, multi_id: int,
+              prefix: str = "CAL_MAG") -> tuple[int | None, str]:
+    """The CAL_MAG{n} slot of a compass (``prefix`` CAL_GYRO, CAL_ACC: of a gyro, an
+    accelerometer): the one whose CAL_MAG{n}_ID is its device id (PX4 matches calibrations
+    by device), else its multi_id when that slot has no ID."""
     for n in range(4):
-        if device_id and params.get(f"CAL_MAG{n}_ID") == device_id:
-            return n, f"CAL_MAG{n}_ID = device_id {device_id}"
-    if f"CAL_MAG{multi_id}_ID" not in params:
-        return (multi_id if any(k.startswith(f"CAL_MAG{multi_id}_") for k in params) else None,
-                f"no CAL_MAG{{n}}_ID holds device_id {device_id}: slot by instance")
-    return None, f"no CAL_MAG{{n}}_ID holds device_id {device_id}: not calibrated"
+        if device_id and params.get(f"{prefix}{n}_ID") == device_id:
+            return n, f"{prefix}{n}_ID = device_id {device_id}"
+    if f"{prefix}{multi_id}_ID" not in params:
+        return (multi_id if any(k.startswith(f"{prefix}{multi_id}_") for k in params) else None,
+                f"no {prefix}{{n}}_ID holds device_id {device_id}: slot by instance")
+    return None, f"no {prefix}{{n}}_ID holds device_id {device_id}: not calibrated"
 
 
 def _mag_streams(ulog: Any, params: dict[str, float], skipped: list[str]) -> list[Stream]:
@@ -987,6 +1054,9 @@ def _build(path: pathlib.Path, ulog: Any, scan: RecordScan, notes: list[str]) ->
     _add_air_data(flight, ulog, skipped)
     for s in flight.imu:
         _add_temperature(s, ulog)
+    for k, s in enumerate(_instance_imu_streams(ulog, params, skipped), start=len(flight.imu)):
+        s.instance = k
+        flight.imu.append(s)
     state = _vehicle_state(ulog)
     if state is not None:
         flight.extra[VEHICLE_STATE] = state

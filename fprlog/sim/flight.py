@@ -374,7 +374,8 @@ def add_imus(log: FlightLog, n: int, seed: int, errors, error_ranges: str, error
         log.imu.append(Stream("imu", t, cols, source=f"sim imu{k}", instance=k,
                               notes=dict(log.imu[0].notes)))
         out[f"imu{k + 1}"] = {"instance": k, "message": f"SCALED_IMU{k + 1} (tlog), IMU I={k} "
-                                                        "(DataFlash)",
+                                                        f"(DataFlash), sensor_gyro[{k}] + "
+                                                        f"sensor_accel[{k}] (ULog)",
                               "parameters": {p: {"value": v, "unit": PARAM_UNITS[p]}
                                              for p, v in err.as_params().items()}}
     return out

@@ -104,3 +104,20 @@ def test_markdown_and_html_reports_have_the_imu_table():
 
     md = render_markdown(_run().report)
     assert "| IMU 0 (RAW_IMU) | IMU 1 (SCALED_IMU2) | IMU 1 − primary | z |" in md
+
+
+def test_lever_arm_acceleration_of_an_offset_imu():
+    """An IMU 0.1 m ahead of the other on a vehicle turning at 0.5 rad/s about z senses the
+    centripetal -w^2 r = -0.025 m/s^2 along x more."""
+    import dataclasses
+
+    from fprlog.calibrate.imus import _lever_accel, imu_positions
+
+    prep = _run().prepared
+    t = prep.t_imu[:500]
+    spun = dataclasses.replace(prep, t_imu=t, gyro=np.tile([0.0, 0.0, 0.5], (t.size, 1)))
+    got = _lever_accel(spun, [(t[0], t[-1])], np.array([0.1, 0.0, 0.0]))
+    np.testing.assert_allclose(got, [-0.025, 0.0, 0.0], atol=1e-12)
+    pos = imu_positions({"INS_POS1_X": 0.0, "INS_POS1_Y": 0.0, "INS_POS1_Z": 0.0,
+                         "INS_POS2_X": 0.1, "INS_POS2_Y": 0.0, "INS_POS2_Z": 0.0}, 3)
+    assert set(pos) == {0, 1} and pos[1][0] == 0.1

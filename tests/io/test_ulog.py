@@ -473,3 +473,23 @@ def test_a_topic_instance_without_timestamp_is_left_out():
     bad = SimpleNamespace(name="sensor_mag", multi_id=0, data={"x": np.arange(3)})
     other = SimpleNamespace(name="sensor_gyro", multi_id=0, data={"timestamp": np.arange(3)})
     assert _datasets(SimpleNamespace(data_list=[bad, other, good]), "sensor_mag") == [good]
+
+
+def test_further_imu_instances_from_sensor_gyro_and_sensor_accel():
+    """Issue 32: every sensor_gyro / sensor_accel pair but the one behind sensor_combined is
+    an IMU instance of its own, with its temperature and its calibration slot; the sample
+    log holds them at 1 Hz (the logger's default profile)."""
+    import pathlib
+
+    from fprlog.io import read_log
+
+    path = pathlib.Path(__file__).parents[2] / ".." / "shared" / "real_logs" / "pyulog_sample_log_small.ulg"
+    if not path.is_file():
+        pytest.skip("shared real logs absent")
+    log = read_log(str(path))
+    assert [s.source for s in log.imu] == ["sensor_combined[0]", "sensor_gyro[1]+sensor_accel",
+                                           "sensor_gyro[2]+sensor_accel"]
+    assert [s.instance for s in log.imu] == [0, 1, 2]
+    for s in log.imu[1:]:
+        assert "temperature" in s and s.median_rate_hz < 2.0
+    assert log.imu[1].notes["cal_gyro_slot"] == 1 and log.imu[2].notes["cal_acc_slot"] == 2

@@ -27,8 +27,10 @@ def test_one_imu_is_unchanged_and_further_ones_have_their_own_errors():
     assert np.std(np.diff(d)) > 0
 
 
-@pytest.mark.parametrize("fmt, sources", [("tlog", ["RAW_IMU", "SCALED_IMU2", "SCALED_IMU3"]),
-                                          ("bin", ["IMU[0]", "IMU[1]", "IMU[2]"])])
+@pytest.mark.parametrize("fmt, sources", [
+    ("tlog", ["RAW_IMU", "SCALED_IMU2", "SCALED_IMU3"]),
+    ("bin", ["IMU[0]", "IMU[1]", "IMU[2]"]),
+    ("ulg", ["sensor_combined[0]", "sensor_gyro[1]+sensor_accel", "sensor_gyro[2]+sensor_accel"])])
 def test_every_instance_is_written_and_read_back(tmp_path, fmt, sources):
     f = simulate_flight("plane", imus=3, **KW)
     path, _ = write_log(f, tmp_path / f"three.{fmt}")
@@ -36,11 +38,19 @@ def test_every_instance_is_written_and_read_back(tmp_path, fmt, sources):
     assert [s.source for s in log.imu] == sources
     for k, s in enumerate(log.imu):
         assert s.instance == k and "temperature" in s
-        tol = 2e-3 if fmt == "tlog" else 1e-6     # tlog: 1 mrad/s steps
+        tol = 2e-3 if fmt == "tlog" else 1e-6     # tlog: 1 mrad/s steps; ulg: float32
         np.testing.assert_allclose(s["gyro_z"], f.log.imu[k]["gyro_z"], atol=tol)
 
 
-def test_ulog_refuses_further_imus(tmp_path):
+def test_csv_refuses_further_imus(tmp_path):
     f = simulate_flight("plane", imus=2, **KW)
-    with pytest.raises(ValueError, match="tlog and bin only"):
-        write_log(f, tmp_path / "two.ulg")
+    with pytest.raises(ValueError, match="not csv"):
+        write_log(f, tmp_path / "two.csv")
+
+
+def test_one_imu_ulog_is_unchanged(tmp_path):
+    """--imus 1 writes no sensor_gyro / sensor_accel (today's files)."""
+    from fprlog.sim.writers.ulog import ulog_bytes
+
+    data, details = ulog_bytes(simulate_flight("plane", **KW))
+    assert b"sensor_gyro" not in data and "sensor_gyro#0" not in details["messages"]

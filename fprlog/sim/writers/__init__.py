@@ -68,7 +68,7 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None, *,
         The directory does not exist or is not writable.
     UnsupportedOutputError
         The format has no message for one of the flight's sensors (vanes in tlog or .bin,
-        further IMUs in .ulg or .csv).
+        further IMUs in .csv).
     """
     path = Path(path)
     fmt = format_from_path(path) if fmt is None else fmt.lower()
@@ -79,8 +79,8 @@ def write_log(flight, path: str | os.PathLike, fmt: str | None = None, *,
     if not path.parent.is_dir():
         raise FprlogError("directory does not exist", path.parent)
     check_format_holds(fmt, vanes="flow_angles" in flight.log.extra)
-    if len(flight.log.imu) > 1 and fmt not in ("tlog", "bin"):
-        raise ValueError(f"further IMU instances are written to tlog and bin only, not {fmt}")
+    if len(flight.log.imu) > 1 and fmt == "csv":
+        raise ValueError("further IMU instances are written to tlog, bin and ulg, not csv")
     if fmt == "tlog":
         from fprlog.sim.writers.tlog import tlog_bytes as encode
     elif fmt == "bin":

@@ -150,6 +150,14 @@ TOPICS: dict[str, list[tuple[str, str]]] = {
         ("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"), ("uint32_t", "device_id"),
         ("float", "x"), ("float", "y"), ("float", "z"), ("float", "temperature"),
         ("uint32_t", "error_count"), ("bool", "is_external"), ("uint8_t[7]", "_padding0")],
+    "sensor_gyro": [
+        ("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"), ("uint32_t", "device_id"),
+        ("float", "x"), ("float", "y"), ("float", "z"), ("float", "temperature"),
+        ("uint32_t", "error_count")],
+    "sensor_accel": [
+        ("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"), ("uint32_t", "device_id"),
+        ("float", "x"), ("float", "y"), ("float", "z"), ("float", "temperature"),
+        ("uint32_t", "error_count"), ("uint8_t[3]", "clip_counter"), ("uint8_t[5]", "_padding0")],
     "actuator_controls_0": [
         ("uint64_t", "timestamp"), ("uint64_t", "timestamp_sample"), ("float[8]", "control")],
     "vehicle_status": [
@@ -417,6 +425,29 @@ def _compass(flight, msg_ids: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     return arr, act
 
 
+#: device ids of the simulated IMU instances (the sample v1.11 log's first three)
+IMU_DEVICE_IDS = (2424842, 3670050, 2621474)
+
+
+def _instance_imus(flight, ids: dict[str, int]) -> dict[str, np.ndarray]:
+    """``sensor_gyro`` and ``sensor_accel`` of every IMU instance (PX4 v1.11: the driver's
+    calibrated output; no calibration is in effect in a simulated log), subscription names
+    ``sensor_gyro#k`` / ``sensor_accel#k`` for multi_id k."""
+    out = {}
+    for k, imu in enumerate(flight.log.imu[:3]):
+        for topic, cols in (("sensor_gyro", ("gyro_x", "gyro_y", "gyro_z")),
+                            ("sensor_accel", ("accel_x", "accel_y", "accel_z"))):
+            name = f"{topic}#{k}"
+            arr = _table(topic, ids[name], len(imu))
+            arr["timestamp"] = arr["timestamp_sample"] = _us(imu.time)
+            arr["device_id"] = IMU_DEVICE_IDS[k]
+            v = imu.stack(cols)
+            arr["x"], arr["y"], arr["z"] = v[:, 0], v[:, 1], v[:, 2]
+            arr["temperature"] = 40.0
+            out[name] = arr
+    return out
+
+
 def _status(flight, msg_id: int, t0: float, t1: float) -> np.ndarray:
     vehicle = flight.truth["vehicle"]
     times = np.arange(np.ceil(t0), np.floor(t1) + 1.0)
@@ -436,8 +467,13 @@ def _definitions(flight, t0_us: int, vehicle: str, topics: list[str]) -> bytes:
     out = [_MAGIC, bytes([_VERSION]), struct.pack("<Q", t0_us),
            _record(b"B", bytes(16) + struct.pack("<3Q", 0, 0, 0))]
     out += [_record(b"I", _key_value(typ, key, value)) for typ, key, value in _info(vehicle)]
-    out += [_format_record(t) for t in topics]
+    out += [_format_record(t) for t in dict.fromkeys(t.partition("#")[0] for t in topics)]
     params = px4_params(vehicle)
+    if len(flight.log.imu) > 1:
+        for k in range(min(len(flight.log.imu), 3)):
+            params[f"CAL_GYRO{k}_ID"] = ("int32_t", IMU_DEVICE_IDS[k])
+            params[f"CAL_ACC{k}_ID"] = ("int32_t", IMU_DEVICE_IDS[k])
+        params = dict(sorted(params.items()))
     if flight.log.mag:
         cal = px4_in_effect(flight.log.mag[0].notes["calibration_in_effect"])
         params.update({k: ("int32_t", int(v)) if k.endswith(("_ID", "_ROT")) else ("float", v)
@@ -474,6 +510,9 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
         topics += ["airflow_aoa", "airflow_slip"]
     if flight.log.mag:
         topics += ["sensor_mag", "actuator_controls_0"]
+    if len(flight.log.imu) > 1:
+        topics += [f"{t}#{k}" for k in range(min(len(flight.log.imu), 3))
+                   for t in ("sensor_gyro", "sensor_accel")]
     topics.append("vehicle_status")
     ids = {t: i for i, t in enumerate(topics)}
 
@@ -491,6 +530,8 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
     if flight.log.mag:
         tables["sensor_mag"], tables["actuator_controls_0"] = _compass(
             flight, (ids["sensor_mag"], ids["actuator_controls_0"]))
+    if len(flight.log.imu) > 1:
+        tables.update(_instance_imus(flight, ids))
     starts = [float(s.time[0]) for _, s in flight.log.streams() if len(s)]
     ends = [float(s.time[-1]) for _, s in flight.log.streams() if len(s)]
     t0, t1 = min(starts), max(ends)
@@ -498,8 +539,8 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
     t0_us = int(_us(t0))
 
     head = _definitions(flight, t0_us, vehicle, topics)
-    subs = b"".join(_record(b"A", struct.pack("<BH", 0, ids[t]) + t.encode("ascii"))
-                    for t in topics)
+    subs = b"".join(_record(b"A", struct.pack("<BH", int(t.partition("#")[2] or 0), ids[t])
+                            + t.partition("#")[0].encode("ascii")) for t in topics)
     logs = (_logging(t0_us, "[logger] Start file log (type: full)")
             + _logging(t0_us, f"fprlog simulator: profile {flight.truth['profile']}, "
                               f"seed {flight.truth['seed']}"))
@@ -538,5 +579,6 @@ def ulog_bytes(flight) -> tuple[bytes, dict]:
                                 "vehicle_air_data": "float32", "airflow_aoa/slip": "float32",
                                 "sensor_mag": "float32 gauss",
                                 "timestamps": "1 us"},
-               "formats": {t: _format_record(t)[3:].decode("ascii") for t in topics}}
+               "formats": {t: _format_record(t)[3:].decode("ascii")
+                           for t in dict.fromkeys(t.partition("#")[0] for t in topics)}}
     return head + subs + logs + data, details
