@@ -482,7 +482,8 @@ def score_imus(row: dict, f: Flight, log: Path) -> None:
                         if n in t and n in b["estimates"]}}
         r["difference_z"] = {
             n: {"correlated": (d["value"] - (t[n] - row["truth"][n])) / d["sigma"],
-                "independent": (d["value"] - (t[n] - row["truth"][n])) / d["sigma_independent"]}
+                "independent": (d["value"] - (t[n] - row["truth"][n])) / d["sigma_independent"],
+                "sigma_ratio": d["sigma"] / d["sigma_independent"]}
             for n, d in b["differences"].items() if n in t and n in row["truth"] and d["sigma"]}
         row[f"fprlog_imu{b['instance']}"] = r
 
@@ -1088,11 +1089,12 @@ def render_imus(rows: list[dict]) -> list[str]:
          "imu 0 / imu 1: |error| over the parameters reported identifiable (median, p95), "
          "cov = share within 2 reported sigmas. diff cov: share of the differences imu 1 - imu 0 "
          "within 2 of their sigma, correlated through the common flight / as if independent; "
-         "diff RMS z: the RMS of the differences' errors in those sigmas (1 = honest).",
+         "diff RMS z: the RMS of the differences' errors in those sigmas (1 = honest); "
+         "sigma ratio: the difference's sigma over the independent one's (range).",
          "", "| flights | class | n fl. | imu 0 median | imu 0 p95 | imu 0 cov | imu 1 median "
          "| imu 1 p95 | imu 1 flagged | imu 1 cov | diff cov (corr.) | diff cov (indep.) "
-         "| diff RMS z (corr. / indep.) |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "| diff RMS z (corr. / indep.) | sigma ratio |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     sets = [("all with a second IMU", have)] + [
         (r["flight"], [r]) for r in have]
     for g, rs in sets:
@@ -1104,11 +1106,13 @@ def render_imus(rows: list[dict]) -> list[str]:
             di = _share(np.mean([abs(v["independent"]) <= 2 for v in z])) if z else "-"
             rz = (" / ".join(f"{np.sqrt(np.mean([v[k] ** 2 for v in z])):.2f}"
                              for k in ("correlated", "independent")) if z else "-")
+            ratio = (f"{min(v['sigma_ratio'] for v in z):.2f}-"
+                     f"{max(v['sigma_ratio'] for v in z):.2f}" if z else "-")
             L.append(f"| {g} | {c} | {len(rs)} | {_fmt(c, s0[c]['median'])} | "
                      f"{_fmt(c, s0[c]['p95'])} | {_share(s0[c]['coverage'])} | "
                      f"{_fmt(c, s1[c]['median'])} | {_fmt(c, s1[c]['p95'])} | "
                      f"{_share(s1[c]['flagged'])} | {_share(s1[c]['coverage'])} | {dc} | {di} "
-                     f"| {rz} |")
+                     f"| {rz} | {ratio} |")
     return L
 
 
