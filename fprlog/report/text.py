@@ -135,20 +135,25 @@ def render_imus(report: Mapping[str, Any]) -> list[str]:
     further = [c for c in cols if not c["primary"]]
     w = max(20, *(len(c["label"]) for c in cols))
     head = (f"{'parameter':<16} {'unit':<6} " + " ".join(f"{c['label']:>{w}}" for c in cols)
-            + "".join(f" {'IMU %s - IMU %s' % (c['instance'], prim['instance']):>20} {'z':>6}"
+            + "".join(f" {'IMU %s - IMU %s' % (c['instance'], prim['instance']):>20} {'z':>7}"
                       for c in further))
     out = ["", "IMUs side by side (the difference's 1-sigma is correlated through the common "
                "flight):", head, "-" * len(head)]
     for r in rows:
         line = f"{r['name']:<16} {r['unit']:<6} " + " ".join(
-            f"{c.replace('±', '+-'):>{w}}" for c in r["cells"])
+            f"{_ascii(c):>{w}}" for c in r["cells"])
         for d in r["diffs"]:
-            z = "-" if d["z"] is None else f"{d['z']:.1f}" + ("!" if abs(d["z"]) > 3 else " ")
-            line += f" {d['text'].replace('±', '+-'):>20} {z:>6}"
+            z = "- " if d["z"] is None else f"{d['z']:.1f}" + ("!" if abs(d["z"]) > 3 else " ")
+            line += f" {_ascii(d['text']):>20} {z:>7}"
         out.append(line)
     out += [f"  IMU {c['instance']} not calibrated: {c['skipped']}" for c in further
             if c["skipped"]]
     return out
+
+
+def _ascii(text: str) -> str:
+    """A display cell for the terminal: ``+-`` for ``±``, ``-`` for the en dash."""
+    return text.replace("±", "+-").replace("–", "-")
 
 
 def _rate(hz: Any) -> str:
