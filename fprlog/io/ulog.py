@@ -377,13 +377,18 @@ def _instance_imu_streams(ulog: Any, params: dict[str, float], skipped: list[str
         notes[f"{prefix.lower()}_frame"] = why_rot
         return (out if rot is None else out @ rot.T), notes
 
-    def build(g) -> Stream:
+    def build(g) -> Stream | None:
         a = accels[g.multi_id]
         t = _time(g, prefer_sample=True)
         gyro, notes = corrected(g, "CAL_GYRO", False)
         acc, anotes = corrected(a, "CAL_ACC", True)
         ta = _time(a, prefer_sample=True)
-        acc = np.column_stack([np.interp(t, ta, acc[:, i], left=np.nan, right=np.nan)
+        order = np.argsort(ta, kind="stable")
+        ta, acc = ta[order], acc[order]
+        ok = np.isfinite(ta)
+        if t.size < 2 or np.count_nonzero(ok) < 2:
+            return None
+        acc = np.column_stack([np.interp(t, ta[ok], acc[ok, i], left=np.nan, right=np.nan)
                                for i in range(3)])
         cols = {"gyro_x": gyro[:, 0], "gyro_y": gyro[:, 1], "gyro_z": gyro[:, 2],
                 "accel_x": acc[:, 0], "accel_y": acc[:, 1], "accel_z": acc[:, 2]}
@@ -399,8 +404,9 @@ def _instance_imu_streams(ulog: Any, params: dict[str, float], skipped: list[str
         return d.multi_id == 0
 
     pairs = [g for m, g in sorted(gyros.items()) if m in accels and not behind_combined(g)]
-    return [_drop_nonfinite(s, _IMU_COLUMNS) for s in _convert(build, pairs, skipped)
-            if len(s) >= 2]
+    streams = [_drop_nonfinite(s, _IMU_COLUMNS) for s in _convert(build, pairs, skipped)
+               if s is not None]
+    return [s for s in streams if len(s) >= 2]
 
 
 def _add_temperature(stream: Stream, ulog: Any) -> None:

@@ -129,9 +129,10 @@ def test_pyulog_parses_without_corruption(plane, plane_ulg):
     ulog, printed = _pyulog(path)
     assert printed == "" and not ulog.file_corruption and not ulog.dropouts
     names = sorted(d.name for d in ulog.data_list)
-    # no vanes, no compass fitted
+    # no vanes, no compass fitted, one IMU (no per-instance sensor_gyro / sensor_accel)
     assert names == sorted(set(TOPICS) - {"airflow_aoa", "airflow_slip", "sensor_mag",
-                                          "actuator_controls_0"})
+                                          "actuator_controls_0", "sensor_gyro",
+                                          "sensor_accel"})
     assert ulog.msg_info_dict["sys_name"] == "PX4" and len(ulog.msg_info_dict["ver_sw"]) == 40
     assert ulog.msg_info_dict["ver_sw_release"] == VER_SW_RELEASE
     assert ulog.get_version_info_str() == "v1.11.3"
@@ -235,7 +236,8 @@ def test_air_data_topics_and_units(tmp_path):
     ulog, printed = _pyulog(path)
     assert printed == "" and not ulog.file_corruption
     assert sorted(d.name for d in ulog.data_list) == sorted(
-        set(TOPICS) - {"sensor_mag", "actuator_controls_0"})         # no compass fitted
+        set(TOPICS) - {"sensor_mag", "actuator_controls_0",          # no compass fitted
+                       "sensor_gyro", "sensor_accel"})                # one IMU
     fields = {n: [(f_[0], f_[2]) for f_ in ulog.message_formats[n].fields]
               for n in ("vehicle_air_data", "differential_pressure", "airflow_aoa")}
     assert fields["vehicle_air_data"][:7] == [
