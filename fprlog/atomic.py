@@ -9,6 +9,7 @@ half-written file behind, and files get the ordinary ``0o666 & ~umask`` mode.
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -41,12 +42,28 @@ def atomic_write_many(items: list[tuple[Path, Callable[[IO[bytes]], None]]]) -> 
             with os.fdopen(fd, "wb") as fh:
                 writer(fh)
         for tmp, path in temps:
-            os.replace(tmp, path)
+            if _special(path):
+                # a device or a FIFO (``-o /dev/null``): written in place, never renamed over
+                with open(tmp, "rb") as src, open(path, "wb") as dst:
+                    dst.write(src.read())
+                os.unlink(tmp)
+            else:
+                os.replace(tmp, path)
         temps = []
     finally:
         for tmp, _ in temps:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+
+
+def _special(path: Path) -> bool:
+    """An existing target that is neither a regular file nor a folder (``/dev/null``, a
+    FIFO): a rename would replace the device node with a regular file."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:

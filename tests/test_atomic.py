@@ -27,3 +27,24 @@ def test_a_failing_writer_replaces_nothing_and_leaves_no_temp(tmp_path):
         atomic_write_many([(keep, lambda fh: fh.write(b"new")), (tmp_path / "b", boom)])
     assert keep.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
+
+
+
+def test_a_fifo_target_is_written_in_place_not_replaced(tmp_path):
+    """A target that is not a regular file (``-o /dev/null`` once renamed a regular file over
+    /dev/null): written through, the node kept. A FIFO stands in for the device."""
+    import stat as stat_mod
+    import threading
+
+    from fprlog.atomic import atomic_write_text
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()))
+    reader.start()
+    atomic_write_text(fifo, "through\n")
+    reader.join(timeout=10)
+    assert got == ["through\n"]
+    assert stat_mod.S_ISFIFO(os.stat(fifo).st_mode)
+    assert not [p for p in tmp_path.iterdir() if p.name != "pipe"]     # no temp file left
