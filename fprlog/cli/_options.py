@@ -7,28 +7,36 @@ import os
 
 import click
 
-__all__ = ["parse_gps_offset", "check_method", "check_outputs", "parse_imu", "IMU_HELP"]
+__all__ = ["parse_gps_offset", "check_method", "check_outputs", "parse_imu", "IMU", "IMU_HELP"]
 
 #: the help of ``--imu`` wherever a calibration takes it
 IMU_HELP = ("IMU instance: 'all' (every instance against the one flight, instance 0 the "
             "primary; a log with one IMU: that one) or N (that one only).")
 
 
-def parse_imu(text: str | int) -> tuple[int, bool]:
-    """``--imu``: ``all`` -> (0, True): instance 0 the primary and every other one fitted
-    against the same flight; ``N`` -> (N, False).
+class ImuType(click.ParamType):
+    """``--imu``: ``all`` or an IMU instance number >= 0 (click reports anything else as
+    ``Invalid value for '--imu'``)."""
 
-    Raises
-    ------
-    click.UsageError
-        Neither ``all`` nor an instance number >= 0.
-    """
+    name = "all|N"
+
+    def convert(self, value, param, ctx):
+        t = str(value).strip().lower()
+        if t == "all" or t.isdigit():
+            return t
+        self.fail(f"{value!r} is neither 'all' nor an IMU instance number (0, 1, ...)",
+                  param, ctx)
+
+
+#: the type of every ``--imu`` option
+IMU = ImuType()
+
+
+def parse_imu(text: str | int) -> tuple[int, bool]:
+    """``--imu`` (as :data:`IMU` gives it): ``all`` -> (0, True): instance 0 the primary and
+    every other one fitted against the same flight; ``N`` -> (N, False)."""
     t = str(text).strip().lower()
-    if t == "all":
-        return 0, True
-    if t.isdigit():
-        return int(t), False
-    raise click.UsageError(f"--imu: {text!r} is neither 'all' nor an IMU instance number (0, 1, ...)")
+    return (0, True) if t == "all" else (int(t), False)
 
 
 def check_outputs(*targets: tuple[str, str | os.PathLike | None],

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import click
 
-from fprlog.cli._options import IMU_HELP, check_method, check_outputs, parse_gps_offset, parse_imu
+from fprlog.cli._options import (IMU, IMU_HELP, check_method, check_outputs, parse_gps_offset,
+                                 parse_imu)
 from fprlog.cli.sections import SectionedCommand
 
 __all__ = ["batch", "find_logs", "LOG_EXTENSIONS"]
@@ -132,7 +133,7 @@ class _Progress:
 @click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
               help="Outputs to fit, comma-separated: position, velocity, attitude, airspeed, "
                    "flow_angles.")
-@click.option("--imu", default="all", show_default=True, metavar="all|N", help=IMU_HELP)
+@click.option("--imu", default="all", show_default=True, type=IMU, help=IMU_HELP)
 @click.option("--ukf/--no-ukf", default=True, show_default=True, help="Run the UKF baseline.")
 @click.option("--gps-time-offset", "gps_offset", default="auto", show_default=True,
               metavar="auto|SECONDS", help="GPS time offset: estimate it, or fix it (s).")

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import click
 
-from fprlog.cli._options import IMU_HELP, check_method, check_outputs, parse_gps_offset, parse_imu
+from fprlog.cli._options import (IMU, IMU_HELP, check_method, check_outputs, parse_gps_offset,
+                                 parse_imu)
 from fprlog.cli.sections import SectionedCommand
 
 __all__ = ["calibrate"]
@@ -61,7 +62,7 @@ def _segments(text: str):
                    "flow_angles (the vanes).")
 @click.option("--segments", "segments", default="auto", show_default=True,
               metavar="auto|T0:T1,...", help="Segments (s on the log's clock) or auto.")
-@click.option("--imu", default="all", show_default=True, metavar="all|N", help=IMU_HELP)
+@click.option("--imu", default="all", show_default=True, type=IMU, help=IMU_HELP)
 @click.option("--ukf/--no-ukf", default=True, show_default=True,
               help="Run the UKF baseline.")
 @click.option("--json", "json_file", default=None, metavar="FILE",
