@@ -9,10 +9,12 @@ module          what happens there
 ``problem``     the IMU at the model's rate, the outputs, the joint problem over the
                 chosen segments
 ``identify``    the one identifiability rule and the uncertainty it decides on
+``imus``        every further IMU instance against the same flight, the differences
+                between the IMUs with their correlated sigma
 ``references``  the rest windows (and their update of the estimate), the UKF baseline
 ``result``      :class:`Calibration`, everything a calibration produced
 ``pipeline``    :func:`calibrate`: read -> prepare -> segments -> fit ->
-                identifiability -> rest -> ukf -> onboard -> report
+                identifiability -> imus -> rest -> ukf -> onboard -> report
 ==============  ===================================================================
 
 Stages (each timed; the times go into the report's ``timing``):
@@ -34,6 +36,8 @@ Stages (each timed; the times go into the report's ``timing``):
    1-sigma of the rest
    combines the coloured output errors, the IMU's own noise and the held
    parameters' ranges (:func:`uncertainty`);
+   **imus** (``all_imus``): every further IMU instance fitted over the same segments by
+   the same estimator (:func:`fprlog.calibrate.imus.calibrate_imus`);
 6. **rest**: the rest windows' gyro-bias reading (:func:`fprlog.rest.rest_reference`)
    and, by default, its update of the estimate (:func:`fprlog.calibrate.references.use_rest`);
 7. **ukf**: the filter baseline (:func:`fprlog.ukf.run_ukf`) on the best segments
