@@ -133,7 +133,8 @@ class _Progress:
 @click.option("--outputs", default="auto", show_default=True, metavar="LIST|auto",
               help="Outputs to fit, comma-separated: position, velocity, attitude, airspeed, "
                    "flow_angles.")
-@click.option("--imu", default="all", show_default=True, type=IMU, help=IMU_HELP)
+@click.option("--imu", default="all", show_default=True, type=IMU, metavar="all|N",
+              help=IMU_HELP)
 @click.option("--ukf/--no-ukf", default=True, show_default=True, help="Run the UKF baseline.")
 @click.option("--gps-time-offset", "gps_offset", default="auto", show_default=True,
               metavar="auto|SECONDS", help="GPS time offset: estimate it, or fix it (s).")

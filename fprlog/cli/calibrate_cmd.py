@@ -62,7 +62,8 @@ def _segments(text: str):
                    "flow_angles (the vanes).")
 @click.option("--segments", "segments", default="auto", show_default=True,
               metavar="auto|T0:T1,...", help="Segments (s on the log's clock) or auto.")
-@click.option("--imu", default="all", show_default=True, type=IMU, help=IMU_HELP)
+@click.option("--imu", default="all", show_default=True, type=IMU, metavar="all|N",
+              help=IMU_HELP)
 @click.option("--ukf/--no-ukf", default=True, show_default=True,
               help="Run the UKF baseline.")
 @click.option("--json", "json_file", default=None, metavar="FILE",

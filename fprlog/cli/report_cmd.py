@@ -120,7 +120,7 @@ def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
               help="Also write the corrections as the autopilot's parameter file.")
 @click.option("--autopilot", type=click.Choice(["auto", "ardupilot", "px4"]), default="auto",
               show_default=True, help="Parameter names for --params-out (auto: from the log).")
-@click.option("--imu", default="all", show_default=True, type=IMU,
+@click.option("--imu", default="all", show_default=True, type=IMU, metavar="all|N",
               help=IMU_HELP + " For a LOG: as fprlog calibrate; for --params-out: every "
               "instance the result has, or instance N.")
 @click.option("--ukf/--no-ukf", "rerun_ukf", default=True, show_default=True,
