@@ -41,6 +41,7 @@ STAGE_TEXT = {
     "noise": "IMU noise: Allan deviation of the rest windows",
     "fit": "output-error fit",
     "identifiability": "identifiability check, refit with held parameters",
+    "imus": "every further IMU against the same flight",
     "rest": "rest windows: the gyro bias at standstill",
     "ukf": "UKF + RTS smoother baseline",
     "onboard": "onboard estimator's biases",
