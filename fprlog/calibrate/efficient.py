@@ -67,7 +67,9 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
     from fprlog.optimizers import minimize
 
     a.estimator = o.estimator
-    imu_sigma = np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)])
+    # the IMU noise the assessment's error model used (its replays are then reused)
+    imu_sigma = (np.asarray(a.imu_sigma, float) if getattr(a, "imu_sigma", None) is not None
+                 else np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)]))
     errors = problem.error_model(x, imu_sigma=imu_sigma, seed=o.seed, reuse=True)
     try:
         whitener = noise_model(problem, x, errors, seed=o.seed)

@@ -18,13 +18,15 @@ import math
 from typing import Any, Mapping
 
 from fprlog.report.magnetometer import render_compass
+from fprlog.report.rows.imus import imu_columns, imu_rows
 from fprlog.report.rows.air_data import airspeed_scale_error, pressure_scale_sigmas, wind_speed
+from fprlog.report.rows.imu_noise import imu_noise_lines
 from fprlog.report.rows.parameters import (fit_in_display_units, not_identifiable_notes,
                                            parameter_rows, rest_lines, split_warnings)
 from fprlog.report.rows.summary import verdict
 from fprlog.report.units import UNITS_LEGEND, pm
 
-__all__ = ["render_table", "render_report", "render_rest", "render_air_data"]
+__all__ = ["render_table", "render_report", "render_rest", "render_air_data", "render_imus"]
 
 
 def _cell(v: float | None, width: int = 9) -> str:
@@ -60,6 +62,12 @@ def render_table(report: Mapping[str, Any]) -> str:
 def render_rest(result: Mapping[str, Any]) -> list[str]:
     """The lines under the table about the rest windows (none without a rest window)."""
     lines = rest_lines(result)
+    return ["", lines[0], *(f"  {ln}" for ln in lines[1:])] if lines else []
+
+
+def render_imu_noise(result: Mapping[str, Any]) -> list[str]:
+    """The lines about the IMU noise measured at rest (none without a measurement)."""
+    lines = imu_noise_lines(result)
     return ["", lines[0], *(f"  {ln}" for ln in lines[1:])] if lines else []
 
 
@@ -133,6 +141,37 @@ def render_air_data(block: Mapping[str, Any] | None) -> list[str]:
     return out
 
 
+def render_imus(report: Mapping[str, Any]) -> list[str]:
+    """Every IMU instance side by side, a column per IMU and one per difference to the
+    primary (``!`` beyond 3 sigma); none with a single IMU."""
+    cols, rows = imu_columns(report), imu_rows(report)
+    if len(cols) < 2:
+        return []
+    prim = next((c for c in cols if c["primary"]), cols[0])
+    further = [c for c in cols if not c["primary"]]
+    w = max(20, *(len(c["label"]) for c in cols))
+    head = (f"{'parameter':<16} {'unit':<6} " + " ".join(f"{c['label']:>{w}}" for c in cols)
+            + "".join(f" {'IMU %s - IMU %s' % (c['instance'], prim['instance']):>20} {'z':>7}"
+                      for c in further))
+    out = ["", "IMUs side by side (the difference's 1-sigma is correlated through the common "
+               "flight):", head, "-" * len(head)]
+    for r in rows:
+        line = f"{r['name']:<16} {r['unit']:<6} " + " ".join(
+            f"{_ascii(c):>{w}}" for c in r["cells"])
+        for d in r["diffs"]:
+            z = "- " if d["z"] is None else f"{d['z']:.1f}" + ("!" if abs(d["z"]) > 3 else " ")
+            line += f" {_ascii(d['text']):>20} {z:>7}"
+        out.append(line)
+    out += [f"  IMU {c['instance']} not calibrated: {c['skipped']}" for c in further
+            if c["skipped"]]
+    return out
+
+
+def _ascii(text: str) -> str:
+    """A display cell for the terminal: ``+-`` for ``±``, ``-`` for the en dash."""
+    return text.replace("±", "+-").replace("–", "-")
+
+
 def _rate(hz: Any) -> str:
     hz = float(hz or 0.0)
     return f"{hz:.0f}" if hz >= 20 else f"{hz:.1f}"
@@ -169,7 +208,9 @@ def render_report(report: Mapping[str, Any]) -> str:
         out += ["", "not identifiable (estimated, no sigma):", *free]
     if onb:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
+    out += render_imus(report)
     out += render_rest(report)
+    out += render_imu_noise(report)
     out += render_air_data(report.get("air_data"))
     out += render_compass(report)
     fit = fit_in_display_units(report.get("fit") or {})
