@@ -39,6 +39,8 @@ def render_markdown(result: Mapping[str, Any], *, html_link: str | None = None) 
         log=log_info(result), params=parameter_rows(result), segments=segment_rows(result),
         fit=fit_rows(result), warnings=warnings, reasons=reasons,
         method=str(method.get("name", method) if isinstance(method, Mapping) else method),
+        estimator=str(method.get("estimator", "output-error") if isinstance(method, Mapping)
+                      else "output-error"),
         version=str(result.get("fprlog_version", "?")), html_link=html_link,
         rest=rest_lines(result), air=air_data_rows(result), air_info=air_data_info(result),
         compass=compass_tables(result), imu_noise=imu_noise_lines(result),

@@ -177,3 +177,10 @@ def test_air_data_rows_of_a_drifting_wind():
     assert rows["wind east drift"]["identifiable"] == "no" and "too short" in \
         rows["wind east drift"]["note"]
     assert rows["wind north (toward)"]["note"].endswith("at t = 400 s")
+
+
+@pytest.mark.parametrize("estimator", ["output-error", "gls"])
+def test_markdown_names_the_estimator_that_ran(estimator):
+    result = copy.deepcopy(_result())
+    result["method"]["estimator"] = estimator
+    assert f"Estimate ± 1σ ({estimator})." in render_markdown(result)
