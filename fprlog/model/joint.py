@@ -45,7 +45,8 @@ from fprlog.model.uncertainty import (Covariance, ErrorModel, LocalSpace, Markov
 from fprlog.optimizers.block_angular import BlockAngularJacobian
 
 __all__ = ["JointProblem", "RobustFit", "robust_fit", "huber_weights", "project_out",
-           "common_system", "joint_covariance", "estimate_sensitivity", "output_errors",
+           "common_system", "common_covariance", "joint_covariance", "estimate_sensitivity",
+           "output_errors",
            "HUBER_K", "REJECT_Z"]
 
 _logger = logging.getLogger(__name__)
@@ -482,6 +483,47 @@ def common_system(problem: JointProblem, theta: np.ndarray, keep: Sequence[str] 
     return Jp, r, slices, LocalSpace(list(rows), basis, extra)
 
 
+def _same_errors(a: ErrorModel | None, b: ErrorModel | None) -> bool:
+    """Whether two error models hold the same numbers (same object, or equal arrays)."""
+    if a is b:
+        return True
+    if a is None or b is None or (a.process is None) != (b.process is None):
+        return False
+    if a.process is not None and not np.array_equal(a.process, b.process):
+        return False
+    return len(a.markov) == len(b.markov) and all(
+        p.name == q.name and p.tau == q.tau and np.array_equal(p.rows, q.rows)
+        and np.array_equal(p.time, q.time) and np.array_equal(p.sigma, q.sigma)
+        for p, q in zip(a.markov, b.markov))
+
+
+def common_covariance(problem: JointProblem, theta: np.ndarray, errors: ErrorModel | None, *,
+                      seed: int = 0) -> tuple[Covariance, np.ndarray, list[slice]]:
+    """:func:`fprlog.model.uncertainty.parameter_covariance` of :func:`common_system`.
+
+    Every common column scaled to unit norm (the covariance is of the scaled
+    parameters), with the error model ``errors`` (None: the coloured-residual
+    covariance). The last result is kept on ``problem``: the identifiability round that
+    settles the free set and the coloured-noise bound after it
+    (:func:`fprlog.model.whitening.noise_model`) ask for the same one.
+
+    Returns
+    -------
+    (Covariance, ndarray, list of slice)
+        The covariance, the column norms and the output slices of the used rows.
+    """
+    J, r, slices, local = common_system(problem, theta)
+    key = (np.asarray(theta, float).tobytes(), problem.row_weight.tobytes(), int(seed))
+    cached = getattr(problem, "_covariance_cache", None)
+    if cached is not None and cached[0] == key and _same_errors(cached[1], errors):
+        return cached[2], cached[3].copy(), slices
+    norms = np.linalg.norm(J, axis=0)
+    norms[norms == 0] = 1.0
+    cov = parameter_covariance(J / norms, r, slices, errors=errors, seed=seed, local=local)
+    problem._covariance_cache = (key, errors, cov, norms.copy())
+    return cov, norms, slices
+
+
 def joint_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[str], *,
                      errors: ErrorModel | bool = True, imu_sigma: np.ndarray | None = None,
                      replays: int = IMU_REPLAYS, seed: int = 0) -> Covariance:
@@ -510,14 +552,11 @@ def joint_covariance(problem: JointProblem, theta: np.ndarray, names: Sequence[s
     bad = [n for n in names if n not in problem.common]
     if bad:
         raise ValueError(f"not free common parameters: {', '.join(bad)}")
-    J, r, slices, local = common_system(problem, theta)
     if errors is True:
         errors = problem.error_model(theta, imu_sigma=imu_sigma, replays=replays, seed=seed)
-    norms = np.linalg.norm(J, axis=0)
-    norms[norms == 0] = 1.0
-    full = parameter_covariance(J / norms, r, slices,
-                                errors=errors if isinstance(errors, ErrorModel) else None,
-                                seed=seed, local=local)
+    full, norms, _ = common_covariance(problem, theta,
+                                       errors if isinstance(errors, ErrorModel) else None,
+                                       seed=seed)
     keep = np.flatnonzero([n in set(names) for n in problem.common])
     inv = 1.0 / norms[keep]
     outer = np.outer(inv, inv)

@@ -58,9 +58,9 @@ import numpy as np
 import scipy.optimize
 
 from fprlog.jit import njit
-from fprlog.model.joint import JointProblem, common_system
+from fprlog.model.joint import JointProblem, common_covariance
 from fprlog.model.problem import BatchedMethods
-from fprlog.model.uncertainty import ErrorModel, parameter_covariance
+from fprlog.model.uncertainty import ErrorModel
 
 __all__ = ["ChannelNoise", "Whitener", "noise_model", "GLSProblem", "crlb", "gls_covariance",
            "process_levels", "dense_covariance", "ESTIMATORS"]
@@ -217,12 +217,16 @@ class Whitener:
                                       np.asarray(c.gain, float), q,
                                       np.asarray(c.start, float)))
 
-    def apply(self, M: np.ndarray) -> np.ndarray:
-        """``Sigma^-1/2 M`` for ``M`` (m,) or (m, p): rows whitened along axis 0."""
+    def apply(self, M: np.ndarray, *, overwrite: bool = False) -> np.ndarray:
+        """``Sigma^-1/2 M`` for ``M`` (m,) or (m, p): rows whitened along axis 0.
+
+        ``overwrite``: whiten a float ``M`` in place (no copy of it; the channels' rows
+        are disjoint, each gathered before it is written back).
+        """
         M = np.asarray(M, float)
         flat = M.ndim == 1
         M2 = M[:, None] if flat else M
-        out = M2.copy()
+        out = M2 if overwrite else M2.copy()
         for c, (K, sinv, a, dt, reset) in zip(self.channels, self._gains):
             out[c.rows] = _apply(np.ascontiguousarray(M2[c.rows]), K, sinv, a, dt, reset,
                                  np.asarray(c.gm_sigma, float), np.asarray(c.gain, float))
@@ -316,10 +320,8 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
     seed : int
         Of the level estimate's Monte-Carlo draws.
     """
-    J, r, slices, local = common_system(problem, theta)
-    norms = np.linalg.norm(J, axis=0)
-    norms[norms == 0] = 1.0
-    cov = parameter_covariance(J / norms, r, slices, errors=errors, seed=seed, local=local)
+    # the identifiability stage's last covariance when it had the same system and errors
+    cov, _, slices = common_covariance(problem, theta, errors, seed=seed)
     scale = {lv.name: lv.scale for lv in cov.markov_levels}
     t, start, gain = _used_layout(problem)
     m = t.size
@@ -412,14 +414,17 @@ class GLSProblem(BatchedMethods):
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         """d whitened residuals / d theta, dense (m_used, n)."""
-        return self.whitener.apply(self.problem.jacobian(theta)[self.use])
+        # the used rows taken from the blocks: one dense (m_used, n) matrix, whitened in place
+        J = self.problem.jacobian_blocks(theta).take_rows(self.use).toarray()
+        return self.whitener.apply(J, overwrite=True)
 
     def residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Whitened residuals and Jacobian (central differences), dense."""
-        r, J = self.problem.raw_residuals_and_jacobian(theta)
-        w = self.problem.row_weight[self.use]
-        return (self.whitener.apply(r[self.use] * w),
-                self.whitener.apply(J[self.use] * w[:, None]))
+        r, J = self.problem.raw_residuals_and_blocks(theta)
+        w = self.problem.row_weight
+        Jw = J.scale_rows(w).take_rows(self.use).toarray()
+        return (self.whitener.apply(r[self.use] * w[self.use]),
+                self.whitener.apply(Jw, overwrite=True))
 
 
 def _scaled_inverse(J: np.ndarray) -> np.ndarray:
