@@ -39,9 +39,9 @@ def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str]
     nc = problem.n_common
     wide = problem.with_common(list(problem.common) + list(held), {})
     xw = np.concatenate([x[:nc], wide.x_nominal[nc:nc + len(held)], x[nc:]])
-    r, J = wide.raw_residuals_and_jacobian(xw)
+    _, J = wide.raw_residuals_and_blocks(xw)
     use, _ = wide.used_rows()
-    Jw = whitener.apply(J[use] * wide.row_weight[use][:, None])
+    Jw = whitener.apply(J.scale_rows(wide.row_weight).take_rows(use).toarray(), overwrite=True)
     h = np.zeros(wide.n_params, bool)
     h[nc:nc + len(held)] = True
     Jf, Jh = Jw[:, ~h], Jw[:, h]

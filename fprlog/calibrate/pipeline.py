@@ -140,6 +140,9 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                                  log.path, imu_noise=imu_noise)
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
         free = [n for n in params if a.identifiable[n]]
+        from fprlog.model.whitening import compile_kernels as compile_whitening
+
+        compile_whitening(kernel_job)
         x, a = efficient_estimate(problem, x, a, prep, method, mopts, o)
         warnings += yaw_offset_warnings(problem, x, faults)
     with clock.stage("imus"):
@@ -221,12 +224,14 @@ def calibrate(path: str, options: CalibrationOptions | None = None, *,
     from fprlog.jit import compile_elsewhere
     from fprlog.magnetometer.fit import kalman_is_cached
     from fprlog.model.kernels import sweep_is_cached
+    from fprlog.model.whitening import kernels_are_cached as whitening_is_cached
 
     clock = StageClock(progress)
     # a first run compiles the kernels on the other core while the log is read and fitted
     job = compile_elsewhere([call for call, cached in (
         ("fprlog.model.kernels:compile_sweep", sweep_is_cached()),
-        ("fprlog.magnetometer.fit:compile_kalman", kalman_is_cached())) if not cached])
+        ("fprlog.magnetometer.fit:compile_kalman", kalman_is_cached()),
+        ("fprlog.model.whitening:compile_kernels", whitening_is_cached())) if not cached])
     try:
         with clock.stage("read"):
             log = read_log(path)

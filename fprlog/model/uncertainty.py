@@ -920,8 +920,10 @@ def identifiability(J: np.ndarray, r: np.ndarray, names: list[str], scale: np.nd
     while free.any():
         idx = np.flatnonzero(free)
         sub = [names[i] for i in idx]
-        cov = parameter_covariance(J[:, idx], r, output_slices, colored=colored, errors=errors,
-                                   adapt_levels=False, local=local)
+        # every column still free: the covariance is ``first``
+        cov = first if idx.size == n else parameter_covariance(
+            J[:, idx], r, output_slices, colored=colored, errors=errors, adapt_levels=False,
+            local=local)
         rel = cov.sigma / scale[idx]
         col_norm = np.linalg.norm(J[:, idx] * scale[idx], axis=0)
         corr = np.abs(centred_correlation(cov.cov, J[:, idx], sub) - np.eye(idx.size))

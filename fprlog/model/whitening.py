@@ -52,18 +52,20 @@ noise (and draws of the modelled slow and white errors) through the GLS step.
 
 from __future__ import annotations
 
+import subprocess
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.optimize
 
-from fprlog.jit import njit
+from fprlog.jit import is_cached, njit, wait_until
 from fprlog.model.joint import JointProblem, common_covariance
 from fprlog.model.problem import BatchedMethods
 from fprlog.model.uncertainty import ErrorModel
 
 __all__ = ["ChannelNoise", "Whitener", "noise_model", "GLSProblem", "crlb", "gls_covariance",
-           "process_levels", "dense_covariance", "ESTIMATORS"]
+           "process_levels", "dense_covariance", "ESTIMATORS", "kernels_are_cached",
+           "compile_kernels"]
 
 #: the estimators ``fprlog calibrate --estimator`` offers
 ESTIMATORS = ("output-error", "gls")
@@ -493,3 +495,23 @@ def gls_covariance(Jw: np.ndarray, whitener: Whitener, errors: ErrorModel, *,
     S = (whitener.apply(D.T).T @ Jw) @ Ainv
     out["output"] = S.T @ S / k
     return out
+
+
+def kernels_are_cached() -> bool:
+    """Whether the whitening's two loops are compiled here or in the on-disk cache."""
+    return all(bool(f.signatures) or is_cached(f) for f in (_gains, _apply))
+
+
+def compile_kernels(elsewhere: list[subprocess.Popen] | None = None) -> None:
+    """Compile (or load) the whitening's loops for the argument types :class:`Whitener`
+    passes them, by whitening a channel of four rows; with ``elsewhere`` (children
+    compiling them: :func:`fprlog.jit.compile_elsewhere`), wait until they are in the
+    cache first, so that a first run compiles them on the other core during the fit."""
+    wait_until(elsewhere, kernels_are_cached)
+    if _gains.signatures and _apply.signatures:
+        return
+    n = 4
+    ones = np.ones(n)
+    c = ChannelNoise("c", np.arange(n), np.arange(n, dtype=float), ones, ones, 1.0, ones,
+                     np.zeros((n, 3)), np.zeros(n))
+    Whitener([c], n).apply(ones)

@@ -211,6 +211,34 @@ def test_common_covariance_from_the_blocks_is_the_whole_systems(three_segments, 
         joint_covariance(jp, x, ["seg0.vel_n"], errors=False)
 
 
+def test_common_covariance_is_kept_for_the_same_system_and_errors(three_segments):
+    """The identifiability round and the bound after it share one covariance: a second call
+    with the same estimate, weights, seed and an equal error model (a new object with the
+    same numbers) returns the kept one; another error model, seed or weight recomputes it,
+    and the kept result is the one computed afresh, bit for bit."""
+    from fprlog.model.joint import common_covariance
+
+    jp = JointProblem(three_segments, COMMON, local=["out.yaw.bias"])
+    x = jp.x_nominal
+    em = jp.error_model(x, replays=4, seed=2)
+    first, norms, slices = common_covariance(jp, x, em, seed=1)
+    again, norms2, _ = common_covariance(jp, x, jp.error_model(x, replays=4, seed=2,
+                                                                reuse=True), seed=1)
+    assert again is first
+    np.testing.assert_array_equal(norms2, norms)
+    assert sum(s.stop - s.start for s in slices) == int(jp.used_rows()[0].sum())
+    other = jp.error_model(x, replays=4, seed=3)
+    assert common_covariance(jp, x, other, seed=1)[0] is not first
+    assert common_covariance(jp, x, em, seed=2)[0] is not first
+    fresh = JointProblem(three_segments, COMMON, local=["out.yaw.bias"])
+    np.testing.assert_array_equal(
+        common_covariance(fresh, x, fresh.error_model(x, replays=4, seed=2), seed=1)[0].cov,
+        first.cov)
+    jp.row_weight = jp.row_weight * 0.5
+    assert common_covariance(jp, x, jp.error_model(x, replays=4, seed=2, reuse=True),
+                             seed=1)[0] is not first
+
+
 def test_drifting_wind_is_constant_per_segment_and_linear_across(three_segments):
     """``wind_n_rate``: each segment sees the wind at its middle, ``wind_n + rate (t_mid -
     epoch)``; the epoch is the middle of the span of all segments, and a segment at the epoch

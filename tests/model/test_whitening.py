@@ -153,3 +153,55 @@ def test_gls_problem_satisfies_the_contract_and_its_fit_moves_little(m3_joint):
     truth = flight.truth["parameters"]
     err = np.array([res.x[i] - truth[n]["value"] for i, n in enumerate(prob.common)])
     assert np.mean(np.abs(err / sigma) < 3) > 0.8
+
+
+def test_gls_jacobians_from_the_blocks_are_the_dense_ones_whitened(m3_joint):
+    """The whitened Jacobians built from the blocks' used rows and whitened in place are,
+    bit for bit, the dense Jacobian's used rows, weighted, whitened; ``overwrite`` whitens
+    the array given and leaves a copy's result unchanged."""
+    _, prob, x = m3_joint
+    errors = prob.error_model(x, replays=8, seed=0)
+    w = noise_model(prob, x, errors)
+    gls = GLSProblem(prob, w)
+    use, _ = prob.used_rows()
+    wt = prob.row_weight[use]
+    r, J = prob.raw_residuals_and_jacobian(x)
+    got_r, got_J = gls.residuals_and_jacobian(x)
+    np.testing.assert_array_equal(got_r, w.apply(r[use] * wt))
+    np.testing.assert_array_equal(got_J, w.apply(J[use] * wt[:, None]))
+    np.testing.assert_array_equal(gls.jacobian(x), w.apply(prob.jacobian(x)[use]))
+    M = J[use] * wt[:, None]
+    ref = w.apply(M)
+    out = w.apply(M, overwrite=True)
+    assert out is M
+    np.testing.assert_array_equal(out, ref)
+
+
+def test_a_child_compiles_the_whitening_kernels_for_the_types_a_whitener_passes(tmp_path):
+    """compile_kernels in one process fills the cache; a second process finds them cached
+    and whitens a channel built as noise_model builds one without compiling (no miss)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "FPRLOG_CACHE_DIR": str(tmp_path)}
+    first = subprocess.run([sys.executable, "-c",
+                            "from fprlog.model.whitening import compile_kernels as c; c()"],
+                           env=env, capture_output=True, text=True, timeout=900)
+    assert first.returncode == 0, first.stderr
+    check = (
+        "import numpy as np\n"
+        "from fprlog.jit import compile_stats\n"
+        "from fprlog.model.whitening import ChannelNoise, Whitener, kernels_are_cached\n"
+        "assert kernels_are_cached()\n"
+        "t = np.arange(50.0) * 0.1; rows = np.arange(50); sel = rows[::2]\n"
+        "c = ChannelNoise('x', sel, t[sel], np.ones(50)[sel], np.ones(50)[sel], 3.0,\n"
+        "                 np.ones(50)[sel], np.zeros((25, 3)), np.zeros(50)[sel])\n"
+        "Whitener([c], 50).apply(np.ones((50, 2)))\n"
+        "st = compile_stats()\n"
+        "for k in ('_gains', '_apply'):\n"
+        "    s = st['fprlog.model.whitening.' + k]\n"
+        "    assert s['cache_hits'] >= 1 and s['cache_misses'] == 0, (k, s)\n")
+    second = subprocess.run([sys.executable, "-c", check], env=env, capture_output=True,
+                            text=True, timeout=600)
+    assert second.returncode == 0, second.stderr
