@@ -53,10 +53,13 @@ def _run(code: Path, cache: Path, log: Path, out: Path) -> dict:
     env = {**os.environ, "PYTHONPATH": str(code), "FPRLOG_CACHE_DIR": str(cache)}
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "fprlog", "calibrate", str(log), "--json",
-                             str(out), "-q"], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-    _, _, status, usage = *proc.communicate()[1:], *os.wait4(proc.pid, 0)[1:]
+    out.unlink(missing_ok=True)
+    with open(out.with_suffix(".err"), "w") as err:
+        # run from the side's folder: ``python -m`` puts the working folder first on the path
+        proc = subprocess.Popen([sys.executable, "-m", "fprlog", "calibrate", str(log),
+                                 "--json", str(out), "-q"], env=env, cwd=code,
+                                stdout=subprocess.DEVNULL, stderr=err)
+        _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     ok = os.waitstatus_to_exitcode(status) == 0 and out.is_file()
     report = json.loads(out.read_text()) if ok else {}
@@ -101,7 +104,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--base", default="main", help="the other side's commit [main]")
     ap.add_argument("--repeats", type=int, default=2, help="pairs per log [2]")
     ap.add_argument("--md", type=Path, default=RESULTS / "bench_stages.md")
+    ap.add_argument("--caches", type=Path, default=None,
+                    help="keep the two kernel caches in DIR/base and DIR/this, reused by "
+                    "later runs [new ones in the temporary folder]")
     a = ap.parse_args(argv)
+    logs = [p.resolve() for p in a.logs]
     sys.path.insert(0, str(REPO))
     from fprlog.bench.machine import machine_line
 
@@ -111,12 +118,13 @@ def main(argv: list[str] | None = None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="fprlog_bench_stages_"))
     (tmp / "base").mkdir()
     base_commit = _export(a.base, tmp / "base")
-    sides = {"base": (tmp / "base", tmp / "cache-base"), "this": (REPO, tmp / "cache-this")}
+    caches = a.caches.resolve() if a.caches else tmp
+    sides = {"base": (tmp / "base", caches / "base"), "this": (REPO, caches / "this")}
     command = "python " + " ".join(shlex.quote(x) for x in [os.path.relpath(__file__, REPO)]
                                    + (argv if argv is not None else sys.argv[1:]))
     lines = ["# bench_stages: calibrate's stages, two checkouts side by side", "",
              f"- command: `{command}`",
-             f"- start: {time.strftime('%Y-%m-%dT%H:%M:%S')}; {machine_line()}",
+             f"- start: {machine_line()}",
              f"- base: {base_commit} (`git archive`); this: {fprlog_commit()}",
              "- fresh process per run, sides alternating after one untimed warm-up each, "
              "each side with its own kernel cache; `fprlog calibrate LOG --json J -q`", ""]
@@ -126,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
                "|---|---|---|---|---|---|"]
     runs = ["| log | pair | side | load | wall s | CPU s | peak MB | stages (s) |",
             "|---|---|---|---|---|---|---|---|"]
-    for log in a.logs:
+    for log in logs:
         for side, (code, cache) in sides.items():
             w = _run(code, cache, log, tmp / f"warm-{side}.json")
             print(f"{log.name}: warm-up {side} {'ok' if w['ok'] else 'FAILED'} "
