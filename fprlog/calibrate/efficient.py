@@ -23,9 +23,15 @@ from fprlog.model.whitening import GLSProblem, crlb, gls_covariance, noise_model
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 
-__all__ = ["efficient_estimate", "gls_consider"]
+__all__ = ["efficient_estimate", "gls_consider", "CRLB_MAX_BYTES"]
 
 _logger = logging.getLogger(__name__)
+
+#: the bound beside an output-error estimate is skipped when its dense whitened Jacobian
+#: (used rows x every parameter, 8 bytes each) would pass this: it grows with the square
+#: of the flight's length, and its Gram matrix with the cube (a 60-minute 100 Hz tlog:
+#: 2.7 GB, 108 s instead of 39 s; benchmarks/results/bench_scaling_tlog_crlb.md)
+CRLB_MAX_BYTES = 512 * 2 ** 20
 
 
 def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str]
@@ -67,6 +73,12 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
     from fprlog.optimizers import minimize
 
     a.estimator = o.estimator
+    size = int(problem.used_rows()[0].sum()) * problem.n_params * 8
+    if o.estimator != "gls" and size > CRLB_MAX_BYTES:
+        _logger.warning("Cramer-Rao bound not computed: its whitened Jacobian would take "
+                        "%.1f GB (limit %.1f GB; --estimator gls computes it)", size / 2 ** 30,
+                        CRLB_MAX_BYTES / 2 ** 30)
+        return x, a
     # the IMU noise the assessment's error model used (its replays are then reused)
     imu_sigma = (np.asarray(a.imu_sigma, float) if getattr(a, "imu_sigma", None) is not None
                  else np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)]))

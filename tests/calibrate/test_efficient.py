@@ -47,3 +47,24 @@ def test_gls_estimate_is_within_three_sigma_of_the_truth(both):
          for n, p in gls.report["parameters"].items()
          if n in truth["parameters"] and p["identifiable"]]
     assert len(z) >= 8 and max(z) < 3.0
+
+
+def test_a_bound_too_large_for_memory_is_skipped_and_the_estimate_is_unchanged(
+        both, monkeypatch, caplog):
+    """Past CRLB_MAX_BYTES of whitened Jacobian the output-error calibration reports no
+    bound (one warning) and the same estimates and sigmas, bit for bit."""
+    import logging
+
+    import fprlog.calibrate.efficient as efficient
+
+    oe, _, _ = both
+    monkeypatch.setattr(efficient, "CRLB_MAX_BYTES", 0)
+    path, _ = simulated_log("plane")
+    with caplog.at_level(logging.WARNING, logger="fprlog.calibrate.efficient"):
+        small = calibrate(str(path), CalibrationOptions(ukf=False))
+    assert any("Cramer-Rao bound not computed" in r.getMessage() for r in caplog.records)
+    assert small.report["parameters"].keys() == oe.report["parameters"].keys()
+    for n, p in small.report["parameters"].items():
+        assert "crlb" not in p
+        q = oe.report["parameters"][n]
+        assert (p["value"], p.get("sigma")) == (q["value"], q.get("sigma")), n
