@@ -72,7 +72,7 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
                  else np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)]))
     errors = problem.error_model(x, imu_sigma=imu_sigma, seed=o.seed, reuse=True)
     try:
-        whitener = noise_model(problem, x, errors, seed=o.seed)
+        whitener = noise_model(problem, x, errors, imu_sigma=imu_sigma, seed=o.seed)
     except (ValueError, np.linalg.LinAlgError) as exc:
         if o.estimator == "gls":
             raise

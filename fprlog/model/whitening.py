@@ -3,51 +3,55 @@
 The output-error fit (:mod:`fprlog.model.joint`) weights every residual as if white;
 the slow errors and the integrated IMU noise enter only its covariance, as a
 sandwich (:mod:`fprlog.model.uncertainty`). Here the same error model becomes the
-residuals' covariance ``Sigma``, per output channel, as a linear state-space process,
-so that ``Sigma^-1/2`` is applied in O(rows) by a Kalman filter with fixed gains
-(the innovations ``nu_i / sqrt(S_i)`` of a filter on the noise alone are
-``L^-1 y`` with ``Sigma = L L^T`` the Cholesky factor in time order; Kailath, Sayed &
-Hassibi, *Linear Estimation*, 2000, ch. 9). Applied to the residuals and to every
-Jacobian column it gives
+residuals' covariance ``Sigma``, all channels together, as a linear state-space
+process, so that ``Sigma^-1/2`` is applied in O(rows) by a Kalman filter with fixed
+gains (the innovations ``nu_i / sqrt(S_i)`` of a filter on the noise alone are
+``L^-1 y`` with ``Sigma = L L^T`` the Cholesky factor in the filter's row order;
+Kailath, Sayed & Hassibi, *Linear Estimation*, 2000, ch. 9). Applied to the
+residuals and to every Jacobian column it gives
 
 * the Cramer-Rao bound ``sqrt(diag((J_w^T J_w)^-1))`` of the coloured model
   (:func:`crlb`), and
 * the generalised-least-squares estimator: :class:`GLSProblem`, the optimizer
   contract of :class:`fprlog.optimizers.base.Problem` with whitened residuals, which
-  every registered optimizer minimises unchanged. It is the filter-error method
-  (Maine & Iliff, NASA RP-1168, 1986, ch. 5 and 7; Jategaonkar, *Flight Vehicle
-  System Identification*, 2nd ed., 2015, ch. 5) in its linearised form: the noise
-  states are tracked by a filter whose gains do not depend on the parameters, so
-  the model's state is still integrated open loop (no state correction).
+  every registered optimizer minimises unchanged.
 
-The noise of channel ``c`` (weighted-residual units, rows ``i`` in time order over
-all segments) is
+This is the filter-error method (Maine & Iliff, NASA RP-1168, 1986, ch. 5 and 7;
+Jategaonkar, *Flight Vehicle System Identification*, 2nd ed., 2015, ch. 5) linearised
+about the output-error trajectory: the noise states are tracked by a filter whose gains
+are computed once, at the estimate, so the whitening is a fixed linear map ``W`` and the
+whitened Jacobian is ``W J``; the model's state is still integrated open loop.
 
-    y_i = n_i + h_i z(t_i) + g_i p(t_i)
+The noise of used row ``i`` (weighted-residual units) is
+
+    y_i = n_i + h_i z_c(t_i) + M_i xi_k(t_i)
 
 * ``n_i`` white, variance the white remainder ``s_w^2`` of the error model
   (:func:`fprlog.model.uncertainty.parameter_covariance`, ``white_var``);
-* ``z`` a unit first-order Gauss-Markov process, ``h_i`` the slow error's level at
-  the row (:class:`fprlog.model.uncertainty.MarkovError`, at the level the residuals
+* ``z_c`` a unit first-order Gauss-Markov process of the row's channel ``c``, ``h_i`` the
+  slow error's level at the row (:class:`fprlog.model.uncertainty.MarkovError`: the
+  attitude-estimate errors, GPS wander, air-data turbulence, at the level the residuals
   show, :func:`fprlog.model.uncertainty.markov_levels`), continuous across segments;
-* ``p`` the process noise, in the channel's unit (``g_i`` the row's weight): the IMU's
-  white noise integrated by the model, zero at each segment's start (whose initial
-  state is fitted), modelled as a chain of integrators
-  ``p = sqrt(q1) W1 + sqrt(q2) int W2 + sqrt(q3) int int W3`` (random walk,
-  integrated and doubly integrated random walk: attitude, velocity and position
-  outputs), ``Var p(s) = q1 s + q2 s^3 / 3 + q3 s^5 / 20`` (``s`` the time since the
-  segment's start). The intensities are fitted per channel and segment to the
-  variance of the error model's Monte-Carlo IMU replays (non-negative least squares).
+* ``xi_k`` the INS error state of the row's segment ``k``, shared by every channel:
+  the gyro and accelerometer white noise integrated along the model's own trajectory,
+  referred to the segment's initial state. With ``dx`` the error of the model's state
+  (NED velocity, Euler angles, NED position) and ``Phi(t, s)`` its transition matrix,
+  ``dx(t) = Phi(t, t0) xi(t)``, ``xi(t) = int_t0^t Phi(t0, s) G(s) w(s) ds``: a
+  9-state random walk, zero at the segment's start (whose initial state is fitted).
+  ``M_i = d r_i / d x0`` is the row's Jacobian column block of that initial state
+  (:meth:`fprlog.model.joint.JointProblem.weighted_system`), so ``M_i xi`` is the
+  residual the noise causes, whatever the channel (attitude, GPS with lever arm and
+  latency, air data). ``Cov xi(t) = C(t)`` (:func:`ins_error_covariance`) from the
+  psi-angle error equations (Titterton & Weston, *Strapdown Inertial Navigation
+  Technology*, 2nd ed., 2004, sec. 12.3): ``psi' = C_b^n w_g``,
+  ``dv' = -[f^n x] psi + C_b^n w_a``, ``dp' = dv`` (Earth rate and transport rate in the
+  error terms neglected), with ``C_b^n`` and ``f^n`` along the model's trajectory.
 
-Left out: the correlation *between* channels. The IMU noise moves attitude, velocity
-and position together (an attitude error tilts the specific force, which the
-velocity and position then integrate), and one GPS receiver's wander is common to
-its axes; each channel is whitened as if its noise were independent of the others'.
-The bound is that of this per-channel model: where channels share an error it counts
-their information as independent, so it is optimistic (on the JSBSim 3-minute flights the
-GLS errors are 1.3-1.5 times it, docs/model.md). :func:`gls_covariance` therefore does not
-trust ``(J_w^T J_w)^-1`` for the GLS estimate's sigma: it replays the multi-channel IMU
-noise (and draws of the modelled slow and white errors) through the GLS step.
+The channels' white and Gauss-Markov parts stay independent of each other (one
+receiver's wander is modelled per axis).
+:func:`gls_covariance` gives the GLS estimate's sigma from the Monte-Carlo IMU replays
+and draws of the modelled white and Gauss-Markov errors, which do not rely on this
+model being right.
 """
 
 from __future__ import annotations
@@ -55,23 +59,25 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
 
 from fprlog.jit import njit
 from fprlog.model.joint import JointProblem, common_system
 from fprlog.model.problem import BatchedMethods
 from fprlog.model.uncertainty import ErrorModel, parameter_covariance
 
-__all__ = ["ChannelNoise", "Whitener", "noise_model", "GLSProblem", "crlb", "gls_covariance",
-           "process_levels", "dense_covariance", "ESTIMATORS"]
+__all__ = ["ChannelNoise", "SegmentProcess", "Whitener", "noise_model", "ins_error_covariance",
+           "GLSProblem", "crlb", "gls_covariance", "dense_covariance", "ESTIMATORS"]
 
 #: the estimators ``fprlog calibrate --estimator`` offers
 ESTIMATORS = ("output-error", "gls")
 
+#: the INS error state: the model's initial-state order (:func:`fprlog.model.parameters.state_names`)
+N_INS = 9
+
 
 @dataclass
 class ChannelNoise:
-    """The noise of one output channel over all segments, as a state-space process.
+    """The white and Gauss-Markov noise of one output channel over all segments.
 
     Attributes
     ----------
@@ -86,13 +92,6 @@ class ChannelNoise:
         Level of the Gauss-Markov error at each row (weighted units; 0: none).
     gm_tau : float
         Its correlation time (s).
-    gain : ndarray (k,)
-        Weighted residual per channel unit at each row (the process part's ``g_i``).
-    q : ndarray (k, 3)
-        Process-noise intensities ``q1, q2, q3`` (channel unit squared per s, s^3, s^5)
-        of each row's segment.
-    start : ndarray (k,)
-        Time (s) at which each row's process part is zero: its segment's start.
     """
 
     name: str
@@ -101,63 +100,162 @@ class ChannelNoise:
     white_var: np.ndarray
     gm_sigma: np.ndarray
     gm_tau: float
-    gain: np.ndarray
-    q: np.ndarray
-    start: np.ndarray
+
+
+@dataclass
+class SegmentProcess:
+    """The INS error state of one segment, as its rows see it (module docstring).
+
+    Attributes
+    ----------
+    rows : ndarray of int (k,)
+        Rows of the system in the segment, in time order.
+    time : ndarray (k,)
+        Their times (s).
+    sens : ndarray (k, 9)
+        ``M_i``: weighted residual per unit of the segment's initial state (NED velocity
+        m/s, Euler angles rad, NED position m).
+    cov : ndarray (k, 9, 9)
+        ``C(t_i)``, the covariance of ``xi`` at each row (initial-state units squared),
+        non-decreasing.
+    """
+
+    rows: np.ndarray
+    time: np.ndarray
+    sens: np.ndarray
+    cov: np.ndarray
 
 
 @njit(nogil=True, error_model="numpy")
-def _gains(time, white_var, h, tau, g, q, start):
-    """Fixed gains of the noise filter: ``K`` (k, 4), ``1 / sqrt(S)`` (k,), the Gauss-Markov
-    factor ``a`` (k,), the process step ``dt`` (k,) and the reset flags (k,)."""
+def _ins_cov_kernel(t, gyro, accel, euler0, earth_rate, var):
+    """Cumulative ``C(t_j)`` (n, 9, 9) at the IMU times (see :func:`ins_error_covariance`)."""
+    n = t.size
+    out = np.zeros((n, 9, 9))
+    cr, sr = np.cos(euler0[0]), np.sin(euler0[0])
+    cp, sp = np.cos(euler0[1]), np.sin(euler0[1])
+    cy, sy = np.cos(euler0[2]), np.sin(euler0[2])
+    C = np.array([[cp * cy, sr * sp * cy - cr * sy, cr * sp * cy + sr * sy],
+                  [cp * sy, sr * sp * sy + cr * cy, cr * sp * sy - sr * cy],
+                  [-sp, sr * cp, cr * cp]])
+    # Euler-angle error of a psi-angle error at t0: E(roll, pitch) C0^T
+    E = np.array([[1.0, sr * sp / cp, cr * sp / cp], [0.0, cr, -sr], [0.0, sr / cp, cr / cp]])
+    T0 = np.zeros((9, 9))
+    T0[0:3, 3:6] = np.eye(3)
+    T0[3:6, 0:3] = E @ C.T
+    T0[6:9, 6:9] = np.eye(3)
+    Psi = T0.copy()                       # T0 Phi(t0, t) in the internal (psi, dv, dp) order
+    acc = np.zeros((9, 9))
+    G = np.zeros((9, 6))
+    F = np.zeros((9, 9))
+    for j in range(n):
+        h_prev = t[j] - t[j - 1] if j > 0 else 0.0
+        h_next = t[j + 1] - t[j] if j + 1 < n else 0.0
+        w = 0.5 * (h_prev + h_next)          # the sample's integration weight
+        G[0:3, 0:3] = C
+        G[3:6, 3:6] = C
+        A = Psi @ G
+        for r in range(9):
+            for c in range(9):
+                s = 0.0
+                for q in range(6):
+                    s += A[r, q] * A[c, q] * var[q]
+                acc[r, c] += w * w * s
+        out[j] = acc
+        if j + 1 == n:
+            break
+        h = h_next
+        om = gyro[j] - C.T @ earth_rate
+        fn = C @ accel[j]
+        # Phi(t0, t + h) = Phi(t0, t) exp(-F h); F nilpotent (F^3 = 0)
+        F[3, 1], F[3, 2] = fn[2], -fn[1]
+        F[4, 0], F[4, 2] = -fn[2], fn[0]
+        F[5, 0], F[5, 1] = fn[1], -fn[0]
+        for r in range(3):
+            F[6 + r, 3 + r] = 1.0
+        step = np.eye(9) - F * h + (F @ F) * (0.5 * h * h)
+        Psi = Psi @ step
+        # C(t + h) = C(t) exp([om h x]) (Rodrigues)
+        a = om * h
+        th = np.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
+        K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+        if th > 1e-12:
+            R = np.eye(3) + (np.sin(th) / th) * K + ((1.0 - np.cos(th)) / (th * th)) * (K @ K)
+        else:
+            R = np.eye(3) + K
+        C = C @ R
+    return out
+
+
+def ins_error_covariance(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
+                         euler0: np.ndarray, imu_sigma: np.ndarray, *,
+                         earth_rate: np.ndarray | None = None) -> np.ndarray:
+    """Covariance ``C(t_j)`` of the INS error state ``xi`` at the IMU sample times.
+
+    ``xi(t) = int_t0^t T0 Phi(t0, s) G(s) w(s) ds`` (module docstring) with ``Phi`` the
+    psi-angle error equations' transition matrix along the trajectory that the gyro
+    integrates from ``euler0`` (exact for the piecewise-constant specific force:
+    ``Phi(t0, s + h) = Phi(t0, s) exp(-F h)``, ``F^3 = 0``), ``T0`` the map from
+    (psi, dv, dp) to the initial state's (velocity, Euler angles, position), and each
+    IMU sample's noise (``imu_sigma`` per sample, as
+    :meth:`fprlog.model.problem.OutputErrorProblem.imu_replays` adds it) entering over
+    its trapezoid weight ``w_j``: ``C(t_j) = sum_{l <= j} w_l^2 A_l diag(sigma^2) A_l^T``.
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+        IMU sample times (s), increasing.
+    gyro, accel : ndarray (n, 3)
+        Body rates (rad/s) and specific force (m/s^2).
+    euler0 : ndarray (3,)
+        Roll, pitch, yaw (rad) at ``t[0]``.
+    imu_sigma : ndarray (6,)
+        Gyro (rad/s) and accelerometer (m/s^2) white-noise sigma per sample.
+    earth_rate : ndarray (3,), optional
+        Earth rate in NED (rad/s), removed from the gyro for the attitude; default 0.
+
+    Returns
+    -------
+    ndarray (n, 9, 9)
+        In the order NED velocity (m/s), Euler angles (rad), NED position (m).
+    """
+    er = np.zeros(3) if earth_rate is None else np.asarray(earth_rate, float)
+    return _ins_cov_kernel(np.ascontiguousarray(t, float), np.ascontiguousarray(gyro, float),
+                           np.ascontiguousarray(accel, float),
+                           np.ascontiguousarray(euler0, float), er,
+                           np.ascontiguousarray(np.asarray(imu_sigma, float) ** 2))
+
+
+@njit(nogil=True, error_model="numpy")
+def _gains(time, reset, M, dQ, gm, h, taus, white_var):
+    """Fixed gains over the filter's row order: ``K`` (k, 9 + G), ``1 / sqrt(S)`` (k,) and the
+    Gauss-Markov factors ``a`` (k, G)."""
     k = time.size
-    K = np.zeros((k, 4))
+    ng = taus.size
+    n = N_INS + ng
+    K = np.zeros((k, n))
     sinv = np.zeros(k)
-    a_out = np.zeros(k)
-    dt_out = np.zeros(k)
-    reset = np.zeros(k, np.bool_)
-    P = np.zeros((4, 4))
-    F = np.eye(4)
-    Q = np.zeros((4, 4))
+    a_out = np.ones((k, ng))
+    P = np.zeros((n, n))
+    a = np.ones(n)
+    Hv = np.zeros(n)
     for i in range(k):
-        if i == 0:
-            a = 0.0
-        else:
-            a = np.exp(-(time[i] - time[i - 1]) / tau) if tau > 0 else 0.0
-        rs = i == 0 or start[i] != start[i - 1]
-        if rs:
-            for r in range(1, 4):
-                for c in range(4):
-                    P[r, c] = 0.0
-                    P[c, r] = 0.0
-            dt = time[i] - start[i]
-        else:
-            dt = time[i] - time[i - 1]
-        dt = max(dt, 0.0)
-        F[:, :] = 0.0
-        F[0, 0] = a
-        F[1, 1] = 1.0
-        F[1, 2] = dt
-        F[1, 3] = 0.5 * dt * dt
-        F[2, 2] = 1.0
-        F[2, 3] = dt
-        F[3, 3] = 1.0
-        q1, q2, q3 = q[i, 0], q[i, 1], q[i, 2]
-        d2, d3 = dt * dt, dt * dt * dt
-        d4, d5 = d3 * dt, d3 * d2
-        Q[:, :] = 0.0
-        Q[0, 0] = 1.0 - a * a
-        Q[1, 1] = q1 * dt + q2 * d3 / 3.0 + q3 * d5 / 20.0
-        Q[1, 2] = q2 * d2 / 2.0 + q3 * d4 / 8.0
-        Q[1, 3] = q3 * d3 / 6.0
-        Q[2, 2] = q2 * dt + q3 * d3 / 3.0
-        Q[2, 3] = q3 * d2 / 2.0
-        Q[3, 3] = q3 * dt
-        Q[2, 1] = Q[1, 2]
-        Q[3, 1] = Q[1, 3]
-        Q[3, 2] = Q[2, 3]
-        P = F @ P @ F.T + Q
-        Hv = np.array([h[i], g[i], 0.0, 0.0])
+        dt = abs(time[i] - time[i - 1]) if i > 0 else np.inf
+        for g in range(ng):
+            a[N_INS + g] = np.exp(-dt / taus[g]) if taus[g] > 0 else 0.0
+            a_out[i, g] = a[N_INS + g]
+        if reset[i]:
+            P[:N_INS, :] = 0.0
+            P[:, :N_INS] = 0.0
+        for r in range(n):
+            for c in range(n):
+                P[r, c] *= a[r] * a[c]
+        for g in range(ng):
+            P[N_INS + g, N_INS + g] += 1.0 - a[N_INS + g] ** 2
+        P[:N_INS, :N_INS] += dQ[i]
+        Hv[:] = 0.0
+        Hv[:N_INS] = M[i]
+        if gm[i] >= 0:
+            Hv[N_INS + gm[i]] = h[i]
         PH = P @ Hv
         S = Hv @ PH + max(white_var[i], 1e-300)
         Kv = PH / S
@@ -165,57 +263,92 @@ def _gains(time, white_var, h, tau, g, q, start):
         P = 0.5 * (P + P.T)
         K[i] = Kv
         sinv[i] = 1.0 / np.sqrt(S)
-        a_out[i] = a
-        dt_out[i] = dt
-        reset[i] = rs
-    return K, sinv, a_out, dt_out, reset
+    return K, sinv, a_out
 
 
 @njit(nogil=True, error_model="numpy")
-def _apply(Y, K, sinv, a, dt, reset, h, g):
+def _apply(Y, K, sinv, a, reset, M, gm, h):
     """The normalised innovations of every column of ``Y`` (k, p) under fixed gains."""
     k, p = Y.shape
+    n = K.shape[1]
     out = np.empty((k, p))
-    x = np.zeros((4, p))
+    x = np.zeros((n, p))
     for i in range(k):
-        d = dt[i]
+        if reset[i]:
+            x[:N_INS, :] = 0.0
+        for g in range(n - N_INS):
+            x[N_INS + g, :] *= a[i, g]
         for j in range(p):
-            if reset[i]:
-                x[1, j] = 0.0
-                x[2, j] = 0.0
-                x[3, j] = 0.0
-            x[0, j] *= a[i]
-            x[1, j] += d * x[2, j] + 0.5 * d * d * x[3, j]
-            x[2, j] += d * x[3, j]
-            nu = Y[i, j] - h[i] * x[0, j] - g[i] * x[1, j]
-            for r in range(4):
+            pred = 0.0
+            for r in range(N_INS):
+                pred += M[i, r] * x[r, j]
+            if gm[i] >= 0:
+                pred += h[i] * x[N_INS + gm[i], j]
+            nu = Y[i, j] - pred
+            for r in range(n):
                 x[r, j] += K[i, r] * nu
             out[i, j] = nu * sinv[i]
     return out
 
 
 class Whitener:
-    """``Sigma^-1/2`` of the residual rows, channel by channel (module docstring).
+    """``Sigma^-1/2`` of the residual rows, all channels in one filter (module docstring).
 
-    Rows in no channel (priors) pass through unchanged: their variance is one.
+    The filter runs over the segments in turn (each segment's rows in time order), so
+    ``Sigma = L L^T`` is factored in that order. Rows in no channel (priors) pass
+    through unchanged: their variance is one.
 
     Parameters
     ----------
     channels : list of ChannelNoise
+    segments : list of SegmentProcess
+        Disjoint, together the rows of the channels; in the order the filter takes them.
     m : int
         Rows of the system.
     """
 
-    def __init__(self, channels: list[ChannelNoise], m: int) -> None:
+    def __init__(self, channels: list[ChannelNoise], segments: list[SegmentProcess],
+                 m: int) -> None:
         self.channels = list(channels)
+        self.segments = list(segments)
         self.m = int(m)
-        self._gains = []
+        order = (np.concatenate([s.rows for s in self.segments]).astype(np.int64)
+                 if self.segments else np.zeros(0, np.int64))
+        in_ch = np.zeros(self.m, bool)
         for c in self.channels:
-            q = np.ascontiguousarray(np.clip(c.q, 0.0, None), float)
-            self._gains.append(_gains(np.asarray(c.time, float), np.asarray(c.white_var, float),
-                                      np.asarray(c.gm_sigma, float), float(c.gm_tau),
-                                      np.asarray(c.gain, float), q,
-                                      np.asarray(c.start, float)))
+            in_ch[c.rows] = True
+        if order.size != np.count_nonzero(in_ch) or not np.all(in_ch[order]):
+            raise ValueError("the segments' rows are not the channels' rows")
+        k = order.size
+        pos = np.empty(self.m, np.int64)
+        pos[order] = np.arange(k)
+        self.order = order
+        self._time = np.concatenate([s.time for s in self.segments]) if k else np.zeros(0)
+        self._reset = np.zeros(k, np.bool_)
+        self._M = np.zeros((k, N_INS))
+        dQ = np.zeros((k, N_INS, N_INS))
+        i0 = 0
+        for s in self.segments:
+            n = s.rows.size
+            if n:
+                self._reset[i0] = True
+                self._M[i0:i0 + n] = s.sens
+                dQ[i0:i0 + n] = np.diff(s.cov, axis=0, prepend=np.zeros((1, N_INS, N_INS)))
+            i0 += n
+        self._gm = np.full(k, -1, np.int64)
+        self._h = np.zeros(k)
+        self._white = np.ones(k)
+        taus = []
+        for c in self.channels:
+            p = pos[c.rows]
+            self._white[p] = c.white_var
+            if c.gm_tau > 0 and np.any(np.asarray(c.gm_sigma) != 0):
+                self._gm[p] = len(taus)
+                self._h[p] = c.gm_sigma
+                taus.append(float(c.gm_tau))
+        self._taus = np.array(taus, float)
+        self._K, self._sinv, self._a = _gains(self._time, self._reset, self._M, dQ, self._gm,
+                                              self._h, self._taus, self._white)
 
     def apply(self, M: np.ndarray) -> np.ndarray:
         """``Sigma^-1/2 M`` for ``M`` (m,) or (m, p): rows whitened along axis 0."""
@@ -223,105 +356,97 @@ class Whitener:
         flat = M.ndim == 1
         M2 = M[:, None] if flat else M
         out = M2.copy()
-        for c, (K, sinv, a, dt, reset) in zip(self.channels, self._gains):
-            out[c.rows] = _apply(np.ascontiguousarray(M2[c.rows]), K, sinv, a, dt, reset,
-                                 np.asarray(c.gm_sigma, float), np.asarray(c.gain, float))
+        if self.order.size:
+            out[self.order] = _apply(np.ascontiguousarray(M2[self.order]), self._K, self._sinv,
+                                     self._a, self._reset, self._M, self._gm, self._h)
         return out[:, 0] if flat else out
 
     def log_det(self) -> float:
         """``log det Sigma`` (the Gaussian likelihood's normaliser)."""
-        return float(sum(-2.0 * np.log(g[1]).sum() for g in self._gains))
+        return float(-2.0 * np.log(self._sinv).sum())
+
+    def process_draws(self, k: int, rng: np.random.Generator) -> np.ndarray:
+        """``k`` draws (k, m) of the modelled process part ``M_i xi(t_i)``."""
+        out = np.zeros((k, self.m))
+        for s in self.segments:
+            xi = np.zeros((k, N_INS))
+            prev = np.zeros((N_INS, N_INS))
+            for i in range(s.rows.size):
+                vals, vecs = np.linalg.eigh(s.cov[i] - prev)
+                xi += rng.standard_normal((k, N_INS)) @ (vecs * np.sqrt(np.clip(vals, 0, None))).T
+                prev = s.cov[i]
+                out[:, s.rows[i]] = xi @ s.sens[i]
+        return out
 
 
-def dense_covariance(c: ChannelNoise) -> np.ndarray:
-    """The channel's covariance ``Sigma`` (k, k) written out from the autocovariances.
+def dense_covariance(w: Whitener) -> np.ndarray:
+    """The covariance ``Sigma`` (m, m) of ``w``'s model written out, O(m^2): for tests.
 
-    ``delta_ij s_w,i^2 + h_i h_j exp(-|t_i - t_j| / tau)`` plus, within one segment,
-    ``g_i g_j [q1 s + q2 (s^2 t / 2 - s^3 / 6) + q3 s^3 (10 t^2 - 5 s t + s^2) / 120]``
-    with ``s <= t`` the two rows' times since the segment's start (the covariances of
-    Brownian motion and its first two integrals). O(k^2): for tests and small cases.
+    ``delta_ij s_w,i^2 + [same channel] h_i h_j exp(-|t_i - t_j| / tau)
+    + [same segment] M_i C(min(t_i, t_j)) M_j^T`` (``xi`` a random walk), one on the
+    diagonal of rows in no channel.
     """
-    t = np.asarray(c.time, float)
-    out = np.diag(np.asarray(c.white_var, float))
-    if c.gm_tau > 0:
-        out += np.outer(c.gm_sigma, c.gm_sigma) * np.exp(-np.abs(t[:, None] - t[None, :])
-                                                         / c.gm_tau)
-    el = t - np.asarray(c.start, float)
-    s = np.minimum(el[:, None], el[None, :])
-    u = np.maximum(el[:, None], el[None, :])
-    q = np.asarray(c.q, float)
-    same = np.asarray(c.start)[:, None] == np.asarray(c.start)[None, :]
-    q1, q2, q3 = q[:, 0], q[:, 1], q[:, 2]
-    k = (q1[:, None] * s + q2[:, None] * (s * s * u / 2 - s ** 3 / 6)
-         + q3[:, None] * s ** 3 * (10 * u * u - 5 * s * u + s * s) / 120)
-    out += np.where(same, np.outer(c.gain, c.gain) * k, 0.0)
+    out = np.eye(w.m)
+    for c in w.channels:
+        out[c.rows, c.rows] = c.white_var
+        if c.gm_tau > 0:
+            t = np.asarray(c.time, float)
+            out[np.ix_(c.rows, c.rows)] += (np.outer(c.gm_sigma, c.gm_sigma)
+                                            * np.exp(-np.abs(t[:, None] - t[None, :]) / c.gm_tau))
+    for s in w.segments:
+        n = s.rows.size
+        i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+        first = np.where(s.time[i] <= s.time[j], i, j)   # the earlier row: C(min(t_i, t_j))
+        block = np.einsum("ia,ijab,jb->ij", s.sens, s.cov[first], s.sens)
+        out[np.ix_(s.rows, s.rows)] += block
     return out
 
 
-def process_levels(var: np.ndarray, elapsed: np.ndarray) -> np.ndarray:
-    """Intensities ``q1, q2, q3 >= 0`` with ``q1 s + q2 s^3 / 3 + q3 s^5 / 20 ~ var``.
-
-    Non-negative least squares on the relative misfit (each row divided by its
-    variance, floored at 1e-3 of the mean), so that the start of a segment, where the
-    process noise is small, counts as much as its end.
-
-    Parameters
-    ----------
-    var : ndarray (k,)
-        Variance of the process part at each row (channel unit squared).
-    elapsed : ndarray (k,)
-        Time since the segment's start (s).
-    """
-    var = np.asarray(var, float)
-    s = np.maximum(np.asarray(elapsed, float), 0.0)
-    if var.size == 0 or not np.any(var > 0):
-        return np.zeros(3)
-    basis = np.column_stack([s, s ** 3 / 3.0, s ** 5 / 20.0])
-    w = 1.0 / np.maximum(var, 1e-3 * float(var.mean()))
-    col = np.linalg.norm(basis * w[:, None], axis=0)
-    col[col == 0] = 1.0
-    coef, _ = scipy.optimize.nnls(basis * w[:, None] / col, var * w)
-    return coef / col
-
-
-def _used_layout(problem: JointProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per used row: time (s), its segment's start (s) and weight (1 / channel unit)."""
+def _used_times(problem: JointProblem) -> np.ndarray:
+    """Time (s) of each used row."""
     use, _ = problem.used_rows()
     t = np.zeros(problem.n_residuals)
-    start = np.zeros(problem.n_residuals)
     for k, p in enumerate(problem.problems):
         rows = problem._rows[k]
         t[rows.start:rows.start + p.n_residuals] = p.row_times()
-        start[rows] = float(p.segments[0].t[0])
-    with np.errstate(divide="ignore"):
-        gain = problem.row_weight / problem.sigmas()
-    return t[use], start[use], gain[use]
+    return t[use]
 
 
 def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
-                seed: int = 0) -> Whitener:
+                imu_sigma: np.ndarray | None = None, seed: int = 0) -> Whitener:
     """The whitener of ``problem``'s used rows (:meth:`JointProblem.used_rows`) at ``theta``.
 
     The levels are the error model's (module docstring): the white remainder and the
     slow errors' levels as :func:`fprlog.model.uncertainty.parameter_covariance` finds
     them in the residuals (on the common parameters' system, every local parameter
-    projected out), the process part from the replays in ``errors``.
+    projected out); the INS error state from the IMU noise ``imu_sigma`` along each
+    segment's trajectory at ``theta`` (:func:`ins_error_covariance`), seen through the
+    weighted Jacobian of the segment's initial state.
 
     Parameters
     ----------
     problem : JointProblem
+        Navigation form (its local states are NED velocity, Euler angles, NED position).
     theta : ndarray (n_params,)
     errors : ErrorModel
         :meth:`JointProblem.error_model` at ``theta`` (used rows, robust weights).
+    imu_sigma : ndarray (6,), optional
+        Gyro (rad/s) and accelerometer (m/s^2) white-noise sigma per sample, as the
+        replays in ``errors`` used; default each segment's own
+        (:meth:`fprlog.model.problem.OutputErrorProblem.imu_noise_sigma`).
     seed : int
         Of the level estimate's Monte-Carlo draws.
     """
+    if problem.local[:N_INS] != ["seg0.vel_n", "seg0.vel_e", "seg0.vel_d", "seg0.roll",
+                                 "seg0.pitch", "seg0.yaw", "seg0.pos_n", "seg0.pos_e",
+                                 "seg0.pos_d"]:
+        raise ValueError("the filter-error noise model needs the navigation form's states")
     J, r, slices, local = common_system(problem, theta)
     norms = np.linalg.norm(J, axis=0)
     norms[norms == 0] = 1.0
     cov = parameter_covariance(J / norms, r, slices, errors=errors, seed=seed, local=local)
     scale = {lv.name: lv.scale for lv in cov.markov_levels}
-    t, start, gain = _used_layout(problem)
+    t = _used_times(problem)
     m = t.size
     white = np.ones(m)
     wv = iter(cov.white_var if cov.white_var is not None else [])
@@ -332,8 +457,6 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
     for name, s in zip(problem.channels, slices):
         rows_of.setdefault(name, []).append(np.arange(s.start, s.stop))
     gm = {mk.name: mk for mk in errors.markov}
-    proc_var = (np.mean(errors.process ** 2, axis=0) if errors.process is not None
-                else np.zeros(m))
     channels = []
     for name, parts in rows_of.items():
         rows = np.concatenate(parts)
@@ -344,16 +467,29 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
             mk = gm[name]
             h[mk.rows] = np.asarray(mk.sigma, float) * scale.get(name, 1.0)
             tau = float(mk.tau)
-        q = np.zeros((rows.size, 3))
-        for s0 in np.unique(start[rows]):
-            sel = start[rows] == s0
-            rr = rows[sel]
-            ok = gain[rr] > 0
-            if ok.any():
-                q[sel] = process_levels(proc_var[rr][ok] / gain[rr][ok] ** 2, t[rr][ok] - s0)
-        channels.append(ChannelNoise(name, rows, t[rows], white[rows], h[rows], tau,
-                                     gain[rows], q, start[rows]))
-    return Whitener(channels, m)
+        channels.append(ChannelNoise(name, rows, t[rows], white[rows], h[rows], tau))
+    Jw, _, _ = problem.weighted_system(theta)
+    nc = problem.n_common
+    x = np.asarray(theta, float)
+    in_ch = np.zeros(m, bool)
+    for c in channels:
+        in_ch[c.rows] = True
+    segments = []
+    for k, (p, rs, block) in enumerate(zip(problem.problems, Jw.rows, Jw.blocks)):
+        rows = np.arange(rs.start, rs.stop)
+        keep = in_ch[rows]
+        rows, sens = rows[keep], block[keep, nc:nc + N_INS]
+        order = np.argsort(t[rows], kind="stable")
+        rows, sens = rows[order], sens[order]
+        seg = p.segments[0]
+        i0 = nc + k * problem.n_local
+        sig = p.imu_noise_sigma() if imu_sigma is None else np.asarray(imu_sigma, float)
+        C = ins_error_covariance(seg.t, seg.gyro, seg.accel, x[i0 + 3:i0 + 6], sig,
+                                 earth_rate=seg.earth_rate_ned)
+        # C at each row: the samples up to the row's time
+        j = np.clip(np.searchsorted(seg.t, t[rows], side="right") - 1, 0, seg.t.size - 1)
+        segments.append(SegmentProcess(rows, t[rows], np.ascontiguousarray(sens), C[j]))
+    return Whitener(channels, segments, m)
 
 
 class GLSProblem(BatchedMethods):
@@ -466,9 +602,10 @@ def gls_covariance(Jw: np.ndarray, whitener: Whitener, errors: ErrorModel, *,
 
     The GLS estimate's first-order error is ``-(J_w^T J_w)^-1 J_w^T Sigma^-1/2 e``. Its
     covariance is the sample covariance of that step over the error model's IMU
-    replays (``process``: the multi-channel process noise, with the cross-channel
-    correlation the whitener leaves out) and over as many draws of the modelled white
-    and Gauss-Markov errors (``output``); 100 replays give each sigma to about 7 %.
+    replays (``process``: the IMU noise through the nonlinear model, which does not
+    rely on the whitener's linearised INS error state) and over as many draws of the
+    modelled white and Gauss-Markov errors (``output``); 100 replays give each sigma to
+    about 7 %.
 
     Returns
     -------
