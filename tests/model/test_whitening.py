@@ -4,89 +4,109 @@ bound, the GLS problem on a simulated flight."""
 import numpy as np
 import pytest
 
-from fprlog.model.whitening import (ChannelNoise, GLSProblem, Whitener, crlb, dense_covariance,
-                                    gls_covariance, noise_model, process_levels)
+from fprlog.model.whitening import (ChannelNoise, GLSProblem, SegmentProcess, Whitener, crlb,
+                                    dense_covariance, gls_covariance, ins_error_covariance,
+                                    noise_model)
 
 
-def _channel(rng, n=120, gap=True):
-    """Two segments of irregular sampling, a gap between them, all three process levels."""
+def _whitener(rng, n=90, gap=True, tau=7.0):
+    """Two channels sampled irregularly over two segments (a gap between them), one with
+    a Gauss-Markov error, both seeing a random 9-state random walk per segment."""
     t1 = np.cumsum(rng.uniform(0.05, 0.3, n // 2))
     t2 = t1[-1] + (5.0 if gap else 0.0) + np.cumsum(rng.uniform(0.05, 0.3, n - n // 2))
     t = np.r_[t1, t2]
-    start = np.r_[np.full(n // 2, -0.4), np.full(n - n // 2, t2[0] - 0.2)]
-    q = np.r_[np.tile([0.3, 0.02, 0.001], (n // 2, 1)), np.tile([0.1, 0.05, 0.0], (n - n // 2, 1))]
-    return ChannelNoise("c", np.arange(n), t, rng.uniform(0.5, 1.5, n),
-                        rng.uniform(0.5, 2.0, n), 7.0, rng.uniform(0.8, 1.2, n), q, start)
+    rows = np.arange(n)
+    a, b = rows[::2], rows[1::2]
+    chans = [ChannelNoise("a", a, t[a], rng.uniform(0.5, 1.5, a.size),
+                          rng.uniform(0.5, 2.0, a.size), tau),
+             ChannelNoise("b", b, t[b], rng.uniform(0.5, 1.5, b.size), np.zeros(b.size), 0.0)]
+    segs = []
+    for sel in (rows[:n // 2], rows[n // 2:]):
+        inc = rng.standard_normal((sel.size, 9, 3)) * 0.1
+        cov = np.cumsum(inc @ inc.transpose(0, 2, 1), axis=0)
+        segs.append(SegmentProcess(sel, t[sel], rng.standard_normal((sel.size, 9)), cov))
+    return Whitener(chans, segs, n)
 
 
-def _brownian_integrals(ts: np.ndarray, draws: int, rng) -> tuple:
-    """Monte-Carlo paths of W, int W, int int W on a fine grid, sampled at ``ts``."""
-    dt = 1e-3
-    grid = np.arange(0.0, ts.max() + dt, dt)
-    dW = rng.standard_normal((draws, grid.size)) * np.sqrt(dt)
-    W = np.cumsum(dW, axis=1)
-    I1 = np.cumsum(W, axis=1) * dt
-    I2 = np.cumsum(I1, axis=1) * dt
-    idx = np.searchsorted(grid, ts)
-    return W[:, idx], I1[:, idx], I2[:, idx]
-
-
-def test_the_dense_autocovariances_are_those_of_brownian_motion_and_its_integrals():
-    """The test's reference Sigma must not share the filter's equations: check its process
-    kernel against simulated paths of W and its integrals."""
+def test_the_dense_covariance_is_that_of_the_drawn_random_walk():
+    """The test's reference Sigma must not share the filter's equations: its process
+    block against the sample covariance of drawn paths of the INS error state."""
     rng = np.random.default_rng(3)
-    ts = np.array([0.3, 0.8, 1.5])
-    W, I1, I2 = _brownian_integrals(ts, 20000, rng)
-    for q, path in (([1, 0, 0], W), ([0, 1, 0], I1), ([0, 0, 1], I2)):
-        c = ChannelNoise("c", np.arange(3), ts, np.zeros(3), np.zeros(3), 0.0, np.ones(3),
-                         np.tile(q, (3, 1)).astype(float), np.zeros(3))
-        emp = path.T @ path / path.shape[0]
-        np.testing.assert_allclose(dense_covariance(c), emp, rtol=0.06,
-                                   atol=0.02 * emp.max())
+    w = _whitener(rng, n=20)
+    D = w.process_draws(40000, rng)
+    emp = D.T @ D / D.shape[0]
+    ref = dense_covariance(w) - dense_covariance(Whitener(
+        w.channels, [SegmentProcess(s.rows, s.time, s.sens, 0 * s.cov) for s in w.segments],
+        w.m))
+    np.testing.assert_allclose(emp, ref, atol=0.04 * np.abs(ref).max())
 
 
 def test_filter_innovations_equal_the_inverse_cholesky_factor():
     rng = np.random.default_rng(1)
-    c = _channel(rng)
-    S = dense_covariance(c)
+    w = _whitener(rng)
+    S = dense_covariance(w)
     L = np.linalg.cholesky(S)
-    Y = rng.standard_normal((c.rows.size, 3))
-    w = Whitener([c], c.rows.size)
+    Y = rng.standard_normal((w.m, 3))
     np.testing.assert_allclose(w.apply(Y), np.linalg.solve(L, Y), rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(w.log_det(), np.linalg.slogdet(S)[1], rtol=1e-9)
     # vectors and matrices whiten alike; rows in no channel pass through
-    w2 = Whitener([c], c.rows.size + 2)
+    w2 = Whitener(w.channels, w.segments, w.m + 2)
     y = np.r_[Y[:, 0], 5.0, -1.0]
     np.testing.assert_allclose(w2.apply(y)[-2:], [5.0, -1.0])
     np.testing.assert_allclose(w2.apply(y)[:-2], w.apply(Y[:, 0]))
 
 
-def test_a_wrong_autocovariance_does_not_whiten():
-    """The comparison can fail: the same filter against a Sigma with another time constant."""
+def test_a_wrong_covariance_does_not_whiten():
+    """The comparison can fail: the same filter against a Sigma with another time constant,
+    or without the coupling of the channels through the shared state."""
     rng = np.random.default_rng(2)
-    c = _channel(rng, gap=False)
-    other = ChannelNoise(**{**c.__dict__, "gm_tau": 2 * c.gm_tau})
-    Y = rng.standard_normal((c.rows.size, 2))
-    got = Whitener([c], c.rows.size).apply(Y)
+    w = _whitener(rng, gap=False)
+    Y = rng.standard_normal((w.m, 2))
+    got = w.apply(Y)
+    other = Whitener([ChannelNoise(**{**c.__dict__, "gm_tau": 2 * c.gm_tau}) for c in w.channels],
+                     w.segments, w.m)
     ref = np.linalg.solve(np.linalg.cholesky(dense_covariance(other)), Y)
+    assert np.max(np.abs(got - ref)) > 1e-3
+    S = dense_covariance(w)
+    a, b = w.channels[0].rows, w.channels[1].rows
+    S[np.ix_(a, b)] = 0.0
+    S[np.ix_(b, a)] = 0.0
+    ref = np.linalg.solve(np.linalg.cholesky(S), Y)
     assert np.max(np.abs(got - ref)) > 1e-3
 
 
-def test_process_levels_recover_the_intensities():
-    s = np.linspace(0.1, 30.0, 200)
-    q = np.array([2e-4, 3e-6, 1e-8])
-    var = q[0] * s + q[1] * s ** 3 / 3 + q[2] * s ** 5 / 20
-    np.testing.assert_allclose(process_levels(var, s), q, rtol=1e-6)
-    assert np.all(process_levels(np.zeros(5), s[:5]) == 0)
+def test_ins_error_covariance_at_rest_is_the_closed_form():
+    """Level and at rest (f^n = -g down): the pitch error is a random walk of the gyro's y
+    noise, the north velocity its tilt integrated plus the accelerometer's walk:
+    xi_theta = int w_gy, xi_vN = int (g s w_gy + w_aN) ds, so Var xi_vN = g^2 q t^3 / 3
+    + q_a t and Cov(xi_theta, xi_vN) = g q t^2 / 2 (q = sigma^2 h the noise densities)."""
+    h, n, g = 0.02, 1501, 9.81
+    t = np.arange(n) * h
+    gyro = np.zeros((n, 3))
+    accel = np.tile([0.0, 0.0, -g], (n, 1))
+    sg, sa = 1e-3, 2e-2
+    C = ins_error_covariance(t, gyro, accel, np.zeros(3), np.array([sg, sg, sg, sa, sa, sa]))
+    T = t[-1]
+    qg, qa = sg ** 2 * h, sa ** 2 * h
+    # order: vel_n vel_e vel_d roll pitch yaw pos_n pos_e pos_d
+    np.testing.assert_allclose(C[-1, 4, 4], qg * T, rtol=2e-3)
+    np.testing.assert_allclose(C[-1, 0, 0], g ** 2 * qg * T ** 3 / 3 + qa * T, rtol=5e-3)
+    np.testing.assert_allclose(C[-1, 4, 0], g * qg * T ** 2 / 2, rtol=5e-3)
+    np.testing.assert_allclose(C[-1, 3, 1], -g * qg * T ** 2 / 2, rtol=5e-3)
+    np.testing.assert_allclose(C[-1, 2, 2], qa * T, rtol=2e-3)
+    # the position: xi_pN = int (g s^2 / 2 w_gy + s w_aN) ds
+    np.testing.assert_allclose(C[-1, 6, 6], g ** 2 * qg * T ** 5 / 20 + qa * T ** 3 / 3,
+                               rtol=5e-3)
+    assert np.all(np.diff(C[:, 0, 0]) >= 0)
 
 
 def test_crlb_is_the_dense_gls_bound():
     rng = np.random.default_rng(4)
-    c = _channel(rng)
-    J = rng.standard_normal((c.rows.size, 3)) * [1.0, 1e-3, 1e3]
-    S = dense_covariance(c)
+    w = _whitener(rng)
+    J = rng.standard_normal((w.m, 3)) * [1.0, 1e-3, 1e3]
+    S = dense_covariance(w)
     ref = np.sqrt(np.diag(np.linalg.inv(J.T @ np.linalg.solve(S, J))))
-    Jw = Whitener([c], c.rows.size).apply(J)
+    Jw = w.apply(J)
     np.testing.assert_allclose(crlb(Jw), ref, rtol=1e-6)
     np.testing.assert_allclose(crlb(Jw, np.array([2])), ref[2:], rtol=1e-6)
 
@@ -116,8 +136,7 @@ def test_noise_model_covers_every_used_row_and_whitens_the_replays(m3_joint):
     names = {c.name for c in w.channels}
     assert {"pos_n", "vel_n", "roll", "yaw"} <= names
     by = {c.name: c for c in w.channels}
-    # velocity: the integrated IMU noise found in the replays; attitude: its slow error
-    assert by["vel_n"].q.max() > 0 and by["yaw"].gm_sigma.max() > 0
+    assert by["yaw"].gm_sigma.max() > 0
     # the replays' velocity errors grow along a segment; whitened they no longer do
     P = errors.process[:, by["vel_n"].rows]
     assert np.abs(P[:, -20:]).mean() > 3 * np.abs(P[:, :20]).mean()
@@ -146,10 +165,35 @@ def test_gls_problem_satisfies_the_contract_and_its_fit_moves_little(m3_joint):
     parts = gls_covariance(Jw, w, errors)
     sigma = np.sqrt(np.diag(parts["process"] + parts["output"]))[:nc]
     assert np.all(np.isfinite(bound)) and np.all(bound > 0)
-    # the bound of the model is what the Monte-Carlo sigma approaches, up to the
-    # correlation between channels the whitener leaves out
+    # the bound of the model is what the Monte-Carlo sigma approaches
     ratio = bound / sigma
-    assert np.all(ratio > 0.2) and np.all(ratio < 3.0)
+    assert np.all(ratio > 0.5) and np.all(ratio < 2.0)
     truth = flight.truth["parameters"]
     err = np.array([res.x[i] - truth[n]["value"] for i, n in enumerate(prob.common)])
     assert np.mean(np.abs(err / sigma) < 3) > 0.8
+
+
+def test_the_ins_error_state_has_the_replays_covariance(m3_joint):
+    """Independent of the filter: the sample covariance of the IMU-noise replays through
+    the nonlinear model against M_i C(t) M_j^T, per channel and between channels."""
+    _, prob, x = m3_joint
+    errors = prob.error_model(x, replays=100, seed=1)
+    w = noise_model(prob, x, errors)
+    name = {r: c.name for c in w.channels for r in c.rows}
+    for s in w.segments:
+        P = errors.process[:, s.rows]
+        emp = P.T @ P / P.shape[0]
+        names = np.array([name[r] for r in s.rows])
+        model = np.einsum("ia,iab,ib->i", s.sens, s.cov, s.sens)
+        # over the segment's second half: 100 replays give a variance to about 14 %
+        for n in ("roll", "pitch", "yaw", "vel_n", "vel_e", "pos_n", "pos_e"):
+            sel = np.flatnonzero(names == n)
+            sel = sel[sel.size // 2:]
+            ratio = np.diag(emp)[sel].sum() / model[sel].sum()
+            assert 0.7 < ratio < 1.4, (n, ratio)
+        for a, b in (("pitch", "vel_n"), ("roll", "vel_e"), ("pitch", "pos_n")):
+            i, j = np.flatnonzero(names == a)[-1], np.flatnonzero(names == b)[-1]
+            k = i if s.time[i] <= s.time[j] else j
+            c_model = s.sens[i] @ s.cov[k] @ s.sens[j] / np.sqrt(model[i] * model[j])
+            c_emp = emp[i, j] / np.sqrt(emp[i, i] * emp[j, j])
+            assert abs(c_model) > 0.2 and abs(c_emp - c_model) < 0.2, (a, b, c_emp, c_model)
