@@ -1,6 +1,6 @@
 """Where the GLS estimator's efficiency gap comes from (issue 33): the process-noise part of
-its sigma, drawn from the whitener's own per-channel model against the error model's
-multi-channel IMU replays.
+its sigma, drawn from the whitener's own model (the INS error state) against the error
+model's IMU replays through the nonlinear model.
 
 Run: ``python benchmarks/bench_gls_efficiency.py [LOG ...] [--md FILE]`` (default: the two
 JSBSim flights of ``../shared/independent_flights``; results file
@@ -8,10 +8,10 @@ JSBSim flights of ``../shared/independent_flights``; results file
 gls`` (no UKF); at the estimate, per IMU parameter, it prints the Cramer-Rao bound
 (:func:`fprlog.model.whitening.crlb`), the GLS sigma's output-noise part (draws of the
 modelled white and Gauss-Markov errors), and its process part twice: from the 100 replays
-(what the report uses) and from 100 draws of the whitener's per-channel chain of integrators
-(the same ``q1..q3`` it whitens with). If the second sigma matches the bound and the first
-does not, the gap is the process noise's structure the per-channel model leaves out (the
-coupling between channels). The results file records date, commit, machine and load.
+(what the report uses) and from 100 draws of the whitener's INS error state
+(:meth:`fprlog.model.whitening.Whitener.process_draws`, the covariance it whitens with). If
+the second sigma matches the bound and the first does not, the gap is process-noise
+structure the whitener's model leaves out. The results file records date, commit, machine and load.
 """
 
 from __future__ import annotations
@@ -29,31 +29,6 @@ DEFAULT_LOGS = ("jsbsim_fixedwing_raw50_mag.tlog", "jsbsim_multirotor_hr100_mag.
 K = 100
 
 
-def chain_draws(w, k: int, rng: np.random.Generator) -> np.ndarray:
-    """``k`` draws (k, m) of each channel's modelled process part (the chain of integrators)."""
-    out = np.zeros((k, w.m))
-    for c in w.channels:
-        st = np.zeros((k, 3))
-        for i in range(c.rows.size):
-            if i == 0 or c.start[i] != c.start[i - 1]:
-                st[:] = 0.0
-                dt = c.time[i] - c.start[i]
-            else:
-                dt = c.time[i] - c.time[i - 1]
-            q1, q2, q3 = np.clip(c.q[i], 0.0, None)
-            F = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-            Q = (q1 * np.diag([dt, 0.0, 0.0])
-                 + q2 * np.array([[dt ** 3 / 3, dt ** 2 / 2, 0], [dt ** 2 / 2, dt, 0], [0, 0, 0]])
-                 + q3 * np.array([[dt ** 5 / 20, dt ** 4 / 8, dt ** 3 / 6],
-                                  [dt ** 4 / 8, dt ** 3 / 3, dt ** 2 / 2],
-                                  [dt ** 3 / 6, dt ** 2 / 2, dt]]))
-            vals, vecs = np.linalg.eigh(Q)
-            L = vecs * np.sqrt(np.clip(vals, 0.0, None))
-            st = st @ F.T + rng.standard_normal((k, 3)) @ L.T
-            out[:, c.rows[i]] = c.gain[i] * st[:, 0]
-    return out
-
-
 def flight_rows(log: Path) -> list[str]:
     from fprlog.calibrate import CalibrationOptions, calibrate
     from fprlog.model.whitening import GLSProblem, _scaled_inverse, crlb, gls_covariance, noise_model
@@ -63,11 +38,11 @@ def flight_rows(log: Path) -> list[str]:
     problem, x, prep = cal.problem, cal.x, cal.prepared
     imu = np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)])
     errors = problem.error_model(x, imu_sigma=imu, reuse=True)
-    w = noise_model(problem, x, errors)
+    w = noise_model(problem, x, errors, imu_sigma=imu)
     _, Jw = GLSProblem(problem, w).residuals_and_jacobian(x)
     bound = crlb(Jw, np.arange(problem.n_common))
     parts = gls_covariance(Jw, w, errors)
-    S = (w.apply(chain_draws(w, K, np.random.default_rng(1)).T).T @ Jw) @ _scaled_inverse(Jw)
+    S = (w.apply(w.process_draws(K, np.random.default_rng(1)).T).T @ Jw) @ _scaled_inverse(Jw)
     model = S.T @ S / K
     rows = []
     for i, n in enumerate(problem.common):
@@ -93,13 +68,13 @@ def main(argv: list[str] | None = None) -> int:
     logs = args.logs or [SHARED / n for n in DEFAULT_LOGS if (SHARED / n).is_file()]
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True, cwd=REPO).stdout.strip()
-    L = ["# GLS efficiency: the process part of the sigma, replays against the per-channel model",
+    L = ["# GLS efficiency: the process part of the sigma, replays against the whitener's model",
          "", f"- date and machine: {machine_line()}", f"- fprlog {commit}",
          "- command: `python benchmarks/bench_gls_efficiency.py"
          + "".join(f" {p}" for p in (argv or sys.argv[1:])) + "`", "",
          "Units SI (rad/s, 1, m/s^2). sigma = sqrt(output^2 + process^2); in brackets crlb / sigma.",
          "", "| flight | parameter | crlb | output part | process: replays | process: "
-         "per-channel model | sigma, replays | sigma, per-channel model |",
+         "whitener's model | sigma, replays | sigma, whitener's model |",
          "|---|---|---|---|---|---|---|---|"]
     for log in logs:
         L += flight_rows(log)
