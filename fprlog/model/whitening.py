@@ -205,7 +205,8 @@ def ins_error_covariance(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
     t : ndarray (n,)
         IMU sample times (s), increasing.
     gyro, accel : ndarray (n, 3)
-        Body rates (rad/s) and specific force (m/s^2).
+        Body rates (rad/s) and specific force (m/s^2), corrected as the model corrects
+        them.
     euler0 : ndarray (3,)
         Roll, pitch, yaw (rad) at ``t[0]``.
     imu_sigma : ndarray (6,)
@@ -412,6 +413,19 @@ def _used_times(problem: JointProblem) -> np.ndarray:
     return t[use]
 
 
+def _corrected_imu(seg, values: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The segment's gyro and accelerometer as the model uses them, ``(u - bias) / gain``
+    per axis at the parameter ``values`` (:mod:`fprlog.model.parameters`): the trajectory
+    the error state is linearised about (an uncorrected 0.01 rad/s bias turns the attitude
+    by 0.3 rad in 30 s)."""
+    out = []
+    for kind, u in (("gyro", seg.gyro), ("accel", seg.accel)):
+        b = np.array([values.get(f"{kind}_bias_{a}", 0.0) for a in "xyz"])
+        g = np.array([values.get(f"{kind}_gain_{a}", 1.0) for a in "xyz"])
+        out.append((np.asarray(u, float) - b) / g)
+    return out[0], out[1]
+
+
 def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
                 imu_sigma: np.ndarray | None = None, seed: int = 0) -> Whitener:
     """The whitener of ``problem``'s used rows (:meth:`JointProblem.used_rows`) at ``theta``.
@@ -420,8 +434,9 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
     slow errors' levels as :func:`fprlog.model.uncertainty.parameter_covariance` finds
     them in the residuals (on the common parameters' system, every local parameter
     projected out); the INS error state from the IMU noise ``imu_sigma`` along each
-    segment's trajectory at ``theta`` (:func:`ins_error_covariance`), seen through the
-    weighted Jacobian of the segment's initial state.
+    segment's trajectory at ``theta`` (:func:`ins_error_covariance`, the IMU corrected by
+    ``theta``'s biases and gains), seen through the weighted Jacobian of the segment's
+    initial state.
 
     Parameters
     ----------
@@ -484,7 +499,8 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
         seg = p.segments[0]
         i0 = nc + k * problem.n_local
         sig = p.imu_noise_sigma() if imu_sigma is None else np.asarray(imu_sigma, float)
-        C = ins_error_covariance(seg.t, seg.gyro, seg.accel, x[i0 + 3:i0 + 6], sig,
+        gyro, accel = _corrected_imu(seg, p.full_parameters(problem.segment_theta(x[None], k)[0]))
+        C = ins_error_covariance(seg.t, gyro, accel, x[i0 + 3:i0 + 6], sig,
                                  earth_rate=seg.earth_rate_ned)
         # C at each row: the samples up to the row's time
         j = np.clip(np.searchsorted(seg.t, t[rows], side="right") - 1, 0, seg.t.size - 1)
