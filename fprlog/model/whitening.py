@@ -56,7 +56,7 @@ model being right.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -427,7 +427,8 @@ def _corrected_imu(seg, values: dict[str, float]) -> tuple[np.ndarray, np.ndarra
 
 
 def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
-                imu_sigma: np.ndarray | None = None, seed: int = 0) -> Whitener:
+                imu_sigma: np.ndarray | None = None, seed: int = 0,
+                level_rounds: int = 3) -> Whitener:
     """The whitener of ``problem``'s used rows (:meth:`JointProblem.used_rows`) at ``theta``.
 
     The levels are the error model's (module docstring): the white remainder and the
@@ -436,7 +437,12 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
     projected out); the INS error state from the IMU noise ``imu_sigma`` along each
     segment's trajectory at ``theta`` (:func:`ins_error_covariance`, the IMU corrected by
     ``theta``'s biases and gains), seen through the weighted Jacobian of the segment's
-    initial state.
+    initial state. Then, ``level_rounds`` times, each channel's own variances (white and
+    Gauss-Markov) are scaled by the mean square of its normalised innovations of the
+    residuals at ``theta`` (the filter-error method's estimate of the measurement noise
+    from the innovations, Jategaonkar 2015, sec. 5.6; factor clipped to 1e-3..1e3), so
+    that the whitened residuals approach unit mean square per channel; the INS error
+    state, shared by the channels, keeps the IMU's level.
 
     Parameters
     ----------
@@ -451,6 +457,8 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
         (:meth:`fprlog.model.problem.OutputErrorProblem.imu_noise_sigma`).
     seed : int
         Of the level estimate's Monte-Carlo draws.
+    level_rounds : int
+        Rounds of the channels' levels from the innovations (0: the error model's levels).
     """
     if problem.local[:N_INS] != ["seg0.vel_n", "seg0.vel_e", "seg0.vel_d", "seg0.roll",
                                  "seg0.pitch", "seg0.yaw", "seg0.pos_n", "seg0.pos_e",
@@ -505,7 +513,16 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
         # C at each row: the samples up to the row's time
         j = np.clip(np.searchsorted(seg.t, t[rows], side="right") - 1, 0, seg.t.size - 1)
         segments.append(SegmentProcess(rows, t[rows], np.ascontiguousarray(sens), C[j]))
-    return Whitener(channels, segments, m)
+    w = Whitener(channels, segments, m)
+    for _ in range(level_rounds):
+        # the channel's levels from the innovations (Jategaonkar 2015, sec. 5.6): its
+        # normalised innovations should have unit mean square
+        z = w.apply(r)
+        f = [float(np.clip(np.mean(z[c.rows] ** 2), 1e-3, 1e3)) for c in channels]
+        channels = [replace(c, white_var=c.white_var * fc, gm_sigma=c.gm_sigma * np.sqrt(fc))
+                    for c, fc in zip(channels, f)]
+        w = Whitener(channels, segments, m)
+    return w
 
 
 class GLSProblem(BatchedMethods):

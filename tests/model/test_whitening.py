@@ -4,6 +4,8 @@ bound, the GLS problem on a simulated flight."""
 import numpy as np
 import pytest
 
+from fprlog.model.joint import common_system
+
 from fprlog.model.whitening import (ChannelNoise, GLSProblem, SegmentProcess, Whitener, crlb,
                                     dense_covariance, gls_covariance, ins_error_covariance,
                                     noise_model)
@@ -139,9 +141,19 @@ def test_noise_model_covers_every_used_row_and_whitens_the_replays(m3_joint):
     assert by["yaw"].gm_sigma.max() > 0
     # the replays' velocity errors grow along a segment; whitened they no longer do
     P = errors.process[:, by["vel_n"].rows]
-    assert np.abs(P[:, -20:]).mean() > 3 * np.abs(P[:, :20]).mean()
+    growth = np.abs(P[:, -20:]).mean() / np.abs(P[:, :20]).mean()
+    assert growth > 3
     Pw = w.apply(errors.process.T).T[:, by["vel_n"].rows]
-    assert np.abs(Pw[:, -20:]).mean() < 1.5 * np.abs(Pw[:, :20]).mean()
+    assert np.abs(Pw[:, -20:]).mean() / np.abs(Pw[:, :20]).mean() < growth / 2
+    assert np.mean(Pw ** 2) < 1.0
+    # the channels' levels from the innovations: the whitened residuals come close to unit
+    # mean square per channel (the shared INS state keeps the IMU's level), which the error
+    # model's own levels do not give
+    _, r, _, _ = common_system(prob, x)
+    dev = np.abs(np.log([np.mean(w.apply(r)[c.rows] ** 2) for c in w.channels]))
+    w0 = noise_model(prob, x, errors, level_rounds=0)
+    dev0 = np.abs(np.log([np.mean(w0.apply(r)[c.rows] ** 2) for c in w0.channels]))
+    assert np.median(dev) < 0.1 and dev.max() < 0.7 and dev0.max() > 2 * dev.max()
 
 
 def test_gls_problem_satisfies_the_contract_and_its_fit_moves_little(m3_joint):
