@@ -115,3 +115,23 @@ def test_magnitude_warning_names_the_likely_cause():
     assert "uncalibrated" in magnitude_warning("0", 700.0, 480.0, 470.0, False)
     assert "stale calibration" in magnitude_warning("0", 700.0, 480.0, 470.0, True)
     assert "ferrous mount" in magnitude_warning("1", 200.0, 480.0, 210.0, True)
+
+
+@pytest.mark.realdata
+def test_real_log_heading_is_scored_against_the_reconstruction_only(real_log):
+    """dkla_log171 (ArduCopter 3.3, 2015-11-21): 37 % of its compass samples lie outside the
+    fitted segments, on the ground before take-off, where the EKF's logged heading is
+    12-16 deg off all three compasses (and drifts 3 deg at rest while they hold still), and
+    after the crash at 231 s. Scored there, the corrected heading was 13-16 deg RMS off;
+    against the reconstruction alone it is 5.8-7.0 deg (the EKF's own in-flight heading
+    wander, which the reconstruction follows: benchmarks/results/bench_real_logs_compass.md).
+    The reference is the WMM of the flight's date, read from the GPS week."""
+    cal = calibrate(str(real_log("dkla_log171.bin")), CalibrationOptions(ukf=False))
+    blocks = cal.report["magnetometer"]
+    assert len(blocks) == 3
+    for b in blocks:
+        assert b["reference_field"]["date"] == "2015-11-21"
+        assert "scores use the" in b["attitude"]["source"]
+        assert b["after"]["heading_error_rms_deg"] < 8.0, b["source"]
+        assert abs(b["after"]["magnitude_mean_mgauss"] / b["reference_field"]["total_mgauss"]
+                   - 1.0) < 0.02

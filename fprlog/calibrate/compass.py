@@ -61,6 +61,8 @@ MAX_SAMPLES = 30000
 INCLINATION_TOL_DEG = 1.0
 #: a logged field intensity this far (fraction) from the model's gets a warning
 MAGNITUDE_TOL = 0.3
+#: the heading and field scores use the reconstructed samples when there are this many
+MIN_SCORED = 100
 #: the log line of a log without a compass
 NO_COMPASS_LOG = "no magnetometer in the log: compass calibration skipped"
 #: a warning says so when more than this share of the samples uses the logged attitude
@@ -139,18 +141,30 @@ def _logged_attitude(prep, t: np.ndarray) -> np.ndarray:
 
 
 def _scores(y: np.ndarray, theta: np.ndarray, u: np.ndarray | None, euler: np.ndarray,
-            ref: ReferenceField) -> dict[str, Any]:
-    """Field residual, heading error and intensity of a correction on the samples."""
+            ref: ReferenceField, scored: np.ndarray | None = None) -> dict[str, Any]:
+    """Field residual and heading error of a correction on the samples ``scored`` (those
+    with the reconstructed attitude, :func:`_scored`; default all), its intensity on all."""
     cor = correct(y, theta, u)
-    h = field_body(euler, ref.ned_mgauss)
-    res = cor - h
-    head = wrap_pi(np.radians(heading_deg(cor, euler, ref.declination_deg)) - euler[:, 2])
+    s = slice(None) if scored is None else scored
+    res = cor[s] - field_body(euler[s], ref.ned_mgauss)
+    head = wrap_pi(np.radians(heading_deg(cor[s], euler[s], ref.declination_deg))
+                   - euler[s, 2])
     mag = np.linalg.norm(cor, axis=1)
     return {"field_rms_mgauss": float(np.sqrt(np.mean(np.sum(res ** 2, axis=1)))),
             "heading_error_rms_deg": float(np.degrees(np.sqrt(np.mean(head ** 2)))),
             "heading_error_max_deg": float(np.degrees(np.max(np.abs(head)))),
             "magnitude_mean_mgauss": float(np.mean(mag)),
             "magnitude_std_mgauss": float(np.std(mag))}
+
+
+def _scored(inside: np.ndarray) -> np.ndarray:
+    """The samples the attitude-referenced scores use: those the reconstruction covers, when
+    at least :data:`MIN_SCORED` (else all). The logged attitude outside it is the
+    autopilot's heading on the ground or after landing, before or after its in-flight yaw
+    alignment (on dkla_log171 the EKF's heading at rest is 12-16 deg off all three
+    compasses and drifts 3 deg while they hold still), or after a crash: no reference for
+    a compass's heading."""
+    return inside if np.count_nonzero(inside) >= MIN_SCORED else np.ones_like(inside)
 
 
 def magnitude_warning(name: str, mean_mgauss: float, total_mgauss: float, raw_sphere_radius: float,
@@ -271,14 +285,15 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField,
         pack(np.eye(3), np.zeros(3))
     u_on = u if (onboard and onboard[3] == load_kind) else None
     total = ref.total_mgauss
-    before = _scores(y, theta_on, u_on, euler, ref)
-    after = _scores(y, fit.theta, u, euler, ref)
+    sc = _scored(inside)
+    before = _scores(y, theta_on, u_on, euler, ref, sc)
+    after = _scores(y, fit.theta, u, euler, ref, sc)
     baselines: dict[str, Any] = {
         "sphere": {"method": "sphere fit of the raw samples (hard iron and radius), no "
                              "attitude; scaled to the reference intensity",
                    "hard_iron_mgauss": sph.center.tolist(), "radius_mgauss": sph.radius,
                    "theta": sph.theta(total).tolist(),
-                   **_scores(y, sph.theta(total), None, euler, ref)},
+                   **_scores(y, sph.theta(total), None, euler, ref, sc)},
         "ellipsoid": {"method": "ArduPilot CompassCalibrator's ellipsoid fit (offsets, "
                                 "diagonals, off-diagonals; the sphere's radius), bounded by its "
                                 "acceptance box, no attitude; scaled to the reference intensity",
@@ -287,14 +302,14 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField,
                       "offdiagonals": [ell.M[0, 1], ell.M[0, 2], ell.M[1, 2]],
                       "at_bounds": ell.at_bounds, "accepted": ell.accepted,
                       "theta": ell.theta(total).tolist(),
-                      **_scores(y, ell.theta(total), None, euler, ref)},
+                      **_scores(y, ell.theta(total), None, euler, ref, sc)},
     }
     if base_theta is not None:
         baselines["logged_attitude"] = {
             "method": f"ordinary least squares of the same model with the logged attitude "
                       f"({log.attitude.source if log.attitude else 'attitude'}) taken as "
                       "exact: MagFit's WMM approach", "theta": base_theta.tolist(),
-            **_scores(y, base_theta, u, euler, ref)}
+            **_scores(y, base_theta, u, euler, ref, sc)}
     baselines["onboard"] = {"method": "the calibration in effect during the flight",
                             "values": cal, "theta": theta_on.tolist(), **before}
     A, b, c = unpack(fit.theta)
@@ -315,6 +330,9 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField,
     attitude_note = ("the reconstructed attitude at every sample" if n_logged == 0 else
                      f"the reconstructed attitude; {n_logged} of {t.size} samples outside the "
                      "fitted segments use the logged attitude")
+    if n_logged and sc is inside:
+        attitude_note += (f"; the field and heading scores use the {int(np.count_nonzero(inside))} "
+                          "reconstructed samples")
     if n_logged > LOGGED_ATTITUDE_SHARE * t.size:
         warns.append(f"compass {name}: {attitude_note}")
     block = {

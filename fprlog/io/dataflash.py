@@ -24,6 +24,9 @@ GPS, GPS2            deg -> vel_n, vel_e; VZ m/s (down positive) -> vel_d;
                      GPS_FIX_TYPE) -> fix_type; NSats; HDop -> column hdop
 GPA / GPA2           h_acc, v_acc (HAcc, VAcc m), s_acc (SAcc m/s), vdop,
                      matched to GPS by instance and time stamp
+GPS GWk, GMS         meta["start_wall_time"] (Unix s of the boot clock's zero,
+(Week, TimeMS)       UTC): GPS week and ms of the first 3D fix minus its boot
+                     time and the leap seconds (the compass's WMM date)
 ATT                  attitude: Roll, Pitch, Yaw deg -> rad (yaw wrapped to
                      [-pi, pi))
 ARSP (I field), or   airspeed (instance 0; others in extra["airspeed[i]"]):
@@ -153,7 +156,7 @@ _FIELDS = frozenset(("TimeUS", "TimeMS", "T", "I", "Instance", "C") + _IMU_F + (
     "GX", "GY", "GZ", "AX", "AY", "AZ", "AZbias", "AZ1bias", "Temp", "Id", "ArmState",
     "DiffPress", "Press", "VWN", "VWE", "AOA", "SSA",
     "MagX", "MagY", "MagZ", "OfsX", "OfsY", "OfsZ", "MOX", "MOY", "MOZ", "MOfsX", "MOfsY",
-    "MOfsZ", "Health", "ThO", "ThrOut", "Curr"))
+    "MOfsZ", "Health", "ThO", "ThrOut", "Curr", "GWk", "GMS", "Week"))
 #: ArduPilot LogEvent ids (libraries/AP_Logger/AP_Logger.h) -> (armed, landed) they set
 _EV_STATE = {10: (1.0, np.nan), 11: (0.0, np.nan), 15: (1.0, np.nan),
              18: (np.nan, 1.0), 28: (np.nan, 0.0)}
@@ -512,6 +515,37 @@ def _imu(tables) -> list[Stream]:
             src = f"{name}[{inst}]"
             out.setdefault(inst, make_stream("imu", time[m], cols, source=src, instance=inst))
     return [out[i] for i in sorted(out)]
+
+
+#: GPS time (1980-01-06T00:00:00Z) in Unix seconds
+_GPS_EPOCH_UNIX = 315964800.0
+#: GPS - UTC (s) from these Unix times on: the leap seconds since 2006 (IERS Bulletin C)
+_LEAP_SECONDS = ((1136073600.0, 14.0), (1230768000.0, 15.0), (1341100800.0, 16.0),
+                 (1435708800.0, 17.0), (1483228800.0, 18.0))
+
+
+def _start_wall_time(tables) -> float | None:
+    """Unix time (s) of the boot clock's zero, from the first GPS record with a 3D fix and a
+    GPS week: ``GWk`` and ``GMS`` (ms of the week; ``Week`` and ``TimeMS`` in logs before
+    2016, whose boot time is ``T``), minus its boot time, GPS time turned into UTC by the
+    leap seconds (:data:`_LEAP_SECONDS`). None without such a record."""
+    for name in _GPS_NAMES:
+        t = tables.get(name)
+        if not t or "Status" not in t:
+            continue
+        week = t.get("GWk", t.get("Week"))
+        ms = t.get("GMS", t.get("TimeMS") if "T" in t else None)
+        boot = _time(name, t)
+        if week is None or ms is None or boot is None:
+            continue
+        ok = np.flatnonzero((np.asarray(t["Status"]) >= 3) & (np.asarray(week) > 0))
+        if ok.size == 0:
+            continue
+        i = int(ok[0])
+        gps_s = _GPS_EPOCH_UNIX + float(week[i]) * 604800.0 + float(ms[i]) * 1e-3
+        leap = next((v for since, v in reversed(_LEAP_SECONDS) if gps_s >= since), 13.0)
+        return gps_s - leap - float(boot[i])
+    return None
 
 
 def _gps(tables) -> list[Stream]:
@@ -923,6 +957,9 @@ def _build(path, tables, fmt, texts, params, bad_params, damage, failed, printed
         "decoder": decoder,
         "skipped_types": {name: why for name, (why, _) in sorted(skipped.items())},
     })
+    start = _start_wall_time(tables)
+    if start is not None:
+        flog.meta["start_wall_time"] = start
     if printed.strip():
         _logger.debug("pymavlink said: %s", printed.strip()[:500])
     return flog

@@ -469,3 +469,30 @@ def test_real_logs_air_data(real_log, name, baros, estimator, wind_source):
     assert wind.source == wind_source and wind.notes["estimator"] == estimator
     assert len(wind) > 900 and np.all(wind["wind_n"] == 0) and np.all(wind["wind_e"] == 0)
     assert flog.params.get("ARSPD_TYPE", 0.0) == 0.0
+
+
+@pytest.mark.parametrize("decoder", ["fast", "pymavlink"])
+def test_start_wall_time_from_the_gps_week(sim_bin, decoder):
+    """The simulator's writer puts GWk/GMS of its wall clock in GPS: the reader's
+    start_wall_time is that clock's zero (GPS time less the 18 leap seconds of 2017 on)."""
+    from fprlog.sim.flight import WALL_EPOCH
+
+    flog = DataFlashReader(decoder).read(sim_bin)
+    assert flog.meta["start_wall_time"] == pytest.approx(WALL_EPOCH, abs=0.002)
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name, date", [(DKLA, "2015-11-21"),   # GPS Week/TimeMS, boot time T
+                                        (UOB, "2023-07-06")])   # GWk/GMS; the file's name
+def test_real_logs_start_date(real_log, name, date):
+    """The flight's UTC date from the first 3D fix's GPS week and ms (the compass's WMM date):
+    the uob file is named for its local start time, 10:12:18 BST, 1046 s after boot."""
+    import datetime as dt
+
+    flog = _read(real_log(name))
+    start = dt.datetime.fromtimestamp(flog.meta["start_wall_time"], dt.timezone.utc)
+    assert start.date().isoformat() == date
+    if name == UOB:
+        flown = start + dt.timedelta(seconds=float(flog.imu[0].time[0]))
+        assert abs((flown - dt.datetime(2023, 7, 6, 9, 12, 18, tzinfo=dt.timezone.utc))
+                   .total_seconds()) < 60.0
