@@ -309,7 +309,7 @@ def compass_rows(report: dict | None) -> list[dict]:
                "heading_rms": (before.get("heading_error_rms_deg"),
                                after.get("heading_error_rms_deg")),
                "held": [n for n, p in (m.get("parameters") or {}).items()
-                        if not p.get("identifiable")]}
+                        if p.get("held", not p.get("identifiable"))]}
         sph = row["spread"]["sphere"]
         row["below_sphere"] = sph is not None and after.get("magnitude_std_mgauss") is not None \
             and after["magnitude_std_mgauss"] < sph

@@ -135,3 +135,24 @@ def test_real_log_heading_is_scored_against_the_reconstruction_only(real_log):
         assert b["after"]["heading_error_rms_deg"] < 8.0, b["source"]
         assert abs(b["after"]["magnitude_mean_mgauss"] / b["reference_field"]["total_mgauss"]
                    - 1.0) < 0.02
+
+
+@pytest.mark.realdata
+def test_real_log_soft_iron_the_jackknife_rejects_is_not_called_held(real_log):
+    """dkla_log171's MAG[0]: the filter's sigmas pass the rule for the soft iron, the
+    delete-one-segment jackknife's do not (0.065 of 0.2 on the x diagonal). Those terms stay
+    estimated, not nominal, so the JSON says not held, and the terminal, the warnings and
+    the parameter file say "not determined", not "held at nominal"."""
+    from fprlog.report.magnetometer import compass_export
+
+    cal = calibrate(str(real_log("dkla_log171.bin")), CalibrationOptions(ukf=False))
+    b = cal.report["magnetometer"][0]
+    xx = b["parameters"]["soft_iron_xx"]
+    assert xx["identifiable"] is False and xx["held"] is False and abs(xx["value"] - 1) > 0.02
+    text = "\n".join(render_compass(cal.report))
+    assert f"{xx['value']:.4g} (not determined)" in text
+    assert not any("soft_iron_xx" in w and "held at nominal" in w for w in cal.report["warnings"])
+    assert any("soft_iron_xx" in w and "the estimate is used" in w for w in cal.report["warnings"])
+    _, header = compass_export(cal.report["magnetometer"][:1], "ardupilot")
+    assert not any("written at nominal" in h and "soft_iron_xx" in h for h in header)
+    assert any("written at the estimate" in h and "soft_iron_xx" in h for h in header)

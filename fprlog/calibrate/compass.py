@@ -206,7 +206,7 @@ def _param_block(fit: CompassFit) -> dict[str, Any]:
     for i, n in enumerate(fit.names()):
         ok = bool(fit.identifiable[n])
         e = {"value": float(fit.theta[i]), "sigma": float(fit.sigma[i]) if ok else None,
-             "unit": _UNITS.get(n, unit_c), "identifiable": ok}
+             "unit": _UNITS.get(n, unit_c), "identifiable": ok, "held": n in fit.held}
         if ok:
             e["sigma_noise"] = float(fit.sigma_noise[i])
             e["sigma_model"] = float(fit.sigma_attitude[i])
@@ -322,10 +322,14 @@ def _one(stream, index: int, log: FlightLog, prep, pairs, ref0: ReferenceField,
     if after["heading_error_max_deg"] > 5.0:
         warns.append(f"compass {name}: heading error up to {after['heading_error_max_deg']:.1f} "
                      "deg after the correction: interference the model does not hold")
-    held = [n for n in fit.names() if not fit.identifiable[n]]
+    held = [n for n in fit.names() if n in fit.held]
     if held:
         warns.append(f"compass {name}: " + ", ".join(held) + " not identifiable from this "
                      "flight (held at nominal)")
+    loose = [n for n in fit.names() if not fit.identifiable[n] and n not in fit.held]
+    if loose:
+        warns.append(f"compass {name}: " + ", ".join(loose) + " not determined by this flight "
+                     "(1-sigma over the segments above 0.1 of the range), the estimate is used")
     n_logged = int(np.count_nonzero(~inside))
     attitude_note = ("the reconstructed attitude at every sample" if n_logged == 0 else
                      f"the reconstructed attitude; {n_logged} of {t.size} samples outside the "

@@ -190,6 +190,10 @@ class CompassFit:
         reconstruction shares (:func:`_consider`; zero without rates).
     identifiable : dict of str -> bool
     reasons : dict of str -> str
+    held : tuple of str
+        The parameters held at nominal (:data:`NOMINAL`) in the final fit. A parameter that
+        passes the rule in the filter but fails it by the delete-one-segment jackknife
+        stays estimated: not identifiable, yet not held (its value is not nominal).
     effective : list of str
         Hard-iron components fitted as effective values (their soft-iron partner held).
     noise_mgauss : float
@@ -229,6 +233,7 @@ class CompassFit:
     residual: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 3)))
     loglik: float = float("nan")
     blocks: int = 0
+    held: tuple[str, ...] = ()
 
     @property
     def sigma(self) -> np.ndarray:
@@ -584,7 +589,8 @@ def fit_compass(time: np.ndarray, y: np.ndarray, euler: np.ndarray, m_ned: np.nd
     return CompassFit(theta, cov, s_noise, np.sqrt(np.fmax(sig ** 2 - s_gyro ** 2, 0.0)),
                       s_seg, s_gyro, ident, reasons, effective, s_w, s_att, level,
                       load_kind if u is not None else None, int(segs.size), resid, loglik,
-                      int(B.t.size))
+                      int(B.t.size),
+                      tuple(p_ for i, p_ in enumerate(MAG_PARAMS) if not free[i]))
 
 
 def kalman_is_cached() -> bool:

@@ -25,8 +25,10 @@ def _pm(e: Mapping[str, Any] | None, digits: int = 4, factor: float = 1.0) -> st
     if not e or e.get("value") is None:
         return "–"
     v = float(e["value"]) * factor
-    if not e.get("identifiable"):
+    if e.get("held", not e.get("identifiable")):
         return f"held at {v:.{digits}g}"
+    if not e.get("identifiable"):
+        return f"{v:.{digits}g} (not determined)"
     s = e.get("sigma")
     return f"{v:.{digits}g}" + ("" if s is None else f" ± {float(s) * factor:.2g}")
 
@@ -154,7 +156,8 @@ def compass_export(magnetometer: Sequence[Mapping[str, Any]] | None, autopilot: 
     ``COMPASS_SCALE*``, ``COMPASS_MOTCT``; PX4 ``CAL_MAG{n}_*``, ``CAL_MAG_COMP_TYP``) and
     the header lines with the logged values beside the new ones. A compass whose parameters
     were held is written all the same (held ones at their nominal values), with a line
-    saying which."""
+    saying which, and one naming those the flight did not determine but whose estimates are
+    written."""
     values: dict[str, float] = {}
     lines: list[str] = []
     key = "px4" if autopilot.lower() == "px4" else "ardupilot"
@@ -176,9 +179,14 @@ def compass_export(magnetometer: Sequence[Mapping[str, Any]] | None, autopilot: 
         else:
             lines.append("  PX4: corrected = S ((raw + COMP * load) - OFF), gauss; rotation "
                          "CAL_MAG{n}_ROT taken as identity")
-        held = [n for n, p in (m.get("parameters") or {}).items() if not p.get("identifiable")]
+        params = m.get("parameters") or {}
+        held = [n for n, p in params.items() if p.get("held", not p.get("identifiable"))]
         if held:
             lines.append("  not identifiable, written at nominal: " + ", ".join(held))
+        loose = [n for n, p in params.items() if not p.get("identifiable") and n not in held]
+        if loose:
+            lines.append("  not determined by the flight, written at the estimate: "
+                         + ", ".join(loose))
         for n, v in new.items():
             old = logged.get(n)
             lines.append(f"  {n}: logged {'not in the log' if old is None else f'{float(old):.6g}'}"
