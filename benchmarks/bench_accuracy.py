@@ -74,6 +74,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_compass import mag_truth, render_compass, score_compass  # noqa: E402
+from bench_lever import lever_truth, render_lever, score_lever  # noqa: E402
 BASELINE = Path(__file__).resolve().with_name("baseline_estimator.py")
 SHARED = REPO.parent / "shared" / "independent_flights"
 RESULTS = REPO / "benchmarks" / "results" / "bench_accuracy.md"
@@ -108,6 +109,7 @@ class Flight:
     cal_args: str = ""          # extra fprlog calibrate arguments (e.g. --bias-drift)
     wind: str = ""              # "N,E" m/s steady wind (fprlog simulate --wind)
     vanes: bool = False         # angle-of-attack and sideslip vanes (ulg only)
+    lever: str = ""             # "X,Y,Z" m GPS antenna offset (--gps-lever), not declared
 
     @property
     def name(self) -> str:
@@ -119,8 +121,9 @@ class Flight:
         ramp = "-ramp" if self.ramp else ""
         wind = f"-wind{self.wind.replace(',', '_')}" if self.wind else ""
         vanes = "-vanes" if self.vanes else ""
+        lever = "-gpslever" if self.lever else ""
         return (f"{self.engine}-{self.model}-s{self.seed}-{self.fmt}{imu}-{self.rate:g}hz"
-                f"-lat{self.latency:g}-{self.duration:g}s{turb}{rest}{ramp}{wind}{vanes}")
+                f"-lat{self.latency:g}-{self.duration:g}s{turb}{rest}{ramp}{wind}{vanes}{lever}")
 
     @property
     def log_kind(self) -> str:
@@ -152,6 +155,8 @@ class Flight:
             a += ["--wind", self.wind]
         if self.vanes:
             a += ["--vanes"]
+        if self.lever:
+            a += ["--gps-lever", self.lever, "--gps-lever-undeclared"]
         return a
 
 
@@ -192,7 +197,7 @@ def full_flights() -> list[Flight]:
     out = []
     for i in range(max(map(len, kinds))):
         out += [k[i] for k in kinds if i < len(k)]
-    return out + compass_flights()
+    return out + compass_flights() + lever_flights()
 
 
 def compass_flights() -> list[Flight]:
@@ -203,6 +208,23 @@ def compass_flights() -> list[Flight]:
                    seed=81, duration=300),
             Flight(engine="jsbsim", model="F450", vehicle="quadrotor", turbulence="light",
                    seed=82, duration=300)]
+
+
+def lever_flights() -> list[Flight]:
+    """Issue 32: 5-minute flights with turns and a hidden GPS antenna offset the log does not
+    declare (benchmarks/bench_lever.py scores them): fixed wings and multirotors, own engine
+    and JSBSim, DataFlash (with the GPS vertical velocity) and one tlog (without)."""
+    plane = dict(engine="own", model="plane", vehicle="fixed_wing", duration=300,
+                 lever="0.3,0.05,-0.2")
+    copter = dict(engine="own", model="copter_cal", vehicle="quadrotor", duration=300,
+                  lever="0.06,0.04,-0.12")
+    return [Flight(**plane, seed=91, fmt="bin"), Flight(**plane, seed=92),
+            Flight(**plane, seed=93, fmt="bin"),
+            Flight(engine="jsbsim", model="c172x", vehicle="fixed_wing", turbulence="light",
+                   seed=94, fmt="bin", duration=300, lever="0.3,0.05,-0.2"),
+            Flight(**copter, seed=95, fmt="bin"),
+            Flight(engine="jsbsim", model="F450", vehicle="quadrotor", turbulence="light",
+                   seed=96, fmt="bin", duration=300, lever="0.06,0.04,-0.12")]
 
 
 def rest_flights() -> list[Flight]:
@@ -532,6 +554,9 @@ def run_flight(f: Flight, out: Path, only: str | None, fprlog_mode: str = "run")
     if row["air_truth"] and any((row.get(e) or {}).get("air") for e in ("fprlog",
                                                                        "fprlog_norest")):
         row["turns"] = track_turns(log)
+    lever = lever_truth(log)
+    if lever and (out / f"{f.name}.fprlog.json").is_file():
+        row["gps_lever"] = score_lever(out / f"{f.name}.fprlog.json", lever)
     mag = mag_truth(log)
     js = out / f"{f.name}.fprlog.json"
     if mag and "estimates" in (row.get("fprlog") or {}) and js.is_file():
@@ -978,6 +1003,7 @@ def render(rows: list[dict], header: list[str]) -> str:
     L += render_rest(rows)
     L += render_air(rows)
     L += render_compass(rows)
+    L += render_lever(rows)
     used = {}
     for r in rows:
         u = (r.get("baseline") or {}).get("used")

@@ -128,8 +128,10 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
     with clock.stage("identifiability"):
         air = air_data_calibration(problem.common)
         held_air = tuple(n for n in air if n == "out.pitot_airspeed.bias")
-        problem, x, a = identify(problem, x, fit, params + held_air, prep, method, mopts, o,
-                                 log.path)
+        # the GPS lever arm obeys the sensor parameters' rule: held at the configured value
+        lever = tuple(n for n in problem.common if n.startswith("gps_lever_"))
+        problem, x, a = identify(problem, x, fit, params + held_air + lever, prep, method,
+                                 mopts, o, log.path)
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
         free = [n for n in params if a.identifiable[n]]
         warnings += yaw_offset_warnings(problem, x, faults)

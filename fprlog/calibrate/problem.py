@@ -8,9 +8,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from fprlog.calibrate.gps_lever import configured_lever, lever_nominal
 from fprlog.calibrate.options import OUTPUTS
 from fprlog.errors import MissingStreamError
 from fprlog.model.joint import JointProblem
+from fprlog.model.parameters import GPS_LEVER_PARAMS
 from fprlog.model.problem import ATTITUDE_ERROR
 from fprlog.model.segment import (GPS_GROUP, VANE_CHANNELS, Segment, airspeed_channel,
                                   segment_from_prepared)
@@ -117,7 +119,10 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
                   earth_rotation: bool = True) -> JointProblem:
     """The joint problem over ``windows``: common sensor parameters, per-segment states.
 
-    Common: ``params``, ``gps_time_offset`` (unless given) and the air-data parameters
+    Common: ``params``, ``gps_time_offset`` (unless given), the GPS antenna's lever arm
+    ``gps_lever_x|y|z`` about the value the log configures
+    (:func:`fprlog.calibrate.gps_lever.configured_lever`; the identifiability rule holds the
+    axes the flight does not determine there) and the air-data parameters
     (:func:`air_data_params`: wind, airspeed-sensor and vane gains and biases). Per
     segment: the nine initial states and, with attitude, the roll, pitch and yaw offsets of the logged attitude
     (``out.roll.bias``, ``out.pitch.bias``, ``out.yaw.bias``): an EKF's attitude
@@ -153,6 +158,9 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
         common.append("gps_time_offset")
     else:
         fixed["gps_time_offset"] = float(gps_time_offset)
+    common += list(GPS_LEVER_PARAMS)
+    lever = lever_nominal(configured_lever(prep.log.params,
+                                           "px4" if prep.log.format == "ulog" else "ardupilot"))
     span = max(b for _, b in windows) - min(a for a, _ in windows) if windows else 0.0
     common += air_data_params(prep, outputs, span)
     local = ["out.roll.bias", "out.pitch.bias"] if "attitude" in outputs else []
@@ -161,7 +169,7 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
     elif local:
         local.append("out.yaw.bias")
     priors = {n: ATTITUDE_ERROR[n.split(".")[1]] for n in local}
-    return JointProblem(segs, common, local=local, fixed=fixed, priors=priors)
+    return JointProblem(segs, common, local=local, fixed=fixed, priors=priors, nominal=lever)
 
 
 def _with_climb_rate(seg: Segment, span_s: float = 5.0) -> Segment:

@@ -40,6 +40,11 @@ Top-level keys (all present; ``ukf`` and ``onboard`` may be null):
                    autopilot parameter that carries them, the wind, the vanes
                    (:func:`fprlog.calibrate.air_data.air_data_block`), or null
                    without airspeed or vanes in the fit
+``gps_lever``      the GPS antenna's position relative to the IMU (m, body axes): the
+                   configured one (the log's GPS_POS1_* / GPS1_POS_* less INS_POS1_*,
+                   PX4 EKF2_GPS_POS_* less EKF2_IMU_POS_*) and per axis configured,
+                   estimate, sigma, identifiable, held, reason
+                   (:func:`fprlog.calibrate.gps_lever.gps_lever_block`)
 ``magnetometer``   one entry per compass calibrated
                    (:mod:`fprlog.calibrate.compass`): instance, source, samples,
                    load, attitude, reference_field (WMM, declination,
@@ -76,7 +81,8 @@ SCHEMA = "fprlog.calibration/1"
 TOP_LEVEL_KEYS = ("schema", "fprlog_version", "log", "segments", "method", "parameters", "ukf",
                   "onboard", "fit", "warnings", "timing")
 #: keys a report may have beyond TOP_LEVEL_KEYS (added in version 0.1: older reports lack them)
-OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data", "magnetometer")
+OPTIONAL_KEYS = ("measurements", "error_model", "references", "air_data", "magnetometer",
+                 "gps_lever")
 _UNITS = {"gyro_bias": "rad/s", "accel_bias": "m/s^2", "gyro_gain": "1", "accel_gain": "1",
           "gyro_drift": "rad/s/s"}
 _NUISANCE = {"gps_time_offset": "s", "wind_n": "m/s", "wind_e": "m/s", "wind_d": "m/s"}
@@ -245,6 +251,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "references": {"rest": rest_json},
         "air_data": air,
         "magnetometer": compass or None,
+        "gps_lever": _gps_lever(log, problem, x, assessment),
         "error_model": [{"channel": lv.name, "scale_of_prior": lv.scale,
                          "variance_factor": lv.estimate, "variance_factor_sd": lv.sd}
                         for lv in getattr(assessment, "error_levels", [])],
@@ -300,6 +307,15 @@ def log_damage_notes(log) -> list[str]:
     words = ("truncat", "ends inside", "index ends", "bad bytes", "could not be unpacked",
              "not a record", "corrupt")
     return [n for n in getattr(log, "notes", []) or [] if any(w in n.lower() for w in words)]
+
+
+def _gps_lever(log, problem, x, assessment) -> dict[str, Any]:
+    """The ``gps_lever`` block (:func:`fprlog.calibrate.gps_lever.gps_lever_block`)."""
+    from fprlog.calibrate.gps_lever import configured_lever, gps_lever_block
+
+    conf = configured_lever(log.params, "px4" if log.format == "ulog" else "ardupilot")
+    return gps_lever_block(conf, problem.full_parameters(x), assessment,
+                           list(problem.param_names))
 
 
 def _reject() -> float:

@@ -83,7 +83,8 @@ def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
     instance = imu_instance(result) if imu is None else imu
     export = plan_export(result["parameters"], flog.params, ap, instance,
                          air_data=result.get("air_data"),
-                         magnetometer=result.get("magnetometer"))
+                         magnetometer=result.get("magnetometer"),
+                         gps_lever=result.get("gps_lever"))
     return format_params(export, _flight_info(result, flog))
 
 

@@ -27,7 +27,8 @@ SECTIONS = (
     ("Flight", ["engine", "profile", "aircraft", "turbulence", "seed", "duration", "wind",
                 "rest_s"]),
     ("IMU", ["noise", "imu_rate", "errors", "error_ranges", "bias_drift", "gyro_bias_ramp"]),
-    ("GPS, attitude and air data", ["gps_rate", "att_rate", "gps_latency", "aux_noise",
+    ("GPS, attitude and air data", ["gps_rate", "att_rate", "gps_latency", "gps_lever",
+                                    "gps_lever_undeclared", "aux_noise",
                                     "pressure_scale", "offset_pa", "noise_pa", "vanes"]),
     ("Output", ["fmt", "imu_message"]),
 )
@@ -68,6 +69,13 @@ def _ramp(ctx, param, value: str | None):
 
 def _vec3(ctx, param, value: str | None):
     parts = _floats(value, (3,), "X,Y,Z in mGauss")
+    if parts is not None and not all(abs(v) < float("inf") for v in parts):
+        raise click.BadParameter(f"expected finite values, got {value!r}")
+    return parts
+
+
+def _lever(ctx, param, value: str | None):
+    parts = _floats(value, (3,), "X,Y,Z in m (body forward, right, down)")
     if parts is not None and not all(abs(v) < float("inf") for v in parts):
         raise click.BadParameter(f"expected finite values, got {value!r}")
     return parts
@@ -204,6 +212,12 @@ def _finite(ctx, param, value):
 @click.option("--gyro-bias-ramp", default=None, callback=_ramp, metavar="X,Y,Z",
               help="Linear gyro-bias change over the log, rad/s per s per axis (zero at "
                    "the flight's start) [default: 0].")
+@click.option("--gps-lever", default=None, callback=_lever, metavar="X,Y,Z",
+              help="The GPS antenna's hidden position relative to the IMU, m (body forward, "
+                   "right, down): the GPS measures the antenna [default: 0,0,0].")
+@click.option("--gps-lever-undeclared", is_flag=True,
+              help="Leave that offset out of the log's parameters (GPS_POS1_X|Y|Z, PX4 "
+                   "EKF2_GPS_POS_X|Y|Z): the autopilot was not told.")
 @click.option("--no-compass", "no_compass", is_flag=True,
               help="Fit no magnetometer (the tlog's compass fields then hold the error-free "
                    "field, as before compasses were simulated).")
@@ -232,7 +246,7 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              turbulence: str | None, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
              pressure_scale, offset_pa, noise_pa, vanes, rest_s, gyro_bias_ramp,
-             no_compass, compass_errors, compass_hard_iron, compass_soft_iron, compass_motor,
+             gps_lever, gps_lever_undeclared, no_compass, compass_errors, compass_hard_iron, compass_soft_iron, compass_motor,
              compass_noise, compass_in_effect, imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import AirspeedNoise, GpsNoise
@@ -262,6 +276,8 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
         extra["rest_s"] = rest_s
     if gyro_bias_ramp is not None:
         extra["gyro_bias_ramp"] = gyro_bias_ramp
+    if gps_lever is not None:
+        extra.update(gps_lever=gps_lever, gps_lever_declared=not gps_lever_undeclared)
     pitot = {k: v for k, v in (("pressure_scale", pressure_scale), ("offset_pa", offset_pa))
              if v is not None}
     extra["pitot"] = pitot or "random"
@@ -321,6 +337,11 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
         click.echo(f"pitot: hidden pressure scale {pit['pressure_scale']:.4f} (indicated "
                    f"airspeed x {pit['airspeed_scale']:.4f}), offset {pit['offset_pa']:+.2f} Pa"
                    + (", vanes with hidden biases and scales" if t["air_data"]["vanes"] else ""))
+    if t.get("gps_lever_m") is not None:
+        click.echo("GPS antenna: hidden offset " + _vec_text(t["gps_lever_m"], "{:.3f}")
+                   + " m from the IMU (body x, y, z), "
+                   + ("declared in" if t["gps_lever_declared"] else "left out of")
+                   + " the log's parameters")
     mag = t.get("mag")
     if mag is not None:
         click.echo("compass: hidden hard iron " + _vec_text(mag["b_mgauss"]) + " mGauss, soft "

@@ -88,6 +88,10 @@ class JointProblem(BatchedMethods):
         without a prior that pair is a flat valley the fit wanders along to the bounds.
         Prior rows belong to no output slice, keep weight 1 and are marked in
         ``prior_rows``.
+    nominal : dict of str -> float, optional
+        Nominal values (and the centre of the bounds) of common parameters other than the
+        defaults (:class:`fprlog.model.problem.OutputErrorProblem`): the configured GPS
+        lever arm ``gps_lever_x|y|z``.
     central_steps : bool
         The Jacobian the optimizer's steps use (:meth:`jacobian_blocks`,
         :meth:`jacobian`): central differences (default, 1e-8 of a column or better where
@@ -115,7 +119,8 @@ class JointProblem(BatchedMethods):
                  time_offset_max: float = 0.5, ranges: str = "mems",
                  problems: list[OutputErrorProblem] | None = None,
                  priors: dict[str, float] | None = None,
-                 central_steps: bool = False) -> None:
+                 central_steps: bool = False,
+                 nominal: dict[str, float] | None = None) -> None:
         self.common = list(common)
         self.central_steps = bool(central_steps)
         self.priors = dict(priors or {})
@@ -133,7 +138,8 @@ class JointProblem(BatchedMethods):
             epoch = (0.5 * (min(float(g.t[0]) for g in segments)
                             + max(float(g.t[-1]) for g in segments)) if segments else 0.0)
             problems = [OutputErrorProblem(seg, estimate=estimate, ranges=ranges,
-                                           time_offset_max=time_offset_max, wind_epoch=epoch)
+                                           time_offset_max=time_offset_max, wind_epoch=epoch,
+                                           nominal=nominal)
                         for seg in segments]
         self.problems = [p.with_free(seg_free, self.fixed) for p in problems]
         self._layout()

@@ -35,8 +35,19 @@ measurement times come from the cubic Hermite interpolant of the state between
 the two neighbouring IMU samples, built from the states and their derivatives at
 both ends (4th order, no rounding to the nearest sample).
 
-Two passes per trajectory: the integration stores the state at every measurement
-time; a second pass turns those states into outputs one channel at a time, in
+GPS outputs are those of the antenna, at ``r`` (m, body axes) from the IMU
+(Groves, *Principles of GNSS, Inertial, and Multisensor Integrated Navigation
+Systems*, 2nd ed., 2013, sec. 14.1.5 and eqs. 14.19-14.20; the lever arm):
+
+    p_ant = p + C r,    v_ant = v_n + C (omega_eb x r)
+
+with ``omega_eb`` the corrected body rate relative to the Earth-fixed frame at the
+measurement time (quadratic through the corrected gyro at the interval's ends and
+midpoint); ground speed and course are those of ``v_ant``, and a body-velocity channel
+in the GPS group is ``v_b + omega_eb x r``. Other groups see the IMU's point.
+
+Two passes per trajectory: the integration stores the state (and the body rate) at
+every measurement time; a second pass turns those states into outputs one channel at a time, in
 straight loops over the samples that LLVM vectorises (the attitude and air-data
 angles use a branch-free atan2, :func:`_atan2_real`). Compiled with numpy's error
 model, so that a division is not guarded by a zero test (which stops vectorisation).
@@ -197,10 +208,32 @@ def _hermite(x0, f0, x1, f1, s, h):
 
 
 @_numba_njit
-def _store(S, k, x):
-    """Column ``k`` of the state table ``S`` (10, E) from the state tuple ``x``."""
+def _store(S, k, x, w):
+    """Column ``k`` of the state table ``S`` (13, E) from the state tuple ``x`` and the
+    body rate ``w`` (3-tuple, rad/s)."""
     S[0, k], S[1, k], S[2, k], S[3, k], S[4, k] = x[0], x[1], x[2], x[3], x[4]
     S[5, k], S[6, k], S[7, k], S[8, k], S[9, k] = x[5], x[6], x[7], x[8], x[9]
+    S[10, k], S[11, k], S[12, k] = w[0], w[1], w[2]
+
+
+@_numba_njit
+def _rate_at(nav, u0, um_, u1, s, x, on, oe, od):
+    """Corrected body rate relative to the Earth-fixed frame (rad/s) at fraction ``s`` of
+    an IMU interval: the quadratic through the corrected gyro at its start ``u0``,
+    midpoint ``um_`` and end ``u1``, less ``C^T omega_ie`` (navigation form) at the
+    interpolated state ``x``."""
+    a0 = (2.0 * s - 1.0) * (s - 1.0)
+    am = 4.0 * s * (1.0 - s)
+    a1 = s * (2.0 * s - 1.0)
+    wx = a0 * u0[0] + am * um_[0] + a1 * u1[0]
+    wy = a0 * u0[1] + am * um_[1] + a1 * u1[1]
+    wz = a0 * u0[2] + am * um_[2] + a1 * u1[2]
+    if nav:
+        c = _rotation(x[3], x[4], x[5], x[6])
+        wx = wx - (c[0] * on + c[3] * oe + c[6] * od)
+        wy = wy - (c[1] * on + c[4] * oe + c[7] * od)
+        wz = wz - (c[2] * on + c[5] * oe + c[8] * od)
+    return (wx, wy, wz)
 
 
 @_numba_njit
@@ -230,6 +263,19 @@ def _velocities(nav, v0, v1, v2, c):
 
 
 @_numba_njit
+def _antenna_velocities(nav, v0, v1, v2, c, w0, w1, w2, lx, ly, lz):
+    """:func:`_velocities` of the point at ``l`` (m, body axes) from the IMU: body
+    velocity plus ``omega x l`` for the body rate ``w`` (rad/s), NED velocity plus
+    ``C (omega x l)``."""
+    v = _velocities(nav, v0, v1, v2, c)
+    bx = w1 * lz - w2 * ly
+    by = w2 * lx - w0 * lz
+    bz = w0 * ly - w1 * lx
+    return (v[0] + c[0] * bx + c[1] * by + c[2] * bz, v[1] + c[3] * bx + c[4] * by + c[5] * bz,
+            v[2] + c[6] * bx + c[7] * by + c[8] * bz, v[3] + bx, v[4] + by, v[5] + bz)
+
+
+@_numba_njit
 def _air(nav, v0, v1, v2, qw, qx, qy, qz, wn, we, wd):
     """Air-relative body velocity ``(u, v, w)`` for NED wind ``wn we wd`` (m/s)."""
     c = _rotation(qw, qx, qy, qz)
@@ -240,15 +286,19 @@ def _air(nav, v0, v1, v2, qw, qx, qy, qz, wn, we, wd):
 
 
 @_numba_njit
-def _channel_values(code, nav, S, k0, n, r, wn, we, wd):
+def _channel_values(code, nav, S, k0, n, r, wn, we, wd, lx, ly, lz):
     """Model values of output channel ``code`` (see :mod:`fprlog.model.channels`) at the
-    stored states ``S[:, k0:k0+n]`` into ``r[:n]``; one straight loop per channel."""
+    stored states ``S[:, k0:k0+n]`` into ``r[:n]``; one straight loop per channel. The
+    position and velocity channels are those of the point at ``lx ly lz`` (m, body axes)
+    from the IMU (the GPS antenna; zeros for the IMU's own point)."""
     s0, s1, s2 = S[0, k0:k0 + n], S[1, k0:k0 + n], S[2, k0:k0 + n]
     qw, qx, qy, qz = S[3, k0:k0 + n], S[4, k0:k0 + n], S[5, k0:k0 + n], S[6, k0:k0 + n]
+    w0, w1, w2 = S[10, k0:k0 + n], S[11, k0:k0 + n], S[12, k0:k0 + n]
     if code <= 2:
         p = S[7 + code, k0:k0 + n]
         for j in range(n):
-            r[j] = p[j]
+            c = _rotation(qw[j], qx[j], qy[j], qz[j])
+            r[j] = p[j] + (c[3 * code] * lx + c[3 * code + 1] * ly + c[3 * code + 2] * lz)
     elif code == 9:
         for j in range(n):
             c = _rotation(qw[j], qx[j], qy[j], qz[j])
@@ -269,14 +319,19 @@ def _channel_values(code, nav, S, k0, n, r, wn, we, wd):
         m = code - 3 if code <= 5 else code - 11
         for j in range(n):
             c = _rotation(qw[j], qx[j], qy[j], qz[j])
-            r[j] = _velocities(nav, s0[j], s1[j], s2[j], c)[m]
+            r[j] = _antenna_velocities(nav, s0[j], s1[j], s2[j], c, w0[j], w1[j], w2[j],
+                                       lx, ly, lz)[m]
     elif code == 12:
         for j in range(n):
-            v = _velocities(nav, s0[j], s1[j], s2[j], _rotation(qw[j], qx[j], qy[j], qz[j]))
+            v = _antenna_velocities(nav, s0[j], s1[j], s2[j],
+                                    _rotation(qw[j], qx[j], qy[j], qz[j]), w0[j], w1[j], w2[j],
+                                    lx, ly, lz)
             r[j] = np.sqrt(v[0] * v[0] + v[1] * v[1])
     elif code == 13:
         for j in range(n):
-            v = _velocities(nav, s0[j], s1[j], s2[j], _rotation(qw[j], qx[j], qy[j], qz[j]))
+            v = _antenna_velocities(nav, s0[j], s1[j], s2[j],
+                                    _rotation(qw[j], qx[j], qy[j], qz[j]), w0[j], w1[j], w2[j],
+                                    lx, ly, lz)
             r[j] = _atan2_real(v[1], v[0])
     elif code == 6:
         for j in range(n):
@@ -322,7 +377,7 @@ def _corrected(um, row, ig, cg):
             um[row, 3] * ig[3] + cg[3], um[row, 4] * ig[4] + cg[4], um[row, 5] * ig[5] + cg[5])
 
 
-def _sweep(t, um, umid, earth, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
+def _sweep(t, um, umid, earth, nav, imu, x0, wind, lever, dt, grp_start, grp_gps, ev_t,
            grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R):
     """Simulate ``B`` parameter sets over one segment and write weighted residuals.
 
@@ -346,12 +401,16 @@ def _sweep(t, um, umid, earth, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_
         Initial states.
     wind : (B, 3) float64
         Constant NED wind (m/s) for the air-data outputs.
+    lever : (B, 3) float64
+        GPS antenna position relative to the IMU (m, body axes) for the GPS groups'
+        position and velocity outputs.
     dt : (B,) float64
-        Time offset (s) subtracted from the times of groups with ``grp_shift``.
+        Time offset (s) subtracted from the times of the GPS groups.
     grp_start : (G+1,) int64
         Event ranges of each measurement group in ``ev_t``.
-    grp_shift : (G,) bool
-        Whether the group's times are shifted by ``dt``.
+    grp_gps : (G,) bool
+        Whether the group is a GPS one: its times shifted by ``dt``, its outputs those
+        of the antenna at ``lever``.
     ev_t : (E,) float64
         Measurement times, sorted within each group.
     grp_chan_start : (G+1,) int64
@@ -367,13 +426,13 @@ def _sweep(t, um, umid, earth, nav, imu, x0, wind, dt, grp_start, grp_shift, ev_
         channels wrapped to [-pi, pi).
     """
     for b in range(imu.shape[0]):
-        _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
-                    grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
+        _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, lever, dt, grp_start, grp_gps,
+                    ev_t, grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R)
 
 
 @_numba_njit
-def _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_shift, ev_t,
-                grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R):
+def _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, lever, dt, grp_start, grp_gps,
+                ev_t, grp_chan_start, chan_code, chan_row0, outk, outd, ymeas, wts, R):
     """One parameter set ``b`` of :func:`_sweep`."""
     n = t.size
     n_groups = grp_start.size - 1
@@ -389,9 +448,10 @@ def _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_sh
         u = _corrected(um, 0, ig, cg)
         f = _deriv(nav, x, u[0], u[1], u[2], u[3], u[4], u[5], g, on, oe, od)
         ptr = grp_start[:-1].copy()
-        S = np.empty((10, ev_t.size), dtype=R.dtype)
+        S = np.empty((13, ev_t.size), dtype=R.dtype)
         for i in range(n - 1):
             h = t[i + 1] - t[i]
+            u0 = u
             um_ = _corrected(umid, i, ig, cg)
             k2 = _deriv(nav, _axpy(x, 0.5 * h, f), um_[0], um_[1], um_[2], um_[3], um_[4],
                         um_[5], g, on, oe, od)
@@ -403,26 +463,30 @@ def _trajectory(nav, b, t, um, umid, earth, imu, x0, wind, dt, grp_start, grp_sh
             fn = _deriv(nav, xn, u[0], u[1], u[2], u[3], u[4], u[5], g, on, oe, od)
             last = i == n - 2
             for grp in range(n_groups):
-                shift = dt[b] if grp_shift[grp] else 0.0 * dt[b]
+                shift = dt[b] if grp_gps[grp] else 0.0 * dt[b]
                 while ptr[grp] < grp_start[grp + 1]:
                     te = ev_t[ptr[grp]] - shift
                     if te > t[i + 1] and not last:
                         break
+                    s = (te - t[i]) * (1.0 / h)
                     if te == t[i + 1]:
                         xs = xn
+                        s = 1.0
                     else:
-                        xs = _hermite(x, f, xn, fn, (te - t[i]) * (1.0 / h), h)
-                    _store(S, ptr[grp], xs)
+                        xs = _hermite(x, f, xn, fn, s, h)
+                    _store(S, ptr[grp], xs, _rate_at(nav, u0, um_, u, s, xs, on, oe, od))
                     ptr[grp] += 1
             x = xn
             f = fn
         for grp in range(n_groups):
             k0 = grp_start[grp]
             n_ev = grp_start[grp + 1] - k0
+            on_gps = 1.0 if grp_gps[grp] else 0.0
+            lx, ly, lz = on_gps * lever[b, 0], on_gps * lever[b, 1], on_gps * lever[b, 2]
             for c in range(grp_chan_start[grp], grp_chan_start[grp + 1]):
                 r0 = chan_row0[c]
                 rc = R[b, r0:r0 + n_ev]
-                _channel_values(chan_code[c], nav, S, k0, n_ev, rc, wn, we, wd)
+                _channel_values(chan_code[c], nav, S, k0, n_ev, rc, wn, we, wd, lx, ly, lz)
                 _finish_channel(chan_code[c], rc, n_ev, ymeas[r0:r0 + n_ev], wts[r0:r0 + n_ev],
                                 outk[b, c], outd[b, c])
 
@@ -433,9 +497,9 @@ sweep = _cached_njit(nogil=True, error_model="numpy")(_sweep)
 _F1, _F2 = _t.float64[::1], _t.float64[:, ::1]
 _I1 = _t.int64[::1]
 #: the one signature :func:`sweep` is compiled for: C-contiguous float64 arrays, int64
-#: index arrays, a boolean form flag and a boolean array of shifted groups
-SIGNATURE = (_F1, _F2, _F2, _F1, _t.boolean, _F2, _F2, _F2, _F1, _I1, _t.boolean[::1], _F1, _I1,
-             _I1, _I1, _F2, _F2, _F1, _F1, _F2)
+#: index arrays, a boolean form flag and a boolean array of the GPS groups
+SIGNATURE = (_F1, _F2, _F2, _F1, _t.boolean, _F2, _F2, _F2, _F2, _F1, _I1, _t.boolean[::1], _F1,
+             _I1, _I1, _I1, _F2, _F2, _F1, _F1, _F2)
 
 
 def sweep_is_cached() -> bool:

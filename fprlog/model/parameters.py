@@ -7,7 +7,8 @@ Parameter names follow ARCHITECTURE.md: the 12 IMU parameters
 ``gyro_bias_x|y|z`` (rad/s), ``gyro_gain_x|y|z`` (1), ``accel_bias_x|y|z``
 (m/s^2), ``accel_gain_x|y|z`` (1); nuisance parameters get prefixes:
 ``gps_time_offset`` (s), ``wind_n|e|d`` (m/s), its drift ``wind_n_rate``, ``wind_e_rate``
-(m/s^2), ``out.<channel>.gain`` /
+(m/s^2), the GPS antenna's position relative to the IMU ``gps_lever_x|y|z`` (m, body
+axes), ``out.<channel>.gain`` /
 ``out.<channel>.bias`` and per-segment initial states ``seg<k>.<state>``.
 """
 
@@ -21,6 +22,8 @@ from fprlog.model.channels import CHANNEL_UNITS
 
 __all__ = [
     "IMU_PARAMS",
+    "GPS_LEVER_PARAMS",
+    "GPS_LEVER_HALF",
     "BIASES",
     "InstrumentRanges",
     "STUDY_RANGES",
@@ -36,6 +39,8 @@ _AX = ("x", "y", "z")
 #: the 12 IMU parameters in the kernel's order
 IMU_PARAMS = tuple(f"{kind}_{a}" for kind in ("gyro_bias", "gyro_gain", "accel_bias",
                                                "accel_gain") for a in _AX)
+#: the GPS antenna's position relative to the IMU (m, body x y z): the lever arm
+GPS_LEVER_PARAMS = ("gps_lever_x", "gps_lever_y", "gps_lever_z")
 #: the six biases (the study's theta1, eq. 3.9; :mod:`fprlog.bench.scenarios` keeps that name)
 BIASES = ("gyro_bias_x", "gyro_bias_y", "gyro_bias_z",
           "accel_bias_x", "accel_bias_y", "accel_bias_z")
@@ -121,6 +126,11 @@ _WIND_RATE_HALF = 0.01
 #: 5 Pa at the default ratio (m^2/s^2)
 _PITOT_GAIN_HALF = 0.4
 _PITOT_BIAS_HALF = 10.0
+#: half-width (m) of a GPS lever arm's bounds about the configured value: an antenna is
+#: placed within tens of centimetres of the flight controller on small airframes, and a
+#: misconfigured offset (a sign, cm for m) is off by about as much; the identifiability
+#: rule's range (a lever arm is identifiable when its 1-sigma is at most a tenth of this)
+GPS_LEVER_HALF = 0.5
 
 
 def nuisance_spec(kind: str, name: str, nominal: float, *, time_offset_max: float = 0.5,
@@ -129,13 +139,13 @@ def nuisance_spec(kind: str, name: str, nominal: float, *, time_offset_max: floa
 
     Parameters
     ----------
-    kind : {"state", "out_gain", "out_bias", "time_offset", "wind", "wind_rate"}
+    kind : {"state", "out_gain", "out_bias", "time_offset", "wind", "wind_rate", "gps_lever"}
         The family.
     name : str
         Full parameter name (e.g. ``seg0.vel_n``, ``out.yaw.bias``).
     nominal : float
         Nominal value (the initial state taken from the data, 1 or 0 for
-        output gains and biases, 0 for time offset and wind).
+        output gains and biases, 0 for time offset and wind, the configured lever arm).
     time_offset_max, wind_max : float
         Bound half-widths (s, m/s).
     """
@@ -159,6 +169,8 @@ def nuisance_spec(kind: str, name: str, nominal: float, *, time_offset_max: floa
         unit, half = "m/s", wind_max
     elif kind == "wind_rate":
         unit, half = "m/s^2", _WIND_RATE_HALF
+    elif kind == "gps_lever":
+        unit, half = "m", GPS_LEVER_HALF
     else:
         raise ValueError(f"unknown parameter kind {kind!r}")
     return ParameterSpec(name, float(nominal), float(nominal) - half, float(nominal) + half,

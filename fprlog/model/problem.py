@@ -23,8 +23,9 @@ import numpy as np
 
 from fprlog.model.channels import CHANNELS, estimate_noise_sigma
 from fprlog.model.kernels import midpoint_weights, sweep
-from fprlog.model.parameters import (IMU_PARAMS, RANGE_PRESETS, InstrumentRanges,
-                                     ParameterSpec, imu_spec, nuisance_spec, state_names)
+from fprlog.model.parameters import (GPS_LEVER_PARAMS, IMU_PARAMS, RANGE_PRESETS,
+                                     InstrumentRanges, ParameterSpec, imu_spec, nuisance_spec,
+                                     state_names)
 from fprlog.model.segment import GPS_GROUP, Segment
 from fprlog.model.uncertainty import Covariance, ErrorModel, MarkovError, parameter_covariance
 from fprlog.noise import white_noise_sigma
@@ -74,21 +75,21 @@ class _SegmentData:
         self.umid = np.ascontiguousarray(np.einsum("ij,ijk->ik", w, self.um[idx]))
         self.gravity = float(seg.gravity)
         self.earth = np.array([self.gravity, *seg.earth_rate_ned])
-        ev_t, grp_start, grp_shift, grp_chan = [], [0], [], [0]
+        ev_t, grp_start, grp_gps, grp_chan = [], [0], [], [0]
         self.channels: list[tuple[str, np.ndarray, object]] = []  # (name, values, sigma)
         self.group_of_channel: list[str] = []
         self.chan_time: list[np.ndarray] = []
         codes, rows0 = [], []
         row = row0
         for grp in seg.groups:
-            shifted = grp.name == GPS_GROUP
-            margin = shift_margin if shifted else 0.0
+            gps = grp.name == GPS_GROUP
+            margin = shift_margin if gps else 0.0
             g = grp.window(seg.t[0] + margin, seg.t[-1] - margin)
             if g.time.size == 0:
                 continue
             ev_t.append(g.time)
             grp_start.append(grp_start[-1] + g.time.size)
-            grp_shift.append(shifted)
+            grp_gps.append(gps)
             for ch in g.channels:
                 codes.append(CHANNELS[ch][0])
                 rows0.append(row)
@@ -99,7 +100,7 @@ class _SegmentData:
             grp_chan.append(grp_chan[-1] + len(g.channels))
         self.ev_t = np.concatenate(ev_t) if ev_t else np.zeros(0)
         self.grp_start = np.array(grp_start, dtype=np.int64)
-        self.grp_shift = np.array(grp_shift, dtype=np.bool_)
+        self.grp_gps = np.array(grp_gps, dtype=np.bool_)
         self.grp_chan_start = np.array(grp_chan, dtype=np.int64)
         self.chan_code = np.array(codes, dtype=np.int64)
         self.chan_row0 = np.array(rows0, dtype=np.int64)
@@ -118,9 +119,9 @@ class _Run:
 
     def __call__(self) -> None:
         sd = self.sd
-        imu, x0, wind, dt, outk, outd = self.args
-        sweep(sd.t, sd.um, sd.umid, sd.earth, self.nav, imu, x0, wind, dt, sd.grp_start,
-              sd.grp_shift, sd.ev_t, sd.grp_chan_start, sd.chan_code, sd.chan_row0, outk, outd,
+        imu, x0, wind, lever, dt, outk, outd = self.args
+        sweep(sd.t, sd.um, sd.umid, sd.earth, self.nav, imu, x0, wind, lever, dt, sd.grp_start,
+              sd.grp_gps, sd.ev_t, sd.grp_chan_start, sd.chan_code, sd.chan_row0, outk, outd,
               self.ymeas, self.wts, self.R)
 
 
@@ -227,6 +228,7 @@ class OutputErrorProblem(BatchedMethods):
                                    time_offset_max=time_offset_max))
         specs += [nuisance_spec("wind", f"wind_{a}", 0.0) for a in "ned"]
         specs += [nuisance_spec("wind_rate", f"wind_{a}_rate", 0.0) for a in "ne"]
+        specs += [nuisance_spec("gps_lever", name, 0.0) for name in GPS_LEVER_PARAMS]
         chans = list(dict.fromkeys(ch for sd in self._segs for ch, _, _ in sd.channels))
         for ch in chans:
             specs.append(nuisance_spec("out_gain", f"out.{ch}.gain", 1.0))
@@ -250,6 +252,7 @@ class OutputErrorProblem(BatchedMethods):
         self._i_dt = self._index["gps_time_offset"]
         self._i_wind = [self._index[f"wind_{a}"] for a in "ned"]
         self._i_wind_rate = [self._index[f"wind_{a}_rate"] for a in "ne"]
+        self._i_lever = [self._index[n] for n in GPS_LEVER_PARAMS]
         for sd in self._segs:
             sd.gain_idx = np.array([self._index[f"out.{ch}.gain"] for ch, _, _ in sd.channels],
                                    dtype=np.int64)
@@ -387,6 +390,7 @@ class OutputErrorProblem(BatchedMethods):
         wind = P[:, self._i_wind].copy()
         wind[:, :2] += P[:, self._i_wind_rate] * (0.5 * (sd.t[0] + sd.t[-1]) - self.wind_epoch)
         args = [np.ascontiguousarray(P[:, :12]), self._initial_states(P, sd), wind,
+                np.ascontiguousarray(P[:, self._i_lever]),
                 np.ascontiguousarray(P[:, self._i_dt]), np.ascontiguousarray(P[:, sd.gain_idx]),
                 np.ascontiguousarray(P[:, sd.bias_idx])]
         return _Run(sd, self.nav, args, ymeas, wts, R)

@@ -27,6 +27,7 @@ from typing import Any, Mapping
 from fprlog.calibrate.result import Histories
 from fprlog.report import plots
 from fprlog.report.rows.air_data import air_data_card, air_data_info, air_data_rows
+from fprlog.report.rows.gps_lever import gps_lever_info, gps_lever_rows
 from fprlog.report.rows.parameters import (fit_rows, nuisance_rows, parameter_rows, rest_lines,
                                            split_warnings)
 from fprlog.report.rows.segments import excitation_table, output_captions, segment_rows
@@ -109,5 +110,6 @@ def render_html(result: Mapping[str, Any], histories: Histories, *,
         "onboard_source": (result.get("onboard") or {}).get("source"),
         "section_ids": SECTION_IDS, "rest": rest_lines(result), "air": _air(result, histories),
         "compass": compass_section(result, histories),
+        "lever": gps_lever_rows(result), "lever_info": gps_lever_info(result),
     }
     return template_environment(True).get_template("report.html.j2").render(**ctx)

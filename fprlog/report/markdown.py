@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from fprlog.report.rows.air_data import air_data_info, air_data_rows
+from fprlog.report.rows.gps_lever import gps_lever_info, gps_lever_rows
 from fprlog.report.rows.parameters import (fit_rows, fly_hint, parameter_rows, rest_lines,
                                            split_warnings)
 from fprlog.report.rows.segments import segment_rows
@@ -39,4 +40,5 @@ def render_markdown(result: Mapping[str, Any], *, html_link: str | None = None) 
         method=str(method.get("name", method) if isinstance(method, Mapping) else method),
         version=str(result.get("fprlog_version", "?")), html_link=html_link,
         rest=rest_lines(result), air=air_data_rows(result), air_info=air_data_info(result),
-        compass=compass_tables(result))
+        compass=compass_tables(result), lever=gps_lever_rows(result),
+        lever_info=gps_lever_info(result))

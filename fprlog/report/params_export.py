@@ -56,6 +56,13 @@ header says what to set instead, ``ARSPD_RATIO = ratio in use / s`` with ArduPil
 default :data:`ARSPD_RATIO_DEFAULT` worked out, and for PX4 ``ASPD_SCALE_1 = old /
 sqrt(s)`` where the airspeed was logged after a scale (with PX4's default 1).
 
+The GPS antenna's lever arm (:mod:`fprlog.calibrate.gps_lever`, the report's
+``gps_lever``): the antenna relative to the IMU, so the antenna's position parameter is
+``new GPS_POS = IMU_POS + lever`` (ArduPilot ``GPS_POS1_X|Y|Z`` or, where the log uses
+the 4.6 names, ``GPS1_POS_X|Y|Z``, less ``INS_POS1_*``; PX4 ``EKF2_GPS_POS_X|Y|Z`` less
+``EKF2_IMU_POS_*``), written for the identifiable axes and as comments (the configured
+value kept) for the others.
+
 ArduPilot re-measures the gyro offsets at every boot unless ``INS_GYR_CAL`` is 0
 (default 1, "start-up only"; ``AP_InertialSensor::init``), so new ``INS_GYROFFS``
 values would be replaced at the next boot: they are written as comments
@@ -429,7 +436,8 @@ def _gyro_offsets_note(params: Mapping[str, float], names: tuple[str, ...]) -> t
 def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str, float],
                 autopilot: str, instance: int = 0, *,
                 air_data: Mapping[str, Any] | None = None,
-                magnetometer: list | None = None) -> ParamsExport:
+                magnetometer: list | None = None,
+                gps_lever: Mapping[str, Any] | None = None) -> ParamsExport:
     """Fold the estimates into the calibration in effect: the parameters to write.
 
     Parameters
@@ -448,6 +456,9 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
     magnetometer : list, optional
         The report's ``magnetometer``: each compass's parameters
         (:func:`fprlog.report.magnetometer.compass_export`).
+    gps_lever : mapping, optional
+        The report's ``gps_lever``: the antenna's position parameters
+        (:func:`_lever_export`).
 
     Returns
     -------
@@ -507,6 +518,9 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
     from fprlog.report.magnetometer import compass_export
     mag_values, mag_lines = compass_export(magnetometer, autopilot)
     values.update(mag_values)
+    lever_values, lever_commented, lever_lines = _lever_export(gps_lever, params, autopilot)
+    values.update(lever_values)
+    commented.update(lever_commented)
     if not values and not commented:
         raise CalibrationExportError("no identifiable gyro or accelerometer bias, "
                                      "accelerometer gain or airspeed ratio in the estimate: "
@@ -523,7 +537,42 @@ def plan_export(parameters: Mapping[str, Mapping[str, Any]], params: Mapping[str
                      "offsets and is left unchanged")
     est = {k: dict(v) for k, v in parameters.items() if k[:-2] in
            ("gyro_bias", "gyro_gain", "accel_bias", "accel_gain")}
-    return ParamsExport(old, new, values, skipped, est, notes + mag_lines, air_lines, commented)
+    return ParamsExport(old, new, values, skipped, est, notes + mag_lines + lever_lines,
+                        air_lines, commented)
+
+
+def _lever_export(gps_lever: Mapping[str, Any] | None, params: Mapping[str, float],
+                  autopilot: str) -> tuple[dict[str, float], dict[str, float], list[str]]:
+    """The GPS antenna's position parameters from the report's ``gps_lever``: those to
+    write (identifiable axes, ``IMU_POS + estimate``), those written as comments (the
+    others, at the configured value) and the header lines."""
+    if not gps_lever:
+        return {}, {}, []
+    conf = gps_lever.get("configured") or {}
+    if autopilot.lower() == "px4":
+        gps_names = [f"EKF2_GPS_POS_{a}" for a in "XYZ"]
+        imu_names = [f"EKF2_IMU_POS_{a}" for a in "XYZ"]
+    else:
+        gps_names = (list(conf.get("gps_params") or [])
+                     or [f"GPS_POS1_{a}" for a in "XYZ"])
+        imu_names = [f"INS_POS1_{a}" for a in "XYZ"]
+    values: dict[str, float] = {}
+    commented: dict[str, float] = {}
+    lines = ["GPS antenna relative to the IMU (m, body axes), configured -> estimated:"]
+    for a, gname, iname in zip("xyz", gps_names, imu_names):
+        p = gps_lever["parameters"][f"gps_lever_{a}"]
+        imu_pos = float(params.get(iname, 0.0))
+        if p.get("identifiable") and p.get("estimate") is not None:
+            values[gname] = imu_pos + float(p["estimate"])
+            lines.append(f"  gps_lever_{a} = {_fmt(p['configured'])} -> {_fmt(p['estimate'])}"
+                         + (f" +- {_fmt(p['sigma'])}" if p.get("sigma") is not None else ""))
+        else:
+            commented[gname] = imu_pos + float(p["configured"])
+            lines.append(f"  gps_lever_{a} = {_fmt(p['configured'])} kept (commented out: "
+                         f"{p.get('reason') or 'not identifiable'})")
+    if conf.get("note"):
+        lines.append(f"  {conf['note']}")
+    return values, commented, lines
 
 
 def _fmt(v: float) -> str:
@@ -586,6 +635,7 @@ def format_params(export: ParamsExport, flight: Mapping[str, Any] | None = None,
     lines = ["# " + line if line else "#" for line in _header(export, flight or {}, generated)]
     if export.old.autopilot == "px4":
         lines += ["#", "# Vehicle-Id Component-Id Name Value Type"]
+        lines += [f"# 1\t1\t{n}\t{_fmt(v)}\t9" for n, v in export.commented.items()]
         lines += [f"1\t1\t{n}\t{_fmt(v)}\t9" for n, v in export.values.items()]
     else:
         lines += [f"# {n},{_fmt(v)}" for n, v in export.commented.items()]

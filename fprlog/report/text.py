@@ -17,12 +17,14 @@ from typing import Any, Mapping
 
 from fprlog.report.magnetometer import render_compass
 from fprlog.report.rows.air_data import airspeed_scale_error, pressure_scale_sigmas, wind_speed
+from fprlog.report.rows.gps_lever import gps_lever_info, gps_lever_rows
 from fprlog.report.rows.parameters import (fit_in_display_units, not_identifiable_notes,
                                            parameter_rows, rest_lines, split_warnings)
 from fprlog.report.rows.summary import verdict
 from fprlog.report.units import UNITS_LEGEND, pm
 
-__all__ = ["render_table", "render_report", "render_rest", "render_air_data"]
+__all__ = ["render_table", "render_report", "render_rest", "render_air_data",
+           "render_gps_lever"]
 
 
 def _cell(v: float | None, width: int = 9) -> str:
@@ -124,6 +126,20 @@ def render_air_data(block: Mapping[str, Any] | None) -> list[str]:
     return out
 
 
+def render_gps_lever(report: Mapping[str, Any]) -> list[str]:
+    """The GPS antenna lines: configured beside estimated, per body axis (cm)."""
+    rows = gps_lever_rows(report)
+    if not rows:
+        return []
+    out = ["", "GPS antenna relative to the IMU (body axes, cm):"]
+    out += [f"  {line}" for line in gps_lever_info(report)]
+    for r in rows:
+        est = (f"{r['value']} +- {r['sigma']}" if r["identifiable"] == "yes"
+               else f"held: {r['note']}")
+        out.append(f"  {r['name']}: configured {r['configured']}, estimate {est}")
+    return out
+
+
 def _rate(hz: Any) -> str:
     hz = float(hz or 0.0)
     return f"{hz:.0f}" if hz >= 20 else f"{hz:.1f}"
@@ -162,6 +178,7 @@ def render_report(report: Mapping[str, Any]) -> str:
         out += ["", f"onboard: {onb.get('source')} ({onb.get('selection')})"]
     out += render_rest(report)
     out += render_air_data(report.get("air_data"))
+    out += render_gps_lever(report)
     out += render_compass(report)
     fit = fit_in_display_units(report.get("fit") or {})
     if fit:

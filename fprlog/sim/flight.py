@@ -32,6 +32,7 @@ from fprlog.flightlog import FlightLog, Stream
 from fprlog.geodesy import earth_rate_ned, ned2geodetic
 from fprlog.rotations import euler2dcm
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.antenna import antenna_motion, lever_params, lever_truth, resolve_lever
 from fprlog.sim.compass import (CompassErrors, attach_compass, own_engine_throttle,
                                 resolve_compass)
 from fprlog.sim.airdata import (AirDataErrors, PitotErrors, VaneErrors, air_data_truth,
@@ -144,8 +145,8 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                     gyro_bias_ramp: float | tuple[float, float, float] = 0.0,
                     pitot: str | dict | PitotErrors = "random",
                     vanes: bool | str | dict | VaneErrors | None = False,
-                    compass: bool | str | dict | CompassErrors | None = None
-                    ) -> SimulatedFlight:
+                    compass: bool | str | dict | CompassErrors | None = None,
+                    gps_lever=None, gps_lever_declared: bool = True) -> SimulatedFlight:
     """Simulate a flight of ``profile`` with known sensor errors.
 
     Parameters
@@ -217,6 +218,12 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
         iron, soft iron and motor interference and a stale in-flight calibration, ``"none"``
         a perfect one (:func:`fprlog.sim.compass.resolve_compass`); the throttle is
         :func:`fprlog.sim.compass.own_engine_throttle`. The truth gives ``mag``.
+    gps_lever : None or (3,) float
+        The GPS antenna's position relative to the IMU (m, body axes; default none): the
+        GPS measures the antenna's motion (:mod:`fprlog.sim.antenna`); the truth gives
+        ``gps_lever_m``.
+    gps_lever_declared : bool
+        Whether the log's parameters declare that offset (``GPS_POS1_X|Y|Z``).
 
     Returns
     -------
@@ -257,7 +264,10 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
 
     t_gps = _uniform_times(dur, gps_rate)
     tr_gps = prof.evaluate(t_gps - gps.latency)
-    pos_g, vel_g = gps.sample(r_gps, t_gps, tr_gps.pos_ned, tr_gps.vel_ned, aux_noise)
+    lever = resolve_lever(gps_lever)
+    pos_g, vel_g = gps.sample(r_gps, t_gps, *antenna_motion(tr_gps.pos_ned, tr_gps.vel_ned,
+                                                            tr_gps.euler, tr_gps.gyro, lever),
+                              aux_noise)
     lat0, lon0, h0 = prof.ref
     lat, lon, h = ned2geodetic(pos_g[:, 0], pos_g[:, 1], pos_g[:, 2], lat0, lon0, h0)
 
@@ -284,7 +294,8 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                     barometer=(t_baro + b, p_baro, temp_baro), airspeed=as_true)
     log.params = {**calibration_params(), "AHRS_EKF_TYPE": 3.0,
                   "ARSPD_TYPE": 2.0 if log.airspeed is not None else 0.0,
-                  **(ardupilot_airspeed_params(air.pitot) if log.airspeed is not None else {})}
+                  **(ardupilot_airspeed_params(air.pitot) if log.airspeed is not None else {}),
+                  **lever_params(lever, gps_lever_declared)}
     log.meta = {"vehicle_type": prof.vehicle, "autopilot": "ardupilot",
                 "firmware": firmware_for(prof.vehicle), "system_id": 1,
                 "start_wall_time": WALL_EPOCH, "simulated": True}
@@ -300,6 +311,7 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
     truth["air_data"] = air_data_truth(
         air, noise_pa=aux_noise * airspeed_noise.pressure_sigma if log.airspeed is not None
         else None, density_model=DENSITY_MODEL, wind_ned=prof.wind_ned)
+    truth.update(lever_truth(lever, gps_lever_declared))
     flight = SimulatedFlight(log=log, truth=truth, trajectory=traj.shifted(b), errors=err,
                              air_data=air,
                              extras={"att_rates": att_rates, "global_position": gpos})
@@ -322,7 +334,8 @@ def simulate_flight(profile: str, *, seed: int, noise: float | str | ImuNoise = 
                              "airspeed": float(airspeed_rate) if log.airspeed is not None
                              else None, "barometer": float(baro_rate)},
                       ref=prof.ref, wind=np.asarray(prof.wind_ned, dtype=np.float64),
-                      earth_rotation=earth_rotation, inertial_traj_gyro=False)
+                      earth_rotation=earth_rotation, inertial_traj_gyro=False,
+                      gps_lever=lever)
     if mag_errors is not None:
         thr = own_engine_throttle(traj.accel, traj.airspeed, prof.vehicle, prof.gravity)
         flight.truth["mag"] = attach_compass(

@@ -60,6 +60,7 @@ from fprlog.flightlog import Stream
 from fprlog.geodesy import geodetic2ned, ned2geodetic, normal_gravity
 from fprlog.rotations import euler2dcm, wrap_pi
 from fprlog.sim.aiding import AirspeedNoise, AttitudeNoise, GpsNoise
+from fprlog.sim.antenna import antenna_motion, lever_params, lever_truth, resolve_lever
 from fprlog.sim.compass import CompassErrors, attach_compass, resolve_compass
 from fprlog.sim.airdata import (PitotErrors, VaneErrors, air_data_truth,
                                 ardupilot_airspeed_params, attach_air_data, resolve_air_data)
@@ -369,8 +370,8 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                            gyro_bias_ramp: float | tuple[float, float, float] = 0.0,
                            pitot: str | dict | PitotErrors = "random",
                            vanes: bool | str | dict | VaneErrors | None = False,
-                           compass: bool | str | dict | CompassErrors | None = None
-                           ) -> SimulatedFlight:
+                           compass: bool | str | dict | CompassErrors | None = None,
+                           gps_lever=None, gps_lever_declared: bool = True) -> SimulatedFlight:
     """Fly ``aircraft`` in JSBSim through a seeded manoeuvre schedule; return the logged flight.
 
     Parameters
@@ -432,6 +433,9 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
         Fit a magnetometer, as :func:`~fprlog.sim.flight.simulate_flight` (the same seed
         draws the same errors); the motor interference follows JSBSim's throttle command
         ``fcs/throttle-cmd-norm`` (0..1).
+    gps_lever, gps_lever_declared
+        The GPS antenna's hidden offset from the IMU (m, body axes) and whether the log's
+        parameters declare it, as :func:`~fprlog.sim.flight.simulate_flight`.
 
     Returns
     -------
@@ -575,6 +579,13 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
     t_gps = _uniform_times(duration_s, gps_rate)
     pos_true = _interp(t_gps - gps.latency, t_rec, pos_rec)
     vel_true = _interp(t_gps - gps.latency, t_rec, vel_rec)
+    lever = resolve_lever(gps_lever)
+    if np.any(lever):
+        # the antenna's motion, with JSBSim's body rate relative to the Earth
+        eul_gps = _euler_interp(t_gps - gps.latency, t_rec, euler_rec)
+        rate_gps = _interp(t_gps - gps.latency, t_rec,
+                           np.column_stack([cols["p"], cols["q"], cols["r"]]))
+        pos_true, vel_true = antenna_motion(pos_true, vel_true, eul_gps, rate_gps, lever)
     pos_g, vel_g = gps.sample(r_gps, t_gps, pos_true, vel_true, aux_noise)
     lat, lon, h = ned2geodetic(pos_g[:, 0], pos_g[:, 1], pos_g[:, 2], lat0, lon0, h0)
 
@@ -602,7 +613,8 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                                _interp(t_baro, t_rec, cols["temp"])), airspeed=as_true)
     log.params = {**calibration_params(), "AHRS_EKF_TYPE": 3.0,
                   "ARSPD_TYPE": 2.0 if log.airspeed is not None else 0.0,
-                  **(ardupilot_airspeed_params(air.pitot) if log.airspeed is not None else {})}
+                  **(ardupilot_airspeed_params(air.pitot) if log.airspeed is not None else {}),
+                  **lever_params(lever, gps_lever_declared)}
     log.meta = {"vehicle_type": spec.vehicle, "autopilot": "ardupilot",
                 "firmware": firmware_for(spec.vehicle), "system_id": 1,
                 "start_wall_time": WALL_EPOCH, "simulated": True}
@@ -664,6 +676,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
             wind_mean_ned=np.mean(np.column_stack([cols["wn"], cols["we"], cols["wd"]])[sl],
                                   axis=0)),
         "manoeuvres": [m.as_dict() for m in schedule],
+        **lever_truth(lever, gps_lever_declared),
     }
     if bias_drift:
         truth["bias_drift_final"] = {
@@ -696,7 +709,7 @@ def simulate_jsbsim_flight(aircraft: str = "c172p", *, seed: int, duration_s: fl
                              "airspeed": float(airspeed_rate) if fixed_wing else None,
                              "barometer": float(baro_rate)},
                       ref=(lat0, lon0, h0), wind=wind, earth_rotation=True,
-                      inertial_traj_gyro=True)
+                      inertial_traj_gyro=True, gps_lever=lever)
     if mag_errors is not None:
         flight.truth["mag"] = attach_compass(
             flight.log, mag_errors, seed, euler=flight.trajectory.euler, t_flight=t_imu + b,

@@ -187,7 +187,7 @@ def _rest_window(rng: np.random.Generator, t0: float, duration: float, site: Gro
                  attitude_noise: AttitudeNoise, airspeed_noise: AirspeedNoise, aux_noise: float,
                  air_data: AirDataErrors, rates: dict[str, float | None],
                  ref: tuple[float, float, float], wind: np.ndarray, earth_rotation: bool,
-                 inertial_traj_gyro: bool) -> _Window:
+                 inertial_traj_gyro: bool, gps_lever: np.ndarray) -> _Window:
     roll = np.radians(REST_ROLL_DEG) * rng.uniform(-1.0, 1.0)
     pitch = np.radians(REST_PITCH_DEG) * rng.uniform(-1.0, 1.0)
     yaw = wrap_pi(float(site.heading))
@@ -210,7 +210,9 @@ def _rest_window(rng: np.random.Generator, t0: float, duration: float, site: Gro
     pos = np.asarray(site.pos_ned, dtype=np.float64)
     lat0, lon0, h0 = ref
     tg = _times(t0, duration, float(rates["gps"]))
-    pos_g, vel_g = gps.sample(rng, tg, np.repeat(pos[None, :], len(tg), axis=0),
+    # the GPS measures its antenna, at gps_lever (m, body axes) from the IMU
+    pos_g, vel_g = gps.sample(rng, tg, np.repeat((pos + c_nb @ gps_lever)[None, :], len(tg),
+                                                 axis=0),
                               np.zeros((len(tg), 3)), aux_noise)
     lat, lon, h = ned2geodetic(pos_g[:, 0], pos_g[:, 1], pos_g[:, 2], lat0, lon0, h0)
     glat, glon, gh = (float(v) for v in ned2geodetic(pos[0], pos[1], pos[2], lat0, lon0, h0))
@@ -293,7 +295,7 @@ def extend_flight(flight, *, rest: tuple[float, float], ramp: np.ndarray,
                   attitude_noise: AttitudeNoise, airspeed_noise: AirspeedNoise,
                   aux_noise: float, air_data: AirDataErrors, rates: dict[str, float | None],
                   ref: tuple[float, float, float], wind: np.ndarray, earth_rotation: bool,
-                  inertial_traj_gyro: bool):
+                  inertial_traj_gyro: bool, gps_lever: np.ndarray | None = None):
     """Add rest periods and the gyro-bias ramp to a simulated flight (in place; returned).
 
     Parameters
@@ -330,6 +332,9 @@ def extend_flight(flight, *, rest: tuple[float, float], ramp: np.ndarray,
     inertial_traj_gyro : bool
         The engine's ``trajectory.gyro`` is the inertial rate (JSBSim) rather than the
         Earth-relative one (own engine).
+    gps_lever : ndarray (3,), optional
+        The GPS antenna's position relative to the IMU (m, body axes; default 0): the
+        rests' GPS measures it.
 
     Returns
     -------
@@ -343,7 +348,8 @@ def extend_flight(flight, *, rest: tuple[float, float], ramp: np.ndarray,
     common = dict(err=err, imu_noise=imu_noise, gps=gps, attitude_noise=attitude_noise,
                   airspeed_noise=airspeed_noise, aux_noise=aux_noise, air_data=air_data,
                   rates=rates, ref=ref,
-                  wind=wind, earth_rotation=earth_rotation, inertial_traj_gyro=inertial_traj_gyro)
+                  wind=wind, earth_rotation=earth_rotation, inertial_traj_gyro=inertial_traj_gyro,
+                  gps_lever=np.zeros(3) if gps_lever is None else np.asarray(gps_lever, float))
     w_pre = w_post = None
     if pre > 0:
         w_pre = _rest_window(r_pre, float(boot_time_s), pre, sites[0], t_anchor=t_flight0,

@@ -13,6 +13,7 @@ One module per part of the report:
                    windows), the not-identifiable notes, the nuisance parameters, the
                    fit RMSEs, the rest windows' lines, the split of the warnings
 ``air_data``       the airspeed sensor, its ratio parameter, the wind, the vanes
+``gps_lever``      the GPS antenna's position relative to the IMU, configured and estimated
 ``segments``       the segments, their excitation, the outputs' captions
 =================  ===================================================================
 

@@ -443,6 +443,11 @@ def _definitions(flight, t0_us: int, vehicle: str, topics: list[str]) -> bytes:
         params.update({k: ("int32_t", int(v)) if k.endswith(("_ID", "_ROT")) else ("float", v)
                        for k, v in cal.items()})
         params = dict(sorted(params.items()))
+    if "GPS_POS1_X" in flight.log.params:
+        # the antenna offset the autopilot is told, under PX4's names (m, body axes)
+        params.update({f"EKF2_GPS_POS_{a}": ("float", float(flight.log.params[f"GPS_POS1_{a}"]))
+                       for a in "XYZ"})
+        params = dict(sorted(params.items()))
     out += [_record(b"P", _key_value(typ, name, value)) for name, (typ, value) in params.items()]
     return b"".join(out)
 
