@@ -47,14 +47,15 @@ def test_jacobian_matches_central_differences_on_study_sets(test_set):
 
 
 def test_jacobian_matches_central_differences_on_nav_flight():
-    """Every parameter family: IMU, time offset, wind and its drift, output gain/bias (the
-    pitot channel, linear in pressure, among them), initial states, on two segments (the
-    block-sparse path)."""
+    """Every parameter family: IMU, time offset, wind and its drift, the GPS lever arm,
+    output gain/bias (the pitot channel, linear in pressure, among them), initial states, on
+    two segments (the block-sparse path)."""
     flight = simulate_flight("m3", seed=11, noise="mems", imu_rate=50, errors="random",
                              gps=GpsNoise(latency=0.05), wind_ned=(3.0, -2.0, 0.0))
     segs = nav_segments(flight, 2)
     names = (list(IMU_PARAMS) + ["gps_time_offset", "wind_n", "wind_e", "wind_n_rate",
-                                 "wind_e_rate", "out.yaw.bias",
+                                 "wind_e_rate", "gps_lever_x", "gps_lever_y", "gps_lever_z",
+                                 "out.yaw.bias",
                                  "out.pitot_airspeed.gain", "out.pitot_airspeed.bias"]
              + [f"seg1.{s}" for s in state_names(True)] + ["seg0.roll", "seg0.vel_n"])
     prob = OutputErrorProblem(segs, form="nav", estimate=names)

@@ -322,3 +322,47 @@ def test_px4_scale_not_in_the_log_names_both_forms():
     export = plan_export(est, {}, "px4", air_data=air)
     assert export.values["ASPD_SCALE_1"] == pytest.approx(1 / 0.9)
     assert any("old / sqrt(pressure scale) = old x 1.11111111" in ln for ln in export.air_data)
+
+
+# ---------------------------------------------------------------------- GPS lever arm
+def _lever_block(gps_params, estimates, identifiable):
+    """A result's ``gps_lever`` block: configured 0.1, 0, -0.05 m; per-axis estimates."""
+    conf = [0.1, 0.0, -0.05]
+    return {"configured": {"lever_m": conf, "gps_params": gps_params, "imu_params": [],
+                           "note": None},
+            "parameters": {f"gps_lever_{a}": {
+                "configured": c, "estimate": e if ok else None, "sigma": 0.01 if ok else None,
+                "identifiable": ok, "reason": None if ok else "1-sigma too large"}
+                for a, c, e, ok in zip(AX, conf, estimates, identifiable)}}
+
+
+@pytest.mark.parametrize("names", [["GPS_POS1_X", "GPS_POS1_Y", "GPS_POS1_Z"],
+                                   ["GPS1_POS_X", "GPS1_POS_Y", "GPS1_POS_Z"]])
+def test_lever_written_under_the_logs_names_plus_the_imu_position(names):
+    """new GPS_POS = INS_POS + lever; an axis not identifiable is a comment at the configured
+    value; the log's naming (4.5 GPS_POS1_*, 4.6 GPS1_POS_*) is kept."""
+    est = _estimate([0.01, 0.0, 0.0], [0.0] * 3, [1, 1, 1], [1, 1, 1])
+    params = {**_old_params("ardupilot", 0, 0, [0.0] * 3, [0.0] * 3, [1.0] * 3),
+              "INS_POS1_X": 0.02, "INS_POS1_Z": 0.01}
+    lever = _lever_block(names, [0.31, 0.0, -0.19], [True, False, True])
+    export = plan_export(est, params, "ardupilot", 0, gps_lever=lever)
+    assert export.values[names[0]] == pytest.approx(0.33)
+    assert export.values[names[2]] == pytest.approx(-0.18)
+    assert names[1] not in export.values and export.commented[names[1]] == 0.0
+    text = format_params(export, generated="2025-01-01T00:00:00Z")
+    assert f"# {names[1]},0" in text and f"\n{names[0]},0.33" in text
+    assert "gps_lever_y = 0 kept (commented out: 1-sigma too large)" in text
+
+
+def test_lever_px4_names_and_commented_axes():
+    est = _estimate([0.01, 0.0, 0.0], [0.0] * 3, [1, 1, 1], [1, 1, 1])
+    params = {**_old_params("px4", 0, 0, [0.0] * 3, [0.0] * 3, [1.0] * 3),
+              "EKF2_IMU_POS_X": -0.03}
+    lever = _lever_block(["EKF2_GPS_POS_X", "EKF2_GPS_POS_Y", "EKF2_GPS_POS_Z"],
+                         [0.2, 0.0, 0.0], [True, False, False])
+    text = format_params(plan_export(est, params, "px4", 0, gps_lever=lever),
+                         generated="2025-01-01T00:00:00Z")
+    body = [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
+    assert "1\t1\tEKF2_GPS_POS_X\t0.17\t9" in body
+    assert "# 1\t1\tEKF2_GPS_POS_Z\t-0.05\t9" in text.splitlines()
+    assert read_params(text)["EKF2_GPS_POS_X"] == pytest.approx(0.17)

@@ -1,0 +1,61 @@
+"""The configured lever arm from the log's parameters, and its estimate on a short flight."""
+
+import numpy as np
+import pytest
+
+from fprlog.calibrate import calibrate_log
+from fprlog.calibrate.gps_lever import configured_lever
+from fprlog.sim import simulate_flight
+
+TRUE_LEVER = (0.3, 0.05, -0.2)
+
+
+@pytest.mark.parametrize("params, autopilot, lever, names", [
+    ({"GPS_POS1_X": 0.3, "GPS_POS1_Y": 0.05, "GPS_POS1_Z": -0.2, "INS_POS1_X": 0.1,
+      "INS_POS1_Z": 0.05}, "ardupilot", (0.2, 0.05, -0.25), "GPS_POS1_X"),
+    ({"GPS1_POS_X": 0.4, "GPS1_POS_Y": 0.0, "GPS1_POS_Z": 0.0, "GPS_POS1_X": 9.0},
+     "ardupilot", (0.4, 0.0, 0.0), "GPS1_POS_X"),
+    ({"EKF2_GPS_POS_X": 0.5, "EKF2_GPS_POS_Y": 0.0, "EKF2_GPS_POS_Z": -0.1,
+      "EKF2_IMU_POS_X": 0.1, "EKF2_IMU_POS_Y": 0.0, "EKF2_IMU_POS_Z": 0.0, "GPS_POS1_X": 9.0},
+     "px4", (0.4, 0.0, -0.1), "EKF2_GPS_POS_X"),
+])
+def test_configured_lever_is_gps_less_imu_position(params, autopilot, lever, names):
+    c = configured_lever(params, autopilot)
+    assert np.allclose(c.lever_m, lever)
+    assert c.gps_params[0] == names and c.note is None
+
+
+def test_no_parameters_means_zero_with_a_note():
+    c = configured_lever({"INS_GYROFFS_X": 0.0}, "ardupilot")
+    assert np.array_equal(c.lever_m, np.zeros(3)) and c.gps_params is None
+    assert "no GPS_POS1_X|Y|Z" in c.note
+    assert "no EKF2_GPS_POS_X|Y|Z" in configured_lever({}, "px4").note
+
+
+def test_the_simulated_declaration_is_read_back():
+    flight = simulate_flight("plane", seed=4, duration_s=20.0, gps_lever=TRUE_LEVER)
+    assert np.allclose(configured_lever(flight.log.params, "ardupilot").lever_m, TRUE_LEVER)
+    hidden = simulate_flight("plane", seed=4, duration_s=20.0, gps_lever=TRUE_LEVER,
+                             gps_lever_declared=False)
+    assert configured_lever(hidden.log.params, "ardupilot").gps_params is None
+
+
+def test_lever_estimated_on_a_short_flight():
+    """Two minutes of the multirotor's manoeuvres, an offset of tens of centimetres the log
+    does not declare (the fit starts at 0): the axes the flight identifies within 3 of their
+    sigmas of the truth (a sign or axis mix-up would be off by many); the others held at the
+    configured value, saying why."""
+    lever = (0.4, 0.25, -0.35)
+    flight = simulate_flight("copter", seed=21, noise="mems", duration_s=120.0,
+                             gps_lever=lever, gps_lever_declared=False)
+    cal = calibrate_log(flight.log)
+    block = cal.report["gps_lever"]
+    assert block["configured"]["lever_m"] == [0.0, 0.0, 0.0] and block["configured"]["note"]
+    par = block["parameters"]
+    assert par["gps_lever_z"]["identifiable"]
+    for a, truth in zip("xyz", lever):
+        p = par[f"gps_lever_{a}"]
+        if p["identifiable"]:
+            assert abs(p["estimate"] - truth) < 3 * p["sigma"], (a, p)
+        else:
+            assert p["held"] and p["estimate"] is None and "held at the configured" in p["reason"]
