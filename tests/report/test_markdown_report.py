@@ -37,11 +37,12 @@ def test_markdown_tables_are_well_formed():
     result = _result()
     text = render_markdown(result, html_link="report.html")
     tables = _tables(text)
-    assert len(tables) == 4                     # parameters, air data, segments, fit
+    assert len(tables) == 5             # parameters, air data, GPS antenna, segments, fit
     for t in tables:
         assert {_cells(line) for line in t} == {_cells(t[0])}
         assert set(t[1].replace("|", "")) == {"-"}
-    params, air, segments, fit = tables
+    params, air, lever, segments, fit = tables
+    assert len(lever) - 2 == 3
     assert len(air) - 2 == len(air_data_rows(result)) >= 6
     assert len(params) - 2 == 12
     assert len(segments) - 2 == len(result["segments"])
@@ -159,7 +160,7 @@ def test_air_data_table_in_the_markdown_and_older_results_without_it():
         assert {_cells(line) for line in t} == {_cells(t[0])}
     del result["air_data"]                         # a result of fprlog before air data
     old = render_markdown(result)
-    assert "### Air data" not in old and len(_tables(old)) == 3
+    assert "### Air data" not in old and len(_tables(old)) == 4     # with the GPS antenna
     assert air_data_rows(result) == []
 
 
