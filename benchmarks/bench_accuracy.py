@@ -109,7 +109,8 @@ class Flight:
     cal_args: str = ""          # extra fprlog calibrate arguments (e.g. --bias-drift)
     wind: str = ""              # "N,E" m/s steady wind (fprlog simulate --wind)
     vanes: bool = False         # angle-of-attack and sideslip vanes (ulg only)
-    lever: str = ""             # "X,Y,Z" m GPS antenna offset (--gps-lever), not declared
+    lever: str = ""             # "X,Y,Z" m GPS antenna offset (--gps-lever)
+    lever_declared: bool = False  # the log's parameters declare it (else --gps-lever-undeclared)
 
     @property
     def name(self) -> str:
@@ -121,7 +122,7 @@ class Flight:
         ramp = "-ramp" if self.ramp else ""
         wind = f"-wind{self.wind.replace(',', '_')}" if self.wind else ""
         vanes = "-vanes" if self.vanes else ""
-        lever = "-gpslever" if self.lever else ""
+        lever = ("-gpslever" + ("-declared" if self.lever_declared else "")) if self.lever else ""
         return (f"{self.engine}-{self.model}-s{self.seed}-{self.fmt}{imu}-{self.rate:g}hz"
                 f"-lat{self.latency:g}-{self.duration:g}s{turb}{rest}{ramp}{wind}{vanes}{lever}")
 
@@ -156,7 +157,8 @@ class Flight:
         if self.vanes:
             a += ["--vanes"]
         if self.lever:
-            a += ["--gps-lever", self.lever, "--gps-lever-undeclared"]
+            a += ["--gps-lever", self.lever] + ([] if self.lever_declared else
+                                                ["--gps-lever-undeclared"])
         return a
 
 
@@ -213,12 +215,15 @@ def compass_flights() -> list[Flight]:
 def lever_flights() -> list[Flight]:
     """Issue 32: 5-minute flights with turns and a hidden GPS antenna offset the log does not
     declare (benchmarks/bench_lever.py scores them): fixed wings and multirotors, own engine
-    and JSBSim, DataFlash (with the GPS vertical velocity) and one tlog (without)."""
+    and JSBSim, DataFlash (with the GPS vertical velocity) and one tlog (without); and the
+    first of them again with the offset declared, the fit then starting at the truth."""
     plane = dict(engine="own", model="plane", vehicle="fixed_wing", duration=300,
                  lever="0.3,0.05,-0.2")
     copter = dict(engine="own", model="copter_cal", vehicle="quadrotor", duration=300,
                   lever="0.06,0.04,-0.12")
-    return [Flight(**plane, seed=91, fmt="bin"), Flight(**plane, seed=92),
+    return [Flight(**plane, seed=91, fmt="bin"), Flight(**plane, seed=91, fmt="bin",
+                                                        lever_declared=True),
+            Flight(**plane, seed=92),
             Flight(**plane, seed=93, fmt="bin"),
             Flight(engine="jsbsim", model="c172x", vehicle="fixed_wing", turbulence="light",
                    seed=94, fmt="bin", duration=300, lever="0.3,0.05,-0.2"),

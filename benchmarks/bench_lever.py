@@ -70,11 +70,13 @@ def render_lever(rows: list[dict]) -> list[str]:
     L = ["", "## GPS lever arm (issue 32): the antenna's position relative to the IMU", "",
          "Per body axis: truth, fprlog's estimate +- 1-sigma (cm), or `held` (not identifiable: "
          "kept at the configured value, the log's GPS_POS1_* or 0) with the held value's error; "
-         "the fitted GPS time offset beside them (ms; the simulated latency is 0). Target: every "
+         "the fitted GPS time offset (ms; the simulated latency is 0) and the fit's horizontal "
+         "RMSEs beside them; `-declared`: the log declares the offset. Target: every "
          f"estimated axis within {100 * TARGET_M:g} cm and 2 sigma "
          "(benchmarks/bench_lever.py).", "",
-         "| flight | truth x, y, z cm | x | y | z | GPS time offset ms | target |",
-         "|---|---|---|---|---|---|---|"]
+         "| flight | truth x, y, z cm | x | y | z | GPS time offset ms | fit RMSE pos n, e m; "
+         "vel n, e m/s | target |",
+         "|---|---|---|---|---|---|---|---|"]
     for r in done:
         s = r["gps_lever"]["axes"]
         cells = []
@@ -86,9 +88,12 @@ def render_lever(rows: list[dict]) -> list[str]:
             else:
                 cells.append(f"held {100 * v['value']:+.1f} (err {100 * v['error']:+.1f})")
         dt = r["gps_lever"].get("time_offset_ms")
+        rmse = (r.get("fprlog") or {}).get("rmse") or {}
+        fit = ", ".join(f"{rmse[c]:.4f}" if c in rmse else "-"
+                        for c in ("pos_n", "pos_e", "vel_n", "vel_e"))
         L.append(f"| {r['flight']} | "
                  + ", ".join(f"{100 * s[a]['truth']:+.0f}" for a in _AXES) + " | "
-                 + " | ".join(cells) + f" | {'-' if dt is None else f'{dt:+.1f}'} | "
+                 + " | ".join(cells) + f" | {'-' if dt is None else f'{dt:+.1f}'} | {fit} | "
                  + ("PASS" if lever_check(r) else "FAIL") + " |")
     for r in other:
         L.append(f"- {r['flight']}: {r['gps_lever']['status']}")
