@@ -46,16 +46,16 @@ from fprlog.calibrate.result import (AirTrace, BiasTrace, Calibration, Histories
                                      SegmentWindow)
 from fprlog.flightlog import BIAS_COLUMNS, FlightLog
 from fprlog.model.channels import ANGLE_CHANNELS, CHANNEL_UNITS
-from fprlog.model.parameters import IMU_PARAMS, state_names
+from fprlog.model.parameters import GPS_LEVER_PARAMS, IMU_PARAMS, state_names
 from fprlog.model.problem import OutputErrorProblem
 from fprlog.model.segment import MeasurementGroup, Segment, segment_from_prepared
 
 __all__ = ["histories_of", "build_histories", "imu_instance", "used_windows", "air_trace",
-           "air_output_values"]
+           "air_output_values", "lever_values"]
 
 _logger = logging.getLogger(__name__)
 _STATES = state_names(True)
-_NUISANCE = ("gps_time_offset", "wind_n", "wind_e", "wind_d")
+_NUISANCE = ("gps_time_offset", "wind_n", "wind_e", "wind_d", *GPS_LEVER_PARAMS)
 #: the groups whose sample times the air-relative motion is evaluated at, by preference
 _AIR_GROUPS = ("air", "vane")
 _AIR_CHANNELS = ("airspeed", "alpha", "beta")
@@ -132,6 +132,18 @@ def air_output_values(result: Mapping[str, Any], prep) -> dict[str, float]:
             v = (vane.get(key) or {}).get("value")
             if v is not None:
                 out[f"out.{ch}.{key}"] = float(v)
+    return out
+
+
+def lever_values(result: Mapping[str, Any]) -> dict[str, float]:
+    """The GPS lever arm of a saved result's ``gps_lever`` block (m, body axes): the
+    estimate where the flight identified it, the configured value where it was held (none
+    for a result of before the lever arm)."""
+    out: dict[str, float] = {}
+    for name, p in ((result.get("gps_lever") or {}).get("parameters") or {}).items():
+        v = p.get("estimate") if p.get("identifiable") else p.get("configured")
+        if v is not None:
+            out[name] = float(v)
     return out
 
 
@@ -282,7 +294,7 @@ def build_histories(result: Mapping[str, Any], log: FlightLog | str | os.PathLik
         flog = read_log(path, format=(result.get("log") or {}).get("format") if log is None else None)
     prep = prepared if prepared is not None else prepare(flog, imu=imu_instance(result))
     windows = _segment_windows(result)
-    values = {**_values(result), **air_output_values(result, prep)}
+    values = {**_values(result), **air_output_values(result, prep), **lever_values(result)}
     channels = _fitted_channels(result)
     notes: list[str] = []
     outputs: list[OutputTrace] = []

@@ -5,6 +5,7 @@ import pytest
 
 from fprlog.calibrate import calibrate_log
 from fprlog.calibrate.gps_lever import configured_lever
+from fprlog.calibrate.histories import build_histories, histories_of, lever_values
 from fprlog.sim import simulate_flight
 
 TRUE_LEVER = (0.3, 0.05, -0.2)
@@ -40,15 +41,23 @@ def test_the_simulated_declaration_is_read_back():
     assert configured_lever(hidden.log.params, "ardupilot").gps_params is None
 
 
-def test_lever_estimated_on_a_short_flight():
-    """Two minutes of the multirotor's manoeuvres, an offset of tens of centimetres the log
-    does not declare (the fit starts at 0): the axes the flight identifies within 3 of their
-    sigmas of the truth (a sign or axis mix-up would be off by many); the others held at the
-    configured value, saying why."""
-    lever = (0.4, 0.25, -0.35)
+LEVER = (0.4, 0.25, -0.35)
+
+
+@pytest.fixture(scope="module")
+def copter_cal():
+    """Two minutes of the multirotor's manoeuvres with an antenna offset of tens of
+    centimetres the log does not declare, calibrated (the fit starts at 0)."""
     flight = simulate_flight("copter", seed=21, noise="mems", duration_s=120.0,
-                             gps_lever=lever, gps_lever_declared=False)
-    cal = calibrate_log(flight.log)
+                             gps_lever=LEVER, gps_lever_declared=False)
+    return flight, calibrate_log(flight.log)
+
+
+def test_lever_estimated_on_a_short_flight(copter_cal):
+    """The axes the flight identifies within 3 of their sigmas of the truth (a sign or axis
+    mix-up would be off by many); the others held at the configured value, saying why."""
+    flight, cal = copter_cal
+    lever = LEVER
     block = cal.report["gps_lever"]
     assert block["configured"]["lever_m"] == [0.0, 0.0, 0.0] and block["configured"]["note"]
     par = block["parameters"]
@@ -59,3 +68,28 @@ def test_lever_estimated_on_a_short_flight():
             assert abs(p["estimate"] - truth) < 3 * p["sigma"], (a, p)
         else:
             assert p["held"] and p["estimate"] is None and "held at the configured" in p["reason"]
+
+
+def test_rebuilt_histories_use_the_results_lever_arm(copter_cal):
+    """The report's histories rebuilt from the saved result put the GPS at the antenna as the
+    fit did: the estimate where identified, the configured value (0) where held."""
+    flight, cal = copter_cal
+    lev = lever_values(cal.report)
+    par = cal.report["gps_lever"]["parameters"]
+    for a in "xyz":
+        p = par[f"gps_lever_{a}"]
+        assert lev[f"gps_lever_{a}"] == (p["estimate"] if p["identifiable"] else p["configured"])
+    assert lever_values({}) == {}
+
+    def vel_rmse(result):
+        """RMS GPS velocity residual (m/s) of the histories rebuilt from ``result``."""
+        res = [t.residual for t in build_histories(result, log=flight.log).outputs
+               if t.channel in ("vel_n", "vel_e", "vel_d")]
+        return float(np.sqrt(np.mean(np.concatenate(res) ** 2)))
+
+    fitted = np.sqrt(np.mean(np.concatenate([t.residual for t in histories_of(cal).outputs
+                                             if t.channel in ("vel_n", "vel_e", "vel_d")]) ** 2))
+    with_lever = vel_rmse(cal.report)
+    without = vel_rmse({k: v for k, v in cal.report.items() if k != "gps_lever"})
+    assert with_lever < without and abs(with_lever - fitted) < abs(without - fitted), (
+        with_lever, without, fitted)
