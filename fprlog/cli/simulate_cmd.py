@@ -246,8 +246,9 @@ def simulate(out: Path, engine: str, profile: str | None, aircraft: str | None,
              turbulence: str | None, seed: int, noise, imu_rate, gps_rate, att_rate, errors,
              error_ranges, fmt, duration, wind, gps_latency, bias_drift, aux_noise,
              pressure_scale, offset_pa, noise_pa, vanes, rest_s, gyro_bias_ramp,
-             gps_lever, gps_lever_undeclared, no_compass, compass_errors, compass_hard_iron, compass_soft_iron, compass_motor,
-             compass_noise, compass_in_effect, imu_message) -> None:
+             gps_lever, gps_lever_undeclared, no_compass, compass_errors, compass_hard_iron,
+             compass_soft_iron, compass_motor, compass_noise, compass_in_effect,
+             imu_message) -> None:
     """Write a synthetic flight log OUT (.tlog, .bin, .ulg or .csv) and OUT's .truth.json."""
     from fprlog.sim.aiding import AirspeedNoise, GpsNoise
     from fprlog.sim.writers import check_format_holds, format_from_path, truth_path, write_log
