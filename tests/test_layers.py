@@ -20,7 +20,7 @@ The layers, bottom to top (README, Architecture)::
     ukf         the UKF + RTS baseline
     sim         the own simulator and log writers (truth only; above base)
     simdata     sim/simdata.py: segments from the simulator (model + sim)
-    estimators  rest, rest_fusion, onboard, wind_triangle, magnetometer/
+    estimators  rest, rest_fusion, imu_noise, onboard, wind_triangle, magnetometer/
     inspect     the log summary of ``fprlog inspect``
     calibrate   the orchestration of ``fprlog calibrate``
     report_rows the report's display units, rows and figures (report/units.py, rows/, plots.py):
@@ -29,6 +29,7 @@ The layers, bottom to top (README, Architecture)::
     batch       fleet runs
     bench       the study's scenarios and indices
     testing     the optimizer conformance check for plugin authors
+    plan        calibration flight design (plan/; its advice table plan/advice.py is base)
     cli         the click commands, __main__
 """
 
@@ -69,6 +70,7 @@ LAYER_OF: dict[str, str] = {
     "fprlog.sim.simdata": "simdata",
     "fprlog.rest": "estimators",
     "fprlog.rest_fusion": "estimators",
+    "fprlog.imu_noise": "estimators",   # Allan deviation, random walk, temperature slope
     "fprlog.onboard": "estimators",
     "fprlog.wind_triangle": "estimators",  # the plain air-data baseline (GPS wind triangle)
     "fprlog.magnetometer": "estimators",   # the compass: reference field, fit, baselines
@@ -81,6 +83,8 @@ LAYER_OF: dict[str, str] = {
     "fprlog.batch": "batch",
     "fprlog.bench": "bench",
     "fprlog.testing": "testing",
+    "fprlog.plan": "plan",           # calibration flight design (``fprlog plan``)
+    "fprlog.plan.advice": "base",    # its precomputed table, read by calibrate
     "fprlog.cli": "cli",
     "fprlog.__main__": "cli",
 }
@@ -105,7 +109,8 @@ MAY_IMPORT: dict[str, set[str]] = {
     "batch": {"report"},
     "bench": {"report", "simdata"},
     "testing": {"bench"},
-    "cli": {"batch", "bench", "testing"},
+    "plan": {"calibrate", "simdata", "report_rows"},
+    "cli": {"batch", "bench", "testing", "plan"},
 }
 
 #: (importing module or package, imported module or package) -> why the back-import stays.

@@ -1,5 +1,6 @@
 """The calibration pipeline, top to bottom in the order it runs: read -> prepare -> segments
--> fit -> identifiability -> rest -> ukf -> onboard -> compass -> report (:data:`STAGES`)."""
+-> noise -> fit -> identifiability -> imus -> rest -> ukf -> onboard -> compass -> report
+(:data:`STAGES`)."""
 
 from __future__ import annotations
 
@@ -100,6 +101,12 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
             warnings.append(f"{len(capped)} usable segment(s) dropped by max_segments="
                             f"{o.max_segments} ({sum(s.duration for s in capped):.0f} s of "
                             f"flight): the estimate uses {len(used)}")
+    imu_noise = None
+    with clock.stage("noise"):
+        if o.rest:
+            from fprlog.imu_noise import measure_imu_noise
+
+            imu_noise = measure_imu_noise(log, o.imu, options=o.rest_options)
     with clock.stage("fit"):
         from fprlog.model.kernels import compile_sweep
 
@@ -131,10 +138,18 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
         # the GPS lever arm obeys the sensor parameters' rule: held at the configured value
         lever = tuple(n for n in problem.common if n.startswith("gps_lever_"))
         problem, x, a = identify(problem, x, fit, params + held_air + lever, prep, method,
-                                 mopts, o, log.path)
+                                 mopts, o, log.path, imu_noise=imu_noise)
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
         free = [n for n in params if a.identifiable[n]]
         warnings += yaw_offset_warnings(problem, x, faults)
+    with clock.stage("imus"):
+        from fprlog.calibrate.imus import calibrate_imus
+
+        imus, imu_warnings = (calibrate_imus(log, prep, windows, (problem, x, a), params,
+                                             outputs, method, mopts, o,
+                                             yaw_reset=has_yaw_reset(faults))
+                              if o.all_imus else ([], []))
+        warnings += imu_warnings
     rest, fusion = None, None
     with clock.stage("rest"):
         flight = (min(w[0] for w in windows), max(w[1] for w in windows))
@@ -171,9 +186,10 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                               method=method, method_options=mopts, ukf=ukf_res,
                               onboard=onboard, warnings=warnings, timing=clock.timing,
                               options=o, outputs=outputs, imu_decimation=factor,
-                              rest=rest, fusion=fusion, compass=compass)
+                              rest=rest, fusion=fusion, compass=compass,
+                              imu_noise=imu_noise, imus=imus)
     return Calibration(report, log, prep, segs, problem, x, fit, a, ukf_res, clock.timing,
-                       rest, fusion, compass_traces)
+                       rest, fusion, compass_traces, imus)
 
 
 def calibrate(path: str, options: CalibrationOptions | None = None, *,

@@ -15,6 +15,7 @@ One module per part of the report:
 ``air_data``       the airspeed sensor, its ratio parameter, the wind, the vanes
 ``gps_lever``      the GPS antenna's position relative to the IMU, configured and estimated
 ``segments``       the segments, their excitation, the outputs' captions
+``imus``           every IMU instance side by side, their differences with sigmas
 =================  ===================================================================
 
 A new part (a sensor family, say the compass) is a new module here with its rows, a
