@@ -67,7 +67,9 @@ def test_identical_imus_raise_no_warning_and_a_shifted_gyro_is_flagged():
     same = _run(0.0).report
     assert not [w for w in same["warnings"] if w.startswith("IMU 1")]
     d0 = same["imus"][1]["differences"]["gyro_bias_z"]
-    assert abs(d0["value"]) < 1e-6
+    # the same samples: the same estimate to the optimizer's tolerance (with the GPS lever arm
+    # free, whose forward axis trades with the time offset, the two fits stop 3e-6 rad/s apart)
+    assert abs(d0["value"]) < 0.05 * d0["sigma"]
     shifted = _run(0.01).report
     d = shifted["imus"][1]["differences"]["gyro_bias_z"]
     assert d["value"] == pytest.approx(0.01, abs=3 * d["sigma"])
