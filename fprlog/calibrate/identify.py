@@ -16,6 +16,7 @@ import numpy as np
 from fprlog.calibrate.options import CalibrationOptions
 from fprlog.errors import InsufficientDataError
 from fprlog.model.joint import JointProblem, RobustFit, robust_fit
+from fprlog.model.parameters import GPS_LEVER_PARAMS
 from fprlog.model.problem import IMU_REPLAYS
 from fprlog.imu_noise import MeasuredImuNoise, error_model_sigma
 from fprlog.model.uncertainty import ErrorModel, identifiability
@@ -27,6 +28,9 @@ __all__ = ["identify", "screen", "uncertainty", "imu_noise_sigma", "assess_nuisa
            "REL_SIGMA_MAX",
            "EFFECTIVE_NOTE"]
 
+#: rounds of screening and refitting :func:`identify` takes at most (one of them for the GPS
+#: lever arm's axes, decided before the sensor parameters)
+_ROUNDS = 5
 #: a sensor parameter is identifiable when its 1-sigma is at most this fraction of its range
 REL_SIGMA_MAX = 0.1
 #: the parts of a reported 1-sigma (:func:`uncertainty`), as the reasons name them
@@ -332,7 +336,7 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
     Raises
     ------
     InsufficientDataError
-        No parameter asked for is identifiable, or the set does not settle in 4 rounds.
+        No parameter asked for is identifiable, or the set does not settle in 5 rounds.
     """
     imu_sigma, imu_source, imu_flight = imu_noise_sigma(prep, imu_noise)
     scale = dict(zip(problem.param_names, problem.scale))
@@ -341,7 +345,8 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
     reasons: dict[str, str] = {}
     effective: set[str] = set()
     mean_force = {f"accel_bias_{a}": float(np.mean(prep.accel[:, i])) for i, a in enumerate("xyz")}
-    for _ in range(4):
+    rounds_left = _ROUNDS
+    for _ in range(_ROUNDS):
         errors = problem.error_model(x, imu_sigma=np.concatenate(imu_sigma), seed=o.seed,
                                      reuse=True)
         good, why, cond = screen(problem, x, params)
@@ -358,6 +363,13 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
                           f"{_held_for_sigma(sig[n]) / scale[n]:.2g} x its range "
                           f"(limit {REL_SIGMA_MAX:g})")
         held = {n: nominal[n] for n, v in good.items() if not v and n not in effective}
+        lever = {n: v for n, v in held.items() if n in GPS_LEVER_PARAMS}
+        if lever and len(lever) < len(held) and rounds_left > 1:
+            # the GPS lever arm's undetermined axes first: free, they widen the sensor
+            # parameters' sigmas (the down axis the z accelerometer's gain), which are then
+            # decided again without them
+            held = lever
+        rounds_left -= 1
         for n in held:
             ok[n], reasons[n] = False, why.get(n, "not identifiable")
         for n in _effective_biases(held, ok, mean_force, prep.gravity):
@@ -381,5 +393,5 @@ def identify(problem: JointProblem, x: np.ndarray, fit: RobustFit, params: Seque
         fit.results += refit.results
         fit.nfev += refit.nfev
         x = refit.x
-    raise InsufficientDataError("the identifiable parameter set did not settle in 4 rounds",
-                                path)
+    raise InsufficientDataError(f"the identifiable parameter set did not settle in {_ROUNDS} "
+                                "rounds", path)
