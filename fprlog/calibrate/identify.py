@@ -235,6 +235,11 @@ class Assessment:
     sources : dict of str -> str
         What determined each sensor parameter whose estimate is not the flight's alone:
         ``"flight and rest windows"`` or ``"rest windows"`` (:func:`_use_rest`).
+    crlb : dict of str -> float
+        Cramer-Rao bound of each free common parameter under the full error model
+        (:mod:`fprlog.calibrate.efficient`); empty until it is computed.
+    estimator : str
+        ``"output-error"`` or ``"gls"`` (:data:`fprlog.model.whitening.ESTIMATORS`).
     imu_sigma : ndarray (6,) or None
         The IMU white-noise sigma per sample the error model used (gyro rad/s, accel
         m/s^2; :func:`imu_noise_sigma`), ``imu_sigma_source`` where each came from and
@@ -249,6 +254,8 @@ class Assessment:
     effective: list[str] = field(default_factory=list)
     covariance: np.ndarray | None = None
     sources: dict[str, str] = field(default_factory=dict)
+    crlb: dict[str, float] = field(default_factory=dict)
+    estimator: str = "output-error"
     imu_sigma: np.ndarray | None = None
     imu_sigma_source: list[str] = field(default_factory=list)
     imu_sigma_flight: np.ndarray | None = None

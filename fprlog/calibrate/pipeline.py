@@ -14,6 +14,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from fprlog.calibrate.checks import check_duration, check_imu_rate, prepare_or_refuse
+from fprlog.calibrate.efficient import efficient_estimate
 from fprlog.calibrate.identify import assess_nuisance, identify
 from fprlog.calibrate.options import CalibrationOptions
 from fprlog.calibrate.problem import (air_data_calibration, build_problem, decimate_imu,
@@ -141,6 +142,7 @@ def calibrate_log(log: FlightLog, options: CalibrationOptions | None = None, *,
                                  mopts, o, log.path, imu_noise=imu_noise)
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
         free = [n for n in params if a.identifiable[n]]
+        x, a = efficient_estimate(problem, x, a, prep, method, mopts, o)
         warnings += yaw_offset_warnings(problem, x, faults)
     with clock.stage("imus"):
         from fprlog.calibrate.imus import calibrate_imus
