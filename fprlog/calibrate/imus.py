@@ -159,8 +159,9 @@ def _fit_instance(k: int, log: FlightLog, prep: PreparedFlight,
                          rounds=o.robust_rounds)
         air = air_data_calibration(problem.common)
         held_air = tuple(n for n in air if n == "out.pitot_airspeed.bias")
-        problem, x, a = identify(problem, fit.x, fit, tuple(params) + held_air, pk, method,
-                                 mopts, o, log.path)
+        lever = tuple(n for n in problem.common if n.startswith("gps_lever_"))
+        problem, x, a = identify(problem, fit.x, fit, tuple(params) + held_air + lever, pk,
+                                 method, mopts, o, log.path)
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
     except FprlogError as exc:
         out.skipped = str(exc.args[0] if exc.args else exc)

@@ -97,7 +97,8 @@ def params_text(result: dict[str, Any], flog, autopilot: str = "auto",
     instance = primary if imu is None else imu
     export = plan_export(result["parameters"], flog.params, ap, instance,
                          air_data=result.get("air_data"),
-                         magnetometer=result.get("magnetometer"))
+                         magnetometer=result.get("magnetometer"),
+                         gps_lever=result.get("gps_lever"))
     text = format_params(export, info)
     for k, block in (further.items() if imu is None else ()):
         try:
