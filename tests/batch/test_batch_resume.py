@@ -14,8 +14,10 @@ from batch_fixtures import FAST, fleet
 from fprlog.batch import run_batch
 from fprlog.batch.state import RECORD_SCHEMA, BatchState
 
+#: FAST on the command line; ``--imu 0`` because the CLI's default is ``--imu all`` and the
+#: library's FAST one instance: other options would hash differently and nothing be reused
 _CLI_FAST = ["--params", ",".join(FAST["params"]), "--no-ukf", "--robust-rounds", "0",
-             "--max-segments", "1"]
+             "--max-segments", "1", "--imu", "0"]
 
 
 def _records(out):
