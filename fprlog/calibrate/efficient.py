@@ -23,22 +23,25 @@ from fprlog.model.whitening import GLSProblem, crlb, gls_covariance, noise_model
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 
-__all__ = ["efficient_estimate", "gls_consider"]
+__all__ = ["efficient_estimate", "gls_consider", "gls_refit"]
 
 _logger = logging.getLogger(__name__)
 
 
-def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str]
-                 ) -> np.ndarray:
+def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str],
+                 held_sigma: dict[str, float] | None = None) -> np.ndarray:
     """Variance of each common parameter (rows) due to each held parameter (columns) for
     the GLS estimate: ``K = -(J_w^T J_w)^-1 J_w^T J_w,h`` (the whitened consider
     sensitivity, Maine & Iliff 1986 sec. 5.3) times the held parameter's prior variance
-    (its range / sqrt(3), as :mod:`fprlog.calibrate.identify` takes it)."""
+    (its range / sqrt(3), as :mod:`fprlog.calibrate.identify` takes it, or its 1-sigma
+    in ``held_sigma``, SI, for one held at a measured value such as a rest window's)."""
     if not held:
         return np.zeros((problem.n_common, 0))
     nc = problem.n_common
     wide = problem.with_common(list(problem.common) + list(held), {})
-    xw = np.concatenate([x[:nc], wide.x_nominal[nc:nc + len(held)], x[nc:]])
+    at = np.array([problem.fixed.get(n, v) for n, v in zip(held, wide.x_nominal[nc:nc + len(held)])],
+                  float)
+    xw = np.concatenate([x[:nc], at, x[nc:]])
     r, J = wide.raw_residuals_and_jacobian(xw)
     use, _ = wide.used_rows()
     Jw = whitener.apply(J[use] * wide.row_weight[use][:, None])
@@ -50,13 +53,60 @@ def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str]
     Jn = Jf / norms
     K = -(np.linalg.pinv(Jn.T @ Jn, rcond=1e-12, hermitian=True) @ (Jn.T @ Jh)) / norms[:, None]
     prior = wide.scale[nc:nc + len(held)] ** 2 / 3.0
+    for k, n in enumerate(held):
+        if held_sigma and n in held_sigma:
+            prior[k] = held_sigma[n] ** 2
     return K[:nc] ** 2 * prior[None, :]
+
+
+def _imu_errors(problem: JointProblem, x: np.ndarray, a: Assessment, prep: PreparedFlight,
+                o: CalibrationOptions):
+    """The error model at ``x`` under the IMU noise the assessment used (its replays reused)."""
+    imu_sigma = (np.asarray(a.imu_sigma, float) if getattr(a, "imu_sigma", None) is not None
+                 else np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)]))
+    return problem.error_model(x, imu_sigma=imu_sigma, seed=o.seed, reuse=True)
+
+
+def _gls_minimize(gls: GLSProblem, x: np.ndarray, method: str, mopts: dict,
+                  o: CalibrationOptions) -> np.ndarray:
+    """The GLS minimum from ``x`` (``x`` itself if the optimizer does not lower the cost)."""
+    from fprlog.optimizers import minimize
+
+    res = minimize(gls, x, method=method, rng=o.seed, options=mopts)
+    if gls.cost(res.x) < gls.cost(x):
+        return np.asarray(res.x, float)
+    _logger.warning("GLS fit did not lower its cost (%s): output-error estimate kept",
+                    res.message)
+    return x
+
+
+def gls_refit(problem: JointProblem, x: np.ndarray, a: Assessment, prep: PreparedFlight,
+              method: str, mopts: dict, o: CalibrationOptions) -> np.ndarray:
+    """``problem`` refitted by the selected estimator's cost from ``x`` (an output-error fit).
+
+    For ``o.estimator == "gls"`` the GLS minimum under the error model at ``x``
+    (:func:`fprlog.model.whitening.noise_model`); for output error ``x`` unchanged. Used
+    where a step after the estimate refits with some parameters held (the rest windows'
+    update, :func:`fprlog.calibrate.references.use_rest`), so that the estimate stays the
+    selected estimator's.
+    """
+    if o.estimator != "gls":
+        return x
+    whitener = noise_model(problem, x, _imu_errors(problem, x, a, prep, o), seed=o.seed)
+    return _gls_minimize(GLSProblem(problem, whitener), x, method, mopts, o)
 
 
 def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
                        prep: PreparedFlight, method: str, mopts: dict,
-                       o: CalibrationOptions) -> tuple[np.ndarray, Assessment]:
+                       o: CalibrationOptions, held_sigma: dict[str, float] | None = None
+                       ) -> tuple[np.ndarray, Assessment]:
     """The bound into ``a.crlb``; with ``o.estimator == "gls"`` the GLS estimate and sigmas.
+
+    Parameters
+    ----------
+    held_sigma : dict, optional
+        Parameters held at a measured value (not nominal), name -> 1-sigma (SI): they
+        enter the consider part with it (:func:`gls_consider`).
 
     Returns
     -------
@@ -64,13 +114,8 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
         The estimate (the GLS one, or ``x`` unchanged) and the assessment updated in
         place (``crlb``, ``estimator``; for GLS ``sigma`` and ``covariance``).
     """
-    from fprlog.optimizers import minimize
-
     a.estimator = o.estimator
-    # the IMU noise the assessment's error model used (its replays are then reused)
-    imu_sigma = (np.asarray(a.imu_sigma, float) if getattr(a, "imu_sigma", None) is not None
-                 else np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)]))
-    errors = problem.error_model(x, imu_sigma=imu_sigma, seed=o.seed, reuse=True)
+    errors = _imu_errors(problem, x, a, prep, o)
     try:
         whitener = noise_model(problem, x, errors, seed=o.seed)
     except (ValueError, np.linalg.LinAlgError) as exc:
@@ -81,12 +126,7 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
         return x, a
     gls = GLSProblem(problem, whitener)
     if o.estimator == "gls":
-        res = minimize(gls, x, method=method, rng=o.seed, options=mopts)
-        if gls.cost(res.x) < gls.cost(x):
-            x = np.asarray(res.x, float)
-        else:
-            _logger.warning("GLS fit did not lower its cost (%s): output-error estimate kept",
-                            res.message)
+        x = _gls_minimize(gls, x, method, mopts, o)
     _, Jw = gls.residuals_and_jacobian(x)
     nc = problem.n_common
     bound = crlb(Jw, np.arange(nc))
@@ -99,7 +139,8 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
     full = (parts["output"] + parts["process"])[:nc, :nc]
     held = [n for n, ok in a.identifiable.items()
             if not ok and n not in a.effective and n not in problem.common]
-    c_held = gls_consider(problem, x, whitener, held).sum(axis=1)
+    held += [n for n in (held_sigma or {}) if n not in held and n not in problem.common]
+    c_held = gls_consider(problem, x, whitener, held, held_sigma).sum(axis=1)
     for i, n in enumerate(problem.common):
         s = a.sigma.get(n)
         if s is None:

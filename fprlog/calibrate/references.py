@@ -8,6 +8,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from fprlog.calibrate.efficient import efficient_estimate, gls_refit
 from fprlog.calibrate.identify import REL_SIGMA_MAX, Assessment, imu_noise_sigma, uncertainty
 from fprlog.calibrate.options import CalibrationOptions
 from fprlog.model.joint import JointProblem, RobustFit, robust_fit
@@ -30,7 +31,10 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
     A gyro bias the flight alone could not identify is held at the rest windows' value
     instead of nominal, with their 1-sigma (and the ground-to-flight stability), and the
     fit is repeated; the free gyro biases, and everything correlated with them, are then
-    updated with the windows' readings.
+    updated with the windows' readings. Both refits are by the selected estimator
+    (``o.estimator``): an output-error robust fit, then for GLS the GLS minimum from it
+    (:func:`fprlog.calibrate.efficient.gls_refit`), whose sigmas (with the rest-held biases
+    in the consider part at their windows' 1-sigma) replace the output-error ones.
     """
     stab = o.rest_stability if o.rest_stability is not None else stability_sigma(rest)
     from_rest = {n: rest.parameters[n] for n in rest.parameters
@@ -62,6 +66,9 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
             a.reasons[n] = ("from the rest windows alone; the flight could not give it: "
                             + a.reasons.get(n, ""))
         a.sigma, a.error_levels, a.covariance = sig, levels, cov
+        if o.estimator == "gls":
+            x, a = efficient_estimate(problem, x, a, prep, method, mopts, o,
+                                      held_sigma=held_sigma)
     nc = problem.n_common
     fusion = fuse_rest(problem.common, x[:nc], a.covariance, rest, flight=flight,
                        stability=stab, drift=o.bias_drift,
@@ -86,9 +93,10 @@ def use_rest(problem: JointProblem, x: np.ndarray, a: Assessment, rest: RestRefe
                        rounds=0)
     fit.results += refit.results
     fit.nfev += refit.nfev
+    x_held = gls_refit(held_problem, refit.x, a, prep, method, mopts, o)
     keep_c = [i for i, n in enumerate(problem.common) if n not in fixed]
     a.covariance = fusion.cov[np.ix_(keep_c, keep_c)]
-    return held_problem, refit.x, a, fusion
+    return held_problem, x_held, a, fusion
 
 
 def run_ukf_baseline(prep: PreparedFlight, used: list, params: Sequence[str], max_s: float,
