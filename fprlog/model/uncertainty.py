@@ -580,6 +580,22 @@ def markov_levels(J: np.ndarray, r: np.ndarray, errors: ErrorModel, *,
     return ErrorModel(errors.process, scaled), levels
 
 
+def _difference_variance(v: np.ndarray, process_d2: np.ndarray | None = None) -> float:
+    """White-noise variance of a residual series in time order from its first differences,
+    ``sum (v_i - v_{i-1})^2 / (2 (n - 1))`` (von Neumann, *Ann. Math. Statist.* 12, 1941),
+    net of the modelled process noise's share ``process_d2`` (its replays' mean squared
+    difference per pair, so that nothing is counted twice). A slow (Gauss-Markov) error
+    adds ``s^2 (1 - exp(-dt / tau))`` per pair, nearly nothing at the outputs' sample
+    rates, so this is the white level even where the slow errors' modelled share exceeds
+    the residuals' (0 for n < 2).
+    """
+    if v.size < 2:
+        return 0.0
+    d = np.diff(v)
+    ss = float(d @ d) - (float(process_d2.sum()) if process_d2 is not None else 0.0)
+    return max(ss, 0.0) / (2.0 * (v.size - 1))
+
+
 def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.ndarray,
                    errors: ErrorModel, local: LocalSpace | None = None
                    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
@@ -599,12 +615,14 @@ def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.n
     if local is not None:
         leverage += local.leverage(m)
     visible = np.zeros(m)
+    process_d2 = None
     cov_proc = np.zeros((n, n))
     if errors.process is not None and errors.process.size:
         P = np.asarray(errors.process, float)
         steps = -(P @ JA)                       # Gauss-Newton step of each replay
         cov_proc = steps.T @ steps / P.shape[0]  # the replays have zero mean by construction
         visible += np.mean(_full_residual(P, J, Ainv, local) ** 2, axis=0)
+        process_d2 = np.mean(np.diff(P, axis=1) ** 2, axis=0)
     mid_mk = np.zeros((n, n))
     CJ = np.zeros((m, n)) if local is not None and errors.markov else None
     within = [np.zeros((q.shape[1], q.shape[1])) for q in local.basis] if CJ is not None else []
@@ -646,8 +664,11 @@ def _modeled_parts(J: np.ndarray, r: np.ndarray, groups: list[slice], Ainv: np.n
         ss = float(v @ v)
         dof = max(v.size - float(leverage[g].sum()), 1.0)
         # the white remainder: residual sum of squares net of what the modelled
-        # errors leave in it, floored so that a too-large model cannot make it vanish
-        var = max(ss - float(visible[g].sum()), 0.01 * ss) / dof
+        # errors leave in it, floored so that a too-large model cannot make it vanish:
+        # at least the slice's high-frequency level, which the slow errors do not reach
+        d2 = process_d2[g.start:g.stop - 1] if process_d2 is not None else None
+        var = max((ss - float(visible[g].sum())) / dof, _difference_variance(v, d2),
+                  0.01 * ss / dof)
         white_var.append(var)
         mid_white += var * (J[g].T @ J[g])
     parts = {"process": 0.5 * (cov_proc + cov_proc.T), "markov": Ainv @ mid_mk @ Ainv,

@@ -289,3 +289,27 @@ def test_numerically_singular_information_is_refused_even_with_small_sigmas():
     assert "numerically singular" in why
     assert identifiability(J, r, ["a", "b"], np.ones(2), colored=False, corr_max=1.0,
                            cond_max=1e15).identifiable.all()
+
+
+def test_white_level_survives_a_slow_error_modelled_too_large():
+    """A Gauss-Markov error modelled 3x too large would leave no white remainder (the 1 %
+    floor); the residuals' first differences, which the slow error hardly reaches, still
+    give the white level (issue 33: the attitude channels' remainder sat at its floor)."""
+    rng = np.random.default_rng(12)
+    n = 600
+    t = np.arange(n) * 0.1
+    X = np.column_stack([np.ones(n), t / t[-1]])
+    slow = np.empty(n)
+    slow[0] = rng.normal()
+    a = np.exp(-0.1 / 30.0)
+    for i in range(1, n):
+        slow[i] = a * slow[i - 1] + np.sqrt(1 - a * a) * rng.normal()
+    white = 0.1
+    r = 1.0 * slow + rng.normal(0, white, n)
+    r = r - X @ np.linalg.lstsq(X, r, rcond=None)[0]
+    too_big = ErrorModel(markov=[MarkovError(np.arange(n), t, np.full(n, 3.0), 30.0)])
+    cov = parameter_covariance(X, r, errors=too_big, adapt_levels=False)
+    # the first differences' level: the white variance plus the slow error's share of
+    # them, s^2 (1 - a) (a third of it here), far above the floor
+    assert cov.white_var[0] == pytest.approx(white ** 2 + (1 - a), rel=0.1)
+    assert cov.white_var[0] > 10 * 0.01 * (r @ r) / (n - 2)
