@@ -8,7 +8,10 @@ output channel: at the true IMU parameters (local states refitted), one GLS step
 ``-(J_w^T J_w)^-1 J_w^T r_w`` reproduces the estimate's error, and splits into each
 channel's share, beside that share's 1-sigma under the whitener's own noise model.
 
-    python benchmarks/bench_gls_sigma.py [--seed 47] [--param accel_bias_x]
+    python benchmarks/bench_gls_sigma.py [--seed 47] [--param accel_bias_x] [--sweep 10]
+
+``--sweep N`` adds both estimators on ``copter_cal`` seeds 1..N (all noise): per class the
+RMS of error / sigma and the share within 2 sigma, to tell a tail draw from a shortfall.
 
 Writes benchmarks/results/bench_gls_sigma.md (date, commit, machine, load).
 """
@@ -105,14 +108,33 @@ def run_case(seed: int, param: str, kw: dict) -> dict:
             "sigma_imu": s["sigma_imu_noise"], "sigma_held": s["sigma_held"], "channels": chans}
 
 
+def sweep(n: int) -> dict:
+    """error / sigma of every identified IMU parameter, both estimators, seeds 1..n."""
+    out: dict = {}
+    for seed in range(1, n + 1):
+        flight = simulate_flight("copter_cal", seed=seed, noise="mems", errors="random",
+                                 imu_rate=100.0, gps_rate=5.0, att_rate=10.0, duration_s=180.0)
+        path, tpath = write_log(flight, Path(tempfile.mkdtemp()) / "f.bin")
+        truth = json.loads(tpath.read_text())["parameters"]
+        for est in ("output-error", "gls"):
+            rep = calibrate(str(path), CalibrationOptions(ukf=False, estimator=est)).report
+            for name, p in rep["parameters"].items():
+                if name.startswith(("gyro_", "accel_")) and name in truth and p["identifiable"]:
+                    z = (p["value"] - truth[name]["value"]) / p["sigma"]
+                    out.setdefault((est, name.rsplit("_", 1)[0]), []).append(z)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=47)
     ap.add_argument("--param", default="accel_bias_x")
+    ap.add_argument("--sweep", type=int, default=0)
     ap.add_argument("--md", default="benchmarks/results/bench_gls_sigma.md")
     args = ap.parse_args()
     t0 = time.time()
     out = {name: run_case(args.seed, args.param, kw) for name, kw in CASES.items()}
+    zs = sweep(args.sweep) if args.sweep else {}
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "fprlog"], capture_output=True,
@@ -121,7 +143,8 @@ def main() -> None:
              f"- date and machine: {time.strftime('%Y-%m-%dT%H:%M:%S')}; {platform.processor() or platform.machine()}, "
              f"{os.cpu_count()} cores, Python {platform.python_version()}; load average "
              + ", ".join(f"{v:.1f}" for v in os.getloadavg()),
-             f"- command: `python benchmarks/bench_gls_sigma.py --seed {args.seed} --param {args.param}`",
+             f"- command: `python benchmarks/bench_gls_sigma.py --seed {args.seed} --param {args.param}"
+             f"{f' --sweep {args.sweep}' if args.sweep else ''}`",
              f"- fprlog {commit}{' + uncommitted changes under fprlog/' if dirty else ''}; "
              f"copter_cal, seed {args.seed}, 180 s, .bin IMU 100 Hz, GPS 5 Hz, ATT 10 Hz; "
              f"wall {time.time() - t0:.0f} s", "",
@@ -139,6 +162,15 @@ def main() -> None:
         for c in r["channels"]:
             lines.append(f"| {c['name']} | {c['share']:.2e} | {c['share_sigma']:.2e} | "
                          f"{c['share'] / c['share_sigma']:.1f} | {c['var_whitened']:.2f} |")
+        lines.append("")
+    if zs:
+        lines += [f"## Both estimators over copter_cal seeds 1-{args.sweep} (all noise)", "",
+                  "| estimator | class | n | RMS error / sigma | within 2 sigma | max |error| / sigma |",
+                  "|---|---|---|---|---|---|"]
+        for (est, cls), z in sorted(zs.items()):
+            z = np.asarray(z)
+            lines.append(f"| {est} | {cls} | {z.size} | {np.sqrt(np.mean(z ** 2)):.2f} | "
+                         f"{100 * np.mean(np.abs(z) <= 2):.0f} % | {np.abs(z).max():.2f} |")
         lines.append("")
     Path(args.md).write_text("\n".join(lines) + "\n")
     print(args.md)
