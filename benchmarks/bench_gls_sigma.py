@@ -148,7 +148,7 @@ def main() -> None:
              f"- fprlog {commit}{' + uncommitted changes under fprlog/' if dirty else ''}; "
              f"copter_cal, seed {args.seed}, 180 s, .bin IMU 100 Hz, GPS 5 Hz, ATT 10 Hz; "
              f"wall {time.time() - t0:.0f} s", "",
-             "| noise in the flight | error | sigma | output part | IMU part | held part | |error| / sigma |",
+             "| noise in the flight | error | sigma | output part | IMU part | held part | abs(error) / sigma |",
              "|---|---|---|---|---|---|---|"]
     for name, r in out.items():
         lines.append(f"| {name} | {r['error']:.4f} | {r['sigma']:.4f} | {r['sigma_output']:.4f} | "
@@ -165,7 +165,7 @@ def main() -> None:
         lines.append("")
     if zs:
         lines += [f"## Both estimators over copter_cal seeds 1-{args.sweep} (all noise)", "",
-                  "| estimator | class | n | RMS error / sigma | within 2 sigma | max |error| / sigma |",
+                  "| estimator | class | n | RMS error / sigma | within 2 sigma | max abs(error) / sigma |",
                   "|---|---|---|---|---|---|"]
         for (est, cls), z in sorted(zs.items()):
             z = np.asarray(z)

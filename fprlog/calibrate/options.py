@@ -104,9 +104,13 @@ class CalibrationOptions:
         (generalised least squares under the error model,
         :mod:`fprlog.calibrate.efficient`); CLI ``--estimator``. GLS is ahead on every
         class of the 3-minute JSBSim target group
-        (``benchmarks/results/bench_accuracy_issue33_gls.md``) but not yet the default:
-        on the acceptance flight ``copter_cal`` of ``tests/test_calibrate.py`` its
-        accel_bias_x is 3.4 sigmas off (docs/model.md).
+        (``benchmarks/results/bench_accuracy_issue33_gls.md``) and on all but the
+        quadrotors' accelerometer biases of the own and shared flights
+        (``bench_accuracy_issue33_gls_sigma.md``), but not yet the default: its sigmas
+        are short on the multirotor calibration flight ``copter_cal`` (RMS error / sigma
+        1.2-1.5 on the gains and accelerometer biases over ten seeds,
+        ``bench_gls_sigma.md``; accel_bias_x 3.4 sigmas off on the acceptance flight of
+        ``tests/test_calibrate.py``; docs/model.md).
     """
 
     method: str | None = None
