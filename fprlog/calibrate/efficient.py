@@ -59,12 +59,15 @@ def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str]
     return K[:nc] ** 2 * prior[None, :]
 
 
-def _imu_errors(problem: JointProblem, x: np.ndarray, a: Assessment, prep: PreparedFlight,
-                o: CalibrationOptions):
-    """The error model at ``x`` under the IMU noise the assessment used (its replays reused)."""
+def _noise_model(problem: JointProblem, x: np.ndarray, a: Assessment, prep: PreparedFlight,
+                 o: CalibrationOptions):
+    """The whitener at ``x`` (:func:`fprlog.model.whitening.noise_model`) under the IMU
+    noise the assessment used: the error model's replays reused, the INS error state driven
+    by the same per-axis sigma. Returns the whitener and the error model."""
     imu_sigma = (np.asarray(a.imu_sigma, float) if getattr(a, "imu_sigma", None) is not None
                  else np.concatenate([white_noise_sigma(prep.gyro), white_noise_sigma(prep.accel)]))
-    return problem.error_model(x, imu_sigma=imu_sigma, seed=o.seed, reuse=True)
+    errors = problem.error_model(x, imu_sigma=imu_sigma, seed=o.seed, reuse=True)
+    return noise_model(problem, x, errors, imu_sigma=imu_sigma, seed=o.seed), errors
 
 
 def _gls_minimize(gls: GLSProblem, x: np.ndarray, method: str, mopts: dict,
@@ -92,7 +95,7 @@ def gls_refit(problem: JointProblem, x: np.ndarray, a: Assessment, prep: Prepare
     """
     if o.estimator != "gls":
         return x
-    whitener = noise_model(problem, x, _imu_errors(problem, x, a, prep, o), seed=o.seed)
+    whitener, _ = _noise_model(problem, x, a, prep, o)
     return _gls_minimize(GLSProblem(problem, whitener), x, method, mopts, o)
 
 
@@ -115,9 +118,8 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
         place (``crlb``, ``estimator``; for GLS ``sigma`` and ``covariance``).
     """
     a.estimator = o.estimator
-    errors = _imu_errors(problem, x, a, prep, o)
     try:
-        whitener = noise_model(problem, x, errors, imu_sigma=imu_sigma, seed=o.seed)
+        whitener, errors = _noise_model(problem, x, a, prep, o)
     except (ValueError, np.linalg.LinAlgError) as exc:
         if o.estimator == "gls":
             raise

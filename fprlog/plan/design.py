@@ -279,7 +279,6 @@ def design_plan(vehicle: str, home: tuple[float, float, float], *, max_s: float 
     counts, unreachable = _greedy(lib, max_s, margin)
     if not any(counts.values()):
         counts[max(lib.duration_s, key=lambda b: -lib.duration_s[b])] = 1
-    best = _key_blocks(lib, counts)
     for _ in range(check_rounds + 1):
         blocks = _order(counts)
         flight = fly_steps(plan_steps(blocks), vehicle, home, seed=seed, turbulence=turbulence)
