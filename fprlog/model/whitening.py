@@ -669,20 +669,23 @@ def gls_covariance(Jw: np.ndarray, whitener: Whitener, errors: ErrorModel, *,
 
 
 def kernels_are_cached() -> bool:
-    """Whether the whitening's two loops are compiled here or in the on-disk cache."""
-    return all(bool(f.signatures) or is_cached(f) for f in (_gains, _apply))
+    """Whether the whitening's loops (the INS error covariance, the filter's gains and its
+    innovations) are compiled here or in the on-disk cache."""
+    return all(bool(f.signatures) or is_cached(f) for f in (_ins_cov_kernel, _gains, _apply))
 
 
 def compile_kernels(elsewhere: list[subprocess.Popen] | None = None) -> None:
-    """Compile (or load) the whitening's loops for the argument types :class:`Whitener`
-    passes them, by whitening a channel of four rows; with ``elsewhere`` (children
+    """Compile (or load) the whitening's loops for the argument types
+    :func:`ins_error_covariance` and :class:`Whitener` pass them, by whitening a channel of
+    four rows; with ``elsewhere`` (children
     compiling them: :func:`fprlog.jit.compile_elsewhere`), wait until they are in the
     cache first, so that a first run compiles them on the other core during the fit."""
     wait_until(elsewhere, kernels_are_cached)
-    if _gains.signatures and _apply.signatures:
+    if _ins_cov_kernel.signatures and _gains.signatures and _apply.signatures:
         return
     n = 4
     t = np.arange(n, dtype=float)
+    ins_error_covariance(t, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(3), np.ones(6))
     c = ChannelNoise("c", np.arange(n), t, np.ones(n), np.ones(n), 1.0)
     s = SegmentProcess(np.arange(n), t, np.ones((n, N_INS)),
                        np.arange(1.0, n + 1)[:, None, None] * np.eye(N_INS))
