@@ -23,9 +23,15 @@ from fprlog.model.whitening import GLSProblem, crlb, gls_covariance, noise_model
 from fprlog.noise import white_noise_sigma
 from fprlog.prepare import PreparedFlight
 
-__all__ = ["efficient_estimate", "gls_consider", "gls_refit"]
+__all__ = ["efficient_estimate", "gls_consider", "gls_refit", "CRLB_MAX_BYTES"]
 
 _logger = logging.getLogger(__name__)
+
+#: the bound beside an output-error estimate is skipped when its dense whitened Jacobian
+#: (used rows x every parameter, 8 bytes each) would pass this: it grows with the square
+#: of the flight's length, and its Gram matrix with the cube (a 60-minute 100 Hz tlog:
+#: 2.7 GB, 108 s instead of 39 s; benchmarks/results/bench_scaling_tlog_crlb.md)
+CRLB_MAX_BYTES = 512 * 2 ** 20
 
 
 def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str],
@@ -42,9 +48,9 @@ def gls_consider(problem: JointProblem, x: np.ndarray, whitener, held: list[str]
     at = np.array([problem.fixed.get(n, v) for n, v in zip(held, wide.x_nominal[nc:nc + len(held)])],
                   float)
     xw = np.concatenate([x[:nc], at, x[nc:]])
-    r, J = wide.raw_residuals_and_jacobian(xw)
+    _, J = wide.raw_residuals_and_blocks(xw)
     use, _ = wide.used_rows()
-    Jw = whitener.apply(J[use] * wide.row_weight[use][:, None])
+    Jw = whitener.apply(J.scale_rows(wide.row_weight).take_rows(use).toarray(), overwrite=True)
     h = np.zeros(wide.n_params, bool)
     h[nc:nc + len(held)] = True
     Jf, Jh = Jw[:, ~h], Jw[:, h]
@@ -118,6 +124,12 @@ def efficient_estimate(problem: JointProblem, x: np.ndarray, a: Assessment,
         place (``crlb``, ``estimator``; for GLS ``sigma`` and ``covariance``).
     """
     a.estimator = o.estimator
+    size = int(problem.used_rows()[0].sum()) * problem.n_params * 8
+    if o.estimator != "gls" and size > CRLB_MAX_BYTES:
+        _logger.warning("Cramer-Rao bound not computed: its whitened Jacobian would take "
+                        "%.1f GB (limit %.1f GB; --estimator gls computes it)", size / 2 ** 30,
+                        CRLB_MAX_BYTES / 2 ** 30)
+        return x, a
     try:
         whitener, errors = _noise_model(problem, x, a, prep, o)
     except (ValueError, np.linalg.LinAlgError) as exc:

@@ -56,17 +56,19 @@ model being right.
 
 from __future__ import annotations
 
+import subprocess
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fprlog.jit import njit
-from fprlog.model.joint import JointProblem, common_system
+from fprlog.jit import is_cached, njit, wait_until
+from fprlog.model.joint import JointProblem, common_covariance, common_system
 from fprlog.model.problem import BatchedMethods
-from fprlog.model.uncertainty import ErrorModel, parameter_covariance
+from fprlog.model.uncertainty import ErrorModel
 
 __all__ = ["ChannelNoise", "SegmentProcess", "Whitener", "noise_model", "ins_error_covariance",
-           "GLSProblem", "crlb", "gls_covariance", "dense_covariance", "ESTIMATORS"]
+           "GLSProblem", "crlb", "gls_covariance", "dense_covariance", "ESTIMATORS",
+           "kernels_are_cached", "compile_kernels"]
 
 #: the estimators ``fprlog calibrate --estimator`` offers
 ESTIMATORS = ("output-error", "gls")
@@ -351,12 +353,16 @@ class Whitener:
         self._K, self._sinv, self._a = _gains(self._time, self._reset, self._M, dQ, self._gm,
                                               self._h, self._taus, self._white)
 
-    def apply(self, M: np.ndarray) -> np.ndarray:
-        """``Sigma^-1/2 M`` for ``M`` (m,) or (m, p): rows whitened along axis 0."""
+    def apply(self, M: np.ndarray, *, overwrite: bool = False) -> np.ndarray:
+        """``Sigma^-1/2 M`` for ``M`` (m,) or (m, p): rows whitened along axis 0.
+
+        ``overwrite``: whiten a float ``M`` in place (no copy of it; the filtered rows
+        are gathered before they are written back).
+        """
         M = np.asarray(M, float)
         flat = M.ndim == 1
         M2 = M[:, None] if flat else M
-        out = M2.copy()
+        out = M2 if overwrite else M2.copy()
         if self.order.size:
             out[self.order] = _apply(np.ascontiguousarray(M2[self.order]), self._K, self._sinv,
                                      self._a, self._reset, self._M, self._gm, self._h)
@@ -464,10 +470,9 @@ def noise_model(problem: JointProblem, theta: np.ndarray, errors: ErrorModel, *,
                                  "seg0.pitch", "seg0.yaw", "seg0.pos_n", "seg0.pos_e",
                                  "seg0.pos_d"]:
         raise ValueError("the filter-error noise model needs the navigation form's states")
-    J, r, slices, local = common_system(problem, theta)
-    norms = np.linalg.norm(J, axis=0)
-    norms[norms == 0] = 1.0
-    cov = parameter_covariance(J / norms, r, slices, errors=errors, seed=seed, local=local)
+    _, r, slices, _ = common_system(problem, theta)
+    # the identifiability stage's last covariance when it had the same system and errors
+    cov, _, _ = common_covariance(problem, theta, errors, seed=seed)
     scale = {lv.name: lv.scale for lv in cov.markov_levels}
     t = _used_times(problem)
     m = t.size
@@ -581,14 +586,17 @@ class GLSProblem(BatchedMethods):
 
     def jacobian(self, theta: np.ndarray) -> np.ndarray:
         """d whitened residuals / d theta, dense (m_used, n)."""
-        return self.whitener.apply(self.problem.jacobian(theta)[self.use])
+        # the used rows taken from the blocks: one dense (m_used, n) matrix, whitened in place
+        J = self.problem.jacobian_blocks(theta).take_rows(self.use).toarray()
+        return self.whitener.apply(J, overwrite=True)
 
     def residuals_and_jacobian(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Whitened residuals and Jacobian (central differences), dense."""
-        r, J = self.problem.raw_residuals_and_jacobian(theta)
-        w = self.problem.row_weight[self.use]
-        return (self.whitener.apply(r[self.use] * w),
-                self.whitener.apply(J[self.use] * w[:, None]))
+        r, J = self.problem.raw_residuals_and_blocks(theta)
+        w = self.problem.row_weight
+        Jw = J.scale_rows(w).take_rows(self.use).toarray()
+        return (self.whitener.apply(r[self.use] * w[self.use]),
+                self.whitener.apply(Jw, overwrite=True))
 
 
 def _scaled_inverse(J: np.ndarray) -> np.ndarray:
@@ -658,3 +666,27 @@ def gls_covariance(Jw: np.ndarray, whitener: Whitener, errors: ErrorModel, *,
     S = (whitener.apply(D.T).T @ Jw) @ Ainv
     out["output"] = S.T @ S / k
     return out
+
+
+def kernels_are_cached() -> bool:
+    """Whether the whitening's loops (the INS error covariance, the filter's gains and its
+    innovations) are compiled here or in the on-disk cache."""
+    return all(bool(f.signatures) or is_cached(f) for f in (_ins_cov_kernel, _gains, _apply))
+
+
+def compile_kernels(elsewhere: list[subprocess.Popen] | None = None) -> None:
+    """Compile (or load) the whitening's loops for the argument types
+    :func:`ins_error_covariance` and :class:`Whitener` pass them, by whitening a channel of
+    four rows; with ``elsewhere`` (children
+    compiling them: :func:`fprlog.jit.compile_elsewhere`), wait until they are in the
+    cache first, so that a first run compiles them on the other core during the fit."""
+    wait_until(elsewhere, kernels_are_cached)
+    if _ins_cov_kernel.signatures and _gains.signatures and _apply.signatures:
+        return
+    n = 4
+    t = np.arange(n, dtype=float)
+    ins_error_covariance(t, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(3), np.ones(6))
+    c = ChannelNoise("c", np.arange(n), t, np.ones(n), np.ones(n), 1.0)
+    s = SegmentProcess(np.arange(n), t, np.ones((n, N_INS)),
+                       np.arange(1.0, n + 1)[:, None, None] * np.eye(N_INS))
+    Whitener([c], [s], n).apply(np.ones(n))

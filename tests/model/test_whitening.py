@@ -209,3 +209,59 @@ def test_the_ins_error_state_has_the_replays_covariance(m3_joint):
             c_model = s.sens[i] @ s.cov[k] @ s.sens[j] / np.sqrt(model[i] * model[j])
             c_emp = emp[i, j] / np.sqrt(emp[i, i] * emp[j, j])
             assert abs(c_model) > 0.2 and abs(c_emp - c_model) < 0.2, (a, b, c_emp, c_model)
+
+
+def test_gls_jacobians_from_the_blocks_are_the_dense_ones_whitened(m3_joint):
+    """The whitened Jacobians built from the blocks' used rows and whitened in place are,
+    bit for bit, the dense Jacobian's used rows, weighted, whitened; ``overwrite`` whitens
+    the array given and leaves a copy's result unchanged."""
+    _, prob, x = m3_joint
+    errors = prob.error_model(x, replays=8, seed=0)
+    w = noise_model(prob, x, errors)
+    gls = GLSProblem(prob, w)
+    use, _ = prob.used_rows()
+    wt = prob.row_weight[use]
+    r, J = prob.raw_residuals_and_jacobian(x)
+    got_r, got_J = gls.residuals_and_jacobian(x)
+    np.testing.assert_array_equal(got_r, w.apply(r[use] * wt))
+    np.testing.assert_array_equal(got_J, w.apply(J[use] * wt[:, None]))
+    np.testing.assert_array_equal(gls.jacobian(x), w.apply(prob.jacobian(x)[use]))
+    M = J[use] * wt[:, None]
+    ref = w.apply(M)
+    out = w.apply(M, overwrite=True)
+    assert out is M
+    np.testing.assert_array_equal(out, ref)
+
+
+def test_a_child_compiles_the_whitening_kernels_for_the_types_a_whitener_passes(tmp_path):
+    """compile_kernels in one process fills the cache; a second process finds them cached
+    and whitens a channel built as noise_model builds one without compiling (no miss)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "FPRLOG_CACHE_DIR": str(tmp_path)}
+    first = subprocess.run([sys.executable, "-c",
+                            "from fprlog.model.whitening import compile_kernels as c; c()"],
+                           env=env, capture_output=True, text=True, timeout=900)
+    assert first.returncode == 0, first.stderr
+    check = (
+        "import numpy as np\n"
+        "from fprlog.jit import compile_stats\n"
+        "from fprlog.model.whitening import (ChannelNoise, SegmentProcess, Whitener,\n"
+        "                                   ins_error_covariance, kernels_are_cached)\n"
+        "assert kernels_are_cached()\n"
+        "t = np.arange(50.0) * 0.1; sel = np.arange(50)[::2]\n"
+        "c = ChannelNoise('x', sel, t[sel], np.ones(50)[sel], np.ones(50)[sel], 3.0)\n"
+        "cov = np.cumsum(np.ones((25, 9, 9)) * np.eye(9), axis=0)\n"
+        "s = SegmentProcess(sel, t[sel], np.ascontiguousarray(np.ones((50, 9))[sel]), cov)\n"
+        "Whitener([c], [s], 50).apply(np.ones((50, 2)))\n"
+        "ins_error_covariance(t, np.ones((50, 3)), np.ones((50, 3)), np.zeros(3), np.ones(6),\n"
+        "                     earth_rate=np.zeros(3))\n"
+        "st = compile_stats()\n"
+        "for k in ('_ins_cov_kernel', '_gains', '_apply'):\n"
+        "    s = st['fprlog.model.whitening.' + k]\n"
+        "    assert s['cache_hits'] >= 1 and s['cache_misses'] == 0, (k, s)\n")
+    second = subprocess.run([sys.executable, "-c", check], env=env, capture_output=True,
+                            text=True, timeout=600)
+    assert second.returncode == 0, second.stderr
