@@ -253,14 +253,14 @@ def _order(counts: dict[str, int]) -> list[str]:
 def design_plan(vehicle: str, home: tuple[float, float, float], *, max_s: float = MAX_FLIGHT_S,
                 seed: int = 0, turbulence: str = "light", margin: float = 0.8,
                 check_rounds: int = 3, replays: int | None = None,
-                log_format: str = "bin", check_margin: float = 0.9) -> Plan:
+                log_format: str = "bin", check_margin: float = 0.75) -> Plan:
     """The shortest plan (module docstring) of at most ``max_s`` s for ``vehicle`` from
     ``home`` (lat deg, lon deg, height m).
 
     ``margin`` (< 1) is the share of the threshold the greedy step aims for, so that the
     check (a flown prediction with the pipeline's own segments) passes; the check asks for
     ``check_margin`` x the threshold, since the achieved sigma of one flight scatters about
-    the predicted one by some 10-20 % (wind, turbulence, how the autopilot flies); ``seed`` and
+    the predicted one by up to 20-50 % (wind, turbulence, how the autopilot flies); ``seed`` and
     ``turbulence`` are the predicted flights' (:func:`fly_steps`), ``log_format`` the log
     they are predicted from (:func:`logged`).
 
