@@ -29,6 +29,26 @@ def real_log():
     return real_log_path
 
 
+@pytest.fixture
+def blind_screen(monkeypatch):
+    """``blind_screen("gyro_bias_z")``: identifiability's screen then finds that parameter
+    not identifiable ("made blind by the test"), as from a flight that cannot give it."""
+    import fprlog.calibrate.identify as ident
+
+    screen = ident.screen
+
+    def install(name: str) -> None:
+        def blind(problem, x, params, **kw):
+            good, why, cond = screen(problem, x, params, **kw)
+            if name in good:
+                good[name], why[name] = False, "made blind by the test"
+            return good, why, cond
+
+        monkeypatch.setattr(ident, "screen", blind)
+
+    return install
+
+
 def _refresh_registries() -> None:
     from fprlog.io import registry as readers
     from fprlog.optimizers import registry as optimizers

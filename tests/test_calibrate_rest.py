@@ -129,20 +129,10 @@ def _sim_rest_log(tmp_path_factory, name: str, **kw):
     return path, json.loads(tpath.read_text())
 
 
-def test_bias_the_flight_cannot_give_comes_from_rest(tmp_path_factory, monkeypatch):
+def test_bias_the_flight_cannot_give_comes_from_rest(tmp_path_factory, blind_screen):
     """A gyro bias the flight leaves unidentified is held at the rest reading, not nominal."""
-    import fprlog.calibrate.identify as ident
-
     path, truth = _sim_rest_log(tmp_path_factory, "held.tlog")
-    screen = ident.screen
-
-    def blind_z(problem, x, params, **kw):
-        good, why, cond = screen(problem, x, params, **kw)
-        if "gyro_bias_z" in good:
-            good["gyro_bias_z"], why["gyro_bias_z"] = False, "made blind by the test"
-        return good, why, cond
-
-    monkeypatch.setattr(ident, "screen", blind_z)
+    blind_screen("gyro_bias_z")
     rep = calibrate(str(path), CalibrationOptions(ukf=False)).report
     p = rep["parameters"]["gyro_bias_z"]
     rest = rep["references"]["rest"]

@@ -59,21 +59,11 @@ def test_gls_rest_update_refits_by_gls(rest_flight, monkeypatch):
         assert abs(p["value"] - truth["parameters"][n]["value"]) < 4 * p["sigma"], n
 
 
-def test_gls_with_a_bias_held_at_its_rest_value(rest_flight, monkeypatch):
+def test_gls_with_a_bias_held_at_its_rest_value(rest_flight, blind_screen):
     """A gyro bias the flight cannot give is held at the rest reading under GLS too; the GLS
     sigmas of the others then carry it at its rest 1-sigma (consider part), not its range."""
-    import fprlog.calibrate.identify as ident
-
     path, truth = rest_flight
-    screen = ident.screen
-
-    def blind_z(problem, x, params, **kw):
-        good, why, cond = screen(problem, x, params, **kw)
-        if "gyro_bias_z" in good:
-            good["gyro_bias_z"], why["gyro_bias_z"] = False, "made blind by the test"
-        return good, why, cond
-
-    monkeypatch.setattr(ident, "screen", blind_z)
+    blind_screen("gyro_bias_z")
     rep = calibrate(str(path), CalibrationOptions(ukf=False, estimator="gls")).report
     p = rep["parameters"]["gyro_bias_z"]
     rest = rep["references"]["rest"]
