@@ -7,7 +7,8 @@ the IMU sit relative to the body origin:
 
 * ArduPilot: ``GPS_POS1_X|Y|Z`` (4.6 and later ``GPS1_POS_X|Y|Z``; "X position of the
   first GPS antenna in body frame, positive X forward of the origin", m) and the IMU's
-  ``INS_POS1_X|Y|Z`` (the first IMU's accelerometer, same frame, m);
+  ``INS_POS1_X|Y|Z`` (the first IMU's accelerometer, same frame, m; ``INS_POS2_*``,
+  ``INS_POS3_*`` the second and third IMU's);
 * PX4: ``EKF2_GPS_POS_X|Y|Z`` and ``EKF2_IMU_POS_X|Y|Z`` (m, body frame, relative to the
   vehicle's centre of gravity).
 
@@ -29,16 +30,26 @@ import numpy as np
 from fprlog.model.parameters import GPS_LEVER_PARAMS
 
 __all__ = ["ConfiguredLever", "configured_lever", "lever_nominal", "gps_lever_block",
-           "GPS_PARAM_NAMES", "IMU_PARAM_NAMES"]
+           "GPS_PARAM_NAMES", "IMU_PARAM_NAMES", "imu_param_names"]
 
 _AX = ("X", "Y", "Z")
 #: the antenna's position parameters per autopilot, in the order they are looked for
 GPS_PARAM_NAMES = {"ardupilot": (tuple(f"GPS1_POS_{a}" for a in _AX),
                                  tuple(f"GPS_POS1_{a}" for a in _AX)),
                    "px4": (tuple(f"EKF2_GPS_POS_{a}" for a in _AX),)}
-#: the IMU's own position parameters per autopilot
+#: the IMU's own position parameters per autopilot (ArduPilot's first IMU's; see
+#: :func:`imu_param_names` for the others)
 IMU_PARAM_NAMES = {"ardupilot": (tuple(f"INS_POS1_{a}" for a in _AX),),
                    "px4": (tuple(f"EKF2_IMU_POS_{a}" for a in _AX),)}
+
+
+def imu_param_names(autopilot: str, imu_instance: int = 0) -> tuple[str, ...]:
+    """The position parameters of IMU ``imu_instance`` (0-based, the log's instance
+    order): ArduPilot ``INS_POS{k+1}_X|Y|Z``; PX4 has one, ``EKF2_IMU_POS_X|Y|Z``, for
+    whichever IMU the EKF uses."""
+    if autopilot == "px4":
+        return IMU_PARAM_NAMES["px4"][0]
+    return tuple(f"INS_POS{imu_instance + 1}_{a}" for a in _AX)
 
 
 @dataclass(frozen=True)
@@ -71,8 +82,9 @@ def _find(params: Mapping[str, float], options: tuple[tuple[str, ...], ...]
     return np.zeros(3), None
 
 
-def configured_lever(params: Mapping[str, float], autopilot: str) -> ConfiguredLever:
-    """The configured antenna position relative to the IMU from a log's parameters.
+def configured_lever(params: Mapping[str, float], autopilot: str,
+                     imu_instance: int = 0) -> ConfiguredLever:
+    """The configured antenna position relative to an IMU from a log's parameters.
 
     Parameters
     ----------
@@ -80,10 +92,12 @@ def configured_lever(params: Mapping[str, float], autopilot: str) -> ConfiguredL
         The log's parameters (:attr:`fprlog.flightlog.FlightLog.params`).
     autopilot : str
         ``"px4"`` for PX4's names, anything else ArduPilot's.
+    imu_instance : int
+        The IMU whose position is subtracted (:func:`imu_param_names`).
     """
     ap = "px4" if autopilot == "px4" else "ardupilot"
     gps, gps_names = _find(params, GPS_PARAM_NAMES[ap])
-    imu, imu_names = _find(params, IMU_PARAM_NAMES[ap])
+    imu, imu_names = _find(params, (imu_param_names(ap, imu_instance),))
     note = None
     if gps_names is None:
         note = (f"the log has no {GPS_PARAM_NAMES[ap][-1][0][:-2]}_X|Y|Z: the antenna taken "

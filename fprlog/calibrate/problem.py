@@ -160,7 +160,8 @@ def build_problem(prep: PreparedFlight, windows: Sequence[tuple[float, float]],
         fixed["gps_time_offset"] = float(gps_time_offset)
     common += list(GPS_LEVER_PARAMS)
     lever = lever_nominal(configured_lever(prep.log.params,
-                                           "px4" if prep.log.format == "ulog" else "ardupilot"))
+                                           "px4" if prep.log.format == "ulog" else "ardupilot",
+                                           prep.imu_instance))
     span = max(b for _, b in windows) - min(a for a, _ in windows) if windows else 0.0
     common += air_data_params(prep, outputs, span)
     local = ["out.roll.bias", "out.pitch.bias"] if "attitude" in outputs else []

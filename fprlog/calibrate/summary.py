@@ -287,7 +287,7 @@ def build_report(*, log, prepared, segments, problem, x, fit, assessment, params
         "air_data": air,
         "magnetometer": compass or None,
         "imu_noise": imu_noise_block(imu_noise, assessment),
-        "gps_lever": _gps_lever(log, problem, x, assessment),
+        "gps_lever": _gps_lever(log, prepared.imu_instance, problem, x, assessment),
         "error_model": [{"channel": lv.name, "scale_of_prior": lv.scale,
                          "variance_factor": lv.estimate, "variance_factor_sd": lv.sd}
                         for lv in getattr(assessment, "error_levels", [])],
@@ -392,11 +392,12 @@ def log_damage_notes(log) -> list[str]:
     return [n for n in getattr(log, "notes", []) or [] if any(w in n.lower() for w in words)]
 
 
-def _gps_lever(log, problem, x, assessment) -> dict[str, Any]:
+def _gps_lever(log, imu_instance: int, problem, x, assessment) -> dict[str, Any]:
     """The ``gps_lever`` block (:func:`fprlog.calibrate.gps_lever.gps_lever_block`)."""
     from fprlog.calibrate.gps_lever import configured_lever, gps_lever_block
 
-    conf = configured_lever(log.params, "px4" if log.format == "ulog" else "ardupilot")
+    conf = configured_lever(log.params, "px4" if log.format == "ulog" else "ardupilot",
+                            imu_instance)
     return gps_lever_block(conf, problem.full_parameters(x), assessment,
                            list(problem.param_names))
 

@@ -555,7 +555,8 @@ def _lever_export(gps_lever: Mapping[str, Any] | None, params: Mapping[str, floa
     else:
         gps_names = (list(conf.get("gps_params") or [])
                      or [f"GPS_POS1_{a}" for a in "XYZ"])
-        imu_names = [f"INS_POS1_{a}" for a in "XYZ"]
+        imu_names = (list(conf.get("imu_params") or [])
+                     or [f"INS_POS1_{a}" for a in "XYZ"])
     values: dict[str, float] = {}
     commented: dict[str, float] = {}
     lines = ["GPS antenna relative to the IMU (m, body axes), configured -> estimated:"]

@@ -26,6 +26,23 @@ def test_configured_lever_is_gps_less_imu_position(params, autopilot, lever, nam
     assert c.gps_params[0] == names and c.note is None
 
 
+@pytest.mark.parametrize("autopilot, instance, lever, imu_names", [
+    ("ardupilot", 0, (0.2, 0.05, -0.25), "INS_POS1_X"),
+    ("ardupilot", 1, (0.3, 0.0, -0.2), "INS_POS2_X"),
+    ("ardupilot", 2, (0.3, 0.05, -0.2), None),
+    ("px4", 1, (0.2, 0.0, -0.1), "EKF2_IMU_POS_X"),
+])
+def test_configured_lever_subtracts_the_calibrated_imus_position(autopilot, instance, lever,
+                                                                imu_names):
+    """INS_POS{k+1} for ArduPilot's IMU k (none logged for the third: 0); PX4 has one."""
+    params = {"GPS_POS1_X": 0.3, "GPS_POS1_Y": 0.05, "GPS_POS1_Z": -0.2, "INS_POS1_X": 0.1,
+              "INS_POS1_Z": 0.05, "INS_POS2_X": 0.0, "INS_POS2_Y": 0.05, "INS_POS2_Z": 0.0,
+              "EKF2_GPS_POS_X": 0.3, "EKF2_GPS_POS_Z": -0.1, "EKF2_IMU_POS_X": 0.1}
+    c = configured_lever(params, autopilot, instance)
+    assert np.allclose(c.lever_m, lever)
+    assert (c.imu_params[0] if c.imu_params else None) == imu_names
+
+
 def test_no_parameters_means_zero_with_a_note():
     c = configured_lever({"INS_GYROFFS_X": 0.0}, "ardupilot")
     assert np.array_equal(c.lever_m, np.zeros(3)) and c.gps_params is None
