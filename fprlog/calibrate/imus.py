@@ -6,7 +6,9 @@ segments and their windows, rejected the faulty GPS and realigned the attitude. 
 instance is fitted over the same windows, to the same measurements (GPS, attitude,
 airspeed: the :class:`fprlog.prepare.PreparedFlight` with only the IMU swapped,
 :func:`fprlog.prepare.with_imu`), by the same estimator (:func:`build_problem`,
-:func:`robust_fit`, :func:`identify`), started from the primary's estimate. The nuisance
+:func:`robust_fit`, :func:`identify` with the instance's own rest-window noise,
+:func:`fprlog.calibrate.efficient.efficient_estimate`: its Cramer-Rao bound and, with
+``--estimator gls``, the GLS estimate), started from the primary's estimate. The nuisance
 parameters (GPS time offset, wind, the air-data sensor, the per-segment initial states and
 attitude offsets) are free in every instance's fit, not held at the primary's values: held,
 the primary's error in them would enter the further IMU's estimate as a systematic error
@@ -22,7 +24,8 @@ may also use the rest windows), has the variance
     var(d) = (S_k - S_p)^T C (S_k - S_p) + s_imu,k^2 + s_imu,p^2 + s_held,k^2 + s_held,p^2
 
 * ``S`` each fit's sensitivity to the measurement errors
-  (:func:`fprlog.model.joint.estimate_sensitivity`), ``C`` their covariance: the slow
+  (:func:`fprlog.model.joint.estimate_sensitivity`: the output-error estimate's, under
+  either estimator), ``C`` their covariance: the slow
   attitude and GPS errors of the error model at the levels the primary's residuals showed
   (:func:`fprlog.model.joint.output_errors`, :attr:`Assessment.error_levels`), plus white
   noise at the primary's residual variance per output (an upper bound: the residuals hold
@@ -56,12 +59,14 @@ from typing import Any, Sequence
 import numpy as np
 
 from fprlog.calibrate.checks import check_imu_rate
+from fprlog.calibrate.efficient import efficient_estimate
 from fprlog.calibrate.identify import Assessment, assess_nuisance, identify
 from fprlog.calibrate.options import CalibrationOptions
 from fprlog.calibrate.problem import air_data_calibration, build_problem, decimate_imu
 from fprlog.calibrate.summary import unit_of
 from fprlog.errors import FprlogError
 from fprlog.flightlog import FlightLog
+from fprlog.imu_noise import measure_imu_noise
 from fprlog.model.joint import (JointProblem, RobustFit, estimate_sensitivity, output_errors,
                                 robust_fit)
 from fprlog.model.uncertainty import MarkovError, sensitivity_covariance
@@ -160,9 +165,11 @@ def _fit_instance(k: int, log: FlightLog, prep: PreparedFlight,
         air = air_data_calibration(problem.common)
         held_air = tuple(n for n in air if n == "out.pitot_airspeed.bias")
         lever = tuple(n for n in problem.common if n.startswith("gps_lever_"))
+        noise = measure_imu_noise(log, k, options=o.rest_options) if o.rest else None
         problem, x, a = identify(problem, fit.x, fit, tuple(params) + held_air + lever, pk,
-                                 method, mopts, o, log.path)
+                                 method, mopts, o, log.path, imu_noise=noise)
         assess_nuisance(problem, x, a, [n for n in air if n not in held_air])
+        x, a = efficient_estimate(problem, x, a, pk, method, mopts, o)
     except FprlogError as exc:
         out.skipped = str(exc.args[0] if exc.args else exc)
         _logger.info("IMU %d not calibrated: %s", k, out.skipped)

@@ -49,6 +49,10 @@ def test_imus_block_has_every_instance_with_the_top_level_schema():
     assert set(blocks[1]["parameters"]) == set(rep["parameters"])
     for p in blocks[1]["parameters"].values():
         assert {"value", "sigma", "unit", "identifiable"} <= set(p)
+    # the further IMU goes through the same efficient-estimate step: its bound beside sigma
+    for name, p in blocks[1]["parameters"].items():
+        assert ("crlb" in p) == ("crlb" in rep["parameters"][name])
+    assert any("crlb" in p for p in blocks[1]["parameters"].values())
 
 
 def test_differences_match_the_hidden_errors_within_their_sigma():
