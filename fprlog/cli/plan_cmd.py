@@ -35,6 +35,8 @@ def _home(ctx, param, value: str):
 
 def render_plan(p, out: Path, log_format: str = "bin") -> str:
     """The terminal text of a designed plan ``p`` (:class:`fprlog.plan.design.Plan`)."""
+    from fprlog.calibrate.identify import REL_SIGMA_MAX
+    from fprlog.model.parameters import GPS_LEVER_PARAMS
     from fprlog.plan.library import BLOCKS
     from fprlog.report.units import human_unit
 
@@ -53,6 +55,11 @@ def render_plan(p, out: Path, log_format: str = "bin") -> str:
     if "out.pitot_airspeed.gain" in pred.sigma:
         lines.append(f"{'pitot scale':<15}{'%':<7}"
                      f"{pred.sigma['out.pitot_airspeed.gain'] * 100:>18.3g}")
+    for n in GPS_LEVER_PARAMS:
+        if n in pred.sigma:
+            th = REL_SIGMA_MAX * pred.scale[n]
+            ok = "yes" if pred.sigma[n] <= th else "no (held at the configured value)"
+            lines.append(f"{n:<15}{'cm':<7}{pred.sigma[n] * 100:>18.3g}{th * 100:>11.3g}  {ok}")
     n_ok = sum(pred.identifiable(n) for n in pred.threshold)
     if p.unreachable:
         lines += ["", "not identifiable with this library in the time allowed: "

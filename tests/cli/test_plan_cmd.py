@@ -35,6 +35,9 @@ def test_multirotor_plan_flown_and_calibrated(tmp_path, capsys):
     out = out[out.index("calibration plan for a multirotor: "):]
     for name in ("gyro_gain_x", "accel_gain_z"):
         assert f"\n{name} " in out
+    # the antenna offset is in the model: its predicted 1-sigma is printed too, in cm
+    for name in ("gps_lever_x", "gps_lever_y", "gps_lever_z"):
+        assert f"\n{name:<15}cm " in out
     assert f"mission written to {mission}" in out
     doc = json.loads(js.read_text())
     assert doc["duration_s"] <= 360.0 and doc["blocks"]
